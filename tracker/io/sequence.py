@@ -1,0 +1,64 @@
+"""Sequence: the frames of one video with what is known about them (size, rate, GT, camera).
+
+Sources are MOTChallenge folders, video files and synthetic scenarios; they all present this
+interface, indexed by 1-based frame number. Images are read lazily: a run on a detections file with
+recording off never touches them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+
+if TYPE_CHECKING:
+    from tracker.geometry import Camera
+
+
+@runtime_checkable
+class Sequence(Protocol):
+    info: SequenceInfo
+    """Name, length (frames 1..length), image size and frame rate."""
+    source: str
+    """Where it comes from: a folder, a video file, or `scenario:<name>`."""
+
+    def image(self, frame: int) -> np.ndarray:
+        """The RGB uint8 (H, W, 3) image of a frame; raises InputError naming the file and frame."""
+        ...
+
+    @property
+    def ground_truth(self) -> GroundTruth | None:
+        """MOT ground truth when the sequence has it."""
+        ...
+
+    @property
+    def public_detections(self) -> Detections | None:
+        """The detections shipped with the sequence (det/det.txt), if any."""
+        ...
+
+    @property
+    def camera(self) -> Camera | None:
+        """Known intrinsics (synthetic scenes, camera files found beside the sequence), else None."""
+        ...
+
+
+@dataclass
+class FrameContext:
+    """One frame as perception providers see it: its index and its image, read at first use."""
+
+    sequence: Sequence
+    index: int
+    _image: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def image(self) -> np.ndarray:
+        if self._image is None:
+            self._image = self.sequence.image(self.index)
+        return self._image
+
+    @property
+    def image_shape(self) -> tuple[int, int]:
+        return (self.sequence.info.height, self.sequence.info.width)

@@ -1,0 +1,61 @@
+"""The provider interfaces. Each provider says what it is (`describe`) so that caches and recordings
+know exactly which settings produced a result; two providers with equal descriptions must give equal
+outputs on the same frame.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from tracker.frame import DepthUnit, InstanceMask
+from tracker.geometry import Camera
+from tracker.io.mot import SequenceInfo
+from tracker.io.sequence import FrameContext
+
+
+@runtime_checkable
+class Provider(Protocol):
+    def describe(self) -> dict[str, Any]:
+        """JSON-serialisable settings that determine the output: kind, model file and its hash, thresholds."""
+        ...
+
+
+@runtime_checkable
+class Detector(Provider, Protocol):
+    def detect(self, frame: FrameContext) -> np.ndarray:
+        """(N, 5) float64 x1, y1, x2, y2, score of the people in the frame."""
+        ...
+
+
+@runtime_checkable
+class DepthEstimator(Provider, Protocol):
+    unit: DepthUnit
+    """Unit of the maps it returns; larger values are always farther."""
+
+    def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
+        """(H, W) float32 depth at the image size; invalid pixels are NaN. `detections` (N, 5) is there
+        for priors built from boxes; image models ignore it."""
+        ...
+
+
+@runtime_checkable
+class Segmenter(Provider, Protocol):
+    def segment(self, frame: FrameContext, boxes: np.ndarray) -> list[InstanceMask]:
+        """One instance mask per x1, y1, x2, y2 box prompt (K, 4), in the same order."""
+        ...
+
+
+@runtime_checkable
+class Embedder(Provider, Protocol):
+    def embed(self, frame: FrameContext, boxes: np.ndarray) -> np.ndarray:
+        """(K, D) float32 L2-normalised appearance embeddings of the box crops."""
+        ...
+
+
+@runtime_checkable
+class CameraSource(Provider, Protocol):
+    def camera(self, info: SequenceInfo) -> Camera:
+        """Intrinsics for a sequence of this size."""
+        ...

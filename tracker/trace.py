@@ -1,0 +1,123 @@
+"""FrameTrace: every intermediate of one tracker step, as plain data. The contract with the viewer.
+
+The tracker fills a FrameTrace only when asked (`update(inputs, trace=True)`); with tracing off none of
+this is built. Indices: `det_rows` and `det_index` are rows of the frame's input detections; track
+columns are named by track id (the id the tracker reports, from 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+StageName = Literal["high", "low", "ocr"]
+EventKind = Literal["birth", "death", "lost", "reupdated", "recovered"]
+
+DETECTION_TIER_DROPPED = 0
+DETECTION_TIER_LOW = 1
+DETECTION_TIER_HIGH = 2
+
+CUE_NAMES = ("iou2d", "voxel_iou", "direction", "appearance", "appearance_weight", "total")
+"""Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total)."""
+
+
+@dataclass
+class DetectionTrace:
+    """The frame's detections and the 3D view of each (arrays indexed by input row)."""
+
+    boxes: np.ndarray
+    """(N, 5) x1, y1, x2, y2, score."""
+    tier: np.ndarray
+    """(N,) int8: 2 = high (stage 1, may start a track), 1 = low (BYTE stage only), 0 = dropped."""
+    depth: np.ndarray
+    """(N,) mean depth inside each mask (NaN without depth or valid pixels)."""
+    occlusion: np.ndarray
+    """(N,) DANC occlusion score: max overlap with a nearer detection above occlusion_iou, else 0."""
+    occluder: np.ndarray
+    """(N,) input row of the nearer detection that gives the occlusion score, -1 if none."""
+    clouds: list[np.ndarray] = field(default_factory=list)
+    """Per row: (n, 3) float32 camera-frame point cloud (empty list when clouds are not built)."""
+    voxels: list[np.ndarray] = field(default_factory=list)
+    """Per row: (m, 3) int32 occupied voxel indices on the global display grid, centre = (ijk + 0.5) * size."""
+
+
+@dataclass
+class TrackTrace:
+    """One track as the stages saw it: after this frame's prediction, before any update."""
+
+    track_id: int
+    predicted_box: np.ndarray
+    """(4,) x1, y1, x2, y2 of the predicted state."""
+    state: np.ndarray
+    """(7,) or (9,) predicted Kalman state [x, y, s, r, (d,) vx, vy, vs, (vd)]."""
+    covariance: np.ndarray
+    """Predicted covariance P, (7, 7) or (9, 9)."""
+    noise_scale: float
+    """DANC factor (1 + alpha * occlusion) applied to Q in this prediction (1 without DANC)."""
+    occlusion: float
+    """Occlusion score of the detection last matched to the track (the one that set noise_scale)."""
+    age: int
+    hit_streak: int
+    time_since_update: int
+    """Frames since the last match, counted after this frame's prediction (1 = matched last frame)."""
+    last_observation: np.ndarray
+    """(5,) last matched detection x1, y1, x2, y2, score (all -1 before the first match)."""
+    cloud: np.ndarray
+    """(n, 3) cloud used for the track in stages 1-2 (empty when not built)."""
+    voxels: np.ndarray
+    """(m, 3) int32 global-grid voxels of that cloud."""
+    posterior_state: np.ndarray | None = None
+    """State after this frame's update (None when the track was deleted this frame)."""
+    posterior_covariance: np.ndarray | None = None
+
+
+@dataclass
+class StageTrace:
+    """One association stage: the candidate pairs, each cue, the gate and the decisions."""
+
+    name: StageName
+    det_rows: np.ndarray
+    """(R,) input detection rows, in the stage's row order."""
+    track_ids: np.ndarray
+    """(C,) track ids, in the stage's column order."""
+    cues: dict[str, np.ndarray]
+    """Cue name (see CUE_NAMES) -> (R, C) float64 matrix."""
+    geometric_cue: str
+    """Which cue gates this stage ("iou2d" or "voxel_iou")."""
+    gate: np.ndarray
+    """(R, C) bool: geometric cue >= iou_threshold (pairs the stage may keep)."""
+    shortcut: bool
+    """True when each row and column had at most one pair above threshold and the solver was skipped."""
+    matches: np.ndarray
+    """(K, 2) int64 [det_row, track_id] kept by the stage."""
+    rejected: np.ndarray
+    """(J, 2) int64 [det_row, track_id] assigned by the solver but below the gate."""
+
+
+@dataclass
+class TrackEvent:
+    kind: EventKind
+    track_id: int
+    det_index: int = -1
+    """Input detection row involved (-1 for none)."""
+    detail: str = ""
+
+
+@dataclass
+class FrameTrace:
+    frame_index: int
+    voxel_size: float
+    detections: DetectionTrace
+    tracks: list[TrackTrace]
+    stages: list[StageTrace]
+    events: list[TrackEvent]
+    outputs: np.ndarray
+    """(M, 7) the FrameResult rows: x1, y1, x2, y2, track_id, score, det_index."""
+
+    def stage(self, name: StageName) -> StageTrace | None:
+        return next((s for s in self.stages if s.name == name), None)
+
+    def track(self, track_id: int) -> TrackTrace | None:
+        return next((t for t in self.tracks if t.track_id == track_id), None)
