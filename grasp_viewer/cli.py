@@ -16,9 +16,7 @@ import typer
 
 from tracker.errors import InputError
 
-COMMAND_MODULES = (
-    "grasp_viewer.commands.run",
-)
+COMMAND_MODULES = ("grasp_viewer.commands.run",)
 
 app = typer.Typer(
     name="grasp-viewer",

@@ -20,4 +20,6 @@ MODELS = SHARED_DATA / "models"
 def needs_shared(*parts: str) -> pytest.MarkDecorator:
     """Skip unless the file or folder ../shared/data/<parts> exists (a fresh clone has no ../shared)."""
     path = SHARED_DATA.joinpath(*parts)
-    return pytest.mark.skipif(not path.exists(), reason=f"needs {path} (shared MOT data is not in a fresh clone)")
+    return pytest.mark.skipif(
+        not path.exists(), reason=f"needs {path} (shared MOT data is not in a fresh clone)"
+    )

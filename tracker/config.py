@@ -35,7 +35,7 @@ class TrackerConfig:
     max_age: int = 30
     """Frames a track survives without a match before it is deleted (deleted when unmatched > max_age)."""
     min_hits: int = 3
-    """Consecutive matches before a track is reported (every matched track is reported in frames 1..min_hits)."""
+    """Consecutive matches before a track is reported (in frames 1..min_hits every matched track is)."""
     delta_t: int = 3
     """Look-back in frames for the observation that defines a track's motion direction."""
     inertia: float = 0.2
@@ -100,7 +100,13 @@ class TrackerConfig:
     """Measurement variance of d."""
 
     def __post_init__(self) -> None:
-        for name in ("det_thresh", "low_score_thresh", "iou_threshold", "occlusion_iou", "embedding_ema_alpha"):
+        for name in (
+            "det_thresh",
+            "low_score_thresh",
+            "iou_threshold",
+            "occlusion_iou",
+            "embedding_ema_alpha",
+        ):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
@@ -115,7 +121,13 @@ class TrackerConfig:
             raise ValueError(f"max_cloud_points must be positive or None, got {self.max_cloud_points}")
         if self.occlusion_alpha < 0:
             raise ValueError(f"occlusion_alpha must be non-negative, got {self.occlusion_alpha}")
-        for name in ("kf_depth_p0", "kf_depth_velocity_p0", "kf_depth_q", "kf_depth_velocity_q", "kf_depth_r"):
+        for name in (
+            "kf_depth_p0",
+            "kf_depth_velocity_p0",
+            "kf_depth_q",
+            "kf_depth_velocity_q",
+            "kf_depth_r",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         for name, allowed in _CHOICES.items():
@@ -161,7 +173,7 @@ _CHOICES: dict[str, set[str]] = {
 }
 
 OCSORT = TrackerConfig()
-"""The reference OC-SORT tracker (noahcao/OC_SORT defaults: det_thresh 0.6, IoU 0.3, max_age 30, min_hits 3)."""
+"""The reference OC-SORT tracker (noahcao/OC_SORT: det_thresh 0.6, IoU 0.3, max_age 30, min_hits 3)."""
 
 GRASPTRACK = TrackerConfig(
     use_byte=True,

@@ -17,7 +17,9 @@ def iou2d(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
     w = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
     h = np.maximum(0.0, np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]))
     inter = w * h
-    union = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1]) + (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
+    union = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1]) + (b[..., 2] - b[..., 0]) * (
+        b[..., 3] - b[..., 1]
+    )
     with np.errstate(invalid="ignore", divide="ignore"):
         iou = inter / (union - inter)
     # A degenerate placeholder box (a track never observed) has zero area: no overlap, not NaN.

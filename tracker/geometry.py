@@ -32,7 +32,9 @@ class Camera:
     def from_fov(cls, width: int, height: int, horizontal_fov_deg: float = 60.0) -> Camera:
         """Square pixels, principal point at the image centre, focal length from a horizontal FOV."""
         if not 1.0 < horizontal_fov_deg < 179.0:
-            raise ValueError(f"horizontal field of view must be in (1, 179) degrees, got {horizontal_fov_deg}")
+            raise ValueError(
+                f"horizontal field of view must be in (1, 179) degrees, got {horizontal_fov_deg}"
+            )
         focal = (width / 2.0) / math.tan(math.radians(horizontal_fov_deg) / 2.0)
         return cls(fx=focal, fy=focal, cx=width / 2.0, cy=height / 2.0)
 
@@ -150,6 +152,8 @@ def measure_objects(
         depths[i] = mean_depth(depth, rows, cols)
         if build_clouds:
             assert camera is not None
-            centre = ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0) if box_centre_principal_point else None
+            centre = (
+                ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0) if box_centre_principal_point else None
+            )
             clouds.append(backproject(depth, rows, cols, camera, centre, max_points))
     return depths, clouds

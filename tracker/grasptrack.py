@@ -105,8 +105,12 @@ class GraspTracker:
             self.tracks = [t for t, ok in zip(self.tracks, finite, strict=True) if ok]
             predicted = predicted[finite]
         tracks = self.tracks
-        track_traces = [self._trace_track(t, box) for t, box in zip(tracks, predicted, strict=True)] if tracing else []
-        track_clouds = self._track_clouds(inputs, predicted, bool(high_rows.size or (cfg.use_byte and low_rows.size)))
+        track_traces = (
+            [self._trace_track(t, box) for t, box in zip(tracks, predicted, strict=True)] if tracing else []
+        )
+        track_clouds = self._track_clouds(
+            inputs, predicted, bool(high_rows.size or (cfg.use_byte and low_rows.size))
+        )
         last_boxes = np.array([t.last_observation for t in tracks]).reshape(-1, 5)
 
         # Stage 1: high-score detections vs predicted tracks.
@@ -116,8 +120,11 @@ class GraspTracker:
         unmatched_dets = stage1.unmatched_rows
         unmatched_trks = stage1.unmatched_cols
         if tracing:
-            stages.append(self._stage_trace("high", high_rows, tracks, stage1_cues, stage1.matches, stage1.rejected,
-                                            stage1.shortcut))
+            stages.append(
+                self._stage_trace(
+                    "high", high_rows, tracks, stage1_cues, stage1.matches, stage1.rejected, stage1.shortcut
+                )
+            )
 
         # Stage 2 (BYTE): low-score detections vs the predicted boxes of the unmatched tracks.
         if cfg.use_byte and low_rows.size and unmatched_trks.size:
@@ -127,28 +134,49 @@ class GraspTracker:
             geometric = cues[self._geometric_name]
             kept, rejected = associate_leftover(geometric, cfg.iou_threshold)
             for row, col in kept:
-                self._apply_match(tracks[unmatched_trks[col]], dets, int(low_rows[row]), events,
-                                  update_embedding=False)
+                self._apply_match(
+                    tracks[unmatched_trks[col]], dets, int(low_rows[row]), events, update_embedding=False
+                )
             if tracing:
-                stages.append(self._stage_trace("low", low_rows, [tracks[i] for i in unmatched_trks],
-                                                cues, kept, rejected, False))
+                stages.append(
+                    self._stage_trace(
+                        "low", low_rows, [tracks[i] for i in unmatched_trks], cues, kept, rejected, False
+                    )
+                )
             if geometric.max() > cfg.iou_threshold:
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
 
         # Stage 3 (OCR): leftover high detections vs the tracks' last observations.
         if unmatched_dets.size and unmatched_trks.size:
             det_rows = high_rows[unmatched_dets]
-            last_clouds = self._ocr_track_clouds(inputs, [tracks[i] for i in unmatched_trks], last_boxes[unmatched_trks])
-            cues = self._stage_cues(boxes[det_rows, :4], last_boxes[unmatched_trks, :4], dets, det_rows,
-                                    last_clouds, np.arange(unmatched_trks.size))
+            last_clouds = self._ocr_track_clouds(
+                inputs, [tracks[i] for i in unmatched_trks], last_boxes[unmatched_trks]
+            )
+            cues = self._stage_cues(
+                boxes[det_rows, :4],
+                last_boxes[unmatched_trks, :4],
+                dets,
+                det_rows,
+                last_clouds,
+                np.arange(unmatched_trks.size),
+            )
             geometric = cues[self._geometric_name]
             kept, rejected = associate_leftover(geometric, cfg.iou_threshold)
             for row, col in kept:
-                self._apply_match(tracks[unmatched_trks[col]], dets, int(det_rows[row]), events,
-                                  update_embedding=True, recovered=True)
+                self._apply_match(
+                    tracks[unmatched_trks[col]],
+                    dets,
+                    int(det_rows[row]),
+                    events,
+                    update_embedding=True,
+                    recovered=True,
+                )
             if tracing:
-                stages.append(self._stage_trace("ocr", det_rows, [tracks[i] for i in unmatched_trks],
-                                                cues, kept, rejected, False))
+                stages.append(
+                    self._stage_trace(
+                        "ocr", det_rows, [tracks[i] for i in unmatched_trks], cues, kept, rejected, False
+                    )
+                )
             if geometric.max() > cfg.iou_threshold:
                 unmatched_dets = np.setdiff1d(unmatched_dets, unmatched_dets[kept[:, 0]])
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
@@ -196,8 +224,13 @@ class GraspTracker:
         build_clouds = cfg.needs_clouds or (self.trace_enabled and self._can_build_clouds(inputs))
         masks = self._detection_masks(inputs, rows)
         row_depths, row_clouds = measure_objects(
-            inputs.depth, inputs.camera, boxes[rows, :4], masks, build_clouds=build_clouds,
-            box_centre_principal_point=cfg.principal_point == "box_center", max_points=cfg.max_cloud_points,
+            inputs.depth,
+            inputs.camera,
+            boxes[rows, :4],
+            masks,
+            build_clouds=build_clouds,
+            box_centre_principal_point=cfg.principal_point == "box_center",
+            max_points=cfg.max_cloud_points,
         )
         depths[rows] = row_depths
         if build_clouds:
@@ -207,8 +240,9 @@ class GraspTracker:
         if cfg.danc and rows.size:
             if cfg.occlusion_test == "voxel":
                 assert clouds is not None
-                overlap = voxel_iou_matrix([clouds[r] for r in rows], [clouds[r] for r in rows], cfg.voxel_size,
-                                           cfg.voxel_grid)
+                overlap = voxel_iou_matrix(
+                    [clouds[r] for r in rows], [clouds[r] for r in rows], cfg.voxel_size, cfg.voxel_grid
+                )
             else:
                 overlap = iou2d(boxes[rows, :4], boxes[rows, :4])
             row_scores, row_occluder = occlusion_scores(overlap, row_depths, cfg.occlusion_iou)
@@ -220,7 +254,9 @@ class GraspTracker:
         if self.config.projection == "box":
             return [None] * rows.size
         if inputs.masks is None:
-            raise ValueError("projection 'mask' needs one mask per detection; pass masks or use projection 'box'")
+            raise ValueError(
+                "projection 'mask' needs one mask per detection; pass masks or use projection 'box'"
+            )
         return [inputs.masks[r] for r in rows]
 
     def _clouds_for_boxes(self, inputs: FrameInputs, boxes: np.ndarray, segment: bool) -> list[np.ndarray]:
@@ -233,14 +269,19 @@ class GraspTracker:
         if segment and cfg.projection == "mask":
             if inputs.segment_boxes is None:
                 raise ValueError(
-                    "track_cloud 'predicted_box_mask' needs a box-prompted segmenter (FrameInputs.segment_boxes)"
+                    "track_cloud 'predicted_box_mask' needs a box-prompted segmenter (segment_boxes)"
                 )
             masks = list(inputs.segment_boxes(boxes[:, :4]))
             if len(masks) != boxes.shape[0]:
                 raise ValueError(f"segmenter returned {len(masks)} masks for {boxes.shape[0]} boxes")
         _, clouds = measure_objects(
-            inputs.depth, inputs.camera, boxes[:, :4], masks, build_clouds=True,
-            box_centre_principal_point=cfg.principal_point == "box_center", max_points=cfg.max_cloud_points,
+            inputs.depth,
+            inputs.camera,
+            boxes[:, :4],
+            masks,
+            build_clouds=True,
+            box_centre_principal_point=cfg.principal_point == "box_center",
+            max_points=cfg.max_cloud_points,
         )
         return clouds
 
@@ -249,7 +290,9 @@ class GraspTracker:
         has_masks = self.config.projection == "box" or inputs.masks is not None
         return inputs.depth is not None and inputs.camera is not None and has_masks
 
-    def _track_clouds(self, inputs: FrameInputs, predicted: np.ndarray, has_dets: bool) -> list[np.ndarray] | None:
+    def _track_clouds(
+        self, inputs: FrameInputs, predicted: np.ndarray, has_dets: bool
+    ) -> list[np.ndarray] | None:
         """Each track's cloud for stages 1-2 (None when neither the stages nor the trace use clouds)."""
         cfg = self.config
         if not self.tracks:
@@ -263,19 +306,26 @@ class GraspTracker:
             return None  # only the trace would use them, and there is no segmenter to prompt
         return self._clouds_for_boxes(inputs, predicted, segment=True)
 
-    def _ocr_track_clouds(self, inputs: FrameInputs, tracks: Sequence[Track], last_boxes: np.ndarray
-                          ) -> list[np.ndarray] | None:
+    def _ocr_track_clouds(
+        self, inputs: FrameInputs, tracks: Sequence[Track], last_boxes: np.ndarray
+    ) -> list[np.ndarray] | None:
         """Each track's cloud for OCR (None when neither the stage nor the trace uses clouds)."""
         cfg = self.config
         if not (cfg.association == "voxel" or (self.trace_enabled and self._can_build_clouds(inputs))):
             return None
-        if cfg.ocr_track_cloud == "last_box_mask" and inputs.segment_boxes is None and cfg.association != "voxel":
+        if (
+            cfg.ocr_track_cloud == "last_box_mask"
+            and inputs.segment_boxes is None
+            and cfg.association != "voxel"
+        ):
             return None
         if cfg.ocr_track_cloud == "last_observed":
             return [t.last_cloud for t in tracks]
         clouds = [EMPTY_CLOUD] * len(tracks)
         observed = np.flatnonzero(last_boxes.sum(axis=1) >= 0)
-        for i, cloud in zip(observed, self._clouds_for_boxes(inputs, last_boxes[observed], segment=True), strict=True):
+        for i, cloud in zip(
+            observed, self._clouds_for_boxes(inputs, last_boxes[observed], segment=True), strict=True
+        ):
             clouds[i] = cloud
         return clouds
 
@@ -304,15 +354,22 @@ class GraspTracker:
             cues["iou2d"] = iou2d(det_boxes, track_boxes)
         if dets.clouds is not None and track_clouds is not None:
             cues["voxel_iou"] = voxel_iou_matrix(
-                [dets.clouds[r] for r in det_rows], [track_clouds[c] for c in track_cols],
-                self.config.voxel_size, self.config.voxel_grid,
+                [dets.clouds[r] for r in det_rows],
+                [track_clouds[c] for c in track_cols],
+                self.config.voxel_size,
+                self.config.voxel_grid,
             )
         elif voxel:
             raise ValueError("voxel association needs point clouds for detections and tracks")
         return cues
 
-    def _first_stage(self, dets: _Detections, rows: np.ndarray, predicted: np.ndarray,
-                     track_clouds: list[np.ndarray] | None) -> tuple[Assignment, dict[str, np.ndarray]]:
+    def _first_stage(
+        self,
+        dets: _Detections,
+        rows: np.ndarray,
+        predicted: np.ndarray,
+        track_clouds: list[np.ndarray] | None,
+    ) -> tuple[Assignment, dict[str, np.ndarray]]:
         cfg = self.config
         tracks = self.tracks
         det_boxes = dets.boxes[rows]
@@ -325,8 +382,9 @@ class GraspTracker:
         det_depths = dets.depths[rows] if cfg.docm else None
         scale = 1.0 if depth_scale is None else depth_scale
         dims = 3 if cfg.docm else 2
-        velocities = np.array([t.velocity if t.velocity is not None else np.zeros(dims) for t in tracks]
-                              ).reshape(-1, dims)
+        velocities = np.array(
+            [t.velocity if t.velocity is not None else np.zeros(dims) for t in tracks]
+        ).reshape(-1, dims)
         direction = direction_cost(
             motion_points(det_boxes[:, :4], det_depths, scale),
             motion_points(prev_boxes[:, :4], prev_depths, scale),
@@ -339,7 +397,9 @@ class GraspTracker:
         total = geometric + direction
         if dets.embeddings is not None and len(tracks) and rows.size:
             dim = dets.embeddings.shape[1]
-            track_embeddings = np.array([t.embedding if t.embedding is not None else np.zeros(dim) for t in tracks])
+            track_embeddings = np.array(
+                [t.embedding if t.embedding is not None else np.zeros(dim) for t in tracks]
+            )
             similarity = cosine_similarity(dets.embeddings[rows], track_embeddings)
             if cfg.appearance_needs_overlap:
                 similarity[geometric <= 0] = 0.0
@@ -351,8 +411,15 @@ class GraspTracker:
         cues["total"] = total
         return associate_first_stage(geometric, total, cfg.iou_threshold), cues
 
-    def _apply_match(self, track: Track, dets: _Detections, row: int, events: list[TrackEvent],
-                     update_embedding: bool, recovered: bool = False) -> None:
+    def _apply_match(
+        self,
+        track: Track,
+        dets: _Detections,
+        row: int,
+        events: list[TrackEvent],
+        update_embedding: bool,
+        recovered: bool = False,
+    ) -> None:
         cfg = self.config
         detection = dets.boxes[row]
         gap = track.time_since_update
@@ -373,12 +440,19 @@ class GraspTracker:
         )
         if self.trace_enabled:
             if reupdate:
-                events.append(TrackEvent("reupdated", track.id, row,
-                                         f"ORU over {track.kf.last_gap} frames ({gap - 1} missed)"))
+                events.append(
+                    TrackEvent(
+                        "reupdated", track.id, row, f"ORU over {track.kf.last_gap} frames ({gap - 1} missed)"
+                    )
+                )
             if recovered:
-                events.append(TrackEvent("recovered", track.id, row, "matched by OCR on its last observation"))
+                events.append(
+                    TrackEvent("recovered", track.id, row, "matched by OCR on its last observation")
+                )
 
-    def _start_track(self, dets: _Detections, row: int, inputs: FrameInputs, events: list[TrackEvent] | None) -> None:
+    def _start_track(
+        self, dets: _Detections, row: int, inputs: FrameInputs, events: list[TrackEvent] | None
+    ) -> None:
         cfg = self.config
         depth = float(dets.depths[row])
         if cfg.depth_state and not math.isfinite(depth):
@@ -408,7 +482,9 @@ class GraspTracker:
         rows = []
         index = len(self.tracks)
         for track in reversed(self.tracks):
-            if track.time_since_update < 1 and (track.hit_streak >= cfg.min_hits or self.frame_count <= cfg.min_hits):
+            if track.time_since_update < 1 and (
+                track.hit_streak >= cfg.min_hits or self.frame_count <= cfg.min_hits
+            ):
                 observed = track.last_observation.sum() >= 0
                 score = track.last_observation[4] if observed else track.birth_detection[4]
                 rows.append([*track.reported_box(), track.id, score, track.det_index])
@@ -416,7 +492,9 @@ class GraspTracker:
             if track.time_since_update > cfg.max_age:
                 self.tracks.pop(index)
                 if events is not None:
-                    events.append(TrackEvent("death", track.id, -1, f"unmatched for {track.time_since_update} frames"))
+                    events.append(
+                        TrackEvent("death", track.id, -1, f"unmatched for {track.time_since_update} frames")
+                    )
         return np.array(rows, dtype=np.float64).reshape(-1, 7)
 
     # --- tracing ------------------------------------------------------------------------------------
@@ -447,8 +525,9 @@ class GraspTracker:
                 trace.posterior_state = track.kf.x.copy()
                 trace.posterior_covariance = track.kf.P.copy()
 
-    def _trace_detections(self, dets: _Detections, high_rows: np.ndarray, low_rows: np.ndarray,
-                          scores: np.ndarray) -> DetectionTrace:
+    def _trace_detections(
+        self, dets: _Detections, high_rows: np.ndarray, low_rows: np.ndarray, scores: np.ndarray
+    ) -> DetectionTrace:
         tier = np.zeros(scores.shape[0], np.int8)
         tier[low_rows] = DETECTION_TIER_LOW
         tier[high_rows] = DETECTION_TIER_HIGH
@@ -463,14 +542,25 @@ class GraspTracker:
             voxels=[voxel_indices(c, self.config.voxel_size) for c in clouds],
         )
 
-    def _stage_trace(self, name: StageName, det_rows: np.ndarray, tracks: Sequence[Track],
-                     cues: dict[str, np.ndarray], kept: np.ndarray, rejected: np.ndarray,
-                     shortcut: bool) -> StageTrace:
+    def _stage_trace(
+        self,
+        name: StageName,
+        det_rows: np.ndarray,
+        tracks: Sequence[Track],
+        cues: dict[str, np.ndarray],
+        kept: np.ndarray,
+        rejected: np.ndarray,
+        shortcut: bool,
+    ) -> StageTrace:
         track_ids = np.array([t.id for t in tracks], dtype=np.int64)
         geometric = cues[self._geometric_name]
 
         def pairs(indices: np.ndarray) -> np.ndarray:
-            return np.stack([det_rows[indices[:, 0]], track_ids[indices[:, 1]]], axis=1).reshape(-1, 2).astype(np.int64)
+            return (
+                np.stack([det_rows[indices[:, 0]], track_ids[indices[:, 1]]], axis=1)
+                .reshape(-1, 2)
+                .astype(np.int64)
+            )
 
         return StageTrace(
             name=name,

@@ -64,8 +64,8 @@ class BoxKalmanFilter:
         q = [1.0] * 4 + [0.01, 0.01, 1e-4]
         if depth_noise is not None:
             r.append(depth_noise.r)
-            p = p[:4] + [depth_noise.p0] + p[4:] + [depth_noise.velocity_p0]
-            q = q[:4] + [depth_noise.q] + q[4:] + [depth_noise.velocity_q]
+            p = [*p[:4], depth_noise.p0, *p[4:], depth_noise.velocity_p0]
+            q = [*q[:4], depth_noise.q, *q[4:], depth_noise.velocity_q]
         self.R = np.diag(r)
         self._r_diag = np.array(r)
         self._r_by_size = {m: np.diag(r[:m]) for m in {4, dim_z}}

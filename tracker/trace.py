@@ -40,7 +40,7 @@ class DetectionTrace:
     clouds: list[np.ndarray] = field(default_factory=list)
     """Per row: (n, 3) float32 camera-frame point cloud (empty list when clouds are not built)."""
     voxels: list[np.ndarray] = field(default_factory=list)
-    """Per row: (m, 3) int32 occupied voxel indices on the global display grid, centre = (ijk + 0.5) * size."""
+    """Per row: (m, 3) int32 occupied voxels on the global display grid, centre (ijk + 0.5) * size."""
 
 
 @dataclass

@@ -114,7 +114,9 @@ class Track:
         self.kf.update(None)
 
     # --- views --------------------------------------------------------------------------------------
-    def _direction(self, start: np.ndarray, start_depth: float, end: np.ndarray, end_depth: float) -> np.ndarray:
+    def _direction(
+        self, start: np.ndarray, start_depth: float, end: np.ndarray, end_depth: float
+    ) -> np.ndarray:
         """Unit motion direction (dy, dx[, dd]) between two observations (OC-SORT's speed_direction).
 
         Scalar arithmetic for speed; the same operations as cues.unit_direction, so the results agree.

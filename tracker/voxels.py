@@ -23,7 +23,7 @@ MAX_CELLS_PER_CHUNK = 1 << 23
 
 
 def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
-    """Unique occupied voxels (m, 3) int32 of one cloud on the global grid (voxel centre (ijk + 0.5) * size)."""
+    """Unique occupied voxels (m, 3) int32 of a cloud on the global grid (centre (ijk + 0.5) * size)."""
     if cloud.shape[0] == 0:
         return np.empty((0, 3), np.int32)
     ijk = np.floor(cloud.astype(np.float64) / voxel_size).astype(np.int64)

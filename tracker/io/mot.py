@@ -82,7 +82,7 @@ def _parse_rows(path: Path, min_columns: int, what: str) -> list[tuple[int, list
         stripped = line.strip()
         if not stripped:
             continue
-        fields = [f for f in stripped.replace(",", " ").split()]
+        fields = list(stripped.replace(",", " ").split())
         if len(fields) < min_columns:
             raise MotFormatError(
                 f"{path}:{number}: {what} line has {len(fields)} columns, needs at least {min_columns}"

@@ -5,6 +5,7 @@ outputs on the same frame.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -59,3 +60,19 @@ class CameraSource(Provider, Protocol):
     def camera(self, info: SequenceInfo) -> Camera:
         """Intrinsics for a sequence of this size."""
         ...
+
+
+@dataclass(frozen=True)
+class ModelStatus:
+    """What `grasp-viewer models` prints for one model adapter."""
+
+    adapter: str
+    """The flag value that selects it, e.g. `--depth depth-anything`."""
+    model: str
+    """Model name / variant (e.g. "Depth-Anything-V2-Small-hf")."""
+    searched: tuple[str, ...]
+    """Where it looks for weights, in order."""
+    found: str | None
+    """The weights it would load now, or None."""
+    fetch_command: str
+    """What a user with internet runs to get the weights."""
