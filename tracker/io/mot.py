@@ -172,6 +172,8 @@ class GroundTruth:
     classes: np.ndarray
     visibility: np.ndarray
     source: Path
+    lines: np.ndarray | None = None
+    """1-based line of each row in `source`, for error messages."""
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])
@@ -199,6 +201,7 @@ def read_ground_truth(path: Path) -> GroundTruth:
         classes=np.array(classes, dtype=np.float64),
         visibility=np.array(visibility, dtype=np.float64),
         source=path,
+        lines=np.array([number for number, _ in rows], dtype=np.int64),
     )
 
 
@@ -211,6 +214,10 @@ class TrackResults:
     boxes: np.ndarray
     scores: np.ndarray
     source: Path | None = None
+    classes: np.ndarray | None = None
+    """Column 8 where a row has it, else 1: TrackEval reads it as the class and evaluates only class <= 1."""
+    lines: np.ndarray | None = None
+    """1-based line of each row in `source`, for error messages."""
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])
@@ -220,7 +227,7 @@ def read_results(path: Path) -> TrackResults:
     """Read a MOT results file; ids must be integers and boxes finite."""
     path = Path(path)
     rows = _parse_rows(path, 6, "results")
-    frames, ids, boxes, scores = [], [], [], []
+    frames, ids, boxes, scores, classes = [], [], [], [], []
     for number, values in rows:
         frames.append(_frame_number(path, number, values[0]))
         if values[1] != int(values[1]):
@@ -228,12 +235,15 @@ def read_results(path: Path) -> TrackResults:
         ids.append(int(values[1]))
         boxes.append(values[2:6])
         scores.append(values[6] if len(values) > 6 else 1.0)
+        classes.append(values[7] if len(values) > 7 else 1.0)
     return TrackResults(
         frames=np.array(frames, dtype=np.int64),
         ids=np.array(ids, dtype=np.int64),
         boxes=np.array(boxes, dtype=np.float64).reshape(-1, 4),
         scores=np.array(scores, dtype=np.float64),
         source=path,
+        classes=np.array(classes, dtype=np.float64),
+        lines=np.array([number for number, _ in rows], dtype=np.int64),
     )
 
 
