@@ -1,0 +1,117 @@
+"""MOTChallenge readers and writers: column variants, validation with file:line messages, atomic writes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import MOT15, needs_shared
+from tracker.io.mot import (
+    MotFormatError,
+    format_results,
+    read_detections,
+    read_ground_truth,
+    read_results,
+    read_seqinfo,
+    write_atomic,
+)
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_detection_column_variants(tmp_path: Path) -> None:
+    ten = write(tmp_path, "ten.txt", "1,-1,10,20,30,40,0.9,-1,-1,-1\n2,-1,0,0,5,5,0.5,-1,-1,-1\n")
+    seven = write(tmp_path, "seven.txt", "1,-1,10,20,30,40,0.9\n")
+    five = write(tmp_path, "five.txt", "1 10 20 30 40\n")
+    np.testing.assert_array_equal(read_detections(ten).frame(1), [[10, 20, 40, 60, 0.9]])
+    np.testing.assert_array_equal(read_detections(ten).frame(2), [[0, 0, 5, 5, 0.5]])
+    np.testing.assert_array_equal(read_detections(seven).frame(1), [[10, 20, 40, 60, 0.9]])
+    np.testing.assert_array_equal(read_detections(five).frame(1), [[10, 20, 40, 60, 1.0]])
+    assert read_detections(ten).frame(7).shape == (0, 5)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("1,-1,10,20,30,40,0.9\n1,-1,10,abc,30,40,0.9\n", ":2: 'abc' is not a number"),
+        ("1,-1,10,20\n", ":1: detection line has 4 columns"),
+        ("1,-1,10,20,-30,40,0.9\n", ":1: box width -30 and height 40 must be positive"),
+        ("1.5,-1,10,20,30,40,0.9\n", ":1: frame 1.5 must be a positive integer"),
+        ("1,-1,10,20,30,40,nan\n", ":1: score is NaN or infinite"),
+        ("1,-1,10,inf,30,40,0.9\n", ":1: detection line has NaN or infinite values"),
+        ("1,-1,10,20,30,40\n", ":1: detection line has 6 columns"),
+    ],
+)
+def test_malformed_detections_name_file_and_line(tmp_path: Path, text: str, message: str) -> None:
+    path = write(tmp_path, "det.txt", text)
+    with pytest.raises(MotFormatError) as error:
+        read_detections(path)
+    assert str(error.value).startswith(str(path)) and message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_ground_truth_mot15_and_mot17_columns(tmp_path: Path) -> None:
+    mot15 = read_ground_truth(write(tmp_path, "a.txt", "1,3,10,20,30,40,1,-1,-1,-1\n"))
+    mot17 = read_ground_truth(write(tmp_path, "b.txt", "1,3,10,20,30,40,0,7,0.25\n"))
+    assert mot15.ids.tolist() == [3] and mot15.consider.tolist() == [1.0] and mot15.classes.tolist() == [-1.0]
+    assert mot17.consider.tolist() == [0.0] and mot17.classes.tolist() == [7.0]
+    assert mot17.visibility.tolist() == [0.25]
+    with pytest.raises(MotFormatError, match=r"b2.txt:1: id 3.5 is not an integer"):
+        read_ground_truth(write(tmp_path, "b2.txt", "1,3.5,10,20,30,40,1,1,1\n"))
+
+
+def test_results_round_trip(tmp_path: Path) -> None:
+    text = format_results(
+        [(1, 2, np.array([10.0, 20.0, 40.0, 80.0])), (2, 2, np.array([11.5, 20.0, 41.5, 80.0]))]
+    )
+    assert text.splitlines()[0] == "1,2,10.000000,20.000000,30.000000,60.000000,1,-1,-1,-1"
+    path = tmp_path / "out" / "seq.txt"
+    write_atomic(path, text)
+    results = read_results(path)
+    assert results.frames.tolist() == [1, 2] and results.ids.tolist() == [2, 2]
+    np.testing.assert_allclose(results.boxes[1], [11.5, 20.0, 30.0, 60.0])
+    assert not list(path.parent.glob(".*.tmp"))
+
+
+def test_results_with_non_integer_id(tmp_path: Path) -> None:
+    with pytest.raises(MotFormatError, match=r"r.txt:2: track id 1.5 is not an integer"):
+        read_results(write(tmp_path, "r.txt", "1,1,0,0,1,1,1,-1,-1,-1\n1,1.5,0,0,1,1,1,-1,-1,-1\n"))
+
+
+def test_seqinfo(tmp_path: Path) -> None:
+    ok = write(
+        tmp_path,
+        "seqinfo.ini",
+        "[Sequence]\nname=S\nimDir=img1\nframeRate=30\nseqLength=5\nimWidth=64\nimHeight=48\nimExt=.png\n",
+    )
+    info = read_seqinfo(ok)
+    assert (info.name, info.length, info.width, info.height, info.frame_rate, info.image_ext) == (
+        "S",
+        5,
+        64,
+        48,
+        30.0,
+        ".png",
+    )
+    bad = write(
+        tmp_path, "bad.ini", "[Sequence]\nname=S\nseqLength=x\nimWidth=64\nimHeight=48\nframeRate=30\n"
+    )
+    with pytest.raises(MotFormatError, match="seqLength='x' is not a number"):
+        read_seqinfo(bad)
+    with pytest.raises(MotFormatError, match="no \\[Sequence\\] section"):
+        read_seqinfo(write(tmp_path, "empty.ini", "[Other]\n"))
+
+
+@needs_shared("mot15", "TUD-Campus")
+def test_reads_the_shared_mot15_files() -> None:
+    dets = read_detections(MOT15 / "TUD-Campus" / "det" / "det.txt")
+    gt = read_ground_truth(MOT15 / "TUD-Campus" / "gt" / "gt.txt")
+    assert dets.last_frame == 71 and len(gt) == 359 and len(set(gt.ids.tolist())) == 8
+    # ACF detections carry scores outside [0, 1]; they are read as they are.
+    assert dets.frame(1)[:, 4].max() > 1.0

@@ -1,0 +1,113 @@
+"""Voxel 3D IoU: hand values, a brute-force reference on random clouds, and properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tracker.voxels import MAX_CELLS_PER_CHUNK, candidate_pairs, voxel_indices, voxel_iou_matrix
+
+
+def brute_force_iou(a: np.ndarray, b: np.ndarray, size: float, grid: str) -> float:
+    """Python sets of voxel tuples, the definition written out (slow, obviously right)."""
+    if len(a) == 0 or len(b) == 0:
+        return 0.0
+    origin = np.minimum(a.min(axis=0), b.min(axis=0)).astype(np.float64) if grid == "pair" else np.zeros(3)
+    va = {tuple(v) for v in np.floor((a.astype(np.float64) - origin) / size).astype(int)}
+    vb = {tuple(v) for v in np.floor((b.astype(np.float64) - origin) / size).astype(int)}
+    return len(va & vb) / len(va | vb)
+
+
+def cube_points(lo: tuple[float, float, float], hi: tuple[float, float, float], step: float) -> np.ndarray:
+    axes = [np.arange(lo[i], hi[i] + 1e-9, step) for i in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3).astype(np.float32)
+
+
+def test_identical_clouds_give_one_and_disjoint_give_zero() -> None:
+    a = cube_points((0, 0, 5), (0.5, 1.7, 5.3), 0.05)
+    far = a + np.array([3.0, 0.0, 0.0], np.float32)
+    for grid in ("pair", "global"):
+        m = voxel_iou_matrix([a], [a, far], 0.4, grid)
+        assert m[0, 0] == 1.0 and m[0, 1] == 0.0
+
+
+def test_known_partial_overlap() -> None:
+    """Two slabs of points on an exact 0.1 lattice, 0.4 voxels anchored at their common min corner:
+    A covers x in [0, 0.79] -> voxels 0, 1; B covers x in [0.4, 1.19] -> voxels 1, 2 (y, z one voxel).
+    IoU = 1 / 3."""
+    a = cube_points((0.0, 0.0, 0.0), (0.79, 0.3, 0.3), 0.1)
+    b = cube_points((0.4, 0.0, 0.0), (1.19, 0.3, 0.3), 0.1)
+    assert voxel_iou_matrix([a], [b], 0.4, "pair")[0, 0] == pytest.approx(1.0 / 3.0)
+    assert brute_force_iou(a, b, 0.4, "pair") == pytest.approx(1.0 / 3.0)
+
+
+def test_pair_grid_is_anchored_at_the_pairs_min_corner() -> None:
+    """Shifting both clouds together by a non-multiple of the voxel size leaves the pair IoU unchanged;
+    the global grid is not shift-invariant."""
+    rng = np.random.default_rng(0)
+    a = rng.uniform(0, 1.2, (500, 3)).astype(np.float32)
+    b = a + np.array([0.25, 0.05, 0.1], np.float32)
+    shift = np.array([0.13, 0.27, 0.31], np.float32)
+    pair = voxel_iou_matrix([a], [b], 0.4, "pair")[0, 0]
+    assert voxel_iou_matrix([a + shift], [b + shift], 0.4, "pair")[0, 0] == pytest.approx(pair, abs=1e-9)
+
+
+def test_clouds_within_one_voxel_are_not_pruned() -> None:
+    """Bounds 0.1 apart (less than a voxel) can share a voxel on the pair grid, so they are candidates."""
+    a = np.array([[0.0, 0.0, 0.0], [0.25, 0.0, 0.0]], np.float32)
+    b = np.array([[0.35, 0.0, 0.0]], np.float32)
+    ia, ib = candidate_pairs([a], [b], 0.4)
+    assert ia.tolist() == [0] and ib.tolist() == [0]
+    assert voxel_iou_matrix([a], [b], 0.4, "pair")[0, 0] == pytest.approx(brute_force_iou(a, b, 0.4, "pair"))
+
+
+def test_empty_cloud_has_zero_iou() -> None:
+    a = cube_points((0, 0, 0), (0.5, 0.5, 0.5), 0.1)
+    empty = np.empty((0, 3), np.float32)
+    assert voxel_iou_matrix([a, empty], [empty, a], 0.4).tolist() == [[0.0, 1.0], [0.0, 0.0]]
+    assert voxel_iou_matrix([], [a], 0.4).shape == (0, 1)
+
+
+clouds = st.lists(
+    st.tuples(st.integers(0, 10_000), st.floats(0.05, 3.0), st.integers(1, 300)), min_size=1, max_size=5
+).map(
+    lambda specs: [
+        (
+            np.random.default_rng(seed).uniform(0, 1, (n, 3)) * spread
+            + np.random.default_rng(seed + 1).uniform(-1, 1, 3)
+        ).astype(np.float32)
+        for seed, spread, n in specs
+    ]
+)
+
+
+@given(clouds, clouds, st.sampled_from([0.1, 0.25, 0.4, 1.0]), st.sampled_from(["pair", "global"]))
+@settings(max_examples=60, deadline=None)
+def test_matches_brute_force_and_is_symmetric_in_unit_interval(a, b, size, grid) -> None:
+    m = voxel_iou_matrix(a, b, size, grid)
+    expected = np.array([[brute_force_iou(x, y, size, grid) for y in b] for x in a])
+    np.testing.assert_allclose(m, expected, atol=1e-12)
+    np.testing.assert_allclose(voxel_iou_matrix(b, a, size, grid), m.T, atol=1e-12)
+    assert ((m >= 0) & (m <= 1)).all()
+
+
+def test_chunking_gives_the_same_answer(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Splitting candidate pairs across memory-bounded chunks changes nothing."""
+    rng = np.random.default_rng(5)
+    a = [
+        rng.normal(0, 0.6, (400, 3)).astype(np.float32) + rng.normal(0, 0.3, 3).astype(np.float32)
+        for _ in range(6)
+    ]
+    b = [c + rng.normal(0, 0.05, c.shape).astype(np.float32) for c in a]
+    whole = voxel_iou_matrix(a, b, 0.2)
+    monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 50)
+    assert MAX_CELLS_PER_CHUNK != 50
+    np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.2), whole)
+
+
+def test_voxel_indices_are_unique_global_cells() -> None:
+    cloud = np.array([[0.05, 0.05, 0.05], [0.1, 0.2, 0.3], [0.45, 0.0, -0.1]], np.float32)
+    # The first two points share voxel (0, 0, 0); the third lies below z = 0 and right of x = 0.4.
+    np.testing.assert_array_equal(voxel_indices(cloud, 0.4), [[0, 0, 0], [1, 0, -1]])
