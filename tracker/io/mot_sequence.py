@@ -1,0 +1,97 @@
+"""A MOTChallenge sequence folder (MOT15/16/17/20, DanceTrack) and benchmark split folders.
+
+Layout: `seqinfo.ini`, `img1/000001.jpg...`, optionally `det/det.txt` and `gt/gt.txt`. Images are read
+on demand and checked against seqinfo.ini's size.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from tracker.errors import InputError
+from tracker.geometry import Camera
+from tracker.io.mot import (
+    Detections,
+    GroundTruth,
+    SequenceInfo,
+    read_detections,
+    read_ground_truth,
+    read_seqinfo,
+)
+
+
+class MotSequence:
+    """One MOTChallenge sequence folder."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        seqinfo = self.folder / "seqinfo.ini"
+        if not seqinfo.is_file():
+            raise InputError(f"{self.folder}: not a MOTChallenge sequence (no seqinfo.ini)")
+        self.info: SequenceInfo = read_seqinfo(seqinfo)
+        self.source = str(self.folder)
+
+    @property
+    def image_dir(self) -> Path:
+        return self.folder / self.info.image_dir
+
+    def image_path(self, frame: int) -> Path:
+        return self.image_dir / f"{frame:06d}{self.info.image_ext}"
+
+    def image(self, frame: int) -> np.ndarray:
+        if not 1 <= frame <= self.info.length:
+            raise InputError(f"{self.folder}: frame {frame} is outside 1..{self.info.length}")
+        if not self.image_dir.is_dir():
+            raise InputError(f"{self.folder}: image folder {self.info.image_dir}/ is missing")
+        path = self.image_path(frame)
+        if not path.is_file():
+            raise InputError(f"{path}: image of frame {frame} is missing")
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise InputError(f"{path}: cannot decode the image of frame {frame}")
+        height, width = bgr.shape[:2]
+        if (width, height) != (self.info.width, self.info.height):
+            raise InputError(
+                f"{path}: image is {width}x{height} but seqinfo.ini says {self.info.width}x{self.info.height}"
+            )
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+    def check_images(self) -> None:
+        """Fail early, naming the problem, when the image folder is missing or empty."""
+        if not self.image_dir.is_dir():
+            raise InputError(f"{self.folder}: image folder {self.info.image_dir}/ is missing")
+        if not any(self.image_dir.iterdir()):
+            raise InputError(f"{self.image_dir}: image folder is empty")
+
+    @cached_property
+    def ground_truth(self) -> GroundTruth | None:
+        path = self.folder / "gt" / "gt.txt"
+        return read_ground_truth(path) if path.is_file() else None
+
+    @cached_property
+    def public_detections(self) -> Detections | None:
+        path = self.folder / "det" / "det.txt"
+        return read_detections(path) if path.is_file() else None
+
+    @property
+    def camera(self) -> Camera | None:
+        return None
+
+
+def is_mot_sequence(path: Path) -> bool:
+    return (Path(path) / "seqinfo.ini").is_file()
+
+
+def split_sequences(folder: Path) -> list[Path]:
+    """The sequence folders of a benchmark split (children with a seqinfo.ini), sorted by name."""
+    folder = Path(folder)
+    children = (
+        sorted(p for p in folder.iterdir() if p.is_dir() and is_mot_sequence(p)) if folder.is_dir() else []
+    )
+    if not children:
+        raise InputError(f"{folder}: neither a sequence (seqinfo.ini) nor a split folder of sequences")
+    return children

@@ -1,0 +1,38 @@
+"""Turn what a user names on the command line into sequences: a scenario, a MOT folder, a split, a video."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tracker.errors import InputError
+from tracker.io.mot_sequence import MotSequence, is_mot_sequence, split_sequences
+from tracker.io.sequence import Sequence
+from tracker.io.video import VIDEO_SUFFIXES, VideoSequence
+
+
+def scenario_names() -> list[str]:
+    from tracker.io.synthetic import SCENARIOS
+
+    return list(SCENARIOS)
+
+
+def open_sequences(spec: str, seed: int | None = None) -> list[Sequence]:
+    """The sequences named by spec: a synthetic scenario name (`demo`, or `scenario:demo`), a MOTChallenge
+    sequence folder, a split folder holding several, or a video file."""
+    name = spec.removeprefix("scenario:")
+    path = Path(spec)
+    if spec.startswith("scenario:") or (not path.exists() and name in scenario_names()):
+        from tracker.io.synthetic import load_scenario
+
+        return [load_scenario(name) if seed is None else load_scenario(name, seed=seed)]
+    if path.is_dir():
+        if is_mot_sequence(path):
+            return [MotSequence(path)]
+        return [MotSequence(folder) for folder in split_sequences(path)]
+    if path.is_file():
+        if path.suffix.lower() in VIDEO_SUFFIXES:
+            return [VideoSequence(path)]
+        raise InputError(f"{path}: not a video file (known suffixes: {', '.join(sorted(VIDEO_SUFFIXES))})")
+    raise InputError(
+        f"{spec}: no such folder or file, and not a scenario (known: {', '.join(scenario_names())})"
+    )

@@ -1,0 +1,87 @@
+"""A video file as a sequence (OpenCV). Frames are numbered from 1 and read forward, decoded once each.
+
+Random access into compressed video is slow and, for some codecs, inexact, so frames are read in order
+and the most recent ones kept; asking for an earlier frame than the cache holds reopens the file.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from tracker.errors import InputError
+from tracker.geometry import Camera
+from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+
+VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}
+FRAMES_KEPT = 8
+"""Decoded frames kept in memory: providers of one frame read it several times, never far back."""
+
+
+class VideoSequence:
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InputError(f"{self.path}: video file does not exist")
+        capture = cv2.VideoCapture(str(self.path))
+        if not capture.isOpened():
+            raise InputError(f"{self.path}: OpenCV cannot open this video")
+        width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
+        height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        length = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+        rate = float(capture.get(cv2.CAP_PROP_FPS)) or 25.0
+        capture.release()
+        if width <= 0 or height <= 0 or length <= 0:
+            raise InputError(
+                f"{self.path}: video reports no frames or no size ({width}x{height}, {length} frames)"
+            )
+        self.info = SequenceInfo(
+            name=self.path.stem, length=length, width=width, height=height, frame_rate=rate
+        )
+        self.source = str(self.path)
+        self._capture: cv2.VideoCapture | None = None
+        self._next_frame = 1
+        self._recent: OrderedDict[int, np.ndarray] = OrderedDict()
+
+    def image(self, frame: int) -> np.ndarray:
+        if not 1 <= frame <= self.info.length:
+            raise InputError(f"{self.path}: frame {frame} is outside 1..{self.info.length}")
+        if frame in self._recent:
+            return self._recent[frame]
+        if self._capture is None or frame < self._next_frame:
+            self._reopen()
+        assert self._capture is not None
+        while self._next_frame <= frame:
+            ok, bgr = self._capture.read()
+            if not ok:
+                raise InputError(f"{self.path}: cannot decode frame {self._next_frame}")
+            self._remember(self._next_frame, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+            self._next_frame += 1
+        return self._recent[frame]
+
+    def _reopen(self) -> None:
+        if self._capture is not None:
+            self._capture.release()
+        self._capture = cv2.VideoCapture(str(self.path))
+        self._next_frame = 1
+        self._recent.clear()
+
+    def _remember(self, frame: int, rgb: np.ndarray) -> None:
+        self._recent[frame] = rgb
+        while len(self._recent) > FRAMES_KEPT:
+            self._recent.popitem(last=False)
+
+    @property
+    def ground_truth(self) -> GroundTruth | None:
+        return None
+
+    @property
+    def public_detections(self) -> Detections | None:
+        return None
+
+    @property
+    def camera(self) -> Camera | None:
+        return None

@@ -1,0 +1,262 @@
+"""Perception cache: per sequence and provider configuration, chunked, atomic, resumable.
+
+Each component (detections, depth, masks, embeddings) of a sequence lives in its own folder named by
+a hash of everything that determines it: the sequence's identity, the provider's `describe()`, and
+the keys of the components it depends on (masks and embeddings depend on the detections). The folder
+holds `manifest.json` (the unhashed description, checked on every open so that a cache from other
+settings is never used) and `chunk-<first frame>.npz` files written through a temporary file and a
+rename; an interrupted run keeps the chunks it completed and resumes from there.
+
+Encodings are compact and lossy only where stated: depth as uint16 (metres in millimetres, relative
+depth in 1/256 units; 0 = invalid), masks as bit-packed crops, embeddings as float32. Every consumer
+sees the decoded values, so a run on freshly computed perception equals a run on cached perception.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tracker.frame import DepthUnit, InstanceMask
+
+CACHE_VERSION = 1
+"""Bumped whenever an encoding changes, so old caches are recomputed rather than misread."""
+
+DEPTH_STEPS_PER_UNIT: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
+"""uint16 steps per depth unit: millimetres for metric depth, 1/256 for [0, 255] relative depth."""
+DEPTH_INVALID = 0
+DEPTH_MAX_CODE = 65534
+"""Codes 1..65534 are depths; values beyond the range (e.g. > 65.5 m) are stored as invalid (0)."""
+
+CHUNK_FRAMES = {"detections": 256, "masks": 32, "embeddings": 128, "depth": 8}
+"""Frames per chunk: small for depth maps (memory), large for small arrays (fewer files)."""
+
+
+def default_cache_root() -> Path:
+    base = os.environ.get("GRASP_CACHE_DIR")
+    if base:
+        return Path(base)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "grasp-viewer" / "perception"
+
+
+def settings_key(description: dict[str, Any]) -> str:
+    """A short stable hash of a JSON-serialisable description."""
+    text = json.dumps(description, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+# --- encodings ------------------------------------------------------------------------------------
+def encode_depth(depth: np.ndarray, unit: DepthUnit) -> np.ndarray:
+    steps = DEPTH_STEPS_PER_UNIT[unit]
+    with np.errstate(invalid="ignore"):
+        code = np.rint(depth.astype(np.float64) * steps)
+        valid = np.isfinite(code) & (code >= 1) & (code <= DEPTH_MAX_CODE)
+    return np.where(valid, code, DEPTH_INVALID).astype(np.uint16)
+
+
+def decode_depth(code: np.ndarray, unit: DepthUnit) -> np.ndarray:
+    depth = code.astype(np.float32) / np.float32(DEPTH_STEPS_PER_UNIT[unit])
+    depth[code == DEPTH_INVALID] = np.nan
+    return depth
+
+
+def _pack_masks(masks: list[list[InstanceMask]]) -> dict[str, np.ndarray]:
+    flat = [m for frame in masks for m in frame]
+    geometry = np.array([[m.x0, m.y0, *m.bitmap.shape] for m in flat], dtype=np.int64).reshape(-1, 4)
+    packed = [np.packbits(m.bitmap.ravel()) for m in flat]
+    sizes = np.array([p.size for p in packed], dtype=np.int64)
+    return {
+        "counts": np.array([len(f) for f in masks], dtype=np.int64),
+        "geometry": geometry,
+        "offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+        "bits": np.concatenate(packed) if packed else np.empty(0, np.uint8),
+    }
+
+
+def _unpack_masks(data: dict[str, np.ndarray]) -> list[list[InstanceMask]]:
+    frames, index = [], 0
+    for count in data["counts"]:
+        masks = []
+        for _ in range(int(count)):
+            x0, y0, h, w = (int(v) for v in data["geometry"][index])
+            start, stop = data["offsets"][index], data["offsets"][index + 1]
+            bits = np.unpackbits(data["bits"][start:stop], count=h * w).astype(bool)
+            masks.append(InstanceMask(x0, y0, bits.reshape(h, w)))
+            index += 1
+        frames.append(masks)
+    return frames
+
+
+def _pack_ragged(arrays: list[np.ndarray], dtype: type) -> dict[str, np.ndarray]:
+    """Row-stacked (n_i, width) arrays; frames with no rows may come as (0, anything)."""
+    width = max((a.shape[1] for a in arrays if a.shape[0]), default=0)
+    return {
+        "counts": np.array([a.shape[0] for a in arrays], dtype=np.int64),
+        "values": np.concatenate([a.reshape(-1, width) for a in arrays]).astype(dtype)
+        if arrays
+        else np.empty((0, width), dtype),
+    }
+
+
+def _unpack_ragged(data: dict[str, np.ndarray]) -> list[np.ndarray]:
+    bounds = np.concatenate([[0], np.cumsum(data["counts"])])
+    return [data["values"][bounds[i] : bounds[i + 1]] for i in range(len(data["counts"]))]
+
+
+@dataclass(frozen=True)
+class _Codec:
+    pack: Callable[[list[Any]], dict[str, np.ndarray]]
+    unpack: Callable[[dict[str, np.ndarray]], list[Any]]
+
+
+def _codec(component: str, unit: DepthUnit | None) -> _Codec:
+    if component == "depth":
+        assert unit is not None
+        return _Codec(
+            lambda maps: {"depth": np.stack([encode_depth(d, unit) for d in maps])},
+            lambda data: [decode_depth(code, unit) for code in data["depth"]],
+        )
+    if component == "masks":
+        return _Codec(_pack_masks, _unpack_masks)
+    dtype = np.float64 if component == "detections" else np.float32
+    return _Codec(lambda arrays: _pack_ragged(arrays, dtype), _unpack_ragged)
+
+
+class ComponentCache:
+    """The cached values of one component of one sequence, frame by frame, in chunks."""
+
+    def __init__(
+        self,
+        folder: Path,
+        description: dict[str, Any],
+        component: str,
+        *,
+        recompute: bool = False,
+        depth_unit: DepthUnit | None = None,
+    ) -> None:
+        self.folder = folder
+        self.component = component
+        self.chunk_frames = CHUNK_FRAMES[component]
+        self.codec = _codec(component, depth_unit)
+        self._loaded: dict[int, dict[int, Any]] = {}
+        self._pending: dict[int, dict[int, Any]] = {}
+        self.hits = 0
+        self.misses = 0
+        manifest = folder / "manifest.json"
+        expected = {"cache_version": CACHE_VERSION, "component": component, "description": description}
+        stale = (
+            recompute
+            or not manifest.is_file()
+            or _read_json(manifest) != json.loads(json.dumps(expected, default=str))
+        )
+        if stale and folder.exists():
+            for old in folder.glob("chunk-*.npz"):
+                old.unlink()
+        folder.mkdir(parents=True, exist_ok=True)
+        if stale:
+            _write_atomic(
+                manifest, json.dumps(expected, sort_keys=True, indent=1, default=str).encode("utf-8")
+            )
+
+    def _chunk_start(self, frame: int) -> int:
+        return (frame - 1) // self.chunk_frames * self.chunk_frames + 1
+
+    def _chunk_path(self, start: int) -> Path:
+        return self.folder / f"chunk-{start:06d}.npz"
+
+    def get(self, frame: int, compute: Callable[[], Any], last_frame: int) -> Any:
+        """The cached value of a frame, or compute it, remember it, and write its chunk once complete."""
+        start = self._chunk_start(frame)
+        if start not in self._loaded:
+            self._loaded[start] = self._read_chunk(start)
+        chunk = self._loaded[start]
+        if frame in chunk:
+            self.hits += 1
+            return chunk[frame]
+        self.misses += 1
+        # Round-trip through the encoding so fresh and cached values are the same values.
+        value = self.codec.unpack(self.codec.pack([compute()]))[0]
+        chunk[frame] = value
+        expected = range(start, min(start + self.chunk_frames, last_frame + 1))
+        if all(f in chunk for f in expected):
+            self._write_chunk(start, chunk, list(expected))
+        return value
+
+    def _read_chunk(self, start: int) -> dict[int, Any]:
+        path = self._chunk_path(start)
+        if not path.is_file():
+            return {}
+        try:
+            with np.load(path) as data:
+                arrays = {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError):
+            return {}  # unreadable chunk: recompute it
+        frames = arrays.pop("frames").tolist()
+        return dict(zip(frames, self.codec.unpack(arrays), strict=True))
+
+    def _write_chunk(self, start: int, chunk: dict[int, Any], frames: list[int]) -> None:
+        arrays = self.codec.pack([chunk[f] for f in frames])
+        arrays["frames"] = np.array(frames, dtype=np.int64)
+        path = self._chunk_path(start)
+        handle, temporary = tempfile.mkstemp(dir=self.folder, prefix=".chunk-", suffix=".npz")
+        try:
+            with os.fdopen(handle, "wb") as out:
+                np.savez_compressed(out, **arrays)
+            Path(temporary).replace(path)
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
+        # Chunks already behind the reader are not needed in memory any more.
+        for old in [s for s in self._loaded if s < start]:
+            del self._loaded[old]
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "wb") as out:
+            out.write(data)
+        Path(temporary).replace(path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+class PerceptionCache:
+    """Where the components of every sequence are cached: root/<sequence>-<key>/<component>-<key>/."""
+
+    def __init__(self, root: Path | None = None, recompute: bool = False) -> None:
+        self.root = Path(root) if root is not None else default_cache_root()
+        self.recompute = recompute
+
+    def component(
+        self,
+        sequence_identity: dict[str, Any],
+        component: str,
+        description: dict[str, Any],
+        depth_unit: DepthUnit | None = None,
+    ) -> ComponentCache:
+        name = str(sequence_identity.get("name", "sequence"))
+        folder = (
+            self.root
+            / f"{name}-{settings_key(sequence_identity)}"
+            / f"{component}-{settings_key(description)}"
+        )
+        full = {"sequence": sequence_identity, **description}
+        return ComponentCache(folder, full, component, recompute=self.recompute, depth_unit=depth_unit)

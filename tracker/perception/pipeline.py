@@ -1,0 +1,245 @@
+"""Perception: the chosen providers, run frame by frame over a sequence through the cache.
+
+Per frame it yields a PerceivedFrame (detections, depth, masks for the detections, embeddings, camera)
+that turns into the tracker's FrameInputs; the box-prompted segmenter stays bound to the frame so the
+tracker can prompt it with its predicted boxes. Everything a provider returns is checked here, so a
+broken map or model says which frame it broke on.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tracker.errors import InputError
+from tracker.frame import DepthUnit, FrameInputs, InstanceMask
+from tracker.geometry import Camera
+from tracker.io.sequence import FrameContext, Sequence
+from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
+from tracker.perception.cache import ComponentCache, PerceptionCache, settings_key
+
+
+def sequence_identity(sequence: Sequence) -> dict[str, Any]:
+    """What makes a sequence the same sequence for caching: source, name, size, length (+ its own id)."""
+    info = sequence.info
+    identity: dict[str, Any] = {
+        "name": info.name,
+        "source": sequence.source,
+        "length": info.length,
+        "width": info.width,
+        "height": info.height,
+    }
+    extra = getattr(sequence, "identity", None)
+    if callable(extra):
+        identity.update(extra())
+    return identity
+
+
+@dataclass
+class PerceivedFrame:
+    context: FrameContext
+    detections: np.ndarray
+    depth: np.ndarray | None
+    depth_unit: DepthUnit
+    masks: list[InstanceMask] | None
+    embeddings: np.ndarray | None
+    camera: Camera | None
+    segmenter: Segmenter | None = field(default=None, repr=False)
+
+    @property
+    def index(self) -> int:
+        return self.context.index
+
+    def inputs(self) -> FrameInputs:
+        """The tracker's inputs; the segmenter answers prompts on this frame's image."""
+        segment = None
+        if self.segmenter is not None:
+            segmenter, context = self.segmenter, self.context
+
+            def segment(boxes: np.ndarray) -> list[InstanceMask]:
+                return segmenter.segment(context, boxes)
+
+        try:
+            return FrameInputs(
+                self.detections,
+                self.depth,
+                self.depth_unit,
+                self.masks,
+                self.embeddings,
+                self.camera,
+                segment,
+            )
+        except ValueError as error:
+            raise InputError(f"{self.context.sequence.source}: frame {self.index}: {error}") from None
+
+
+@dataclass
+class ComponentStats:
+    computed: int = 0
+    cached: int = 0
+    seconds: float = 0.0
+
+
+class Perception:
+    """Detector (required) plus optional depth, segmenter, embedder and camera source, with a cache."""
+
+    def __init__(
+        self,
+        detector: Detector,
+        depth: DepthEstimator | None = None,
+        segmenter: Segmenter | None = None,
+        embedder: Embedder | None = None,
+        camera: CameraSource | None = None,
+        cache: PerceptionCache | None = None,
+    ) -> None:
+        self.detector = detector
+        self.depth = depth
+        self.segmenter = segmenter
+        self.embedder = embedder
+        self.camera_source = camera
+        self.cache = cache
+        self.stats: dict[str, ComponentStats] = {}
+
+    def describe(self) -> dict[str, Any]:
+        """Every provider's settings, as recorded in a run's config."""
+        return {
+            "detector": self.detector.describe(),
+            "depth": None if self.depth is None else self.depth.describe(),
+            "masks": None if self.segmenter is None else self.segmenter.describe(),
+            "reid": None if self.embedder is None else self.embedder.describe(),
+            "camera": None if self.camera_source is None else self.camera_source.describe(),
+        }
+
+    def camera_for(self, sequence: Sequence) -> Camera | None:
+        if self.camera_source is not None:
+            return self.camera_source.camera(sequence.info)
+        return sequence.camera
+
+    def frames(self, sequence: Sequence, first: int = 1, last: int | None = None) -> Iterator[PerceivedFrame]:
+        """Frames first..last (default: the whole sequence) in order, perceived or read from the cache."""
+        last = sequence.info.length if last is None else last
+        camera = self.camera_for(sequence)
+        caches = self._open_caches(sequence)
+        for index in range(first, last + 1):
+            context = FrameContext(sequence, index)
+            yield self._perceive(context, camera, caches, last)
+
+    # --- internals ----------------------------------------------------------------------------------
+    def _open_caches(self, sequence: Sequence) -> dict[str, ComponentCache | None]:
+        caches: dict[str, ComponentCache | None] = dict.fromkeys(
+            ("detections", "depth", "masks", "embeddings")
+        )
+        self.stats = {name: ComponentStats() for name in caches}
+        if self.cache is None:
+            return caches
+        identity = sequence_identity(sequence)
+        detector_description = {"detector": self.detector.describe()}
+        detector_key = settings_key(detector_description)
+        if not getattr(self.detector, "cheap", False):
+            caches["detections"] = self.cache.component(identity, "detections", detector_description)
+        # Depth priors read the boxes, so depth depends on the detector; image models do not.
+        if self.depth is not None:
+            depth_description = {"depth": self.depth.describe()}
+            if getattr(self.depth, "uses_detections", False):
+                depth_description["detections"] = detector_key
+            caches["depth"] = self.cache.component(
+                identity, "depth", depth_description, depth_unit=self.depth.unit
+            )
+        if self.segmenter is not None:
+            caches["masks"] = self.cache.component(
+                identity, "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
+            )
+        if self.embedder is not None:
+            caches["embeddings"] = self.cache.component(
+                identity, "embeddings", {"reid": self.embedder.describe(), "detections": detector_key}
+            )
+        return caches
+
+    def _cached(
+        self, name: str, caches: dict[str, ComponentCache | None], frame: int, last: int, compute: Any
+    ) -> Any:
+        stats = self.stats[name]
+        cache = caches[name]
+
+        def timed() -> Any:
+            started = time.perf_counter()
+            value = compute()
+            stats.seconds += time.perf_counter() - started
+            stats.computed += 1
+            return value
+
+        if cache is None:
+            return timed()
+        before = cache.misses
+        value = cache.get(frame, timed, last)
+        if cache.misses == before:
+            stats.cached += 1
+        return value
+
+    def _perceive(
+        self,
+        context: FrameContext,
+        camera: Camera | None,
+        caches: dict[str, ComponentCache | None],
+        last: int,
+    ) -> PerceivedFrame:
+        where = f"{context.sequence.source}: frame {context.index}"
+        height, width = context.image_shape
+        detections = self._cached(
+            "detections",
+            caches,
+            context.index,
+            last,
+            lambda: _checked_detections(self.detector.detect(context), where),
+        )
+        depth = None
+        unit: DepthUnit = "m"
+        if self.depth is not None:
+            unit = self.depth.unit
+            depth = self._cached(
+                "depth", caches, context.index, last, lambda: self.depth.estimate(context, detections)
+            )  # type: ignore[union-attr]
+            if depth.shape != (height, width):
+                raise InputError(
+                    f"{where}: depth map is {depth.shape[1]}x{depth.shape[0]}, image is {width}x{height}"
+                )
+        masks = None
+        if self.segmenter is not None:
+            masks = self._cached(
+                "masks",
+                caches,
+                context.index,
+                last,
+                lambda: list(self.segmenter.segment(context, detections[:, :4])),
+            )  # type: ignore[union-attr]
+            if len(masks) != detections.shape[0]:
+                raise InputError(f"{where}: {len(masks)} masks for {detections.shape[0]} detections")
+        embeddings = None
+        if self.embedder is not None:
+            embeddings = self._cached(
+                "embeddings",
+                caches,
+                context.index,
+                last,
+                lambda: self.embedder.embed(context, detections[:, :4]),
+            )  # type: ignore[union-attr]
+            if embeddings.shape[0] != detections.shape[0]:
+                raise InputError(
+                    f"{where}: {embeddings.shape[0]} embeddings for {detections.shape[0]} detections"
+                )
+        return PerceivedFrame(context, detections, depth, unit, masks, embeddings, camera, self.segmenter)
+
+
+def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:
+    dets = np.asarray(detections, dtype=np.float64)
+    if dets.size == 0:
+        return np.empty((0, 5))
+    if dets.ndim != 2 or dets.shape[1] != 5:
+        raise InputError(f"{where}: detector returned shape {dets.shape}, expected (N, 5)")
+    if not np.isfinite(dets).all():
+        raise InputError(f"{where}: detector returned NaN or infinite values")
+    return dets
