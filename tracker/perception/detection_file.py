@@ -1,0 +1,45 @@
+"""Detections read from a MOTChallenge det file (`--detector file`): public or precomputed detections.
+
+Any column variant `read_detections` accepts (5, 7 or 10 columns); a malformed line is an InputError
+naming the file and line, raised when the provider is built, before any frame runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tracker.io.mot import Detections, read_detections
+from tracker.io.sequence import FrameContext
+from tracker.perception.onnx_models import file_sha256
+
+
+class DetectionFileDetector:
+    """Per-frame rows of a det file, in file order.
+
+    path: the det.txt file.
+    min_score: keep rows with score >= min_score (None keeps every row). Scores are the file's own:
+        MOT15 ACF scores run from about -0.2 to 122, Faster R-CNN ones from 0.5 to 1.
+    """
+
+    def __init__(self, path: Path, *, min_score: float | None = None) -> None:
+        self.path = Path(path)
+        self.detections: Detections = read_detections(self.path)
+        self.sha256 = file_sha256(self.path)
+        self.min_score = None if min_score is None else float(min_score)
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "kind": "file",
+            "path": str(self.path.resolve()),
+            "sha256": self.sha256,
+            "min_score": self.min_score,
+        }
+
+    def detect(self, frame: FrameContext) -> np.ndarray:
+        rows = self.detections.frame(frame.index)
+        if self.min_score is not None:
+            rows = rows[rows[:, 4] >= self.min_score]
+        return rows.copy()
