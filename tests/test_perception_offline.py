@@ -225,6 +225,9 @@ def write_level_camera(path: Path, height_mm: float = 2000.0) -> Path:
 
 def test_ground_plane_depth_by_hand(tmp_path: Path) -> None:
     camera = read_ucmc_camera(write_level_camera(tmp_path / "level.txt"))
+    assert (
+        GroundPlaneDepth.from_file(tmp_path / "level.txt").describe() == GroundPlaneDepth(camera).describe()
+    )
     np.testing.assert_allclose(camera.centre_m, [0.0, 0.0, 2.0])
     prior = GroundPlaneDepth(camera)
     # The foot 100 px below the horizon: the ray drops 100 / 500 = 0.2 m per metre, meeting the ground

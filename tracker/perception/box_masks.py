@@ -15,6 +15,12 @@ from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
 
 
+def as_boxes(boxes: np.ndarray) -> np.ndarray:
+    """(K, 4) float64 x1, y1, x2, y2 from box prompts or detections (K, >= 4); an empty input gives (0, 4)."""
+    array = np.asarray(boxes, dtype=np.float64)
+    return np.empty((0, 4)) if array.size == 0 else array.reshape(-1, array.shape[-1])[:, :4]
+
+
 def box_bounds(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[int, int, int, int]:
     """(row0, row1, col0, col1), half-open, of the pixels whose centres fall inside an x1, y1, x2, y2 box,
     clipped to the image; empty (row1 <= row0 or col1 <= col0) when the box covers no pixel centre."""
@@ -34,4 +40,4 @@ class BoxMaskSegmenter:
 
     def segment(self, frame: FrameContext, boxes: np.ndarray) -> list[InstanceMask]:
         shape = frame.image_shape
-        return [InstanceMask.from_box(box[:4], shape) for box in np.asarray(boxes, dtype=np.float64)]
+        return [InstanceMask.from_box(box, shape) for box in as_boxes(boxes)]

@@ -16,6 +16,7 @@ Depth is the camera-frame z (metres), as everywhere in the tracker.
 from __future__ import annotations
 
 from dataclasses import astuple
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,8 +25,8 @@ from tracker.errors import InputError
 from tracker.frame import DepthUnit
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import CameraSource
-from tracker.perception.box_masks import box_bounds
-from tracker.perception.intrinsics import UcmcCamera
+from tracker.perception.box_masks import as_boxes, box_bounds
+from tracker.perception.intrinsics import UcmcCamera, read_ucmc_camera
 
 DEFAULT_PERSON_HEIGHT_M = 1.7
 
@@ -96,7 +97,7 @@ class BoxHeightDepth:
         }
 
     def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
-        boxes = np.asarray(detections, dtype=np.float64).reshape(-1, 5)
+        boxes = as_boxes(detections)
         focal_y_px = self.camera_source.camera(frame.sequence.info).fy
         return paint_boxes(
             frame.image_shape, boxes, box_height_depth(boxes, focal_y_px, self.person_height_m)
@@ -118,6 +119,11 @@ class GroundPlaneDepth:
         self.paint_ground = bool(paint_ground)
         self._ground: np.ndarray | None = None
 
+    @classmethod
+    def from_file(cls, path: Path, *, paint_ground: bool = False) -> GroundPlaneDepth:
+        """The prior for a UCMCTrack camera file (InputError naming the file and line if malformed)."""
+        return cls(read_ucmc_camera(path), paint_ground=paint_ground)
+
     def describe(self) -> dict[str, Any]:
         return {
             "kind": "ground-plane",
@@ -131,7 +137,7 @@ class GroundPlaneDepth:
         }
 
     def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
-        boxes = np.asarray(detections, dtype=np.float64).reshape(-1, 5)
+        boxes = as_boxes(detections)
         foot_u = (boxes[:, 0] + boxes[:, 2]) / 2.0
         depths_m = ground_plane_depth(self.ucmc, foot_u, boxes[:, 3])
         depth = paint_boxes(frame.image_shape, boxes, depths_m)

@@ -26,7 +26,7 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
-from tracker.perception.box_masks import box_bounds
+from tracker.perception.box_masks import as_boxes, box_bounds
 
 # GrabCut fits 5-component colour GMMs; with fewer background samples than this the fit is meaningless.
 MIN_BACKGROUND_PX = 64
@@ -78,11 +78,11 @@ class GrabCutSegmenter:
         }
 
     def segment(self, frame: FrameContext, boxes: np.ndarray) -> list[InstanceMask]:
-        boxes = np.asarray(boxes, dtype=np.float64)
-        if boxes.size == 0:
+        boxes = as_boxes(boxes)
+        if boxes.shape[0] == 0:
             return []
         image = frame.image
-        return [self._segment_box(image, box[:4]) for box in boxes.reshape(-1, boxes.shape[-1])]
+        return [self._segment_box(image, box) for box in boxes]
 
     def _segment_box(self, image: np.ndarray, box: np.ndarray) -> InstanceMask:
         shape = (int(image.shape[0]), int(image.shape[1]))

@@ -39,6 +39,7 @@ from scipy import ndimage
 from tracker.errors import InputError
 from tracker.frame import DepthUnit, InstanceMask
 from tracker.io.sequence import FrameContext
+from tracker.perception.box_masks import as_boxes
 from tracker.perception.reid import l2_normalise
 
 MissingMask = Literal["box", "empty"]
@@ -294,10 +295,9 @@ class PrecomputedMasks:
         return boxes, masks
 
     def segment(self, frame: FrameContext, boxes: np.ndarray) -> list[InstanceMask]:
-        prompts = np.asarray(boxes, dtype=np.float64)
-        if prompts.size == 0:
+        prompts = as_boxes(boxes)
+        if prompts.shape[0] == 0:
             return []
-        prompts = prompts.reshape(-1, prompts.shape[-1])[:, :4]
         stored_boxes, stored_masks = self._read(frame)
         iou = box_iou(prompts, stored_boxes) if stored_masks else np.zeros((len(prompts), 0))
         result = []
@@ -348,8 +348,7 @@ class PrecomputedEmbeddings:
         return f"{file}[{name}]", vectors
 
     def embed(self, frame: FrameContext, boxes: np.ndarray) -> np.ndarray:
-        boxes = np.asarray(boxes)
-        count = 0 if boxes.size == 0 else int(boxes.reshape(-1, boxes.shape[-1]).shape[0])
+        count = as_boxes(boxes).shape[0]
         if count == 0:
             return np.empty((0, self.dimension), np.float32)
         where, vectors = self._read(frame.index)

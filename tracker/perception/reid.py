@@ -23,7 +23,7 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
-from tracker.perception.box_masks import box_bounds
+from tracker.perception.box_masks import as_boxes, box_bounds
 from tracker.perception.onnx_models import (
     USER_CACHE_DIR,
     OnnxModel,
@@ -173,10 +173,9 @@ class OnnxReidEmbedder:
         }
 
     def embed(self, frame: FrameContext, boxes: np.ndarray) -> np.ndarray:
-        boxes = np.asarray(boxes, dtype=np.float64)
-        if boxes.size == 0:
+        boxes = as_boxes(boxes)
+        if boxes.shape[0] == 0:
             return np.empty((0, self.dimension), np.float32)
-        boxes = boxes.reshape(-1, boxes.shape[-1])[:, :4]
         if not np.isfinite(boxes).all():
             raise InputError(f"frame {frame.index}: ReID got a box with NaN or infinite coordinates")
         batch, visible = crop_batch(frame.image, boxes, self.input_size, self.normalisation)
