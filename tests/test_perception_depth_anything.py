@@ -20,6 +20,9 @@ pytest.importorskip("transformers")
 
 from tracker.perception import depth_anything as da
 
+FAST_INPUT = 70
+"""A 5-patch network input: the code path of 518 at a fraction of the time, where the size does not matter."""
+
 
 def tiny_model(kind: str = "relative", hidden_size: int = 32) -> object:
     """A Depth Anything V2 of the Small layout, shrunk: a 4-layer DINOv2 of width `hidden_size`."""
@@ -30,7 +33,7 @@ def tiny_model(kind: str = "relative", hidden_size: int = 32) -> object:
         hidden_size=hidden_size,
         num_hidden_layers=4,
         num_attention_heads=2,
-        intermediate_size=2 * hidden_size,
+        mlp_ratio=2,
         patch_size=14,
         image_size=518,
         out_indices=[1, 2, 3, 4],
@@ -77,7 +80,7 @@ def test_checkpoint_folder_looks_like_the_real_one(checkpoints: dict[str, Path])
 
 
 def test_relative_depth_at_image_size_in_0_255(checkpoints: dict[str, Path]) -> None:
-    estimator = da.DepthAnythingV2(checkpoints["relative"])
+    estimator = da.DepthAnythingV2(checkpoints["relative"], input_size=FAST_INPUT)
     image = np.random.default_rng(1).integers(0, 256, (97, 203, 3), dtype=np.uint8)
     depth = estimator.estimate(frame_of(image), np.empty((0, 5)))
     assert estimator.unit == "relative255"
@@ -88,8 +91,8 @@ def test_relative_depth_at_image_size_in_0_255(checkpoints: dict[str, Path]) -> 
 
 def test_same_frame_twice_and_two_loads_give_identical_maps(checkpoints: dict[str, Path]) -> None:
     image = np.random.default_rng(2).integers(0, 256, (60, 80, 3), dtype=np.uint8)
-    first = da.DepthAnythingV2(checkpoints["relative"])
-    second = da.DepthAnythingV2(checkpoints["relative"])
+    first = da.DepthAnythingV2(checkpoints["relative"], input_size=FAST_INPUT)
+    second = da.DepthAnythingV2(checkpoints["relative"], input_size=FAST_INPUT)
     a = first.estimate(frame_of(image), np.empty((0, 5)))
     assert np.array_equal(a, first.estimate(frame_of(image), np.empty((0, 5))))
     assert np.array_equal(a, second.estimate(frame_of(image), np.empty((0, 5))))
@@ -100,7 +103,7 @@ def test_disparity_is_inverted_so_nearer_pixels_are_smaller(checkpoints: dict[st
     """Make the network say "the right edge is nearest" (disparity rising with x) and check the map."""
     import torch
 
-    estimator = da.DepthAnythingV2(checkpoints["relative"])
+    estimator = da.DepthAnythingV2(checkpoints["relative"], input_size=FAST_INPUT)
 
     def ramp_disparity(module: object, inputs: object, output: torch.Tensor) -> torch.Tensor:
         return torch.arange(output.shape[-1], dtype=output.dtype).expand_as(output).clone()
@@ -130,7 +133,7 @@ def test_model_input_keeps_aspect_with_sides_multiple_of_14_at_least_518(
 
 
 def test_metric_checkpoint_gives_metres_below_max_depth(checkpoints: dict[str, Path]) -> None:
-    estimator = da.DepthAnythingV2(checkpoints["metric"])
+    estimator = da.DepthAnythingV2(checkpoints["metric"], input_size=FAST_INPUT)
     depth = estimator.estimate(frame_of(np.full((40, 60, 3), 128, np.uint8)), np.empty((0, 5)))
     assert estimator.unit == "m"
     assert depth.shape == (40, 60) and np.isfinite(depth).all()
@@ -187,7 +190,7 @@ def test_found_in_the_hugging_face_cache(
     (repo / "refs" / "main").write_text("0123abcd")
     monkeypatch.setenv("GRASP_MODELS_DIR", str(tmp_path / "empty"))
     monkeypatch.setenv("HF_HUB_CACHE", str(tmp_path / "hub"))
-    estimator = da.DepthAnythingV2("Depth-Anything-V2-Small-hf")
+    estimator = da.DepthAnythingV2("Depth-Anything-V2-Small-hf", input_size=FAST_INPUT)
     assert estimator.folder == snapshot
     assert estimator.estimate(frame_of(np.zeros((30, 40, 3), np.uint8)), np.empty((0, 5))).shape == (30, 40)
 
@@ -226,7 +229,7 @@ def test_checkpoint_of_another_architecture(checkpoints: dict[str, Path], tmp_pa
 
     dinov2 = tmp_path / "dinov2"
     Dinov2Model(
-        Dinov2Config(hidden_size=32, num_hidden_layers=1, num_attention_heads=2, intermediate_size=64)
+        Dinov2Config(hidden_size=32, num_hidden_layers=1, num_attention_heads=2, mlp_ratio=2)
     ).save_pretrained(dinov2)
     assert "model_type is 'dinov2', not 'depth_anything'" in one_line_error(dinov2)
 
@@ -237,7 +240,7 @@ def test_checkpoint_of_another_architecture(checkpoints: dict[str, Path], tmp_pa
 
     foreign = tmp_path / "foreign"  # DINOv2 weights (no neck, no head) under a Depth Anything config
     Dinov2Model(
-        Dinov2Config(hidden_size=32, num_hidden_layers=4, num_attention_heads=2, intermediate_size=64)
+        Dinov2Config(hidden_size=32, num_hidden_layers=4, num_attention_heads=2, mlp_ratio=2)
     ).save_pretrained(foreign)
     (foreign / "config.json").write_text((checkpoints["relative"] / "config.json").read_text())
     assert "missing" in one_line_error(foreign)
