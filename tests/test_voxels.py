@@ -102,8 +102,9 @@ def test_chunking_gives_the_same_answer(monkeypatch: pytest.MonkeyPatch) -> None
     ]
     b = [c + rng.normal(0, 0.05, c.shape).astype(np.float32) for c in a]
     whole = voxel_iou_matrix(a, b, 0.2)
-    monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 50)
-    assert MAX_CELLS_PER_CHUNK != 50
+    cells = 1000  # larger than any one pair's grid here, smaller than all of them together
+    monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", cells)
+    assert cells < MAX_CELLS_PER_CHUNK
     np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.2), whole)
 
 
@@ -111,3 +112,13 @@ def test_voxel_indices_are_unique_global_cells() -> None:
     cloud = np.array([[0.05, 0.05, 0.05], [0.1, 0.2, 0.3], [0.45, 0.0, -0.1]], np.float32)
     # The first two points share voxel (0, 0, 0); the third lies below z = 0 and right of x = 0.4.
     np.testing.assert_array_equal(voxel_indices(cloud, 0.4), [[0, 0, 0], [1, 0, -1]])
+
+
+def test_scatter_and_sort_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Pairs whose grid is too large to address take the sort path; forcing it gives the same IoU."""
+    rng = np.random.default_rng(9)
+    a = [rng.uniform(0, 2.5, (300, 3)).astype(np.float32) for _ in range(4)]
+    b = [c + rng.normal(0, 0.1, c.shape).astype(np.float32) for c in a]
+    expected = voxel_iou_matrix(a, b, 0.3)
+    monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 1)
+    np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.3), expected)

@@ -70,8 +70,10 @@ class TrackerConfig:
     """Voxel edge length, in the cloud's unit (metres for metric depth)."""
     voxel_grid: VoxelGrid = "pair"
     """Voxel grid anchor: per pair at the min corner of both clouds (paper), or one global grid (faster)."""
-    max_cloud_points: int | None = 4096
-    """Keep at most this many points per cloud, by a deterministic raster stride (None keeps all)."""
+    max_cloud_points: int | None = 1024
+    """Objects with more pixels are sampled on a regular pixel grid (every k-th row and column, k =
+    ceil(sqrt(pixels / max_cloud_points))) for their mean depth and cloud; None uses every pixel. At 0.4 m
+    voxels a person keeps tens of points per voxel."""
 
     # --- choices the paper leaves open (DESIGN.md table) ---------------------------------------------
     principal_point: PrincipalPoint = "camera"

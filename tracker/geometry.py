@@ -54,18 +54,35 @@ def valid_depth(depth: np.ndarray) -> np.ndarray:
     return np.isfinite(depth) & (depth > 0)
 
 
-def mask_pixels(mask: InstanceMask, image_shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the mask's pixels that lie inside the image, in raster order."""
-    rows, cols = np.nonzero(mask.bitmap)
-    rows = rows + mask.y0
-    cols = cols + mask.x0
+def sampling_step(pixels: int, max_points: int | None) -> int:
+    """Row and column step of the regular grid that samples about max_points of `pixels` (1 keeps all)."""
+    if max_points is None or pixels <= max_points:
+        return 1
+    return math.ceil(math.sqrt(pixels / max_points))
+
+
+def mask_pixels(
+    mask: InstanceMask, image_shape: tuple[int, int], max_points: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the mask's pixels inside the image, in raster order.
+
+    With max_points, a large mask is sampled on a regular grid (every k-th row and column of its crop),
+    so the work is proportional to the sample, not to the mask.
+    """
+    step = sampling_step(mask.area, max_points)
+    rows, cols = np.nonzero(mask.bitmap[::step, ::step])
+    rows = rows * step + mask.y0
+    cols = cols * step + mask.x0
     height, width = image_shape
     inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
     return rows[inside], cols[inside]
 
 
-def box_pixels(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the pixels whose centres fall inside an x1, y1, x2, y2 box."""
+def box_pixels(
+    box: np.ndarray, image_shape: tuple[int, int], max_points: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the pixels whose centres fall inside an x1, y1, x2, y2 box (sampled on
+    a regular grid when max_points is given and the box is larger)."""
     height, width = image_shape
     col0 = max(0, math.ceil(box[0] - 0.5))
     row0 = max(0, math.ceil(box[1] - 0.5))
@@ -73,15 +90,26 @@ def box_pixels(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[np.ndarra
     row1 = min(height, math.floor(box[3] - 0.5) + 1)
     if col1 <= col0 or row1 <= row0:
         return np.empty(0, np.intp), np.empty(0, np.intp)
-    rows, cols = np.mgrid[row0:row1, col0:col1]
+    step = sampling_step((row1 - row0) * (col1 - col0), max_points)
+    rows, cols = np.mgrid[row0:row1:step, col0:col1:step]
     return rows.ravel(), cols.ravel()
 
 
-def subsample_stride(count: int, max_points: int | None) -> int:
-    """The raster stride that keeps at most max_points of count points (1 keeps all); deterministic."""
-    if max_points is None or count <= max_points:
-        return 1
-    return math.ceil(count / max_points)
+def pixels_to_points(
+    rows: np.ndarray,
+    cols: np.ndarray,
+    z: np.ndarray,
+    camera: Camera,
+    cx: float | np.ndarray,
+    cy: float | np.ndarray,
+) -> np.ndarray:
+    """Back-project pixel centres (col + 0.5, row + 0.5) at depth z to camera-frame points (M, 3) float32."""
+    z64 = z.astype(np.float64)
+    points = np.empty((z.size, 3), np.float32)
+    points[:, 0] = (cols + 0.5 - cx) * z64 / camera.fx
+    points[:, 1] = (rows + 0.5 - cy) * z64 / camera.fy
+    points[:, 2] = z64
+    return points
 
 
 def backproject(
@@ -90,25 +118,15 @@ def backproject(
     cols: np.ndarray,
     camera: Camera,
     principal_point: tuple[float, float] | None = None,
-    max_points: int | None = None,
 ) -> np.ndarray:
     """Back-project the given pixels with valid depth into camera-frame points (M, 3), float32.
 
     principal_point overrides the camera's (cx, cy); the paper's formula literally uses the box centre.
-    Pixels are taken at their centres (u + 0.5, v + 0.5). Subsampling keeps every k-th valid pixel in
-    raster order, so the same inputs always give the same cloud.
     """
     z = depth[rows, cols]
     keep = np.isfinite(z) & (z > 0)
-    rows, cols, z = rows[keep], cols[keep], z[keep]
-    stride = subsample_stride(z.size, max_points)
-    if stride > 1:
-        rows, cols, z = rows[::stride], cols[::stride], z[::stride]
     cx, cy = (camera.cx, camera.cy) if principal_point is None else principal_point
-    z64 = z.astype(np.float64)
-    x = (cols + 0.5 - cx) * z64 / camera.fx
-    y = (rows + 0.5 - cy) * z64 / camera.fy
-    return np.stack([x, y, z64], axis=1).astype(np.float32)
+    return pixels_to_points(rows[keep], cols[keep], z[keep], camera, cx, cy)
 
 
 def mean_depth(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float:
@@ -116,44 +134,3 @@ def mean_depth(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float:
     z = depth[rows, cols]
     z = z[np.isfinite(z) & (z > 0)]
     return float(z.mean(dtype=np.float64)) if z.size else math.nan
-
-
-def object_pixels(
-    box: np.ndarray, mask: InstanceMask | None, image_shape: tuple[int, int]
-) -> tuple[np.ndarray, np.ndarray]:
-    """The pixels that belong to an object: its mask when given, else every pixel of its box."""
-    if mask is None:
-        return box_pixels(box, image_shape)
-    return mask_pixels(mask, image_shape)
-
-
-def measure_objects(
-    depth: np.ndarray,
-    camera: Camera | None,
-    boxes: np.ndarray,
-    masks: list[InstanceMask | None],
-    *,
-    build_clouds: bool,
-    box_centre_principal_point: bool = False,
-    max_points: int | None = None,
-) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Mean depth (N,) of each object and, if asked, its camera-frame point cloud.
-
-    An object's pixels are its mask (or its box when the mask is None). The mean depth uses every
-    valid pixel; the cloud is subsampled to max_points by a raster stride.
-    """
-    if build_clouds and camera is None:
-        raise ValueError("point clouds need a camera (intrinsics); none was given")
-    image_shape = (int(depth.shape[0]), int(depth.shape[1]))
-    depths = np.full(len(boxes), math.nan)
-    clouds: list[np.ndarray] = []
-    for i, (box, mask) in enumerate(zip(boxes, masks, strict=True)):
-        rows, cols = object_pixels(box, mask, image_shape)
-        depths[i] = mean_depth(depth, rows, cols)
-        if build_clouds:
-            assert camera is not None
-            centre = (
-                ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0) if box_centre_principal_point else None
-            )
-            clouds.append(backproject(depth, rows, cols, camera, centre, max_points))
-    return depths, clouds

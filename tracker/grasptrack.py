@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tracker.assignment import Assignment, associate_first_stage, associate_leftover
+from tracker.clouds import CloudSet, measure_objects
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.cues import (
     adaptive_appearance_weight,
@@ -31,7 +32,6 @@ from tracker.cues import (
     occlusion_scores,
 )
 from tracker.frame import FrameInputs, FrameResult, InstanceMask
-from tracker.geometry import measure_objects
 from tracker.kalman import DepthNoise
 from tracker.trace import (
     DETECTION_TIER_HIGH,
@@ -55,7 +55,8 @@ class _Detections:
 
     boxes: np.ndarray
     depths: np.ndarray
-    clouds: list[np.ndarray] | None
+    clouds: CloudSet | None
+    """One cloud per input row (empty for rows below the low threshold)."""
     occlusion: np.ndarray
     occluder: np.ndarray
     embeddings: np.ndarray | None
@@ -212,7 +213,7 @@ class GraspTracker:
         boxes = inputs.detections
         count = boxes.shape[0]
         depths = np.full(count, math.nan)
-        clouds: list[np.ndarray] | None = None
+        clouds: CloudSet | None = None
         occlusion = np.zeros(count)
         occluder = np.full(count, -1, np.int64)
         embeddings = inputs.embeddings if cfg.appearance else None
@@ -233,15 +234,17 @@ class GraspTracker:
             max_points=cfg.max_cloud_points,
         )
         depths[rows] = row_depths
-        if build_clouds:
-            clouds = [EMPTY_CLOUD] * count
-            for row, cloud in zip(rows, row_clouds, strict=True):
-                clouds[row] = cloud
+        if row_clouds is not None:
+            # rows are ascending, so spreading their sizes over all rows keeps the points in place.
+            sizes = np.zeros(count, np.int64)
+            sizes[rows] = row_clouds.sizes
+            offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+            clouds = CloudSet.from_arrays(row_clouds.points, offsets)
         if cfg.danc and rows.size:
             if cfg.occlusion_test == "voxel":
                 assert clouds is not None
                 overlap = voxel_iou_matrix(
-                    [clouds[r] for r in rows], [clouds[r] for r in rows], cfg.voxel_size, cfg.voxel_grid
+                    clouds.subset(rows), clouds.subset(rows), cfg.voxel_size, cfg.voxel_grid
                 )
             else:
                 overlap = iou2d(boxes[rows, :4], boxes[rows, :4])
@@ -259,11 +262,11 @@ class GraspTracker:
             )
         return [inputs.masks[r] for r in rows]
 
-    def _clouds_for_boxes(self, inputs: FrameInputs, boxes: np.ndarray, segment: bool) -> list[np.ndarray]:
+    def _clouds_for_boxes(self, inputs: FrameInputs, boxes: np.ndarray, segment: bool) -> CloudSet:
         """Clouds of arbitrary boxes on this frame: box pixels, or the segmenter's masks for them."""
         cfg = self.config
         if boxes.shape[0] == 0:
-            return []
+            return CloudSet.empty()
         assert inputs.depth is not None
         masks: list[InstanceMask | None] = [None] * boxes.shape[0]
         if segment and cfg.projection == "mask":
@@ -283,6 +286,7 @@ class GraspTracker:
             box_centre_principal_point=cfg.principal_point == "box_center",
             max_points=cfg.max_cloud_points,
         )
+        assert clouds is not None
         return clouds
 
     def _can_build_clouds(self, inputs: FrameInputs) -> bool:
@@ -290,25 +294,23 @@ class GraspTracker:
         has_masks = self.config.projection == "box" or inputs.masks is not None
         return inputs.depth is not None and inputs.camera is not None and has_masks
 
-    def _track_clouds(
-        self, inputs: FrameInputs, predicted: np.ndarray, has_dets: bool
-    ) -> list[np.ndarray] | None:
+    def _track_clouds(self, inputs: FrameInputs, predicted: np.ndarray, has_dets: bool) -> CloudSet | None:
         """Each track's cloud for stages 1-2 (None when neither the stages nor the trace use clouds)."""
         cfg = self.config
         if not self.tracks:
-            return []
+            return CloudSet.empty()
         required = cfg.needs_clouds and has_dets
         if not required and not (self.trace_enabled and self._can_build_clouds(inputs)):
             return None
         if cfg.track_cloud == "last_observed":
-            return [t.last_cloud for t in self.tracks]
+            return CloudSet.from_list([t.last_cloud for t in self.tracks])
         if not required and cfg.projection == "mask" and inputs.segment_boxes is None:
             return None  # only the trace would use them, and there is no segmenter to prompt
         return self._clouds_for_boxes(inputs, predicted, segment=True)
 
     def _ocr_track_clouds(
         self, inputs: FrameInputs, tracks: Sequence[Track], last_boxes: np.ndarray
-    ) -> list[np.ndarray] | None:
+    ) -> CloudSet | None:
         """Each track's cloud for OCR (None when neither the stage nor the trace uses clouds)."""
         cfg = self.config
         if not (cfg.association == "voxel" or (self.trace_enabled and self._can_build_clouds(inputs))):
@@ -320,14 +322,13 @@ class GraspTracker:
         ):
             return None
         if cfg.ocr_track_cloud == "last_observed":
-            return [t.last_cloud for t in tracks]
+            return CloudSet.from_list([t.last_cloud for t in tracks])
         clouds = [EMPTY_CLOUD] * len(tracks)
         observed = np.flatnonzero(last_boxes.sum(axis=1) >= 0)
-        for i, cloud in zip(
-            observed, self._clouds_for_boxes(inputs, last_boxes[observed], segment=True), strict=True
-        ):
-            clouds[i] = cloud
-        return clouds
+        prompted = self._clouds_for_boxes(inputs, last_boxes[observed], segment=True)
+        for k, i in enumerate(observed):
+            clouds[i] = prompted.cloud(k)
+        return CloudSet.from_list(clouds)
 
     # --- cues and stages ----------------------------------------------------------------------------
     @property
@@ -340,7 +341,7 @@ class GraspTracker:
         track_boxes: np.ndarray,
         dets: _Detections,
         det_rows: np.ndarray,
-        track_clouds: list[np.ndarray] | None,
+        track_clouds: CloudSet | None,
         track_cols: np.ndarray,
     ) -> dict[str, np.ndarray]:
         """The stage's geometric cue (2D IoU, or voxel IoU of the clouds) and, when tracing, the other one.
@@ -354,8 +355,8 @@ class GraspTracker:
             cues["iou2d"] = iou2d(det_boxes, track_boxes)
         if dets.clouds is not None and track_clouds is not None:
             cues["voxel_iou"] = voxel_iou_matrix(
-                [dets.clouds[r] for r in det_rows],
-                [track_clouds[c] for c in track_cols],
+                dets.clouds.subset(det_rows),
+                track_clouds.subset(track_cols),
                 self.config.voxel_size,
                 self.config.voxel_grid,
             )
@@ -368,7 +369,7 @@ class GraspTracker:
         dets: _Detections,
         rows: np.ndarray,
         predicted: np.ndarray,
-        track_clouds: list[np.ndarray] | None,
+        track_clouds: CloudSet | None,
     ) -> tuple[Assignment, dict[str, np.ndarray]]:
         cfg = self.config
         tracks = self.tracks
@@ -436,7 +437,7 @@ class GraspTracker:
             occlusion=occlusion,
             embedding=embedding,
             embedding_alpha=alpha,
-            cloud=None if dets.clouds is None else dets.clouds[row],
+            cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
         )
         if self.trace_enabled:
             if reupdate:
@@ -468,7 +469,7 @@ class GraspTracker:
             depth=depth,
             depth_noise=self._depth_noise,
             embedding=None if dets.embeddings is None else dets.embeddings[row],
-            cloud=None if dets.clouds is None else dets.clouds[row],
+            cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
             docm_depth_scale=cfg.docm_depth_scale if cfg.docm else None,
         )
         self._next_id += 1
@@ -514,12 +515,12 @@ class GraspTracker:
             voxels=np.empty((0, 3), np.int32),
         )
 
-    def _finish_track_traces(self, traces: list[TrackTrace], clouds: list[np.ndarray] | None) -> None:
+    def _finish_track_traces(self, traces: list[TrackTrace], clouds: CloudSet | None) -> None:
         alive = {t.id: t for t in self.tracks}
         for i, trace in enumerate(traces):
             if clouds is not None:
-                trace.cloud = clouds[i]
-                trace.voxels = voxel_indices(clouds[i], self.config.voxel_size)
+                trace.cloud = clouds.cloud(i)
+                trace.voxels = voxel_indices(trace.cloud, self.config.voxel_size)
             track = alive.get(trace.track_id)
             if track is not None:
                 trace.posterior_state = track.kf.x.copy()
@@ -531,7 +532,7 @@ class GraspTracker:
         tier = np.zeros(scores.shape[0], np.int8)
         tier[low_rows] = DETECTION_TIER_LOW
         tier[high_rows] = DETECTION_TIER_HIGH
-        clouds = dets.clouds or []
+        clouds = [] if dets.clouds is None else dets.clouds.as_list()
         return DetectionTrace(
             boxes=dets.boxes.copy(),
             tier=tier,

@@ -5,9 +5,12 @@ the min corner of both clouds (`grid="pair"`); `grid="global"` voxelises every c
 anchored at the origin (faster, slightly different at voxel borders). Pairs whose bounds, grown by one
 voxel, do not overlap cannot share a voxel and are 0 without being voxelised.
 
-The per-pair grid is evaluated for all candidate pairs at once: every pair gets a small dense
-occupancy grid spanning both clouds, points are scattered into it, and counts come from reductions,
-so there is no sort and no Python loop over points.
+All candidate pairs are evaluated at once, without Python loops over points. On the pair grid every
+pair gets its own block of a flat cell array; each point writes its index into its cell (the last
+writer wins), so exactly one point per occupied cell reads its own index back: that picks one
+representative per voxel in O(points), with no sort and no pass over empty cells (the cell array is
+allocated zeroed by the OS and only touched where points land). A pair whose grid is astronomically
+large (far outliers) falls back to packed integer keys and a sort. Both give the same counts.
 """
 
 from __future__ import annotations
@@ -18,8 +21,19 @@ from typing import Literal
 import numpy as np
 import scipy.sparse as sp
 
-MAX_CELLS_PER_CHUNK = 1 << 23
-"""Occupancy cells scattered at once; bounds the memory of one chunk of pairs (~8 MiB per grid)."""
+from tracker.clouds import CloudSet, point_indices
+
+MAX_CELLS_PER_CHUNK = 1 << 25
+"""Cells addressed at once (int32 each, allocated lazily); a pair with more cells takes the sort path."""
+AXIS_BITS = 16
+"""Bits per axis in packed voxel keys: +-32767 voxels per axis (13 km at 0.4 m voxels)."""
+AXIS_LIMIT = (1 << (AXIS_BITS - 1)) - 1
+
+Clouds = CloudSet | Sequence[np.ndarray]
+
+
+def as_cloud_set(clouds: Clouds) -> CloudSet:
+    return clouds if isinstance(clouds, CloudSet) else CloudSet.from_list(clouds)
 
 
 def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
@@ -27,124 +41,127 @@ def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
     if cloud.shape[0] == 0:
         return np.empty((0, 3), np.int32)
     ijk = np.floor(cloud.astype(np.float64) / voxel_size).astype(np.int64)
-    return np.unique(ijk, axis=0).astype(np.int32)
+    return _unpack(np.unique(_pack(ijk, None))).astype(np.int32)
 
 
-def _bounds(clouds: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    count = len(clouds)
-    lows = np.full((count, 3), np.inf)
-    highs = np.full((count, 3), -np.inf)
-    sizes = np.array([c.shape[0] for c in clouds], dtype=np.int64)
-    for i, cloud in enumerate(clouds):
-        if cloud.shape[0]:
-            lows[i] = cloud.min(axis=0)
-            highs[i] = cloud.max(axis=0)
-    return lows, highs, sizes
+def _pack(ijk: np.ndarray, group: np.ndarray | None) -> np.ndarray:
+    """Pack integer voxel coordinates (and a group id in the high bits) into one int64 key."""
+    if np.abs(ijk).max(initial=0) > AXIS_LIMIT:
+        raise ValueError(f"cloud spans more than {AXIS_LIMIT} voxels on an axis; is the voxel size right?")
+    shifted = ijk + (1 << (AXIS_BITS - 1))
+    key = (shifted[:, 0] << (2 * AXIS_BITS)) | (shifted[:, 1] << AXIS_BITS) | shifted[:, 2]
+    return key if group is None else key | (group.astype(np.int64) << (3 * AXIS_BITS))
 
 
-def candidate_pairs(
-    clouds_a: Sequence[np.ndarray], clouds_b: Sequence[np.ndarray], voxel_size: float
-) -> tuple[np.ndarray, np.ndarray]:
+def _unpack(keys: np.ndarray) -> np.ndarray:
+    mask = (1 << AXIS_BITS) - 1
+    offset = 1 << (AXIS_BITS - 1)
+    return (
+        np.stack([(keys >> (2 * AXIS_BITS)) & mask, (keys >> AXIS_BITS) & mask, keys & mask], axis=1) - offset
+    )
+
+
+def candidate_pairs(clouds_a: Clouds, clouds_b: Clouds, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (ia, ib) of non-empty clouds whose bounds, grown by one voxel, overlap."""
-    lows_a, highs_a, sizes_a = _bounds(clouds_a)
-    lows_b, highs_b, sizes_b = _bounds(clouds_b)
+    a, b = as_cloud_set(clouds_a), as_cloud_set(clouds_b)
     overlap = (
-        (lows_a[:, None, :] <= highs_b[None, :, :] + voxel_size)
-        & (lows_b[None, :, :] <= highs_a[:, None, :] + voxel_size)
+        (a.lows[:, None, :] <= b.highs[None, :, :] + voxel_size)
+        & (b.lows[None, :, :] <= a.highs[:, None, :] + voxel_size)
     ).all(axis=2)
-    overlap &= (sizes_a[:, None] > 0) & (sizes_b[None, :] > 0)
+    overlap &= (a.sizes[:, None] > 0) & (b.sizes[None, :] > 0)
     return np.nonzero(overlap)
 
 
 def voxel_iou_matrix(
-    clouds_a: Sequence[np.ndarray],
-    clouds_b: Sequence[np.ndarray],
-    voxel_size: float,
-    grid: Literal["pair", "global"] = "pair",
+    clouds_a: Clouds, clouds_b: Clouds, voxel_size: float, grid: Literal["pair", "global"] = "pair"
 ) -> np.ndarray:
-    """(A, B) voxel IoU between two lists of (n, 3) clouds; an empty cloud has IoU 0 with everything."""
-    result = np.zeros((len(clouds_a), len(clouds_b)))
-    if not len(clouds_a) or not len(clouds_b):
+    """(A, B) voxel IoU between two sets of (n, 3) clouds; an empty cloud has IoU 0 with everything."""
+    a, b = as_cloud_set(clouds_a), as_cloud_set(clouds_b)
+    result = np.zeros((len(a), len(b)))
+    if not len(a) or not len(b):
         return result
-    ia, ib = candidate_pairs(clouds_a, clouds_b, voxel_size)
+    ia, ib = candidate_pairs(a, b, voxel_size)
     if ia.size == 0:
         return result
     if grid == "global":
-        result[ia, ib] = _global_grid_iou(clouds_a, clouds_b, ia, ib, voxel_size)
+        result[ia, ib] = _global_grid_iou(a, b, ia, ib, voxel_size)
     else:
-        result[ia, ib] = _pair_grid_iou(clouds_a, clouds_b, ia, ib, voxel_size)
+        result[ia, ib] = _pair_grid_iou(a, b, ia, ib, voxel_size)
     return result
 
 
+# --- global grid -----------------------------------------------------------------------------------
+def _cloud_voxels(clouds: CloudSet, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Unique (cloud, voxel key) entries of every cloud: (cloud index, voxel key), sorted by cloud."""
+    owner = np.repeat(np.arange(len(clouds)), clouds.sizes)
+    ijk = np.floor(clouds.points.astype(np.float64) / voxel_size).astype(np.int64)
+    packed = np.unique(_pack(ijk, owner))
+    voxel_mask = (1 << (3 * AXIS_BITS)) - 1
+    return packed >> (3 * AXIS_BITS), packed & voxel_mask
+
+
 def _global_grid_iou(
-    clouds_a: Sequence[np.ndarray],
-    clouds_b: Sequence[np.ndarray],
-    ia: np.ndarray,
-    ib: np.ndarray,
-    voxel_size: float,
+    a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, voxel_size: float
 ) -> np.ndarray:
     """IoU on the global grid for the candidate pairs, via an (object x voxel) incidence product."""
-    voxels_a = [voxel_indices(c, voxel_size).astype(np.int64) for c in clouds_a]
-    voxels_b = [voxel_indices(c, voxel_size).astype(np.int64) for c in clouds_b]
-    every = np.concatenate(voxels_a + voxels_b)
-    _, column = np.unique(every, axis=0, return_inverse=True)
-    column = column.ravel()
-    counts_a = np.array([v.shape[0] for v in voxels_a])
-    counts_b = np.array([v.shape[0] for v in voxels_b])
-    split = counts_a.sum()
+    owner_a, voxels_a = _cloud_voxels(a, voxel_size)
+    owner_b, voxels_b = _cloud_voxels(b, voxel_size)
+    _, column = np.unique(np.concatenate([voxels_a, voxels_b]), return_inverse=True)
     n_cols = int(column.max()) + 1
-    incidence_a = sp.csr_matrix(
-        (np.ones(split), (np.repeat(np.arange(len(voxels_a)), counts_a), column[:split])),
-        shape=(len(voxels_a), n_cols),
-    )
-    incidence_b = sp.csr_matrix(
-        (np.ones(column.size - split), (np.repeat(np.arange(len(voxels_b)), counts_b), column[split:])),
-        shape=(len(voxels_b), n_cols),
-    )
+    ones_a, ones_b = np.ones(owner_a.size), np.ones(owner_b.size)
+    incidence_a = sp.csr_matrix((ones_a, (owner_a, column[: owner_a.size])), shape=(len(a), n_cols))
+    incidence_b = sp.csr_matrix((ones_b, (owner_b, column[owner_a.size :])), shape=(len(b), n_cols))
     inter = np.asarray((incidence_a @ incidence_b.T)[ia, ib]).ravel()
-    union = counts_a[ia] + counts_b[ib] - inter
-    return inter / union
+    count_a = np.bincount(owner_a, minlength=len(a))[ia]
+    count_b = np.bincount(owner_b, minlength=len(b))[ib]
+    return inter / (count_a + count_b - inter)
 
 
-def _gather(clouds: Sequence[np.ndarray], which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points of clouds[which[0]], clouds[which[1]], ... concatenated, and the pair index of each point."""
-    sizes = np.array([clouds[i].shape[0] for i in which], dtype=np.int64)
-    points = np.concatenate([clouds[i] for i in which]).astype(np.float64)
-    owner = np.repeat(np.arange(which.size), sizes)
-    return points, owner
-
-
-def _pair_grid_iou(
-    clouds_a: Sequence[np.ndarray],
-    clouds_b: Sequence[np.ndarray],
-    ia: np.ndarray,
-    ib: np.ndarray,
-    voxel_size: float,
-) -> np.ndarray:
-    """IoU on per-pair grids anchored at each pair's min corner, in chunks of bounded memory."""
-    lows_a, highs_a, _ = _bounds(clouds_a)
-    lows_b, highs_b, _ = _bounds(clouds_b)
-    origin = np.minimum(lows_a[ia], lows_b[ib])
-    top = np.maximum(highs_a[ia], highs_b[ib])
-    shape = np.floor((top - origin) / voxel_size).astype(np.int64) + 1
+# --- per-pair grid ---------------------------------------------------------------------------------
+def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, voxel_size: float) -> np.ndarray:
+    """IoU on per-pair grids anchored at each pair's min corner."""
+    origin = np.minimum(a.lows[ia], b.lows[ib])
+    shape = np.floor((np.maximum(a.highs[ia], b.highs[ib]) - origin) / voxel_size).astype(np.int64) + 1
     cells = shape.prod(axis=1)
     out = np.empty(ia.size)
+    huge = np.flatnonzero(cells > MAX_CELLS_PER_CHUNK)
+    if huge.size:
+        out[huge] = _sorted_pairs(a, b, ia[huge], ib[huge], origin[huge], voxel_size)
+    chosen = np.flatnonzero(cells <= MAX_CELLS_PER_CHUNK)
     start = 0
-    while start < ia.size:
-        # Take pairs until the chunk's occupancy grids reach the cell budget (at least one pair).
-        budget = np.cumsum(cells[start:])
+    while start < chosen.size:
+        # Take pairs until their cells reach the budget (at least one pair).
+        budget = np.cumsum(cells[chosen[start:]])
         stop = start + max(1, int(np.searchsorted(budget, MAX_CELLS_PER_CHUNK, side="right")))
-        chunk = slice(start, stop)
-        out[chunk] = _pair_chunk(
-            clouds_a, clouds_b, ia[chunk], ib[chunk], origin[chunk], shape[chunk], cells[chunk], voxel_size
+        part = chosen[start:stop]
+        out[part] = _scattered_pairs(
+            a, b, ia[part], ib[part], origin[part], shape[part], cells[part], voxel_size
         )
         start = stop
     return out
 
 
-def _pair_chunk(
-    clouds_a: Sequence[np.ndarray],
-    clouds_b: Sequence[np.ndarray],
+def _pair_voxels(
+    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, voxel_size: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Voxel coordinates of the points of clouds[which[k]] on pair k's grid, and k for each point."""
+    sizes = clouds.sizes[which]
+    pair = np.repeat(np.arange(which.size), sizes)
+    points = clouds.points[point_indices(clouds.offsets[which], sizes)]
+    relative = np.subtract(points, origin[pair], dtype=np.float64)
+    return np.floor(relative / voxel_size).astype(np.int64), pair
+
+
+def _representatives(flat: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Indices of one point per distinct cell: each point writes its number, the last writer wins."""
+    number = np.arange(1, flat.size + 1, dtype=np.int32)
+    grid[flat] = number
+    return np.flatnonzero(grid[flat] == number)
+
+
+def _scattered_pairs(
+    a: CloudSet,
+    b: CloudSet,
     ia: np.ndarray,
     ib: np.ndarray,
     origin: np.ndarray,
@@ -152,23 +169,41 @@ def _pair_chunk(
     cells: np.ndarray,
     voxel_size: float,
 ) -> np.ndarray:
-    offsets = np.concatenate([[0], np.cumsum(cells)])
-    total = int(offsets[-1])
+    count = ia.size
+    offsets = np.concatenate([[0], np.cumsum(cells)[:-1]])
 
-    def occupancy(clouds: Sequence[np.ndarray], which: np.ndarray) -> np.ndarray:
-        points, pair = _gather(clouds, which)
-        ijk = np.floor((points - origin[pair]) / voxel_size).astype(np.int64)
-        # Points at the pair's far corner can round to shape; clip keeps them in the last voxel.
+    def cell_indices(clouds: CloudSet, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ijk, pair = _pair_voxels(clouds, which, origin, voxel_size)
+        # A point exactly at the far corner can round onto `shape`; it belongs to the last voxel.
         ijk = np.minimum(ijk, shape[pair] - 1)
-        flat = offsets[pair] + ijk[:, 0] + shape[pair, 0] * (ijk[:, 1] + shape[pair, 1] * ijk[:, 2])
-        grid = np.zeros(total, bool)
-        grid[flat] = True
-        return grid
+        return offsets[pair] + ijk[:, 0] + shape[pair, 0] * (ijk[:, 1] + shape[pair, 1] * ijk[:, 2]), pair
 
-    grid_a = occupancy(clouds_a, ia)
-    grid_b = occupancy(clouds_b, ib)
-    starts = offsets[:-1]
-    count_a = np.add.reduceat(grid_a, starts, dtype=np.int64)
-    count_b = np.add.reduceat(grid_b, starts, dtype=np.int64)
-    inter = np.add.reduceat(grid_a & grid_b, starts, dtype=np.int64)
+    total = int(cells.sum())
+    flat_a, pair_a = cell_indices(a, ia)
+    flat_b, pair_b = cell_indices(b, ib)
+    grid_a = np.zeros(total, np.int32)
+    grid_b = np.zeros(total, np.int32)
+    reps_a = _representatives(flat_a, grid_a)
+    reps_b = _representatives(flat_b, grid_b)
+    count_a = np.bincount(pair_a[reps_a], minlength=count)
+    count_b = np.bincount(pair_b[reps_b], minlength=count)
+    shared = grid_b[flat_a[reps_a]] != 0
+    inter = np.bincount(pair_a[reps_a][shared], minlength=count)
+    return inter / (count_a + count_b - inter)
+
+
+def _sorted_pairs(
+    a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, origin: np.ndarray, voxel_size: float
+) -> np.ndarray:
+    """Packed (pair, voxel) keys and a sort, for pairs whose grids are too large to address."""
+    count = ia.size
+    ijk_a, pair_a = _pair_voxels(a, ia, origin, voxel_size)
+    ijk_b, pair_b = _pair_voxels(b, ib, origin, voxel_size)
+    keys_a = np.unique(_pack(ijk_a, pair_a))
+    keys_b = np.unique(_pack(ijk_b, pair_b))
+    shared = np.intersect1d(keys_a, keys_b, assume_unique=True)
+    shift = 3 * AXIS_BITS
+    count_a = np.bincount(keys_a >> shift, minlength=count)
+    count_b = np.bincount(keys_b >> shift, minlength=count)
+    inter = np.bincount(shared >> shift, minlength=count)
     return inter / (count_a + count_b - inter)

@@ -1,0 +1,151 @@
+"""CloudSet: many point clouds packed into one array, built from a depth map in one vectorised pass.
+
+A frame has tens of objects; building and comparing their clouds one numpy call per object costs more
+in call overhead than in arithmetic. So all clouds of a frame live in one (P, 3) float32 array with
+offsets and per-cloud bounds, built by one gather + back-projection over every object's pixels, and
+voxel IoU reads them without copying per pair.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracker.frame import InstanceMask
+from tracker.geometry import Camera, box_pixels, mask_pixels, pixels_to_points
+
+
+@dataclass(frozen=True)
+class CloudSet:
+    """Clouds i = points[offsets[i]:offsets[i + 1]], with lows[i] / highs[i] their bounds (inf if empty)."""
+
+    points: np.ndarray
+    offsets: np.ndarray
+    lows: np.ndarray
+    highs: np.ndarray
+
+    @classmethod
+    def from_arrays(cls, points: np.ndarray, offsets: np.ndarray) -> CloudSet:
+        count = offsets.size - 1
+        lows = np.full((count, 3), np.inf)
+        highs = np.full((count, 3), -np.inf)
+        filled = np.flatnonzero(np.diff(offsets) > 0)
+        if filled.size:
+            # Segments between the starts of non-empty clouds contain exactly that cloud's points.
+            starts = offsets[filled]
+            lows[filled] = np.minimum.reduceat(points, starts, axis=0)
+            highs[filled] = np.maximum.reduceat(points, starts, axis=0)
+        return cls(points, offsets, lows, highs)
+
+    @classmethod
+    def from_list(cls, clouds: Sequence[np.ndarray]) -> CloudSet:
+        sizes = np.array([c.shape[0] for c in clouds], dtype=np.int64)
+        points = (
+            np.concatenate(list(clouds)).astype(np.float32) if len(clouds) else np.empty((0, 3), np.float32)
+        )
+        return cls.from_arrays(
+            points.reshape(-1, 3), np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        )
+
+    @classmethod
+    def empty(cls, count: int = 0) -> CloudSet:
+        return cls.from_arrays(np.empty((0, 3), np.float32), np.zeros(count + 1, np.int64))
+
+    def __len__(self) -> int:
+        return self.offsets.size - 1
+
+    @property
+    def sizes(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+    def cloud(self, index: int) -> np.ndarray:
+        return self.points[self.offsets[index] : self.offsets[index + 1]]
+
+    def as_list(self) -> list[np.ndarray]:
+        return [self.cloud(i) for i in range(len(self))]
+
+    def subset(self, indices: np.ndarray | Sequence[int]) -> CloudSet:
+        """The clouds at the given indices, in that order (points copied once)."""
+        indices = np.asarray(indices, dtype=np.int64)
+        sizes = self.sizes[indices]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        gather = point_indices(self.offsets[indices], sizes)
+        return CloudSet(self.points[gather], offsets, self.lows[indices], self.highs[indices])
+
+
+def point_indices(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """Concatenated ranges starts[i] .. starts[i] + sizes[i] as one index array."""
+    total = int(sizes.sum())
+    if total == 0:
+        return np.empty(0, np.int64)
+    ends = np.cumsum(sizes)
+    shift = np.repeat(starts - (ends - sizes), sizes)
+    return np.arange(total, dtype=np.int64) + shift
+
+
+def object_pixel_sets(
+    boxes: np.ndarray,
+    masks: Sequence[InstanceMask | None],
+    image_shape: tuple[int, int],
+    max_points: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every object's pixels (its mask, or its box when the mask is None) as flat raster indices, each
+    object's in raster order and sampled on a regular grid to about max_points; and the owner of each."""
+    width = image_shape[1]
+    flats = []
+    for box, mask in zip(boxes, masks, strict=True):
+        if mask is None:
+            rows, cols = box_pixels(box, image_shape, max_points)
+        else:
+            rows, cols = mask_pixels(mask, image_shape, max_points)
+        flats.append(rows * width + cols)
+    sizes = np.array([f.size for f in flats], dtype=np.int64)
+    flat = np.concatenate(flats).astype(np.int64) if flats else np.empty(0, np.int64)
+    return flat, np.repeat(np.arange(len(flats)), sizes)
+
+
+def measure_objects(
+    depth: np.ndarray,
+    camera: Camera | None,
+    boxes: np.ndarray,
+    masks: Sequence[InstanceMask | None],
+    *,
+    build_clouds: bool,
+    box_centre_principal_point: bool = False,
+    max_points: int | None = None,
+) -> tuple[np.ndarray, CloudSet | None]:
+    """Mean depth (N,) of each object and, if asked, all their camera-frame clouds as one CloudSet.
+
+    An object's pixels are its mask (or its box when the mask is None); pixels with non-finite or
+    non-positive depth are skipped. An object with more than max_points pixels is sampled on a regular
+    grid, every k-th row and column with k = ceil(sqrt(pixels / max_points)); the mean depth and the
+    cloud use the same sample, so the same inputs always give the same values (max_points=None: every
+    pixel). Pixels are back-projected at their centres (u + 0.5, v + 0.5).
+    """
+    if build_clouds and camera is None:
+        raise ValueError("point clouds need a camera (intrinsics); none was given")
+    count = len(boxes)
+    image_shape = (int(depth.shape[0]), int(depth.shape[1]))
+    flat, owner = object_pixel_sets(boxes, masks, image_shape, max_points)
+    z = depth.ravel()[flat]
+    valid = np.isfinite(z) & (z > 0)
+    flat, owner, z = flat[valid], owner[valid], z[valid]
+    valid_counts = np.bincount(owner, minlength=count)
+    sums = np.bincount(owner, weights=z, minlength=count)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        depths = np.where(valid_counts > 0, sums / valid_counts, math.nan)
+    if not build_clouds:
+        return depths, None
+    assert camera is not None
+    rows, cols = np.divmod(flat, image_shape[1])
+    if box_centre_principal_point:
+        cx = ((boxes[:, 0] + boxes[:, 2]) / 2.0)[owner]
+        cy = ((boxes[:, 1] + boxes[:, 3]) / 2.0)[owner]
+    else:
+        cx, cy = camera.cx, camera.cy
+    points = pixels_to_points(rows, cols, z, camera, cx, cy)
+    offsets = np.concatenate([[0], np.cumsum(valid_counts)]).astype(np.int64)
+    return depths, CloudSet.from_arrays(points, offsets)
