@@ -16,7 +16,7 @@ import typer
 
 from tracker.errors import InputError
 
-COMMAND_MODULES = ("grasp_viewer.commands.run",)
+COMMAND_MODULES = ("grasp_viewer.commands.run", "grasp_viewer.commands.eval", "grasp_viewer.commands.models")
 
 app = typer.Typer(
     name="grasp-viewer",
