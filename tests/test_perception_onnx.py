@@ -316,6 +316,21 @@ def test_yolox_nano_finds_tud_people() -> None:
         _, truth = gt_boxes(index)
         found += int((iou_matrix(truth, dets[:, :4]).max(axis=1) >= 0.5).sum()) if len(dets) else 0
         total += len(truth)
+    # The same frame as if the graph had been exported with decoding inside: "auto" must notice.
+    image = sequence.image(1)
+    batch, scale = letterbox(image, detector.input_size)
+    raw = detector.model.run(batch)
+    grid, strides = anchor_grid(detector.input_size)
+    decoded = raw.copy()
+    decoded[0, :, :2] = (raw[0, :, :2] + grid) * strides
+    decoded[0, :, 2:4] = np.exp(raw[0, :, 2:4]) * strides
+    assert not looks_decoded(raw[0], grid, strides) and looks_decoded(decoded[0], grid, strides)
+    settings = {"score_threshold": 0.1, "nms_iou_threshold": 0.7}
+    np.testing.assert_allclose(
+        postprocess(decoded, detector.input_size, scale, image.shape[:2], **settings),
+        detector.detect(FrameContext(sequence, 1)),
+        rtol=1e-4,
+    )
     recall = found / total
     print(f"YOLOX-nano person recall at IoU 0.5 on 5 TUD-Stadtmitte frames: {recall:.3f} ({found}/{total})")
     assert recall > 0.3

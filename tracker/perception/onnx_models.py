@@ -87,7 +87,8 @@ def load_onnx_model(path: Path, *, what: str, threads: int | None = None) -> Onn
 
     `what` names the model in errors ("YOLOX detector"). A missing file, a file onnxruntime cannot load
     or an input of another rank, channel count or type raises InputError naming the file and the shape.
-    Threads default to the usable cores; inter-op parallelism is off (one image model, sequential graph).
+    Threads default to the usable cores and do not spin while idle; inter-op parallelism is off (one image
+    model, sequential graph).
     """
     import onnxruntime
 
@@ -99,6 +100,9 @@ def load_onnx_model(path: Path, *, what: str, threads: int | None = None) -> Onn
     options.inter_op_num_threads = 1
     options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
     options.log_severity_level = 3  # onnxruntime's shape-inference chatter is not the user's problem
+    # Idle worker threads sleep instead of spinning: between model runs the same cores do GrabCut, depth
+    # priors and tracking, and on a busy 2-core machine spinning made a detect+ReID+GrabCut frame 2x slower.
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     try:
         session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
     except Exception as error:  # onnxruntime raises its own pybind exception types for unreadable files
