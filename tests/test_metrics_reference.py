@@ -1,0 +1,94 @@
+"""Parity with TrackEval 1.3.0 on TUD-Campus: every field of the reference JSON and the ID-switch lists."""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import MOT15, REFERENCE, needs_shared
+
+from tracker.io.mot import read_ground_truth, read_results, read_seqinfo
+from tracker.metrics import ALPHAS, combine_sequences, evaluate_sequence, id_switch_events
+
+SEQUENCE = MOT15 / "TUD-Campus"
+CASES = {
+    "frcnn": REFERENCE / "ocsort" / "frcnn" / "TUD-Campus.txt",
+    "perturbed": REFERENCE / "trackeval" / "perturbed" / "TUD-Campus.txt",
+}
+TOLERANCE = 1e-9
+
+pytestmark = [pytest.mark.shared, needs_shared("mot15", "TUD-Campus"), needs_shared("reference", "trackeval")]
+
+
+def reference(case: str) -> dict:
+    return json.loads((REFERENCE / "trackeval" / case / "TUD-Campus.json").read_text())
+
+
+def reference_switches(case: str) -> list[tuple[int, ...]]:
+    with (REFERENCE / "trackeval" / case / "TUD-Campus.idsw.csv").open() as handle:
+        reader = csv.DictReader(handle)
+        return [tuple(int(row[name]) for name in reader.fieldnames) for row in reader]
+
+
+def evaluate(results_file: Path):
+    gt = read_ground_truth(SEQUENCE / "gt" / "gt.txt")
+    info = read_seqinfo(SEQUENCE / "seqinfo.ini")
+    return evaluate_sequence(gt, read_results(results_file), info, "MOT15")
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_metric_field_equals_trackeval(case: str) -> None:
+    expected = reference(case)["metrics"]
+    metrics = evaluate(CASES[case])
+    assert set(expected) <= set(metrics)
+    for name, value in expected.items():
+        assert metrics[name] == pytest.approx(value, abs=TOLERANCE, rel=0), name
+        assert isinstance(metrics[name], int) == isinstance(value, int), name
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_per_alpha_value_equals_trackeval(case: str) -> None:
+    expected = reference(case)["per_alpha"]
+    metrics = evaluate(CASES[case])
+    np.testing.assert_array_equal(ALPHAS, expected.pop("alphas"))
+    assert expected
+    for name, values in expected.items():
+        np.testing.assert_allclose(metrics.per_alpha[name], values, atol=TOLERANCE, rtol=0, err_msg=name)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_id_switch_events_equal_trackeval_lists(case: str) -> None:
+    expected = reference_switches(case)
+    metrics = evaluate(CASES[case])
+    events = [
+        (e.frame, e.gt_id, e.prev_tracker_id, e.new_tracker_id, e.prev_match_frame)
+        for e in metrics.id_switches
+    ]
+    assert events == expected
+    assert len(events) == metrics["IDSW"]
+    gt = read_ground_truth(SEQUENCE / "gt" / "gt.txt")
+    assert list(metrics.id_switches) == id_switch_events(gt, read_results(CASES[case]))
+
+
+def test_combining_the_one_sequence_changes_nothing() -> None:
+    metrics = evaluate(CASES["frcnn"])
+    combined = combine_sequences([metrics])
+    for name in metrics:
+        assert combined[name] == pytest.approx(metrics[name], abs=1e-12), name
+
+
+def test_speed_of_tud_campus_evaluation() -> None:
+    gt = read_ground_truth(SEQUENCE / "gt" / "gt.txt")
+    results = read_results(CASES["frcnn"])
+    info = read_seqinfo(SEQUENCE / "seqinfo.ini")
+    evaluate_sequence(gt, results, info, "MOT15")  # warm-up: imports and caches
+    runs = 10
+    started = time.perf_counter()
+    for _ in range(runs):
+        evaluate_sequence(gt, results, info, "MOT15")
+    elapsed = (time.perf_counter() - started) / runs
+    print(f"\nTUD-Campus (71 frames, {len(results)} tracker rows): evaluate_sequence {1000 * elapsed:.1f} ms")
