@@ -1,0 +1,115 @@
+"""The recording's layout: where every entity lives, and the viewer blueprint embedded in each file.
+
+The entity paths are the contract between the writer (recording.py) and the reader (reader.py); the
+blueprint arranges them so that opening a recording shows everything without a click (rerun-notes §6):
+the camera image with masks and boxes, the depth map, the 3D camera-frame scene, the cost matrices,
+the KF plots and the event log, on the `frame` timeline.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import rerun.blueprint as rrb
+
+TIMELINE = "frame"
+
+WORLD = "/world"
+CAMERA = "/world/camera"
+IMAGE = "/world/camera/image"
+RGB = f"{IMAGE}/rgb"
+MASKS = f"{IMAGE}/masks"
+DETECTIONS = f"{IMAGE}/detections"
+PREDICTED = f"{IMAGE}/predicted"
+TRACK_BOXES = f"{IMAGE}/tracks"
+DEPTH_CAMERA = "/world/camera/depth"
+DEPTH = f"{DEPTH_CAMERA}/map"
+TRACKS_3D = "/world/camera/tracks"
+TRACKS = "/tracks"
+KF_PLOTS = "/kf_plots"
+ASSOCIATION = "/association"
+EVENTS = "/events"
+SUMMARY = "/summary"
+PROPERTIES = "/__properties"
+
+KF_PLOT_QUANTITIES = {
+    "depth": "KF depth d",
+    "depth_sigma": "KF depth sigma",
+    "position_sigma": "KF centre sigma (px)",
+    "noise_scale": "DANC noise scale",
+    "occlusion": "occlusion score",
+}
+"""Plotted per track at KF_PLOTS/<quantity>/<id>: the state's depth, sqrt(P_dd), sqrt((P_xx + P_yy) / 2),
+the DANC factor on Q and the occlusion score behind it."""
+
+GEOMETRIC_CUES = ("iou2d", "voxel_iou")
+FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
+"""Stage-1 cue views, the decisive total first (the appearance weight is left to the selection panel)."""
+
+
+def track_path(track_id: int) -> str:
+    """The camera-frame subtree of a track (points, voxels, covariance), cleared when the track is gone."""
+    return f"{TRACKS_3D}/{track_id}"
+
+
+def kf_path(track_id: int) -> str:
+    return f"{TRACKS}/{track_id}/kf"
+
+
+def association_path(stage: str, name: str) -> str:
+    """A stage's cue matrix (`name` a cue) or its decisions (`name` = "matches")."""
+    return f"{ASSOCIATION}/{stage}/{name}"
+
+
+def _cost_views(config: Mapping[str, Any]) -> list[rrb.TensorView]:
+    geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
+    stages = [("high", cue) for cue in FIRST_STAGE_CUES]
+    later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
+    stages += [(stage, geometric) for stage in later]
+    mapping = rrb.TensorScalarMapping(mag_filter="Nearest", colormap="Viridis")
+    return [
+        rrb.TensorView(name=f"{stage} · {cue}", origin=association_path(stage, cue), scalar_mapping=mapping)
+        for stage, cue in stages
+    ]
+
+
+def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Blueprint:
+    """The layout: images and 3D on the left and middle, cost matrices below, plots and events right.
+
+    with_images: the recording has rgb/depth/masks/clouds (full mode); config: TrackerConfig.to_dict(),
+    to pick the geometric cue of the later stages and whether the BYTE stage exists.
+    """
+    camera_view = rrb.Spatial2DView(name="camera: masks, detections, tracks", origin=IMAGE)
+    left: list[rrb.View] = [camera_view]
+    if with_images:
+        left.append(rrb.Spatial2DView(name="depth", origin=DEPTH_CAMERA))
+    scene = rrb.Spatial3DView(
+        name="3D, camera frame: clouds, voxels, KF 2-sigma",
+        origin=WORLD,
+        # A depth image under a Pinhole is back-projected in 3D views and would bury the scene.
+        contents=["+ $origin/**", f"- {DEPTH_CAMERA}/**"],
+        eye_controls=rrb.EyeControls3D(
+            position=[0.0, -4.0, -6.0], look_target=[0.0, 0.0, 8.0], eye_up=[0.0, -1.0, 0.0]
+        ),
+    )
+    plots = [
+        rrb.TimeSeriesView(name=title, origin=f"{KF_PLOTS}/{quantity}")
+        for quantity, title in KF_PLOT_QUANTITIES.items()
+        if quantity not in ("depth", "depth_sigma") or config.get("depth_state")
+    ]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(*left, row_shares=[3, 2][: len(left)]),
+            rrb.Vertical(scene, rrb.Tabs(*_cost_views(config)), row_shares=[3, 2]),
+            rrb.Vertical(
+                rrb.Tabs(*plots),
+                rrb.TextLogView(name="events", origin=EVENTS),
+                row_shares=[1, 1],
+            ),
+            column_shares=[4, 4, 3],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="expanded", timeline=TIMELINE),
+    )

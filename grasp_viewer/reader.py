@@ -1,0 +1,660 @@
+"""Reading GRASPTrack recordings back: .rrd -> numpy. The only module that reads Rerun data.
+
+Rerun's read API moves between versions (rerun-notes §5, §8), so everything version-specific stays
+here, behind `open_recording(path) -> Recording`. It uses the base install only: `rr.chunk.RrdReader`
+-> chunks -> pyarrow record batches (no `[catalog]` extra, no DataFusion). A complete file is read
+through its footer manifest (`store()`), which picks one entity's chunks without touching the rest;
+a file without a footer (the writer was killed) is read by a linear scan per query (`stream()`),
+which is slower but recovers every frame the writer completed. Every query filters by entity and
+component before any data is decoded, never collecting the whole store.
+
+A query for something the recording does not hold at that frame (light mode has no images or
+clouds; a stage that did not run) returns None.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import warnings
+from collections.abc import Collection, Iterator, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import cv2
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import rerun as rr
+from PIL import Image
+
+from grasp_viewer.blueprint import (
+    DEPTH,
+    DETECTIONS,
+    EVENTS,
+    MASKS,
+    PROPERTIES,
+    RGB,
+    SUMMARY,
+    TIMELINE,
+    TRACK_BOXES,
+    association_path,
+    kf_path,
+    track_path,
+)
+from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
+from tracker.errors import InputError
+from tracker.geometry import Camera
+from tracker.io.mot import SequenceInfo
+
+_CHANNEL_DTYPES = {
+    6: np.uint8,
+    7: np.int8,
+    8: np.uint16,
+    9: np.int16,
+    10: np.uint32,
+    11: np.int32,
+    34: np.float32,
+}
+"""rr.ChannelDatatype codes of image buffers -> numpy dtypes."""
+
+
+class CostMatrix(NamedTuple):
+    values: np.ndarray
+    """(R, C) float64 cue values, rows = det_rows, columns = track_ids."""
+    det_rows: np.ndarray
+    track_ids: np.ndarray
+
+
+class ResultRow(NamedTuple):
+    """One MOT results row; `format_results(row[:3] for row in rows)` writes the run's results file."""
+
+    frame: int
+    track_id: int
+    box: np.ndarray
+    """x1, y1, x2, y2 float64, exactly as the tracker reported it."""
+    score: float
+
+
+class TrackSpan(NamedTuple):
+    track_id: int
+    first_frame: int
+    last_frame: int
+    """The frames where the track was alive (predicted by the tracker), reported or not."""
+
+
+@dataclass(frozen=True)
+class RecordedEvent:
+    frame: int
+    kind: str
+    """birth, death, lost, reupdated, recovered, id_switch."""
+    track_id: int
+    """The track concerned (for id_switch: the new track id)."""
+    det_index: int
+    gt_id: int
+    """Ground-truth id of an id_switch, else -1."""
+    prev_track_id: int
+    """Track id before an id_switch, else -1."""
+    detail: str
+
+
+@dataclass(frozen=True)
+class StageDecisions:
+    """What one association stage decided at one frame."""
+
+    det_rows: np.ndarray
+    track_ids: np.ndarray
+    matches: np.ndarray
+    """(K, 2) int64 [det_row, track_id] kept."""
+    rejected: np.ndarray
+    """(J, 2) int64 [det_row, track_id] assigned by the solver but below the gate."""
+    gate: np.ndarray
+    """(R, C) bool: the geometric cue passes the threshold."""
+    shortcut: bool
+    geometric_cue: str
+    cues: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class DetectionRecord:
+    """A frame's detections (arrays indexed by input row)."""
+
+    boxes: np.ndarray
+    """(N, 5) x1, y1, x2, y2, score."""
+    tier: np.ndarray
+    depth: np.ndarray
+    occlusion: np.ndarray
+    occluder: np.ndarray
+    track_ids: np.ndarray
+    """The track each detection was matched to or started, -1 for none."""
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """One track at one frame, as the stages saw it (predicted) and after the update (posterior)."""
+
+    frame: int
+    track_id: int
+    state: np.ndarray
+    covariance: np.ndarray
+    posterior_state: np.ndarray | None
+    """None when the track was deleted at this frame."""
+    posterior_covariance: np.ndarray | None
+    predicted_box: np.ndarray
+    last_observation: np.ndarray
+    noise_scale: float
+    occlusion: float
+    age: int
+    hit_streak: int
+    time_since_update: int
+
+    @property
+    def covariance_diagonal(self) -> np.ndarray:
+        return np.diag(self.covariance)
+
+
+@dataclass(frozen=True)
+class TrackSeries:
+    """A track's Kalman filter over its life, one row per frame (for plots and replay)."""
+
+    track_id: int
+    frames: np.ndarray
+    state: np.ndarray
+    """(F, n) predicted states."""
+    covariance: np.ndarray
+    """(F, n, n) predicted covariances."""
+    posterior_state: np.ndarray
+    """(F, n); NaN rows where the track was deleted."""
+    posterior_covariance: np.ndarray
+    predicted_box: np.ndarray
+    last_observation: np.ndarray
+    noise_scale: np.ndarray
+    occlusion: np.ndarray
+    age: np.ndarray
+    hit_streak: np.ndarray
+    time_since_update: np.ndarray
+
+    def at(self, frame: int) -> TrackState | None:
+        hits = np.flatnonzero(self.frames == frame)
+        if hits.size == 0:
+            return None
+        i = int(hits[-1])
+        deleted = bool(np.isnan(self.posterior_state[i]).all())
+        return TrackState(
+            frame=frame,
+            track_id=self.track_id,
+            state=self.state[i],
+            covariance=self.covariance[i],
+            posterior_state=None if deleted else self.posterior_state[i],
+            posterior_covariance=None if deleted else self.posterior_covariance[i],
+            predicted_box=self.predicted_box[i],
+            last_observation=self.last_observation[i],
+            noise_scale=float(self.noise_scale[i]),
+            occlusion=float(self.occlusion[i]),
+            age=int(self.age[i]),
+            hit_streak=int(self.hit_streak[i]),
+            time_since_update=int(self.time_since_update[i]),
+        )
+
+
+@dataclass(frozen=True)
+class Ellipsoid:
+    """A track's covariance ellipsoid in the camera frame (half-axes in sigmas times the std devs)."""
+
+    centre: np.ndarray
+    half_sizes: np.ndarray
+    rotation_xyzw: np.ndarray
+
+
+@dataclass(frozen=True)
+class RecordingProperties:
+    config: dict[str, Any]
+    """The tracker config exactly as given (TrackerConfig.from_dict accepts it)."""
+    sequence: SequenceInfo
+    source: str
+    camera: Camera | None
+    mode: str
+    """full or light."""
+    depth_unit: str
+    versions: dict[str, str]
+    run: dict[str, Any]
+    """The writer's extra properties (preset, variant, ...)."""
+    status: str
+    """complete, interrupted (Ctrl-C), failed (an exception) or killed (no footer, no end mark)."""
+
+
+class _Table:
+    """All rows of one entity for some components, sorted by frame; cells come out as numpy arrays."""
+
+    def __init__(self, batches: Sequence[pa.RecordBatch]) -> None:
+        tables = [pa.Table.from_batches([b]) for b in batches if b.num_rows]
+        if tables:
+            table = pa.concat_tables(tables, promote_options="permissive")
+            frames = table.column(TIMELINE).to_numpy()
+            order = np.argsort(frames, kind="stable")
+            self.table = table.take(pa.array(order))
+            self.frames = frames[order]
+        else:
+            self.table = pa.table({})
+            self.frames = np.empty(0, np.int64)
+
+    def row(self, frame: int) -> int | None:
+        """The last row logged at this frame, or None."""
+        hits = np.flatnonzero(self.frames == frame)
+        return int(hits[-1]) if hits.size else None
+
+    def _cell(self, column: str, row: int) -> pa.Array | None:
+        if column not in self.table.column_names:
+            return None
+        cell = self.table.column(column)[row]
+        return cell.values if cell.is_valid else None
+
+    def values(self, column: str, row: int, dtype: type) -> np.ndarray:
+        """A cell as a 1-D array (empty where the writer logged an empty array, which Rerun drops)."""
+        cell = self._cell(column, row)
+        if cell is None:
+            return np.empty(0, dtype)
+        return cell.to_numpy(zero_copy_only=False).astype(dtype, copy=False)
+
+    def strings(self, column: str, row: int) -> list[str]:
+        cell = self._cell(column, row)
+        return [] if cell is None else cell.to_pylist()
+
+    def scalar(self, column: str, row: int) -> Any:
+        cell = self._cell(column, row)
+        return None if cell is None or len(cell) == 0 else cell[0].as_py()
+
+    def flat(self, column: str, dtype: type) -> tuple[np.ndarray, np.ndarray]:
+        """Every row's cell concatenated, and each row's length (0 where empty)."""
+        if column not in self.table.column_names or not self.table.num_rows:
+            return np.empty(0, dtype), np.zeros(self.table.num_rows, np.int64)
+        lists = self.table.column(column).combine_chunks()
+        lengths = pc.fill_null(pc.list_value_length(lists), 0).to_numpy().astype(np.int64)
+        flat = pc.list_flatten(lists).to_numpy(zero_copy_only=False).astype(dtype, copy=False)
+        return flat, lengths
+
+
+class Recording:
+    """A GRASPTrack recording opened for reading; see the module docstring for the access model."""
+
+    def __init__(self, path: Path, reader: rr.chunk.RrdReader, store: rr.chunk.LazyStore | None) -> None:
+        self.path = path
+        self._reader = reader
+        self._store = store
+        self._tables: dict[tuple[str, tuple[str, ...]], _Table] = {}
+        self._series: dict[int, TrackSeries] = {}
+
+    # --- access -------------------------------------------------------------------------------------
+    @property
+    def complete(self) -> bool:
+        """Whether the file has its footer (the writer closed it)."""
+        return self._store is not None
+
+    @property
+    def notice(self) -> str | None:
+        """A one-line warning for people when the recording is not a complete run, else None."""
+        status = self.properties.status
+        if status == "killed":
+            return (
+                f"{self.path}: no footer (the writing process was killed); "
+                f"read the {len(self.frames)} frames it completed by a linear scan"
+            )
+        if status != "complete":
+            return f"{self.path}: the run was {status} after {len(self.frames)} frames"
+        return None
+
+    def _chunks(
+        self, content: str, components: Sequence[str] | None, static: bool
+    ) -> Iterator[rr.chunk.Chunk]:
+        stream = self._store.stream() if self._store is not None else self._reader.stream()
+        try:
+            yield from stream.filter(content=content, is_static=static, components=components)
+        except (RuntimeError, ValueError) as error:
+            raise InputError(f"{self.path}: corrupt recording ({_first_line(error)})") from None
+
+    def _table(self, entity: str, components: Sequence[str]) -> _Table:
+        """The small per-frame tables (boxes, matrices, events, KF) are read once and kept."""
+        key = (entity, tuple(components))
+        if key not in self._tables:
+            batches = [c.to_record_batch() for c in self._chunks(entity, components, static=False)]
+            self._tables[key] = _Table(batches)
+        return self._tables[key]
+
+    def _cell_at(self, entity: str, components: Sequence[str], frame: int) -> dict[str, pa.Scalar] | None:
+        """The components of the first row at `frame`, scanning chunks until found (for big data)."""
+        for chunk in self._chunks(entity, components, static=False):
+            batch = chunk.to_record_batch()
+            hits = np.flatnonzero(batch.column(TIMELINE).to_numpy() == frame)
+            if hits.size:
+                row = int(hits[0])
+                names = [c for c in components if c in batch.schema.names]
+                return {name: batch.column(name)[row] for name in names}
+        return None
+
+    # --- recording-level ----------------------------------------------------------------------------
+    @cached_property
+    def _raw_properties(self) -> dict[str, dict[str, Any]]:
+        props: dict[str, dict[str, Any]] = {}
+        for chunk in self._chunks(f"{PROPERTIES}/**", None, static=True):
+            batch = chunk.to_record_batch()
+            name = chunk.entity_path.removeprefix(f"{PROPERTIES}/")
+            fields = props.setdefault(name, {})
+            for column in batch.schema.names:
+                if not pa.types.is_list(batch.schema.field(column).type):
+                    continue  # the row id
+                values = batch.column(column)[batch.num_rows - 1].values
+                if values is not None and len(values) == 1:
+                    fields[column] = values[0].as_py()
+        return props
+
+    @cached_property
+    def properties(self) -> RecordingProperties:
+        own = self._raw_properties.get("grasp_viewer", {})
+        sequence = json.loads(own["sequence_json"])
+        source = sequence.pop("source", "")
+        camera = json.loads(own["camera_json"])
+        end = self._raw_properties.get("end", {})
+        return RecordingProperties(
+            config=json.loads(own["config_json"]),
+            sequence=SequenceInfo(**sequence),
+            source=source,
+            camera=None if camera is None else Camera(**camera),
+            mode=own["mode"],
+            depth_unit=own["depth_unit"],
+            versions=self._raw_properties.get("versions", {}),
+            run=json.loads(own["properties_json"]),
+            status=end.get("status", "complete" if self.complete else "killed"),
+        )
+
+    @cached_property
+    def _summary(self) -> _Table:
+        return self._table(SUMMARY, ["track_ids", "stages", "tracker_frame"])
+
+    @property
+    def frames(self) -> np.ndarray:
+        """The frame numbers recorded, ascending."""
+        return self._summary.frames.copy()
+
+    @cached_property
+    def tracks(self) -> list[TrackSpan]:
+        """Every track that lived in the recording, by id, with its first and last live frame."""
+        ids, lengths = self._summary.flat("track_ids", np.int64)
+        if ids.size == 0:
+            return []
+        frames = np.repeat(self._summary.frames, lengths)
+        order = np.lexsort((frames, ids))
+        ids, frames = ids[order], frames[order]
+        unique, first = np.unique(ids, return_index=True)
+        last = np.append(first[1:], ids.size) - 1
+        return [
+            TrackSpan(int(t), int(frames[a]), int(frames[b]))
+            for t, a, b in zip(unique, first, last, strict=True)
+        ]
+
+    def events(self, kinds: Collection[str] | None = None) -> list[RecordedEvent]:
+        """Structured events in frame order (optionally only the given kinds)."""
+        table = self._table(EVENTS, ["kind", "track_id", "det_index", "gt_id", "prev_track_id", "detail"])
+        events = []
+        for row, frame in enumerate(table.frames):
+            columns = zip(
+                table.strings("kind", row),
+                table.values("track_id", row, np.int64),
+                table.values("det_index", row, np.int64),
+                table.values("gt_id", row, np.int64),
+                table.values("prev_track_id", row, np.int64),
+                table.strings("detail", row),
+                strict=True,
+            )
+            events += [
+                RecordedEvent(int(frame), k, int(t), int(d), int(g), int(p), s)
+                for k, t, d, g, p, s in columns
+            ]
+        return [e for e in events if kinds is None or e.kind in kinds]
+
+    def results(self) -> list[ResultRow]:
+        """The reported tracks, frame by frame in the tracker's row order (the MOT results file)."""
+        table = self._table(TRACK_BOXES, ["track_id", "box", "score", "count"])
+        ids, lengths = table.flat("track_id", np.int64)
+        boxes, _ = table.flat("box", np.float64)
+        scores, _ = table.flat("score", np.float64)
+        frames = np.repeat(table.frames, lengths)
+        boxes = boxes.reshape(-1, 4)
+        return [
+            ResultRow(int(f), int(i), boxes[k], float(scores[k]))
+            for k, (f, i) in enumerate(zip(frames, ids, strict=True))
+        ]
+
+    # --- per frame ----------------------------------------------------------------------------------
+    def stages(self, frame: int) -> list[str]:
+        """The association stages that ran at a frame, in order."""
+        row = self._summary.row(frame)
+        return [] if row is None else self._summary.strings("stages", row)
+
+    def cost_matrix(self, frame: int, stage: str, cue: str) -> CostMatrix | None:
+        table = self._table(association_path(stage, cue), ["Tensor:data", "det_rows", "track_ids"])
+        row = table.row(frame)
+        if row is None or "Tensor:data" not in table.table.column_names:
+            return None
+        tensor = table.table.column("Tensor:data")[row].values[0]
+        shape = tensor["shape"].as_py()
+        values = tensor["buffer"].value.values.to_numpy(zero_copy_only=False).reshape(shape)
+        return CostMatrix(
+            values.astype(np.float64, copy=False),
+            table.values("det_rows", row, np.int64),
+            table.values("track_ids", row, np.int64),
+        )
+
+    def matches(self, frame: int, stage: str) -> StageDecisions | None:
+        names = ["det_rows", "track_ids", "match_det_rows", "match_track_ids", "rejected_det_rows"]
+        names += ["rejected_track_ids", "gate", "shortcut", "geometric_cue", "cues"]
+        table = self._table(association_path(stage, "matches"), names)
+        row = table.row(frame)
+        if row is None:
+            return None
+        rows = table.values("det_rows", row, np.int64)
+        ids = table.values("track_ids", row, np.int64)
+
+        def pairs(prefix: str) -> np.ndarray:
+            det_rows = table.values(f"{prefix}_det_rows", row, np.int64)
+            return np.stack([det_rows, table.values(f"{prefix}_track_ids", row, np.int64)], axis=1)
+
+        return StageDecisions(
+            det_rows=rows,
+            track_ids=ids,
+            matches=pairs("match"),
+            rejected=pairs("rejected"),
+            gate=table.values("gate", row, bool).reshape(rows.size, ids.size),
+            shortcut=bool(table.scalar("shortcut", row)),
+            geometric_cue=str(table.scalar("geometric_cue", row)),
+            cues=tuple(table.strings("cues", row)),
+        )
+
+    def detections(self, frame: int) -> DetectionRecord | None:
+        table = self._table(
+            DETECTIONS, ["boxes", "tier", "depth", "occlusion", "occluder", "track_id", "count"]
+        )
+        row = table.row(frame)
+        if row is None:
+            return None
+        return DetectionRecord(
+            boxes=table.values("boxes", row, np.float64).reshape(-1, 5),
+            tier=table.values("tier", row, np.int64),
+            depth=table.values("depth", row, np.float64),
+            occlusion=table.values("occlusion", row, np.float64),
+            occluder=table.values("occluder", row, np.int64),
+            track_ids=table.values("track_id", row, np.int64),
+        )
+
+    def track_series(self, track_id: int) -> TrackSeries:
+        if track_id not in self._series:
+            self._series[track_id] = self._read_series(track_id)
+        return self._series[track_id]
+
+    def _read_series(self, track_id: int) -> TrackSeries:
+        vectors = ["state", "covariance", "posterior_state", "posterior_covariance"]
+        vectors += ["predicted_box", "last_observation"]
+        scalars = ["noise_scale", "occlusion", "age", "hit_streak", "time_since_update"]
+        batches = [
+            c.to_record_batch() for c in self._chunks(kf_path(track_id), vectors + scalars, static=False)
+        ]
+        table = _Table(batches)
+        count = table.frames.size
+
+        def column(name: str, dtype: type = np.float64) -> np.ndarray:
+            return table.flat(name, dtype)[0].reshape(count, -1)
+
+        state = column("state")
+        dim = state.shape[1] if count else 0
+        return TrackSeries(
+            track_id=track_id,
+            frames=table.frames,
+            state=state,
+            covariance=column("covariance").reshape(count, dim, dim),
+            posterior_state=column("posterior_state"),
+            posterior_covariance=column("posterior_covariance").reshape(count, dim, dim),
+            predicted_box=column("predicted_box"),
+            last_observation=column("last_observation"),
+            noise_scale=column("noise_scale").ravel(),
+            occlusion=column("occlusion").ravel(),
+            age=column("age", np.int64).ravel(),
+            hit_streak=column("hit_streak", np.int64).ravel(),
+            time_since_update=column("time_since_update", np.int64).ravel(),
+        )
+
+    def track_state(self, frame: int, track_id: int) -> TrackState | None:
+        return self.track_series(track_id).at(frame)
+
+    def points(self, frame: int, track_id: int) -> np.ndarray | None:
+        """The track's camera-frame cloud (n, 3) float32 at a frame (full mode)."""
+        cells = self._cell_at(f"{track_path(track_id)}/points", ["Points3D:positions"], frame)
+        if cells is None:
+            return None
+        return _list_values(cells["Points3D:positions"], np.float32).reshape(-1, 3)
+
+    def voxels(self, frame: int, track_id: int) -> np.ndarray | None:
+        """The track's occupied voxels (m, 3) int32 on the global grid (full mode)."""
+        names = ["Boxes3D:centers", "Boxes3D:half_sizes"]
+        cells = self._cell_at(f"{track_path(track_id)}/voxels", names, frame)
+        if cells is None:
+            return None
+        centres = _list_values(cells["Boxes3D:centers"], np.float64).reshape(-1, 3)
+        if centres.size == 0:
+            return np.empty((0, 3), np.int32)
+        size = 2.0 * _list_values(cells["Boxes3D:half_sizes"], np.float64)[0]
+        # Centres are (ijk + 0.5) * size in float32: half a voxel from any border, so floor is exact.
+        return np.floor(centres / size).astype(np.int32)
+
+    def covariance(self, frame: int, track_id: int) -> Ellipsoid | None:
+        names = ["Ellipsoids3D:centers", "Ellipsoids3D:half_sizes", "Ellipsoids3D:quaternions"]
+        cells = self._cell_at(f"{track_path(track_id)}/covariance", names, frame)
+        if cells is None or len(cells) < len(names):
+            return None
+        centre, half, rotation = (_list_values(cells[n], np.float64) for n in names)
+        if centre.size == 0:
+            return None
+        return Ellipsoid(centre, half, rotation)
+
+    def rgb(self, frame: int) -> np.ndarray | None:
+        """The frame's image (H, W, 3) uint8, decoded from the stored JPEG (full mode)."""
+        cells = self._cell_at(RGB, ["EncodedImage:blob"], frame)
+        if cells is None:
+            return None
+        blob = _list_values(cells["EncodedImage:blob"], np.uint8)
+        try:
+            return np.asarray(Image.open(io.BytesIO(blob.tobytes())).convert("RGB"))
+        except OSError as error:
+            raise InputError(f"{self.path}: corrupt image at frame {frame} ({_first_line(error)})") from None
+
+    def depth(self, frame: int) -> np.ndarray | None:
+        """The depth map (H, W) float32 in the recording's depth unit, NaN where invalid (full mode).
+
+        Stored as uint16 (mm for metres, 1/256 for relative depth) on every stride-th pixel; here it
+        is blown back up to full resolution by repeating each stored pixel (nearest neighbour).
+        """
+        own = self._raw_properties["grasp_viewer"]
+        if own["depth_encoding"] == "png":
+            cells = self._cell_at(DEPTH, ["EncodedDepthImage:blob"], frame)
+            if cells is None:
+                return None
+            blob = _list_values(cells["EncodedDepthImage:blob"], np.uint8)
+            stored = cv2.imdecode(blob, cv2.IMREAD_UNCHANGED)
+            if stored is None:
+                raise InputError(f"{self.path}: corrupt depth image at frame {frame}")
+        else:
+            cells = self._cell_at(DEPTH, ["DepthImage:buffer", "DepthImage:format"], frame)
+            if cells is None:
+                return None
+            stored = _image(cells["DepthImage:buffer"], cells["DepthImage:format"])
+        metric = np.where(
+            stored > 0, stored.astype(np.float32) / np.float32(own["depth_units_per_unit"]), np.nan
+        )
+        stride = int(own["depth_stride"])
+        height, width = self.properties.sequence.height, self.properties.sequence.width
+        return np.repeat(np.repeat(metric, stride, axis=0), stride, axis=1)[:height, :width]
+
+    def masks(self, frame: int) -> np.ndarray | None:
+        """The segmentation image (H, W) uint16: track ids, 0 background, 65535 unmatched (full mode)."""
+        names = ["SegmentationImage:buffer", "SegmentationImage:format"]
+        cells = self._cell_at(MASKS, names, frame)
+        if cells is None:
+            return None
+        return _image(cells[names[0]], cells[names[1]])
+
+
+def _list_values(cell: pa.Scalar, dtype: type) -> np.ndarray:
+    """The flattened numbers of a list<...> cell (lists of fixed-size lists are flattened too)."""
+    values = cell.values
+    if values is None:
+        return np.empty(0, dtype)
+    while pa.types.is_list(values.type) or pa.types.is_fixed_size_list(values.type):
+        values = values.flatten()
+    return values.to_numpy(zero_copy_only=False).astype(dtype, copy=False)
+
+
+def _image(buffer: pa.Scalar, image_format: pa.Scalar) -> np.ndarray:
+    """An image component (list of u8 bytes + format struct) as an (H, W) array of its channel type."""
+    fmt = image_format.values[0].as_py()
+    raw = _list_values(buffer, np.uint8)
+    return raw.view(_CHANNEL_DTYPES[fmt["channel_datatype"]]).reshape(fmt["height"], fmt["width"])
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def open_recording(path: Path | str, application_id: str = APPLICATION_ID) -> Recording:
+    """Open a recording written by RecordingWriter; anything else raises InputError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such recording file")
+    with warnings.catch_warnings():
+        # A footer-less file warns here; the Recording says so itself (`complete`, `notice`).
+        warnings.simplefilter("ignore")
+        try:
+            reader = rr.chunk.RrdReader(path)
+            entries = reader.recordings()
+        except (RuntimeError, ValueError, OSError) as error:
+            raise InputError(f"{path}: not a readable Rerun recording ({_first_line(error)})") from None
+        if not entries:
+            raise InputError(f"{path}: holds no recording")
+        if entries[0].application_id != application_id:
+            raise InputError(
+                f"{path}: a recording of application {entries[0].application_id!r}, not {application_id!r}"
+            )
+        try:
+            store = reader.store()
+        except (RuntimeError, ValueError):
+            store = None  # no footer: the writer was killed; fall back to linear scans
+    recording = Recording(path, reader, store)
+    own = recording._raw_properties.get("grasp_viewer", {})
+    if own.get("tool") != TOOL:
+        raise InputError(f"{path}: not written by {TOOL} (no {TOOL} recording properties)")
+    if own.get("layout_version") != LAYOUT_VERSION:
+        raise InputError(
+            f"{path}: recording layout version {own.get('layout_version')} is not the one this "
+            f"{TOOL} reads ({LAYOUT_VERSION}); use the {TOOL} version that wrote it"
+        )
+    return recording

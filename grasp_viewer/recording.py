@@ -1,0 +1,715 @@
+"""RecordingWriter: FrameTrace -> Rerun .rrd. The only module that writes Rerun data.
+
+Layout (rerun-sdk 0.41; timeline `frame` = the sequence's frame number, 1-based for MOT):
+
+    /                                       AnnotationContext: id t -> "track t" + stable colour (static)
+    /world                                  ViewCoordinates.RDF (static); the camera is the world origin
+    /world/camera                           Transform3D identity (static)
+    /world/camera/image                     Pinhole(K, W, H) (static)
+    /world/camera/image/rgb                 EncodedImage JPEG (full mode)
+    /world/camera/image/masks               SegmentationImage u16: pixel = track id (full mode)
+    /world/camera/image/detections          Boxes2D + AnyValues(boxes, tier, depth, occlusion, ...)
+    /world/camera/image/predicted           Boxes2D: every live track's predicted box
+    /world/camera/image/tracks              Boxes2D + AnyValues(track_id, box, score, det_index): outputs
+    /world/camera/depth                     Pinhole(K / stride) (static): depth is stored strided
+    /world/camera/depth/map                 EncodedDepthImage PNG-16 or DepthImage u16 (full mode)
+    /world/camera/tracks/<id>/points        Points3D, the track's cloud (full mode)
+    /world/camera/tracks/<id>/voxels        Boxes3D, its occupied voxels (full mode)
+    /world/camera/tracks/<id>/covariance    Ellipsoids3D, KF (x, y, d) 2-sigma in camera space
+                                            (the subtree is Clear'ed on the first frame without the track)
+    /tracks/<id>/kf                         AnyValues: predicted and posterior state and covariance, ...
+    /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, sigmas, DANC scale, occlusion)
+    /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
+    /association/<stage>/matches            AnyValues: matches, solver pairs below the gate, gate, cues
+    /events                                 TextLog per event + AnyValues (kind, track_id, gt_id, ...)
+    /summary                                AnyValues per frame: tracker frame, live track ids, stages
+    properties                              grasp_viewer (layout, JSON of config/sequence/camera),
+                                            config, sequence, camera, versions, run, end (status)
+
+Mask ids are track ids; the pixels of a detection matched to no track (and not starting one) are
+UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
+Light mode drops the images (rgb, depth, masks) and the clouds and voxels; everything else stays.
+
+Per-track KF values are buffered and sent with send_columns (one chunk per track per flush instead of
+one log call per track per frame); they are flushed every KF_FLUSH_FRAMES frames, when a track
+disappears and on close, so a killed process loses at most that many frames of KF series.
+
+The file is written to `<path>.partial` and renamed on close. Normal end and Ctrl-C (KeyboardInterrupt
+in the `with` block) publish it at `path`; another exception leaves the closed `<path>.partial`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import platform
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Literal
+
+import cv2
+import numpy as np
+import rerun as rr
+from PIL import Image
+from scipy.spatial.transform import Rotation
+
+from grasp_viewer.blueprint import (
+    CAMERA,
+    DEPTH,
+    DEPTH_CAMERA,
+    DETECTIONS,
+    EVENTS,
+    IMAGE,
+    KF_PLOTS,
+    MASKS,
+    PREDICTED,
+    RGB,
+    SUMMARY,
+    TIMELINE,
+    TRACK_BOXES,
+    WORLD,
+    association_path,
+    default_blueprint,
+    kf_path,
+    track_path,
+)
+from tracker.frame import DepthUnit, InstanceMask
+from tracker.geometry import Camera
+from tracker.io.mot import SequenceInfo
+from tracker.metrics import IdSwitchEvent
+from tracker.trace import FrameTrace, StageTrace, TrackTrace
+
+RecordMode = Literal["full", "light"]
+DepthEncoding = Literal["png", "raw"]
+CloseStatus = Literal["complete", "interrupted", "failed"]
+
+APPLICATION_ID = "grasptrack"
+TOOL = "grasp-viewer"
+LAYOUT_VERSION = 1
+"""Bumped whenever entity paths or their components change meaning; the reader refuses newer layouts."""
+
+UNMATCHED_DETECTION_ID = 65535
+"""Mask and box class id of a detection that no track took (uint16 max; track ids stay below it)."""
+
+JPEG_QUALITY = 85
+"""PIL JPEG quality of the RGB image: about 0.3 MiB per noisy 1080p frame, visually lossless for debugging."""
+
+DEPTH_UNITS: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
+"""Stored uint16 units per depth unit (the DepthImage `meter`): millimetres for metric depth; 1/256 of
+a unit for relative depth in [0, 255], whose viewer readout is therefore in relative units, not metres."""
+
+COVARIANCE_SIGMAS = 2.0
+"""Half-axes of the covariance ellipsoid in standard deviations (2-sigma: ~74% of a 3-D Gaussian)."""
+
+KF_FLUSH_FRAMES = 10
+
+_ANNOTATION_START_CAPACITY = 256
+
+
+@dataclass(frozen=True)
+class DepthStorage:
+    """How the depth map is stored: lossless PNG-16 (EncodedDepthImage) or raw uint16 (DepthImage, LZ4),
+    on every `stride`-th pixel where stride = ceil(width / max_width), with a matching Pinhole."""
+
+    encoding: DepthEncoding = "png"
+    max_width: int = 960
+
+    def stride(self, width: int) -> int:
+        return max(1, math.ceil(width / self.max_width))
+
+
+def track_colors(ids: np.ndarray) -> np.ndarray:
+    """Stable, well separated RGB colours (N, 3) uint8: golden-ratio hue steps per id."""
+    hue = (np.asarray(ids, dtype=np.float64) * 0.6180339887498949) % 1.0
+    hsv = np.stack([hue * 180.0, np.full_like(hue, 190.0), np.full_like(hue, 240.0)], axis=-1)
+    return cv2.cvtColor(hsv.astype(np.uint8)[None], cv2.COLOR_HSV2RGB)[0]
+
+
+def detection_track_ids(trace: FrameTrace) -> np.ndarray:
+    """(N,) the track id each detection row was matched to or started, -1 for none."""
+    ids = np.full(trace.detections.boxes.shape[0], -1, np.int64)
+    for stage in trace.stages:
+        ids[stage.matches[:, 0]] = stage.matches[:, 1]
+    for event in trace.events:
+        if event.kind == "birth" and event.det_index >= 0:
+            ids[event.det_index] = event.track_id
+    return ids
+
+
+def camera_ellipsoids(
+    states: np.ndarray, covariances: np.ndarray, camera: Camera, sigmas: float = COVARIANCE_SIGMAS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The KF's (x, y, d) uncertainty as camera-frame ellipsoids: centres, half-axes, xyzw rotations.
+
+    x, y are the box centre in pixels and d the depth, so the centre is the back-projection
+    X = (x - cx) d / fx, Y = (y - cy) d / fy, Z = d, and the covariance is carried to camera space to
+    first order with the Jacobian of that map at the state: J = [[d/fx, 0, (x-cx)/fx],
+    [0, d/fy, (y-cy)/fy], [0, 0, 1]], Sigma_cam = J Sigma_xyd J^T. Its eigenvectors give the rotation,
+    sigmas * sqrt(eigenvalues) the half-axes. Needs the 9-d state [x, y, s, r, d, ...].
+    """
+    x, y, d = states[:, 0], states[:, 1], states[:, 4]
+    picked = [0, 1, 4]
+    sigma_xyd = covariances[:, picked][:, :, picked]
+    jacobian = np.zeros((states.shape[0], 3, 3))
+    jacobian[:, 0, 0] = d / camera.fx
+    jacobian[:, 0, 2] = (x - camera.cx) / camera.fx
+    jacobian[:, 1, 1] = d / camera.fy
+    jacobian[:, 1, 2] = (y - camera.cy) / camera.fy
+    jacobian[:, 2, 2] = 1.0
+    sigma_cam = jacobian @ sigma_xyd @ jacobian.transpose(0, 2, 1)
+    eigenvalues, eigenvectors = np.linalg.eigh(sigma_cam)
+    # eigh may return a reflection; flip one axis so every basis is a proper rotation.
+    eigenvectors[:, :, 2] *= np.sign(np.linalg.det(eigenvectors))[:, None]
+    centres = np.stack([(x - camera.cx) * d / camera.fx, (y - camera.cy) * d / camera.fy, d], axis=1)
+    half_sizes = sigmas * np.sqrt(np.maximum(eigenvalues, 0.0))
+    return centres, half_sizes, Rotation.from_matrix(eigenvectors).as_quat()
+
+
+def encode_depth(
+    depth: np.ndarray, unit: DepthUnit, storage: DepthStorage
+) -> rr.DepthImage | rr.EncodedDepthImage:
+    """The depth map as uint16 (DEPTH_UNITS per unit, 0 = invalid), strided, as a Rerun archetype."""
+    stride = storage.stride(depth.shape[1])
+    sampled = depth[::stride, ::stride]
+    units = DEPTH_UNITS[unit]
+    valid = np.isfinite(sampled) & (sampled > 0)
+    scaled = np.clip(np.rint(np.where(valid, sampled, 0.0) * units), 1, 65535)
+    stored = np.where(valid, scaled, 0).astype(np.uint16)
+    if storage.encoding == "raw":
+        return rr.DepthImage(stored, meter=units, colormap="turbo")
+    # Compression level 1: ~2x faster than the default for a few percent more bytes.
+    ok, png = cv2.imencode(".png", stored, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the depth map as PNG")
+    return rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=units, colormap="turbo")
+
+
+def strided_camera(camera: Camera, stride: int) -> Camera:
+    """Intrinsics of the image made of every stride-th pixel (pixel r shows full-res pixel stride * r).
+
+    A stored pixel's centre u_s + 0.5 shows full-res u = stride * u_s + 0.5, so
+    fx_s = fx / stride and cx_s = (cx + stride / 2 - 0.5) / stride (same for y).
+    """
+    return Camera(
+        fx=camera.fx / stride,
+        fy=camera.fy / stride,
+        cx=(camera.cx + stride / 2 - 0.5) / stride,
+        cy=(camera.cy + stride / 2 - 0.5) / stride,
+    )
+
+
+def paint_masks(
+    masks: Sequence[InstanceMask], ids: np.ndarray, depths: np.ndarray, shape: tuple[int, int]
+) -> np.ndarray:
+    """Segmentation image (H, W) uint16: each mask's pixels get its id, far masks painted first."""
+    height, width = shape
+    image = np.zeros(shape, np.uint16)
+    # NaN depth (unknown) is painted first, so any object with a known depth lies above it.
+    order = np.argsort(-np.nan_to_num(depths, nan=np.inf), kind="stable")
+    for row in order:
+        mask = masks[row]
+        h, w = mask.bitmap.shape
+        r0, c0 = max(mask.y0, 0), max(mask.x0, 0)
+        r1, c1 = min(mask.y0 + h, height), min(mask.x0 + w, width)
+        if r1 > r0 and c1 > c0:
+            crop = mask.bitmap[r0 - mask.y0 : r1 - mask.y0, c0 - mask.x0 : c1 - mask.x0]
+            image[r0:r1, c0:c1][crop] = ids[row]
+    return image
+
+
+def _jpeg(image: np.ndarray, quality: int) -> bytes:
+    buffer = io.BytesIO()
+    Image.fromarray(image).save(buffer, format="JPEG", quality=quality)
+    return buffer.getvalue()
+
+
+def _version(package: str) -> str:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The fields AnyValues can store as they are (None has no type; it lives in the JSON copy)."""
+    return {k: v for k, v in values.items() if v is not None}
+
+
+@dataclass
+class _KfRow:
+    """One frame of a track's filter, waiting to be sent as columns."""
+
+    frame: int
+    track: TrackTrace
+
+
+class RecordingWriter:
+    """Writes one tracker run as a .rrd recording; use as a context manager, log_frame once per frame."""
+
+    def __init__(
+        self,
+        path: Path | str,
+        *,
+        sequence: SequenceInfo,
+        config: Mapping[str, Any],
+        camera: Camera | None = None,
+        mode: RecordMode = "full",
+        source: str = "",
+        depth_unit: DepthUnit = "m",
+        recording_id: str | None = None,
+        application_id: str = APPLICATION_ID,
+        properties: Mapping[str, Any] | None = None,
+        jpeg_quality: int = JPEG_QUALITY,
+        depth_storage: DepthStorage = DepthStorage(),
+    ) -> None:
+        """config: TrackerConfig.to_dict(); properties: extra run metadata (preset, variant, git sha, ...),
+        JSON-serialisable. recording_id defaults to the file stem (the segment id in multi-run queries)."""
+        if mode not in ("full", "light"):
+            raise ValueError(f"recording mode must be 'full' or 'light', got {mode!r}")
+        if depth_unit not in DEPTH_UNITS:
+            raise ValueError(f"depth unit must be one of {sorted(DEPTH_UNITS)}, got {depth_unit!r}")
+        self.path = Path(path)
+        self.partial_path = self.path.with_name(self.path.name + ".partial")
+        self.mode: RecordMode = mode
+        self.sequence = sequence
+        self.camera = camera
+        self.depth_unit: DepthUnit = depth_unit
+        self.jpeg_quality = jpeg_quality
+        self.depth_storage = depth_storage
+        self.frames_logged = 0
+        self._closed = False
+        self._with_images = mode == "full"
+        self._annotation_capacity = 0
+        self._live_tracks: set[int] = set()
+        self._plotted_tracks: set[int] = set()
+        self._association_paths: set[str] = set()
+        self._kf_rows: dict[int, list[_KfRow]] = {}
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
+        blueprint = default_blueprint(with_images=self._with_images, config=config)
+        # save() before any log: data logged without a sink would be buffered in RAM.
+        self._rec.save(self.partial_path, default_blueprint=blueprint)
+        self._log_properties(config, source, dict(properties or {}))
+        self._log_static_scene()
+
+    # --- context manager ----------------------------------------------------------------------------
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, error: BaseException | None, trace: TracebackType | None
+    ) -> None:
+        if kind is None:
+            self.close()
+        elif issubclass(kind, KeyboardInterrupt):
+            self.close(status="interrupted")
+        else:
+            self.close(status="failed", detail=f"{kind.__name__}: {error}")
+
+    # --- static content -----------------------------------------------------------------------------
+    def _log_properties(self, config: Mapping[str, Any], source: str, extra: dict[str, Any]) -> None:
+        rec = self._rec
+        sequence = {**asdict(self.sequence), "source": source}
+        camera = None if self.camera is None else asdict(self.camera)
+        stride = self.depth_storage.stride(self.sequence.width)
+        rec.send_recording_name(f"{self.sequence.name} ({self.mode})")
+        rec.send_property(
+            "grasp_viewer",
+            rr.AnyValues(
+                tool=TOOL,
+                layout_version=LAYOUT_VERSION,
+                mode=self.mode,
+                depth_unit=self.depth_unit,
+                depth_units_per_unit=DEPTH_UNITS[self.depth_unit],
+                depth_stride=stride,
+                depth_encoding=self.depth_storage.encoding,
+                jpeg_quality=self.jpeg_quality,
+                unmatched_detection_id=UNMATCHED_DETECTION_ID,
+                covariance_sigmas=COVARIANCE_SIGMAS,
+                # Exact copies (None, int vs float) for replay; the fields below are for people.
+                config_json=json.dumps(dict(config), sort_keys=True),
+                sequence_json=json.dumps(sequence, sort_keys=True),
+                camera_json=json.dumps(camera),
+                properties_json=json.dumps(extra, sort_keys=True),
+            ),
+        )
+        rec.send_property("config", rr.AnyValues(**_scalar_fields(config)))
+        rec.send_property("sequence", rr.AnyValues(**_scalar_fields(sequence)))
+        if camera is not None:
+            rec.send_property("camera", rr.AnyValues(**camera))
+        rec.send_property(
+            "versions",
+            rr.AnyValues(
+                grasp_viewer=_version("grasp-viewer"),
+                rerun_sdk=rr.__version__,
+                numpy=np.__version__,
+                python=platform.python_version(),
+            ),
+        )
+        if extra:
+            rec.send_property("run", rr.AnyValues(**_scalar_fields(extra)))
+
+    def _log_static_scene(self) -> None:
+        rec = self._rec
+        self._grow_annotations(1)
+        rec.log(WORLD, rr.ViewCoordinates.RDF, static=True)
+        rec.log(CAMERA, rr.Transform3D(translation=[0.0, 0.0, 0.0]), static=True)
+        width, height = self.sequence.width, self.sequence.height
+        if self.camera is None:
+            return
+        rec.log(
+            IMAGE,
+            rr.Pinhole(
+                image_from_camera=self.camera.matrix, width=width, height=height, image_plane_distance=1.0
+            ),
+            static=True,
+        )
+        if self._with_images:
+            stride = self.depth_storage.stride(width)
+            rec.log(
+                DEPTH_CAMERA,
+                rr.Pinhole(
+                    image_from_camera=strided_camera(self.camera, stride).matrix,
+                    width=len(range(0, width, stride)),
+                    height=len(range(0, height, stride)),
+                    image_plane_distance=1.0,
+                ),
+                static=True,
+            )
+
+    def _grow_annotations(self, track_id: int) -> None:
+        """(Re)log the static annotation context so that it covers track_id (capacity doubles)."""
+        if track_id < self._annotation_capacity:
+            return
+        if track_id >= UNMATCHED_DETECTION_ID:
+            raise ValueError(f"track id {track_id} exceeds the uint16 mask id range of the recording")
+        capacity = max(_ANNOTATION_START_CAPACITY, self._annotation_capacity)
+        while capacity <= track_id:
+            capacity *= 2
+        capacity = min(capacity, UNMATCHED_DETECTION_ID)
+        ids = np.arange(1, capacity)
+        infos = [rr.AnnotationInfo(id=0, label="background", color=(0, 0, 0, 0))]
+        infos += [
+            rr.AnnotationInfo(id=int(i), label=f"track {i}", color=tuple(int(c) for c in color))
+            for i, color in zip(ids, track_colors(ids), strict=True)
+        ]
+        infos.append(rr.AnnotationInfo(id=UNMATCHED_DETECTION_ID, label="unmatched", color=(160, 160, 160)))
+        self._rec.log("/", rr.AnnotationContext(infos), static=True)
+        self._annotation_capacity = capacity
+
+    # --- per frame ----------------------------------------------------------------------------------
+    def log_frame(
+        self,
+        frame_index: int,
+        trace: FrameTrace,
+        *,
+        image: np.ndarray | None = None,
+        depth: np.ndarray | None = None,
+        masks: Sequence[InstanceMask] | None = None,
+    ) -> None:
+        """Log one tracker step. frame_index: the sequence's frame number (the `frame` timeline).
+
+        image: (H, W, 3) uint8 RGB; depth: (H, W) in the recording's depth unit; masks: the
+        detections' instance masks (FrameInputs.masks); all three are ignored in light mode.
+        """
+        if self._closed:
+            raise RuntimeError(f"{self.path}: recording already closed")
+        rec = self._rec
+        rec.set_time(TIMELINE, sequence=frame_index)
+        live = [t.track_id for t in trace.tracks]
+        self._grow_annotations(max([*live, *trace.outputs[:, 4].astype(np.int64), 0]))
+        det_ids = detection_track_ids(trace)
+        if self._with_images:
+            self._log_images(trace, det_ids, image, depth, masks)
+        self._log_boxes(trace, det_ids)
+        self._log_tracks_3d(frame_index, trace)
+        for stage in trace.stages:
+            self._log_stage(stage)
+        self._clear_absent_stages(trace)
+        self._log_events(trace)
+        rec.log(
+            SUMMARY,
+            rr.AnyValues(
+                tracker_frame=np.int64(trace.frame_index),
+                detections=np.int64(trace.detections.boxes.shape[0]),
+                track_ids=np.array(live, np.int64),
+                reported=np.int64(trace.outputs.shape[0]),
+                stages=np.array([s.name for s in trace.stages], dtype=str),
+            ),
+        )
+        self.frames_logged += 1
+        if self.frames_logged % KF_FLUSH_FRAMES == 0:
+            self._flush_kf(list(self._kf_rows))
+
+    def _log_images(
+        self,
+        trace: FrameTrace,
+        det_ids: np.ndarray,
+        image: np.ndarray | None,
+        depth: np.ndarray | None,
+        masks: Sequence[InstanceMask] | None,
+    ) -> None:
+        rec = self._rec
+        if image is not None:
+            rec.log(RGB, rr.EncodedImage(contents=_jpeg(image, self.jpeg_quality), media_type="image/jpeg"))
+        if depth is not None:
+            rec.log(DEPTH, encode_depth(depth, self.depth_unit, self.depth_storage))
+        if masks is not None:
+            ids = np.where(det_ids >= 0, det_ids, UNMATCHED_DETECTION_ID)
+            shape = (self.sequence.height, self.sequence.width)
+            rec.log(MASKS, rr.SegmentationImage(paint_masks(masks, ids, trace.detections.depth, shape)))
+
+    def _log_boxes(self, trace: FrameTrace, det_ids: np.ndarray) -> None:
+        rec = self._rec
+        dets = trace.detections
+        rec.log(
+            DETECTIONS,
+            rr.Boxes2D(
+                array=dets.boxes[:, :4],
+                array_format=rr.Box2DFormat.XYXY,
+                class_ids=np.where(det_ids >= 0, det_ids, UNMATCHED_DETECTION_ID),
+                labels=[f"{score:.2f}" for score in dets.boxes[:, 4]],
+                show_labels=False,
+            ),
+            rr.AnyValues(
+                count=np.int64(dets.boxes.shape[0]),
+                boxes=dets.boxes.reshape(-1),
+                tier=dets.tier.astype(np.int64),
+                depth=dets.depth.astype(np.float64),
+                occlusion=dets.occlusion.astype(np.float64),
+                occluder=dets.occluder.astype(np.int64),
+                track_id=det_ids,
+            ),
+        )
+        predicted = np.array([t.predicted_box for t in trace.tracks]).reshape(-1, 4)
+        rec.log(
+            PREDICTED,
+            rr.Boxes2D(
+                array=predicted,
+                array_format=rr.Box2DFormat.XYXY,
+                class_ids=[t.track_id for t in trace.tracks],
+                show_labels=False,
+            ),
+        )
+        outputs = trace.outputs
+        ids = outputs[:, 4].astype(np.int64)
+        rec.log(
+            TRACK_BOXES,
+            rr.Boxes2D(
+                array=outputs[:, :4],
+                array_format=rr.Box2DFormat.XYXY,
+                class_ids=ids,
+                labels=[f"track {i}" for i in ids],
+            ),
+            rr.AnyValues(
+                count=np.int64(outputs.shape[0]),
+                track_id=ids,
+                box=outputs[:, :4].reshape(-1),
+                score=outputs[:, 5].copy(),
+                det_index=outputs[:, 6].astype(np.int64),
+            ),
+        )
+
+    def _log_tracks_3d(self, frame_index: int, trace: FrameTrace) -> None:
+        rec = self._rec
+        live = {t.track_id for t in trace.tracks}
+        gone = sorted(self._live_tracks - live)
+        for track_id in gone:
+            rec.log(track_path(track_id), rr.Clear(recursive=True))
+        self._flush_kf(gone)
+        self._live_tracks = live
+        for track in trace.tracks:
+            self._kf_rows.setdefault(track.track_id, []).append(_KfRow(frame_index, track))
+        if self._with_images:
+            for track in trace.tracks:
+                self._log_cloud(track, trace.voxel_size)
+        if self.camera is None or not trace.tracks or trace.tracks[0].state.shape[0] < 9:
+            return  # no depth state: the uncertainty has no camera-space form
+        states = np.array([t.state for t in trace.tracks])
+        covariances = np.array([t.covariance for t in trace.tracks])
+        centres, half_sizes, rotations = camera_ellipsoids(states, covariances, self.camera)
+        finite = np.isfinite(centres).all(axis=1) & np.isfinite(half_sizes).all(axis=1)
+        for i, track in enumerate(trace.tracks):
+            path = f"{track_path(track.track_id)}/covariance"
+            if not finite[i]:
+                rec.log(path, rr.Ellipsoids3D.cleared())
+                continue
+            rec.log(
+                path,
+                rr.Ellipsoids3D(
+                    centers=centres[i : i + 1],
+                    half_sizes=half_sizes[i : i + 1],
+                    quaternions=rotations[i : i + 1],
+                    class_ids=[track.track_id],
+                    fill_mode="MajorWireframe",
+                ),
+            )
+
+    def _log_cloud(self, track: TrackTrace, voxel_size: float) -> None:
+        rec = self._rec
+        base = track_path(track.track_id)
+        rec.log(f"{base}/points", rr.Points3D(track.cloud, class_ids=[track.track_id], radii=[-1.5]))
+        rec.log(
+            f"{base}/voxels",
+            rr.Boxes3D(
+                centers=(track.voxels.astype(np.float64) + 0.5) * voxel_size,
+                half_sizes=[[voxel_size / 2] * 3],
+                class_ids=[track.track_id],
+                fill_mode="MajorWireframe",
+            ),
+        )
+
+    def _log_stage(self, stage: StageTrace) -> None:
+        rec = self._rec
+        ids = rr.AnyValues(det_rows=stage.det_rows, track_ids=stage.track_ids)
+        for cue, matrix in stage.cues.items():
+            path = association_path(stage.name, cue)
+            rec.log(path, rr.Tensor(matrix, dim_names=("detection", "track")), ids)
+            self._association_paths.add(path)
+        rec.log(
+            association_path(stage.name, "matches"),
+            rr.AnyValues(
+                det_rows=stage.det_rows,
+                track_ids=stage.track_ids,
+                match_det_rows=stage.matches[:, 0],
+                match_track_ids=stage.matches[:, 1],
+                rejected_det_rows=stage.rejected[:, 0],
+                rejected_track_ids=stage.rejected[:, 1],
+                gate=stage.gate.reshape(-1),
+                shortcut=stage.shortcut,
+                geometric_cue=stage.geometric_cue,
+                cues=np.array(list(stage.cues), dtype=str),
+            ),
+        )
+        self._association_paths.add(association_path(stage.name, "matches"))
+
+    def _clear_absent_stages(self, trace: FrameTrace) -> None:
+        """Clear association entities this frame did not log, so no view shows a stale matrix."""
+        present = {association_path(s.name, name) for s in trace.stages for name in [*s.cues, "matches"]}
+        for path in sorted(self._association_paths - present):
+            self._rec.log(path, rr.Clear(recursive=False))
+        self._association_paths = present
+
+    def _log_events(self, trace: FrameTrace) -> None:
+        if not trace.events:
+            return
+        rec = self._rec
+        for event in trace.events:
+            where = f" (detection {event.det_index})" if event.det_index >= 0 else ""
+            note = f": {event.detail}" if event.detail else ""
+            level = rr.TextLogLevel.DEBUG if event.kind == "lost" else rr.TextLogLevel.INFO
+            rec.log(EVENTS, rr.TextLog(f"track {event.track_id} {event.kind}{where}{note}", level=level))
+        count = len(trace.events)
+        rec.log(
+            EVENTS,
+            rr.AnyValues(
+                kind=np.array([e.kind for e in trace.events], dtype=str),
+                track_id=np.array([e.track_id for e in trace.events], np.int64),
+                det_index=np.array([e.det_index for e in trace.events], np.int64),
+                gt_id=np.full(count, -1, np.int64),
+                prev_track_id=np.full(count, -1, np.int64),
+                detail=np.array([e.detail for e in trace.events], dtype=str),
+            ),
+        )
+
+    def log_id_switches(self, switches: Sequence[IdSwitchEvent]) -> None:
+        """Add identity switches against ground truth (known once the run is evaluated) as events at
+        their frames: kind id_switch, track_id = the new track, prev_track_id, gt_id."""
+        if self._closed:
+            raise RuntimeError(f"{self.path}: recording already closed")
+        rec = self._rec
+        for switch in switches:
+            rec.set_time(TIMELINE, sequence=switch.frame)
+            detail = (
+                f"GT {switch.gt_id} was track {switch.prev_tracker_id} at frame {switch.prev_match_frame}"
+            )
+            text = f"ID switch: GT {switch.gt_id} track {switch.prev_tracker_id} -> {switch.new_tracker_id}"
+            rec.log(EVENTS, rr.TextLog(text, level=rr.TextLogLevel.WARN))
+            rec.log(
+                EVENTS,
+                rr.AnyValues(
+                    kind=np.array(["id_switch"], dtype=str),
+                    track_id=np.array([switch.new_tracker_id], np.int64),
+                    det_index=np.array([-1], np.int64),
+                    gt_id=np.array([switch.gt_id], np.int64),
+                    prev_track_id=np.array([switch.prev_tracker_id], np.int64),
+                    detail=np.array([detail], dtype=str),
+                ),
+            )
+
+    # --- KF series, batched -------------------------------------------------------------------------
+    def _flush_kf(self, track_ids: Sequence[int]) -> None:
+        for track_id in track_ids:
+            rows = self._kf_rows.pop(track_id, [])
+            if rows:
+                self._send_kf(track_id, rows)
+
+    def _send_kf(self, track_id: int, rows: list[_KfRow]) -> None:
+        rec = self._rec
+        count = len(rows)
+        tracks = [r.track for r in rows]
+        dim = tracks[0].state.shape[0]
+        nan_state = np.full(dim, np.nan)
+        nan_cov = np.full((dim, dim), np.nan)
+        states = np.array([t.state for t in tracks])
+        covariances = np.array([t.covariance for t in tracks])
+        posterior = np.array([nan_state if t.posterior_state is None else t.posterior_state for t in tracks])
+        posterior_cov = np.array(
+            [nan_cov if t.posterior_covariance is None else t.posterior_covariance for t in tracks]
+        )
+        noise = np.array([t.noise_scale for t in tracks], np.float64)
+        occlusion = np.array([t.occlusion for t in tracks], np.float64)
+        index = [rr.TimeColumn(TIMELINE, sequence=[r.frame for r in rows])]
+
+        columns = rr.AnyValues.columns(
+            state=states.reshape(-1),
+            covariance=covariances.reshape(-1),
+            posterior_state=posterior.reshape(-1),
+            posterior_covariance=posterior_cov.reshape(-1),
+            predicted_box=np.array([t.predicted_box for t in tracks], np.float64).reshape(-1),
+            last_observation=np.array([t.last_observation for t in tracks], np.float64).reshape(-1),
+        )
+        lengths = [dim, dim * dim, dim, dim * dim, 4, 5]
+        partitioned = [c.partition([size] * count) for c, size in zip(columns, lengths, strict=True)]
+        scalars = rr.AnyValues.columns(
+            noise_scale=noise,
+            occlusion=occlusion,
+            age=np.array([t.age for t in tracks], np.int64),
+            hit_streak=np.array([t.hit_streak for t in tracks], np.int64),
+            time_since_update=np.array([t.time_since_update for t in tracks], np.int64),
+        )
+        rec.send_columns(kf_path(track_id), indexes=index, columns=[*partitioned, *scalars])
+        plots = {
+            "position_sigma": np.sqrt((covariances[:, 0, 0] + covariances[:, 1, 1]) / 2.0),
+            "noise_scale": noise,
+            "occlusion": occlusion,
+        }
+        if dim == 9:
+            plots["depth"] = states[:, 4]
+            plots["depth_sigma"] = np.sqrt(covariances[:, 4, 4])
+        first_time = track_id not in self._plotted_tracks
+        self._plotted_tracks.add(track_id)
+        color = track_colors(np.array([track_id]))
+        for quantity, values in plots.items():
+            path = f"{KF_PLOTS}/{quantity}/{track_id}"
+            if first_time:
+                rec.log(path, rr.SeriesLines(names=[f"track {track_id}"], colors=color), static=True)
+            rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
+
+    # --- end ----------------------------------------------------------------------------------------
+    def close(self, status: CloseStatus = "complete", detail: str = "") -> None:
+        """Flush everything, write the footer, and publish the file (see the module docstring)."""
+        if self._closed:
+            return
+        self._closed = True
+        rec = self._rec
+        self._flush_kf(list(self._kf_rows))
+        rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
+        rec.flush()
+        rec.disconnect()
+        if status != "failed":
+            self.partial_path.replace(self.path)

@@ -1,0 +1,220 @@
+"""The reader on recordings that did not end well, and on files that are not GRASPTrack recordings."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+from test_recording_scene import TracedRun, traced_run
+
+from grasp_viewer import recording as recording_module
+from grasp_viewer.reader import open_recording
+from grasp_viewer.recording import RecordingWriter
+from tracker.errors import InputError
+
+TESTS = Path(__file__).resolve().parent
+RERUN = Path(sys.executable).with_name("rerun")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def strict_rerun():
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(False)
+
+
+@pytest.fixture(scope="module")
+def run() -> TracedRun:
+    return traced_run(frames=12)
+
+
+def writer(run: TracedRun, path: Path) -> RecordingWriter:
+    return RecordingWriter(path, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera)
+
+
+def log(writer: RecordingWriter, run: TracedRun, frames: int) -> None:
+    for frame in run.frames[:frames]:
+        writer.log_frame(
+            frame.index,
+            frame.result.trace,
+            image=frame.image,
+            depth=frame.inputs.depth,
+            masks=frame.inputs.masks,
+        )
+
+
+def verifies(path: Path) -> bool:
+    return (
+        subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True, check=False).returncode
+        == 0
+    )
+
+
+def test_ctrl_c_inside_the_writer_leaves_a_recording_that_opens(run: TracedRun, tmp_path: Path) -> None:
+    target = tmp_path / "interrupted.rrd"
+    with pytest.raises(KeyboardInterrupt), writer(run, target) as rec:
+        log(rec, run, 5)
+        raise KeyboardInterrupt
+    assert target.is_file() and not target.with_name("interrupted.rrd.partial").exists()
+    assert verifies(target)
+    opened = open_recording(target)
+    assert opened.complete and opened.properties.status == "interrupted"
+    assert opened.frames.tolist() == [1, 2, 3, 4, 5]
+    assert "interrupted after 5 frames" in opened.notice
+    # KF series are flushed on close, so the last frame's state is there.
+    track = run.frames[4].result.trace.tracks[0]
+    np.testing.assert_array_equal(opened.track_state(5, track.track_id).state, track.state)
+
+
+def test_an_exception_leaves_only_the_closed_partial_file(run: TracedRun, tmp_path: Path) -> None:
+    target = tmp_path / "failed.rrd"
+    with pytest.raises(InputError), writer(run, target) as rec:
+        log(rec, run, 3)
+        raise InputError("frame 4: depth map has NaN rows")
+    partial = tmp_path / "failed.rrd.partial"
+    assert not target.exists() and partial.is_file() and verifies(partial)
+    opened = open_recording(partial)
+    assert opened.properties.status == "failed" and opened.frames.tolist() == [1, 2, 3]
+
+
+CHILD = """
+import sys, time
+sys.path.insert(0, {tests!r})
+from test_recording_scene import traced_run
+from grasp_viewer.recording import RecordingWriter
+run = traced_run(frames={frames})
+writer = RecordingWriter({path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera)
+for frame in run.frames:
+    writer.log_frame(frame.index, frame.result.trace, image=frame.image, depth=frame.inputs.depth,
+                     masks=frame.inputs.masks)
+time.sleep(1.5)  # let Rerun's batcher (200 ms tick) hand the frames to the file sink
+print("logged", flush=True)
+time.sleep(60)
+"""
+
+
+def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
+    run: TracedRun, tmp_path: Path
+) -> None:
+    target = tmp_path / "killed.rrd"
+    script = textwrap.dedent(CHILD).format(tests=str(TESTS), frames=len(run.frames), path=str(target))
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert child.stdout is not None and child.stdout.readline().strip() == "logged"
+    finally:
+        os.kill(child.pid, signal.SIGKILL)
+        child.wait(timeout=30)
+    partial = tmp_path / "killed.rrd.partial"
+    assert not target.exists() and partial.is_file()
+    opened = open_recording(partial)
+    assert not opened.complete and opened.properties.status == "killed"
+    assert "no footer" in opened.notice
+    frames = opened.frames.tolist()
+    assert frames and frames == list(range(1, len(frames) + 1))
+    last = run.frames[frames[-1] - 1].result.trace
+    stage = last.stage("high")
+    np.testing.assert_array_equal(
+        opened.cost_matrix(frames[-1], "high", "voxel_iou").values, stage.cues["voxel_iou"]
+    )
+    track = last.tracks[0]
+    np.testing.assert_array_equal(opened.points(frames[-1], track.track_id), track.cloud)
+    assert opened.depth(frames[-1]) is not None
+    # KF series go out every KF_FLUSH_FRAMES frames: the first batch survived the kill.
+    first = run.frames[1].result.trace.tracks[0]
+    np.testing.assert_array_equal(opened.track_state(2, first.track_id).state, first.state)
+
+
+def foreign_recording(path: Path, application_id: str) -> Path:
+    rec = rr.RecordingStream(application_id, recording_id="other")
+    rec.save(path)
+    rec.set_time("frame", sequence=1)
+    rec.log("/points", rr.Points3D(np.zeros((3, 3), np.float32)))
+    rec.disconnect()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "message"),
+    [
+        ("notes.rrd", b"hello, this is text\n", "not a readable Rerun recording"),
+        ("empty.rrd", b"", "not a readable Rerun recording"),
+        (
+            "random.rrd",
+            bytes(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8)),
+            "not a readable",
+        ),
+    ],
+)
+def test_files_that_are_not_recordings(tmp_path: Path, name: str, content: bytes, message: str) -> None:
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(InputError, match=message) as error:
+        open_recording(path)
+    assert str(path) in str(error.value) and "\n" not in str(error.value)
+
+
+def read_everything(path: Path) -> None:
+    recording = open_recording(path)
+    recording.events()
+    recording.results()
+    for frame in recording.frames:
+        recording.rgb(frame), recording.depth(frame), recording.masks(frame)
+        for span in recording.tracks:
+            recording.points(frame, span.track_id)
+
+
+def test_corrupted_and_truncated_recordings(run: TracedRun, tmp_path: Path) -> None:
+    good = tmp_path / "good.rrd"
+    with writer(run, good) as rec:
+        log(rec, run, 3)
+    read_everything(good)
+    data = bytearray(good.read_bytes())
+    truncated = tmp_path / "truncated.rrd"
+    truncated.write_bytes(data[: len(data) // 2])
+    # JPEG bytes do not compress, so the images' start marker shows through LZ4: overwrite what follows.
+    jpeg = data.index(b"\xff\xd8\xff")
+    data[jpeg + 500 : jpeg + 564] = bytes(64)
+    corrupted = tmp_path / "corrupted.rrd"
+    corrupted.write_bytes(data)
+    for path, message in ((truncated, "not a readable Rerun recording"), (corrupted, "corrupt recording")):
+        with pytest.raises(InputError, match=message) as error:
+            read_everything(path)
+        assert str(path) in str(error.value) and "\n" not in str(error.value)
+
+
+def test_missing_file_and_folder(tmp_path: Path) -> None:
+    for path in (tmp_path / "missing.rrd", tmp_path):
+        with pytest.raises(InputError, match="no such recording file"):
+            open_recording(path)
+
+
+def test_a_recording_from_another_application(tmp_path: Path) -> None:
+    path = foreign_recording(tmp_path / "robot.rrd", "robot_arm")
+    with pytest.raises(InputError, match="application 'robot_arm', not 'grasptrack'"):
+        open_recording(path)
+
+
+def test_a_grasptrack_recording_from_another_tool(tmp_path: Path) -> None:
+    path = foreign_recording(tmp_path / "other_tool.rrd", "grasptrack")
+    with pytest.raises(InputError, match="not written by grasp-viewer"):
+        open_recording(path)
+
+
+def test_a_recording_of_another_layout_version(
+    run: TracedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "future.rrd"
+    monkeypatch.setattr(recording_module, "LAYOUT_VERSION", 99)
+    with writer(run, path) as rec:
+        log(rec, run, 2)
+    monkeypatch.undo()
+    with pytest.raises(InputError, match="layout version 99 is not the one"):
+        open_recording(path)

@@ -1,0 +1,308 @@
+"""RecordingWriter round trips: a traced synthetic run written in full and light mode, read back through
+reader.py, must equal the FrameTrace the tracker produced, frame by frame."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+from scipy.spatial.transform import Rotation
+from test_recording_scene import TracedRun, traced_run
+
+from grasp_viewer.reader import Recording, open_recording
+from grasp_viewer.recording import (
+    COVARIANCE_SIGMAS,
+    UNMATCHED_DETECTION_ID,
+    DepthStorage,
+    RecordingWriter,
+    detection_track_ids,
+    strided_camera,
+)
+from tracker.config import TrackerConfig
+from tracker.io.mot import format_results
+from tracker.metrics import IdSwitchEvent
+
+RERUN = Path(sys.executable).with_name("rerun")
+SWITCH = IdSwitchEvent(frame=12, gt_id=3, prev_tracker_id=2, new_tracker_id=5, prev_match_frame=11)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def strict_rerun():
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(False)
+
+
+@pytest.fixture(scope="module")
+def run() -> TracedRun:
+    return traced_run(frames=30)
+
+
+def write(run: TracedRun, path: Path, mode: str = "full", **options) -> Path:
+    with RecordingWriter(
+        path,
+        sequence=run.sequence,
+        config=run.config.to_dict(),
+        camera=run.camera,
+        mode=mode,
+        source="scenario:walkers",
+        properties={"preset": "grasptrack", "variant": "max_age=8"},
+        **options,
+    ) as writer:
+        for frame in run.frames:
+            writer.log_frame(
+                frame.index,
+                frame.result.trace,
+                image=frame.image,
+                depth=frame.inputs.depth,
+                masks=frame.inputs.masks,
+            )
+        writer.log_id_switches([SWITCH])
+    return path
+
+
+@pytest.fixture(scope="module")
+def full(run: TracedRun, tmp_path_factory: pytest.TempPathFactory) -> Recording:
+    return open_recording(write(run, tmp_path_factory.mktemp("full") / "walkers__grasptrack.rrd"))
+
+
+@pytest.fixture(scope="module")
+def light(run: TracedRun, tmp_path_factory: pytest.TempPathFactory) -> Recording:
+    return open_recording(write(run, tmp_path_factory.mktemp("light") / "walkers__light.rrd", mode="light"))
+
+
+def rrd_verify(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(RERUN), "rrd", "verify", str(path)], capture_output=True, text=True, check=False
+    )
+
+
+@pytest.mark.parametrize("which", ["full", "light"])
+def test_rerun_verifies_the_file(which: str, request: pytest.FixtureRequest) -> None:
+    recording: Recording = request.getfixturevalue(which)
+    assert not recording.path.with_name(recording.path.name + ".partial").exists()
+    checked = rrd_verify(recording.path)
+    assert checked.returncode == 0, checked.stderr
+
+
+def test_properties_hold_config_sequence_versions_and_mode(run: TracedRun, full: Recording) -> None:
+    props = full.properties
+    assert props.config == run.config.to_dict()
+    assert TrackerConfig.from_dict(props.config) == run.config
+    assert props.sequence == run.sequence
+    assert props.source == "scenario:walkers"
+    assert props.camera == run.camera
+    assert props.mode == "full" and props.depth_unit == "m"
+    assert props.versions["rerun_sdk"] == rr.__version__ == "0.41.0"
+    assert {"grasp_viewer", "numpy", "python"} <= set(props.versions)
+    assert props.run == {"preset": "grasptrack", "variant": "max_age=8"}
+    assert props.status == "complete" and full.complete and full.notice is None
+
+
+def test_every_frame_has_images_clouds_covariances_and_cost_matrices(run: TracedRun, full: Recording) -> None:
+    assert full.frames.tolist() == [f.index for f in run.frames]
+    for frame in run.frames:
+        trace = frame.result.trace
+        assert full.depth(frame.index) is not None
+        assert full.masks(frame.index) is not None
+        assert full.rgb(frame.index) is not None
+        for track in trace.tracks:
+            assert full.points(frame.index, track.track_id) is not None
+            assert full.voxels(frame.index, track.track_id) is not None
+            assert full.covariance(frame.index, track.track_id) is not None
+        assert full.stages(frame.index) == [s.name for s in trace.stages]
+        for stage in trace.stages:
+            assert {c for c in stage.cues if full.cost_matrix(frame.index, stage.name, c) is not None} == set(
+                stage.cues
+            )
+
+
+def test_cost_matrices_and_decisions_equal_the_trace(run: TracedRun, full: Recording) -> None:
+    voxel_frames = 0
+    for frame in run.frames:
+        for stage in frame.result.trace.stages:
+            for cue, values in stage.cues.items():
+                matrix, det_rows, track_ids = full.cost_matrix(frame.index, stage.name, cue)
+                np.testing.assert_array_equal(matrix, values)
+                np.testing.assert_array_equal(det_rows, stage.det_rows)
+                np.testing.assert_array_equal(track_ids, stage.track_ids)
+                voxel_frames += cue == "voxel_iou" and values.size > 0
+            decisions = full.matches(frame.index, stage.name)
+            np.testing.assert_array_equal(decisions.matches, stage.matches)
+            np.testing.assert_array_equal(decisions.rejected, stage.rejected)
+            np.testing.assert_array_equal(decisions.gate, stage.gate)
+            assert decisions.shortcut == stage.shortcut
+            assert decisions.geometric_cue == stage.geometric_cue
+            assert decisions.cues == tuple(stage.cues)
+    assert voxel_frames >= len(run.frames) - 1
+    # A stage that did not run at a frame has no matrix there (the BYTE stage runs at frames 12-15 only).
+    assert full.cost_matrix(20, "low", "voxel_iou") is None and full.matches(20, "low") is None
+
+
+def test_voxel_iou_matrix_at_one_frame(run: TracedRun, full: Recording) -> None:
+    stage = run.frames[19].result.trace.stage("high")
+    matrix, det_rows, track_ids = full.cost_matrix(20, "high", "voxel_iou")
+    assert matrix.shape == (3, 3) and (matrix > 0.3).sum() == 3
+    np.testing.assert_array_equal(matrix, stage.cues["voxel_iou"])
+    assert det_rows.tolist() == stage.det_rows.tolist() and track_ids.tolist() == stage.track_ids.tolist()
+
+
+def test_track_states_equal_the_trace(run: TracedRun, full: Recording) -> None:
+    for frame in run.frames:
+        for track in frame.result.trace.tracks:
+            state = full.track_state(frame.index, track.track_id)
+            np.testing.assert_array_equal(state.state, track.state)
+            np.testing.assert_array_equal(state.covariance, track.covariance)
+            np.testing.assert_array_equal(state.covariance_diagonal, np.diag(track.covariance))
+            np.testing.assert_array_equal(state.predicted_box, track.predicted_box)
+            np.testing.assert_array_equal(state.last_observation, track.last_observation)
+            assert state.noise_scale == track.noise_scale and state.occlusion == track.occlusion
+            assert (state.age, state.hit_streak, state.time_since_update) == (
+                track.age,
+                track.hit_streak,
+                track.time_since_update,
+            )
+            if track.posterior_state is None:
+                assert state.posterior_state is None
+            else:
+                np.testing.assert_array_equal(state.posterior_state, track.posterior_state)
+                np.testing.assert_array_equal(state.posterior_covariance, track.posterior_covariance)
+    series = full.track_series(1)
+    assert series.frames.tolist() == list(range(2, 31))
+    assert series.state.shape == (29, 9) and series.covariance.shape == (29, 9, 9)
+
+
+def test_clouds_and_voxels_equal_the_trace(run: TracedRun, full: Recording) -> None:
+    for frame in run.frames:
+        for track in frame.result.trace.tracks:
+            points = full.points(frame.index, track.track_id)
+            assert points.dtype == np.float32
+            np.testing.assert_array_equal(points, track.cloud)
+            np.testing.assert_array_equal(full.voxels(frame.index, track.track_id), track.voxels)
+
+
+def test_covariance_ellipsoid_is_the_kf_uncertainty_in_camera_space(run: TracedRun, full: Recording) -> None:
+    camera = run.camera
+    for frame in run.frames[1:]:
+        for track in frame.result.trace.tracks:
+            x, y, d = track.state[[0, 1, 4]]
+            ellipsoid = full.covariance(frame.index, track.track_id)
+            expected_centre = [(x - camera.cx) * d / camera.fx, (y - camera.cy) * d / camera.fy, d]
+            np.testing.assert_allclose(ellipsoid.centre, expected_centre, rtol=1e-6)
+            # Rebuild the camera-space covariance from the stored ellipsoid and compare with J P J^T.
+            rotation = Rotation.from_quat(ellipsoid.rotation_xyzw).as_matrix()
+            stored = rotation @ np.diag((ellipsoid.half_sizes / COVARIANCE_SIGMAS) ** 2) @ rotation.T
+            jacobian = np.array(
+                [
+                    [d / camera.fx, 0, (x - camera.cx) / camera.fx],
+                    [0, d / camera.fy, (y - camera.cy) / camera.fy],
+                    [0, 0, 1],
+                ]
+            )
+            picked = track.covariance[np.ix_([0, 1, 4], [0, 1, 4])]
+            np.testing.assert_allclose(stored, jacobian @ picked @ jacobian.T, rtol=1e-4, atol=1e-9)
+
+
+def test_depth_masks_and_image_round_trip(run: TracedRun, full: Recording) -> None:
+    for frame in run.frames[::7]:
+        depth = full.depth(frame.index)
+        np.testing.assert_allclose(depth, frame.inputs.depth, atol=0.0005 + 1e-6)  # stored in mm
+        assert np.abs(full.rgb(frame.index).astype(int) - frame.image).mean() < 8  # JPEG
+        # Every visible mask pixel carries the id of the track its detection went to; nearer wins.
+        trace = frame.result.trace
+        shape = (run.sequence.height, run.sequence.width)
+        stack = np.array([m.to_full(shape) for m in frame.inputs.masks])
+        nearest = np.argmin(np.where(stack, trace.detections.depth[:, None, None], np.inf), axis=0)
+        ids = detection_track_ids(trace)
+        expected = np.where(stack.any(axis=0), np.where(ids >= 0, ids, UNMATCHED_DETECTION_ID)[nearest], 0)
+        np.testing.assert_array_equal(full.masks(frame.index), expected)
+
+
+def test_results_equal_the_tracker_outputs(run: TracedRun, full: Recording, light: Recording) -> None:
+    expected = [(f.index, int(row[4]), row[:4]) for f in run.frames for row in f.result.tracks]
+    for recording in (full, light):
+        rows = recording.results()
+        assert format_results(row[:3] for row in rows) == format_results(expected)
+        assert [(r.frame, r.track_id) for r in rows] == [(f, i) for f, i, _ in expected]
+        assert all(np.array_equal(r.box, box) for r, (_, _, box) in zip(rows, expected, strict=True))
+
+
+def test_events_equal_the_trace_plus_id_switches(run: TracedRun, full: Recording) -> None:
+    expected = [
+        (f.index, e.kind, e.track_id, e.det_index, e.detail)
+        for f in run.frames
+        for e in f.result.trace.events
+    ]
+    tracker_events = [
+        (e.frame, e.kind, e.track_id, e.det_index, e.detail) for e in full.events() if e.gt_id < 0
+    ]
+    assert tracker_events == expected
+    assert {e[1] for e in expected} == {"birth", "lost", "death", "recovered", "reupdated"}
+    [switch] = full.events(kinds={"id_switch"})
+    assert (switch.frame, switch.gt_id, switch.prev_track_id, switch.track_id) == (12, 3, 2, 5)
+
+
+def test_tracks_and_detections(run: TracedRun, full: Recording) -> None:
+    spans = {s.track_id: (s.first_frame, s.last_frame) for s in full.tracks}
+    assert spans[4] == (2, 15)  # the walker that left the image dies at frame 15 (max_age 8)
+    for frame in run.frames:
+        dets = frame.result.trace.detections
+        record = full.detections(frame.index)
+        np.testing.assert_array_equal(record.boxes, dets.boxes)
+        np.testing.assert_array_equal(record.tier, dets.tier)
+        np.testing.assert_array_equal(record.depth, dets.depth)
+        np.testing.assert_array_equal(record.occlusion, dets.occlusion)
+        np.testing.assert_array_equal(record.track_ids, detection_track_ids(frame.result.trace))
+
+
+def test_a_dead_track_is_cleared_in_the_3d_view(full: Recording) -> None:
+    # The viewer's latest-at would keep a dead track's cloud forever; this reads the layout directly.
+    clears = [
+        chunk.to_record_batch().column("frame").to_pylist()
+        for chunk in rr.chunk.RrdReader(full.path).store().stream().filter(content="/world/camera/tracks/4")
+    ]
+    assert clears == [[16]]
+    assert full.points(16, 4) is None and full.covariance(16, 4) is None
+
+
+def test_light_mode_has_no_images_or_clouds_but_everything_else(run: TracedRun, light: Recording) -> None:
+    assert light.properties.mode == "light"
+    for frame in run.frames:
+        assert light.rgb(frame.index) is None and light.depth(frame.index) is None
+        assert light.masks(frame.index) is None
+        for track in frame.result.trace.tracks:
+            assert light.points(frame.index, track.track_id) is None
+            assert light.voxels(frame.index, track.track_id) is None
+            assert light.covariance(frame.index, track.track_id) is not None
+            np.testing.assert_array_equal(light.track_state(frame.index, track.track_id).state, track.state)
+        for stage in frame.result.trace.stages:
+            for cue, values in stage.cues.items():
+                np.testing.assert_array_equal(light.cost_matrix(frame.index, stage.name, cue).values, values)
+    assert len(light.events()) == sum(len(f.result.trace.events) for f in run.frames) + 1
+
+
+def test_light_mode_is_much_smaller(full: Recording, light: Recording) -> None:
+    assert light.path.stat().st_size < full.path.stat().st_size / 2
+
+
+def test_strided_raw_depth_round_trips(run: TracedRun, tmp_path: Path) -> None:
+    path = write(run, tmp_path / "strided.rrd", depth_storage=DepthStorage(encoding="raw", max_width=160))
+    recording = open_recording(path)
+    depth = recording.depth(5)
+    truth = run.frames[4].inputs.depth
+    assert depth.shape == truth.shape
+    np.testing.assert_allclose(depth[::2, ::2], truth[::2, ::2], atol=0.0005 + 1e-6)
+    np.testing.assert_allclose(depth[1::2, 1::2], truth[::2, ::2], atol=0.0005 + 1e-6)
+
+
+def test_strided_camera_maps_stored_pixels_to_their_full_resolution_rays(run: TracedRun) -> None:
+    camera, stride = run.camera, 3
+    small = strided_camera(camera, stride)
+    stored = np.array([0.5, 4.5])  # centres of stored pixels 0 and 4 = full-res pixels 0 and 12
+    np.testing.assert_allclose(
+        (stored - small.cx) / small.fx, (stride * (stored - 0.5) + 0.5 - camera.cx) / camera.fx
+    )
