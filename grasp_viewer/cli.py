@@ -16,7 +16,12 @@ import typer
 
 from tracker.errors import InputError
 
-COMMAND_MODULES = ("grasp_viewer.commands.run", "grasp_viewer.commands.eval", "grasp_viewer.commands.models")
+COMMAND_MODULES = (
+    "grasp_viewer.commands.run",
+    "grasp_viewer.commands.eval",
+    "grasp_viewer.commands.models",
+    "grasp_viewer.commands.view",
+)
 
 app = typer.Typer(
     name="grasp-viewer",
