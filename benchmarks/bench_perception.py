@@ -85,7 +85,7 @@ def main() -> int:
         f"  OSNet x0.25 ReID        {statistics.median(reid_ms):7.1f} ms/crop (batch-1 graph: a run per crop)"
     )
     print(
-        f"  GrabCut (3 iterations)  {statistics.median(grabcut_ms):7.1f} ms/box (crops downscaled to 160 px)"
+        f"  GrabCut (3 iterations)  {statistics.median(grabcut_ms):7.1f} ms/box (crops downscaled to 128 px)"
     )
     print(f"  box-height depth prior  {statistics.median(prior_ms):7.2f} ms/frame")
     return 0

@@ -164,7 +164,7 @@ def test_grabcut_separates_a_figure_from_the_background() -> None:
 def test_grabcut_downscales_big_crops() -> None:
     image, truth = figure_scene(scale=3)
     box = np.array([[128.0, 34.0, 188.0, 216.0]]) * 3
-    mask = GrabCutSegmenter(max_side_px=160).segment(frame_of(image), box)[0]
+    mask = GrabCutSegmenter(max_side_px=128).segment(frame_of(image), box)[0]
     full_resolution = GrabCutSegmenter(max_side_px=None).segment(frame_of(image), box)[0]
     assert mask_iou(mask, truth) > 0.7 and mask_iou(full_resolution, truth) > 0.7
     assert mask.bitmap.shape == full_resolution.bitmap.shape

@@ -5,9 +5,11 @@ the image): pixels outside the box are background by construction, pixels inside
 foreground", and a few iterations of colour-model fitting and graph cuts separate the person from the
 background inside the box. The mask never leaves the box.
 
-- Speed: crops whose longer side exceeds `max_side_px` are downscaled (area interpolation) before
-  GrabCut and the mask is scaled back (nearest); GrabCut's cost grows with the pixel count, and a person
-  needs no more than about 160 px of height to be separated from the background.
+- Speed: crops whose longer side exceeds `max_side_px` (128) are downscaled (area interpolation) before
+  GrabCut and the mask is scaled back (nearest). GrabCut's cost grows faster than the pixel count: on a
+  TUD person (crop about 310x85 px) one box took 162 ms at full size, 37 ms at 160 px, 18 ms at 120 px,
+  while a synthetic figure's mask IoU with the truth stayed about 0.95 from 160 down to 120 px (1.0 at
+  full size: the loss is the blurred boundary of the downscaled crop).
 - Robustness: a box narrower or shorter than `min_box_side_px`, a crop with too few background pixels
   (a box filling the whole image) or a GrabCut result with no foreground gives the box itself as the mask
   (what `--masks box` would give), never an error. A box with no pixel inside the image gives an empty mask.
@@ -39,7 +41,7 @@ class GrabCutSegmenter:
     margin_fraction: background margin around the box on each side, as a fraction of the box's width
         (left/right) and height (top/bottom) (0.2).
     min_margin_px: the margin is at least this many pixels (8), so thin boxes still see background.
-    max_side_px: crops longer than this are downscaled to it before GrabCut (160; None: never).
+    max_side_px: crops longer than this are downscaled to it before GrabCut (128; None: never).
     min_box_side_px: boxes with a side shorter than this get the box as their mask (8).
     seed: OpenCV RNG seed set before each box (0).
     """
@@ -50,7 +52,7 @@ class GrabCutSegmenter:
         iterations: int = 3,
         margin_fraction: float = 0.2,
         min_margin_px: int = 8,
-        max_side_px: int | None = 160,
+        max_side_px: int | None = 128,
         min_box_side_px: int = 8,
         seed: int = 0,
     ) -> None:
