@@ -402,6 +402,15 @@ def test_corrupt_mask_file(tmp_path: Path) -> None:
     np.savez(tmp_path / "000001.npz", boxes=np.zeros((1, 4)))
     with pytest.raises(InputError, match="mask file lacks image_shape"):
         PrecomputedMasks(tmp_path).segment(blank(24, 32), np.array([[0, 0, 5, 5.0]]))
+    (tmp_path / "000002.npz").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(InputError, match=r"000002\.npz: cannot read mask file"):
+        PrecomputedMasks(tmp_path).segment(
+            FrameContext(blank(24, 32).sequence, 2), np.array([[0, 0, 5, 5.0]])
+        )
+    np.save(tmp_path / "000003.npy", np.ones((24, 32)))
+    (tmp_path / "000003.npy").write_bytes((tmp_path / "000003.npy").read_bytes()[:200])
+    with pytest.raises(InputError, match=r"000003\.npy: cannot read the depth map of frame 3"):
+        PrecomputedDepth(tmp_path).estimate(FrameContext(blank(24, 32).sequence, 3), np.empty((0, 5)))
 
 
 # --- precomputed embeddings -------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ import hashlib
 import os
 import tempfile
 import warnings
+import zipfile
 from pathlib import Path
 from typing import Any, Literal
 
@@ -43,6 +44,9 @@ from tracker.perception.box_masks import as_boxes
 from tracker.perception.reid import l2_normalise
 
 MissingMask = Literal["box", "empty"]
+
+# What np.load raises for a missing, truncated or corrupt .npy / .npz file.
+_UNREADABLE = (OSError, ValueError, EOFError, zipfile.BadZipFile)
 
 
 def frame_stem(frame: int) -> str:
@@ -132,7 +136,7 @@ class PrecomputedDepth:
             )
         try:
             array = np.load(npy, allow_pickle=False)
-        except (OSError, ValueError) as error:
+        except _UNREADABLE as error:
             raise InputError(f"{npy}: cannot read the depth map of frame {frame.index} ({error})") from None
         if array.ndim != 2 or not np.issubdtype(array.dtype, np.floating):
             raise InputError(
@@ -189,7 +193,7 @@ def read_mask_npz(path: Path) -> tuple[tuple[int, int], np.ndarray, list[Instanc
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in keys if k in data.files}
-    except (OSError, ValueError) as error:
+    except _UNREADABLE as error:
         raise InputError(f"{path}: cannot read mask file ({error})") from None
     missing = [k for k in keys if k not in arrays]
     if missing:
@@ -341,7 +345,7 @@ class PrecomputedEmbeddings:
                 return str(file), np.load(file, allow_pickle=False)
             with np.load(file, allow_pickle=False) as data:
                 vectors = data[name] if name in data.files else None
-        except (OSError, ValueError) as error:
+        except _UNREADABLE as error:
             raise InputError(f"{file}: cannot read the embeddings of frame {frame} ({error})") from None
         if vectors is None:
             raise InputError(f"{file}: no embeddings for frame {frame} (no array named {name!r})")
