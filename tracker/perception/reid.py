@@ -6,7 +6,8 @@ by a named convention:
 - "fastreid": RGB 0-255 as is. FastReID's exported graphs (SBS-S50 at 384x128, `tools/deploy/onnx_export.py`,
   BoT-SORT / Deep OC-SORT's MOT weights) run the model's own `preprocess_image`, which subtracts
   PIXEL_MEAN and divides by PIXEL_STD (ImageNet * 255) inside the graph; FastReID's ONNX demo feeds raw
-  RGB 0-255 for that reason.
+  RGB 0-255 for that reason. (Its demo resizes bicubically, BoT-SORT's adaptor bilinearly; bilinear here.)
+  A graph exported without that step would need "imagenet" instead.
 Crops go through the model in batches when the graph's batch dimension is dynamic, else in chunks of its
 fixed batch size. A box with no pixel inside the image has no appearance: its row is all zeros (cosine 0
 with everything), so the tracker's appearance cue is neutral for it.
