@@ -155,6 +155,12 @@ def test_describe_names_checkpoint_hash_and_rules(
     assert described["checkpoint"] == str(checkpoint) and len(described["checkpoint_sha256"]) == 64
     assert described["arch"]["name"] == TINY.name and described["input_size"] == 256
     assert described["mask_threshold"] == 0.0 and "stability" in described["multimask"]
+    decoder = segmenter.model.sam_mask_decoder  # the rule describe() names is the one the decoder applies
+    assert decoder.dynamic_multimask_via_stability and not segmenter.model.training
+    assert (decoder.dynamic_multimask_stability_delta, decoder.dynamic_multimask_stability_thresh) == (
+        0.05,
+        0.98,
+    )
 
 
 def test_default_checkpoint_is_found_in_the_model_directories(
