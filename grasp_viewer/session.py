@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -49,6 +50,8 @@ class RunOutcome:
     results_path: Path | None
     perception_seconds: dict[str, float] = field(default_factory=dict)
     perception_cached: dict[str, int] = field(default_factory=dict)
+    metrics: Any = None
+    """tracker.metrics.SequenceMetrics when the sequence has ground truth and the run was evaluated."""
 
     @property
     def tracker_fps(self) -> float:
@@ -98,6 +101,7 @@ def run_sequence(
         with progress_bar(label or sequence.info.name, length, show_progress) as advance:
             for frame in perception.frames(sequence, last=length):
                 inputs = frame.inputs()
+                prompts = perception.stats["prompts"].seconds
                 tick = time.perf_counter()
                 try:
                     result = tracker.update(inputs)
@@ -105,7 +109,10 @@ def run_sequence(
                     if isinstance(error, InputError):
                         raise
                     raise InputError(f"{sequence.source}: frame {frame.index}: {error}") from None
-                tracker_seconds += time.perf_counter() - tick
+                # The segmenter answering the tracker's prompts is perception, not tracking.
+                tracker_seconds += (
+                    time.perf_counter() - tick - (perception.stats["prompts"].seconds - prompts)
+                )
                 for row in result.tracks:
                     rows.append((frame.index, int(row[4]), row[:4].copy(), float(row[5])))
                 for sink in sinks:

@@ -8,9 +8,8 @@ a results file is never left half-written.
 from __future__ import annotations
 
 import configparser
+import dataclasses
 import math
-import os
-import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tracker.errors import InputError
+from tracker.io.atomic import atomic_file
 
 
 class MotFormatError(InputError):
@@ -178,6 +178,20 @@ class GroundTruth:
     def __len__(self) -> int:
         return int(self.frames.shape[0])
 
+    def until(self, last_frame: int) -> GroundTruth:
+        """The rows of frames 1..last_frame (to evaluate a run that stopped early)."""
+        keep = self.frames <= last_frame
+        return dataclasses.replace(
+            self,
+            frames=self.frames[keep],
+            ids=self.ids[keep],
+            boxes=self.boxes[keep],
+            consider=self.consider[keep],
+            classes=self.classes[keep],
+            visibility=self.visibility[keep],
+            lines=None if self.lines is None else self.lines[keep],
+        )
+
 
 def read_ground_truth(path: Path) -> GroundTruth:
     """Read gt.txt (MOT15: 10 columns with -1 for class/visibility; MOT16/17/20: 9 columns)."""
@@ -257,14 +271,6 @@ def format_results(rows: Iterable[tuple[int, int, np.ndarray]]) -> str:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write text to path through a temporary file in the same folder and an atomic rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as out:
-            out.write(text)
-        Path(temporary).replace(path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    """Write text to path atomically (see tracker.io.atomic)."""
+    with atomic_file(path, text=True) as out:
+        out.write(text)

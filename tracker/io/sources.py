@@ -16,15 +16,16 @@ def scenario_names() -> list[str]:
     return list(SCENARIOS)
 
 
-def open_sequences(spec: str, seed: int | None = None) -> list[Sequence]:
+def open_sequences(spec: str, seed: int | None = None, frames: int | None = None) -> list[Sequence]:
     """The sequences named by spec: a synthetic scenario name (`demo`, or `scenario:demo`), a MOTChallenge
-    sequence folder, a split folder holding several, or a video file."""
+    sequence folder, a split folder holding several, or a video file. seed and frames apply to scenarios
+    (their seed and rendered length)."""
     name = spec.removeprefix("scenario:")
     path = Path(spec)
     if spec.startswith("scenario:") or (not path.exists() and name in scenario_names()):
         from tracker.io.synthetic import load_scenario
 
-        return [load_scenario(name) if seed is None else load_scenario(name, seed=seed)]
+        return [load_scenario(name, seed=0 if seed is None else seed, frames=frames)]
     if path.is_dir():
         if is_mot_sequence(path):
             return [MotSequence(path)]

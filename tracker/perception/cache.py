@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from tracker.frame import DepthUnit, InstanceMask
+from tracker.io.atomic import atomic_file
 
 CACHE_VERSION = 1
 """Bumped whenever an encoding changes, so old caches are recomputed rather than misread."""
@@ -163,9 +163,8 @@ class ComponentCache:
                 old.unlink()
         folder.mkdir(parents=True, exist_ok=True)
         if stale:
-            _write_atomic(
-                manifest, json.dumps(expected, sort_keys=True, indent=1, default=str).encode("utf-8")
-            )
+            with atomic_file(manifest, text=True) as out:
+                out.write(json.dumps(expected, sort_keys=True, indent=1, default=str))
 
     def _chunk_start(self, frame: int) -> int:
         return (frame - 1) // self.chunk_frames * self.chunk_frames + 1
@@ -206,15 +205,8 @@ class ComponentCache:
     def _write_chunk(self, start: int, chunk: dict[int, Any], frames: list[int]) -> None:
         arrays = self.codec.pack([chunk[f] for f in frames])
         arrays["frames"] = np.array(frames, dtype=np.int64)
-        path = self._chunk_path(start)
-        handle, temporary = tempfile.mkstemp(dir=self.folder, prefix=".chunk-", suffix=".npz")
-        try:
-            with os.fdopen(handle, "wb") as out:
-                np.savez_compressed(out, **arrays)
-            Path(temporary).replace(path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        with atomic_file(self._chunk_path(start)) as out:
+            np.savez_compressed(out, **arrays)
         # Chunks already behind the reader are not needed in memory any more.
         for old in [s for s in self._loaded if s < start]:
             del self._loaded[old]
@@ -225,17 +217,6 @@ def _read_json(path: Path) -> Any:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "wb") as out:
-            out.write(data)
-        Path(temporary).replace(path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 class PerceptionCache:

@@ -23,6 +23,13 @@ from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embe
 from tracker.perception.cache import ComponentCache, PerceptionCache, settings_key
 
 
+@dataclass
+class ComponentStats:
+    computed: int = 0
+    cached: int = 0
+    seconds: float = 0.0
+
+
 def sequence_identity(sequence: Sequence) -> dict[str, Any]:
     """What makes a sequence the same sequence for caching: source, name, size, length (+ its own id)."""
     info = sequence.info
@@ -33,7 +40,7 @@ def sequence_identity(sequence: Sequence) -> dict[str, Any]:
         "width": info.width,
         "height": info.height,
     }
-    extra = getattr(sequence, "identity", None)
+    extra = getattr(sequence, "describe", None)
     if callable(extra):
         identity.update(extra())
     return identity
@@ -49,6 +56,8 @@ class PerceivedFrame:
     embeddings: np.ndarray | None
     camera: Camera | None
     segmenter: Segmenter | None = field(default=None, repr=False)
+    prompt_stats: ComponentStats | None = field(default=None, repr=False)
+    """Where the time spent answering the tracker's box prompts is counted."""
 
     @property
     def index(self) -> int:
@@ -58,10 +67,15 @@ class PerceivedFrame:
         """The tracker's inputs; the segmenter answers prompts on this frame's image."""
         segment = None
         if self.segmenter is not None:
-            segmenter, context = self.segmenter, self.context
+            segmenter, context, stats = self.segmenter, self.context, self.prompt_stats
 
             def segment(boxes: np.ndarray) -> list[InstanceMask]:
-                return segmenter.segment(context, boxes)
+                started = time.perf_counter()
+                masks = segmenter.segment(context, boxes)
+                if stats is not None:
+                    stats.seconds += time.perf_counter() - started
+                    stats.computed += 1
+                return masks
 
         try:
             return FrameInputs(
@@ -75,13 +89,6 @@ class PerceivedFrame:
             )
         except ValueError as error:
             raise InputError(f"{self.context.sequence.source}: frame {self.index}: {error}") from None
-
-
-@dataclass
-class ComponentStats:
-    computed: int = 0
-    cached: int = 0
-    seconds: float = 0.0
 
 
 class Perception:
@@ -133,7 +140,8 @@ class Perception:
         caches: dict[str, ComponentCache | None] = dict.fromkeys(
             ("detections", "depth", "masks", "embeddings")
         )
-        self.stats = {name: ComponentStats() for name in caches}
+        # "prompts": the segmenter answering the tracker's own box prompts (never cached).
+        self.stats = {name: ComponentStats() for name in (*caches, "prompts")}
         if self.cache is None:
             return caches
         identity = sequence_identity(sequence)
@@ -231,7 +239,9 @@ class Perception:
                 raise InputError(
                     f"{where}: {embeddings.shape[0]} embeddings for {detections.shape[0]} detections"
                 )
-        return PerceivedFrame(context, detections, depth, unit, masks, embeddings, camera, self.segmenter)
+        return PerceivedFrame(
+            context, detections, depth, unit, masks, embeddings, camera, self.segmenter, self.stats["prompts"]
+        )
 
 
 def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:

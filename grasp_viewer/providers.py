@@ -1,0 +1,255 @@
+"""Perception providers from command-line choices (`--detector`, `--depth`, `--masks`, `--reid`, `--camera`).
+
+`auto` means: the exact synthetic provider on a synthetic scenario; on real footage, the sequence's own
+files where they exist (det/det.txt) and nothing where a choice is needed but not given - then the
+error names the choices. Nothing falls back silently: a model that is asked for must load.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from tracker.config import TrackerConfig
+from tracker.errors import InputError
+from tracker.io.sequence import Sequence
+from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
+from tracker.perception.cache import PerceptionCache
+from tracker.perception.pipeline import Perception
+
+DETECTORS = ("auto", "synthetic", "file", "public", "yolox")
+DEPTHS = ("auto", "synthetic", "depth-anything", "box-height", "ground-plane", "precomputed", "none")
+MASKS = ("auto", "synthetic", "efficienttam", "grabcut", "box", "precomputed", "none")
+REIDS = ("auto", "synthetic", "onnx", "precomputed", "none")
+CAMERAS = ("auto", "sequence", "fov", "ucmc", "explicit")
+
+
+@dataclass(frozen=True)
+class PerceptionChoice:
+    """Everything the perception flags say (paths may be None where a default applies)."""
+
+    detector: str = "auto"
+    detections: Path | None = None
+    detector_model: Path | None = None
+    detector_min_score: float | None = None
+    depth: str = "auto"
+    depth_model: Path | None = None
+    depth_dir: Path | None = None
+    depth_unit: str = "m"
+    person_height_m: float = 1.7
+    masks: str = "auto"
+    masks_model: Path | None = None
+    masks_dir: Path | None = None
+    reid: str = "auto"
+    reid_model: Path | None = None
+    reid_file: Path | None = None
+    camera: str = "auto"
+    camera_file: Path | None = None
+    fov_deg: float = 60.0
+    intrinsics: tuple[float, float, float, float] | None = None
+    cache_dir: Path | None = None
+    recompute: bool = False
+    no_cache: bool = False
+
+
+def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:
+    if value not in allowed:
+        raise InputError(f"{flag} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def _is_synthetic(sequence: Sequence) -> bool:
+    return sequence.source.startswith("scenario:")
+
+
+def build_perception(sequence: Sequence, choice: PerceptionChoice, config: TrackerConfig) -> Perception:
+    """The providers for one sequence; raises InputError when a needed input has no source."""
+    synthetic = None
+    if _is_synthetic(sequence):
+        from tracker.perception.synthetic import SyntheticPerception
+
+        synthetic = SyntheticPerception.for_sequence(sequence)  # type: ignore[arg-type]
+    camera = _camera(sequence, choice, synthetic)
+    detector = _detector(sequence, choice, synthetic)
+    needs_depth = config.needs_depth
+    depth = _depth(sequence, choice, synthetic, camera, needs_depth)
+    needs_masks = depth is not None and config.projection == "mask"
+    segmenter = _segmenter(choice, synthetic, needs_masks)
+    embedder = _embedder(choice, synthetic, config.appearance)
+    cache = None if choice.no_cache else PerceptionCache(choice.cache_dir, recompute=choice.recompute)
+    return Perception(detector, depth, segmenter, embedder, camera, cache)
+
+
+def _detector(sequence: Sequence, choice: PerceptionChoice, synthetic) -> Detector:
+    kind = _check(choice.detector, DETECTORS, "--detector")
+    if kind == "auto":
+        if choice.detections is not None:
+            kind = "file"
+        elif synthetic is not None:
+            kind = "synthetic"
+        elif (
+            getattr(sequence, "folder", None) is not None
+            and (Path(sequence.folder) / "det" / "det.txt").is_file()
+        ):
+            kind = "public"
+        else:
+            raise InputError(
+                f"{sequence.source}: no detections: pass --detections FILE, "
+                "or --detector yolox --detector-model PATH"
+            )
+    if kind == "synthetic":
+        if synthetic is None:
+            raise InputError(f"--detector synthetic works on synthetic scenarios only, not {sequence.source}")
+        return synthetic.detector
+    if kind in ("file", "public"):
+        from tracker.perception.detection_file import DetectionFileDetector
+
+        path = choice.detections
+        if kind == "public" or path is None:
+            folder = getattr(sequence, "folder", None)
+            if folder is None:
+                raise InputError(f"--detector {kind} needs --detections FILE for {sequence.source}")
+            path = Path(folder) / "det" / "det.txt"
+        if not Path(path).is_file():
+            raise InputError(f"{path}: detections file does not exist")
+        return DetectionFileDetector(Path(path), min_score=choice.detector_min_score)
+    from tracker.perception.yolox import YoloxDetector
+
+    return YoloxDetector(choice.detector_model)
+
+
+def _camera(sequence: Sequence, choice: PerceptionChoice, synthetic) -> CameraSource:
+    from tracker.perception import intrinsics
+
+    kind = _check(choice.camera, CAMERAS, "--camera")
+    if kind == "auto":
+        if choice.camera_file is not None:
+            kind = "ucmc"
+        elif choice.intrinsics is not None:
+            kind = "explicit"
+        elif synthetic is not None or sequence.camera is not None:
+            kind = "sequence"
+        else:
+            kind = "fov"
+    if kind == "sequence":
+        return synthetic.camera if synthetic is not None else intrinsics.SequenceCamera(sequence)
+    if kind == "ucmc":
+        if choice.camera_file is None:
+            raise InputError("--camera ucmc needs --camera-file PATH (a UCMCTrack camera file)")
+        return intrinsics.UcmcCameraSource(choice.camera_file)
+    if kind == "explicit":
+        if choice.intrinsics is None:
+            raise InputError("--camera explicit needs --intrinsics FX,FY,CX,CY")
+        return intrinsics.ExplicitCamera(*choice.intrinsics)
+    return intrinsics.FovCamera(choice.fov_deg)
+
+
+def _depth(
+    sequence: Sequence, choice: PerceptionChoice, synthetic, camera: CameraSource, needed: bool
+) -> DepthEstimator | None:
+    kind = _check(choice.depth, DEPTHS, "--depth")
+    if kind == "auto":
+        if synthetic is not None:
+            kind = "synthetic"
+        elif not needed:
+            return None
+        else:
+            raise InputError(
+                f"{sequence.source}: this tracker configuration needs depth; choose --depth "
+                "depth-anything, box-height, ground-plane or precomputed (or --preset ocsort for a 2D run)"
+            )
+    if kind == "none":
+        if needed:
+            raise InputError(
+                "--depth none, but the tracker configuration needs depth (voxel IoU, DANC or DOCM)"
+            )
+        return None
+    if kind == "synthetic":
+        if synthetic is None:
+            raise InputError(f"--depth synthetic works on synthetic scenarios only, not {sequence.source}")
+        return synthetic.depth
+    from tracker.perception import depth_priors
+
+    if kind == "box-height":
+        depth = depth_priors.BoxHeightDepth(camera, person_height_m=choice.person_height_m)
+        depth.uses_detections = True  # type: ignore[attr-defined]
+        return depth
+    if kind == "ground-plane":
+        if choice.camera_file is None:
+            raise InputError("--depth ground-plane needs --camera-file PATH (a UCMCTrack camera file)")
+        depth = depth_priors.GroundPlaneDepth.from_file(choice.camera_file)
+        depth.uses_detections = True  # type: ignore[attr-defined]
+        return depth
+    if kind == "precomputed":
+        from tracker.perception.precomputed import PrecomputedDepth
+
+        if choice.depth_dir is None:
+            raise InputError("--depth precomputed needs --depth-dir FOLDER")
+        return PrecomputedDepth(choice.depth_dir, unit=choice.depth_unit)  # type: ignore[arg-type]
+    from tracker.perception.depth_anything import DepthAnythingV2
+
+    return DepthAnythingV2(choice.depth_model) if choice.depth_model is not None else DepthAnythingV2()
+
+
+def _segmenter(choice: PerceptionChoice, synthetic, needed: bool) -> Segmenter | None:
+    kind = _check(choice.masks, MASKS, "--masks")
+    if kind == "auto":
+        if synthetic is not None:
+            kind = "synthetic"
+        elif not needed:
+            return None
+        else:
+            raise InputError(
+                "mask-guided projection needs masks: choose --masks efficienttam, grabcut, box or "
+                "precomputed (or --projection box)"
+            )
+    if kind == "none":
+        if needed:
+            raise InputError("--masks none, but --projection mask needs masks (use --projection box)")
+        return None
+    if kind == "synthetic":
+        if synthetic is None:
+            raise InputError("--masks synthetic works on synthetic scenarios only")
+        return synthetic.segmenter
+    if kind == "grabcut":
+        from tracker.perception.grabcut import GrabCutSegmenter
+
+        return GrabCutSegmenter()
+    if kind == "box":
+        from tracker.perception.box_masks import BoxMaskSegmenter
+
+        return BoxMaskSegmenter()
+    if kind == "precomputed":
+        from tracker.perception.precomputed import PrecomputedMasks
+
+        if choice.masks_dir is None:
+            raise InputError("--masks precomputed needs --masks-dir FOLDER")
+        return PrecomputedMasks(choice.masks_dir)
+    from tracker.perception.efficienttam import EfficientTAMSegmenter
+
+    return (
+        EfficientTAMSegmenter(choice.masks_model)
+        if choice.masks_model is not None
+        else EfficientTAMSegmenter()
+    )
+
+
+def _embedder(choice: PerceptionChoice, synthetic, wanted: bool) -> Embedder | None:
+    kind = _check(choice.reid, REIDS, "--reid")
+    if kind == "auto":
+        kind = "synthetic" if (synthetic is not None and wanted) else "none"
+    if kind == "none" or not wanted:
+        return None
+    if kind == "synthetic":
+        if synthetic is None:
+            raise InputError("--reid synthetic works on synthetic scenarios only")
+        return synthetic.embedder
+    if kind == "precomputed":
+        from tracker.perception.precomputed import PrecomputedEmbeddings
+
+        if choice.reid_file is None:
+            raise InputError("--reid precomputed needs --reid-file PATH")
+        return PrecomputedEmbeddings(choice.reid_file)
+    from tracker.perception.reid import OnnxReidEmbedder
+
+    return OnnxReidEmbedder(choice.reid_model)
