@@ -98,8 +98,13 @@ def run_sequence(
     started = time.perf_counter()
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
     try:
-        with progress_bar(label or sequence.info.name, length, show_progress) as advance:
-            for frame in perception.frames(sequence, last=length):
+        frames = perception.frames(sequence, last=length)
+        # closing(): on Ctrl-C the generator's cleanup runs now, saving the perception computed so far.
+        with (
+            progress_bar(label or sequence.info.name, length, show_progress) as advance,
+            contextlib.closing(frames),
+        ):
+            for frame in frames:
                 inputs = frame.inputs()
                 prompts = perception.stats["prompts"].seconds
                 tick = time.perf_counter()

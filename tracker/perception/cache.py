@@ -97,11 +97,11 @@ def _unpack_masks(data: dict[str, np.ndarray]) -> list[list[InstanceMask]]:
 
 
 def _pack_ragged(arrays: list[np.ndarray], dtype: type) -> dict[str, np.ndarray]:
-    """Row-stacked (n_i, width) arrays; frames with no rows may come as (0, anything)."""
-    width = max((a.shape[1] for a in arrays if a.shape[0]), default=0)
+    """Row-stacked (n_i, width) arrays; a frame with no rows keeps the width of the others."""
+    width = max((a.shape[1] for a in arrays if a.ndim == 2), default=0)
     return {
         "counts": np.array([a.shape[0] for a in arrays], dtype=np.int64),
-        "values": np.concatenate([a.reshape(-1, width) for a in arrays]).astype(dtype)
+        "values": np.concatenate([a.reshape(a.shape[0], width) for a in arrays]).astype(dtype)
         if arrays
         else np.empty((0, width), dtype),
     }
@@ -148,7 +148,7 @@ class ComponentCache:
         self.chunk_frames = CHUNK_FRAMES[component]
         self.codec = _codec(component, depth_unit)
         self._loaded: dict[int, dict[int, Any]] = {}
-        self._pending: dict[int, dict[int, Any]] = {}
+        self._unsaved: set[int] = set()
         self.hits = 0
         self.misses = 0
         manifest = folder / "manifest.json"
@@ -185,10 +185,16 @@ class ComponentCache:
         # Round-trip through the encoding so fresh and cached values are the same values.
         value = self.codec.unpack(self.codec.pack([compute()]))[0]
         chunk[frame] = value
+        self._unsaved.add(start)
         expected = range(start, min(start + self.chunk_frames, last_frame + 1))
         if all(f in chunk for f in expected):
-            self._write_chunk(start, chunk, list(expected))
+            self._write_chunk(start, chunk)
         return value
+
+    def flush(self) -> None:
+        """Write every chunk that holds unsaved frames, complete or not (an interrupted run keeps them)."""
+        for start in sorted(self._unsaved):
+            self._write_chunk(start, self._loaded[start])
 
     def _read_chunk(self, start: int) -> dict[int, Any]:
         path = self._chunk_path(start)
@@ -202,13 +208,15 @@ class ComponentCache:
         frames = arrays.pop("frames").tolist()
         return dict(zip(frames, self.codec.unpack(arrays), strict=True))
 
-    def _write_chunk(self, start: int, chunk: dict[int, Any], frames: list[int]) -> None:
+    def _write_chunk(self, start: int, chunk: dict[int, Any]) -> None:
+        frames = sorted(chunk)
         arrays = self.codec.pack([chunk[f] for f in frames])
         arrays["frames"] = np.array(frames, dtype=np.int64)
         with atomic_file(self._chunk_path(start)) as out:
             np.savez_compressed(out, **arrays)
-        # Chunks already behind the reader are not needed in memory any more.
-        for old in [s for s in self._loaded if s < start]:
+        self._unsaved.discard(start)
+        # Saved chunks behind the reader are not needed in memory any more.
+        for old in [s for s in self._loaded if s < start and s not in self._unsaved]:
             del self._loaded[old]
 
 

@@ -24,6 +24,9 @@ class DetectionFileDetector:
         MOT15 ACF scores run from about -0.2 to 122, Faster R-CNN ones from 0.5 to 1.
     """
 
+    cheap = True
+    """Reading the file is faster than reading a cache of it: the perception cache skips this detector."""
+
     def __init__(self, path: Path, *, min_score: float | None = None) -> None:
         self.path = Path(path)
         self.detections: Detections = read_detections(self.path)

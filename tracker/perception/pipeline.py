@@ -131,9 +131,14 @@ class Perception:
         last = sequence.info.length if last is None else last
         camera = self.camera_for(sequence)
         caches = self._open_caches(sequence)
-        for index in range(first, last + 1):
-            context = FrameContext(sequence, index)
-            yield self._perceive(context, camera, caches, last)
+        try:
+            for index in range(first, last + 1):
+                yield self._perceive(FrameContext(sequence, index), camera, caches, last)
+        finally:
+            # Also when the consumer stops early (Ctrl-C): what was computed stays computed.
+            for cache in caches.values():
+                if cache is not None:
+                    cache.flush()
 
     # --- internals ----------------------------------------------------------------------------------
     def _open_caches(self, sequence: Sequence) -> dict[str, ComponentCache | None]:

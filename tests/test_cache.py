@@ -1,0 +1,179 @@
+"""The perception cache: encodings, chunked atomic writes, resume, invalidation; the pipeline on top."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from tracker.errors import InputError
+from tracker.frame import InstanceMask
+from tracker.io.mot import SequenceInfo
+from tracker.perception.cache import PerceptionCache, decode_depth, encode_depth
+from tracker.perception.pipeline import Perception
+
+
+def test_depth_encoding_is_millimetres_and_marks_invalid() -> None:
+    depth = np.array([[1.2344, np.nan, -1.0], [0.0, 65.6, np.inf]], np.float32)
+    code = encode_depth(depth, "m")
+    assert code.tolist() == [[1234, 0, 0], [0, 0, 0]]
+    decoded = decode_depth(code, "m")
+    assert decoded[0, 0] == pytest.approx(1.234) and np.isnan(decoded[1]).all()
+    relative = np.array([[0.5, 255.0]], np.float32)
+    np.testing.assert_allclose(decode_depth(encode_depth(relative, "relative255"), "relative255"), relative)
+
+
+class CountingSequence:
+    """A tiny sequence (no images needed) for pipeline tests."""
+
+    def __init__(self, length: int = 20) -> None:
+        self.info = SequenceInfo("tiny", length, 32, 24, 25.0)
+        self.source = "memory:tiny"
+        self.ground_truth = None
+        self.public_detections = None
+        self.camera = None
+
+    def image(self, frame: int) -> np.ndarray:
+        raise AssertionError("no provider here reads images")
+
+
+class CountingDetector:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "counting"}
+
+    def detect(self, frame) -> np.ndarray:
+        self.calls += 1
+        if frame.index % 5 == 0:
+            return np.empty((0, 5))
+        x = float(frame.index)
+        return np.array([[x, 2.0, x + 6.0, 14.0, 0.9], [1.0, 1.0, 5.0, 9.0, 0.7]])
+
+
+class CountingDepth:
+    unit = "m"
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "ramp"}
+
+    def estimate(self, frame, detections) -> np.ndarray:
+        self.calls += 1
+        depth = np.linspace(1.0, 9.0, 24 * 32, dtype=np.float32).reshape(24, 32) + frame.index
+        depth[0, 0] = np.nan
+        return depth
+
+
+class CountingMasks:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "boxes"}
+
+    def segment(self, frame, boxes) -> list[InstanceMask]:
+        self.calls += 1
+        return [InstanceMask.from_box(b, (24, 32)) for b in boxes]
+
+
+class CountingEmbedder:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "ones"}
+
+    def embed(self, frame, boxes) -> np.ndarray:
+        self.calls += 1
+        return np.tile(np.array([0.6, 0.8], np.float32), (len(boxes), 1))
+
+
+def perception(root: Path, recompute: bool = False) -> tuple[Perception, list[Any]]:
+    providers = [CountingDetector(), CountingDepth(), CountingMasks(), CountingEmbedder()]
+    cache = PerceptionCache(root, recompute=recompute)
+    return Perception(*providers, cache=cache), providers
+
+
+def collect(p: Perception, sequence: CountingSequence, last: int | None = None) -> list[Any]:
+    return [(f.detections, f.depth, f.masks, f.embeddings) for f in p.frames(sequence, last=last)]
+
+
+def same(a: list[Any], b: list[Any]) -> bool:
+    for (d1, z1, m1, e1), (d2, z2, m2, e2) in zip(a, b, strict=True):
+        if not (np.array_equal(d1, d2) and np.array_equal(z1, z2, equal_nan=True) and np.array_equal(e1, e2)):
+            return False
+        if [(m.x0, m.y0, m.bitmap.tobytes()) for m in m1] != [(m.x0, m.y0, m.bitmap.tobytes()) for m in m2]:
+            return False
+    return True
+
+
+def test_second_pass_reads_everything_from_the_cache(tmp_path: Path) -> None:
+    sequence = CountingSequence()
+    first, providers = perception(tmp_path)
+    fresh = collect(first, sequence)
+    assert [p.calls for p in providers] == [20, 20, 20, 20]
+    second, again = perception(tmp_path)
+    cached = collect(second, sequence)
+    assert [p.calls for p in again] == [0, 0, 0, 0]
+    assert same(fresh, cached)
+    assert second.stats["depth"].cached == 20 and second.stats["depth"].computed == 0
+
+
+def test_interrupted_run_resumes_from_completed_chunks(tmp_path: Path) -> None:
+    sequence = CountingSequence(length=20)
+    partial, _ = perception(tmp_path)
+    collect(partial, sequence, last=11)  # depth chunks of 8: 1-8 and, as the run ends at 11, 9-11
+    resumed, providers = perception(tmp_path)
+    collect(resumed, sequence)
+    assert providers[1].calls == 9  # depth computed for 12..20 only
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_a_consumer_that_stops_early_keeps_every_computed_frame(tmp_path: Path) -> None:
+    sequence = CountingSequence(length=20)
+    frames = perception(tmp_path)[0].frames(sequence)
+    for _ in range(5):
+        next(frames)
+    frames.close()  # what Ctrl-C in the tracker loop does to the generator
+    resumed, providers = perception(tmp_path)
+    collect(resumed, sequence)
+    assert providers[1].calls == 15
+
+
+def test_other_settings_never_reuse_a_cache(tmp_path: Path) -> None:
+    sequence = CountingSequence()
+    collect(perception(tmp_path)[0], sequence)
+    changed, providers = perception(tmp_path)
+    providers[0].describe = lambda: {"kind": "counting", "threshold": 0.2}  # type: ignore[method-assign]
+    changed.detector = providers[0]
+    collect(changed, sequence)
+    # New detector settings: detections, masks and embeddings depend on them; depth does not.
+    assert providers[0].calls == 20 and providers[2].calls == 20 and providers[3].calls == 20
+    assert providers[1].calls == 0
+
+
+def test_recompute_and_corrupt_chunks(tmp_path: Path) -> None:
+    sequence = CountingSequence()
+    collect(perception(tmp_path)[0], sequence)
+    forced, providers = perception(tmp_path, recompute=True)
+    collect(forced, sequence)
+    assert providers[1].calls == 20
+    for chunk in tmp_path.rglob("depth-*/chunk-000001.npz"):
+        chunk.write_bytes(b"not an npz")
+    again, providers = perception(tmp_path)
+    collect(again, sequence)
+    assert providers[1].calls == 8  # the unreadable chunk is recomputed, the others are read
+
+
+def test_provider_output_is_checked(tmp_path: Path) -> None:
+    sequence = CountingSequence(length=3)
+    p, providers = perception(tmp_path)
+    providers[1].estimate = lambda frame, dets: np.zeros((10, 10), np.float32)  # type: ignore[method-assign]
+    with pytest.raises(InputError, match=r"memory:tiny: frame 1: depth map is 10x10, image is 32x24"):
+        collect(p, sequence)
