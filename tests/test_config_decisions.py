@@ -1,0 +1,125 @@
+"""The choices the paper leaves open: each a named config field whose effect is what it says."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
+from tracker.clouds import measure_objects
+from tracker.config import GRASPTRACK
+from tracker.frame import FrameInputs, InstanceMask
+from tracker.grasptrack import GraspTracker
+
+WALKERS = [Walker(10, 60, 40, 100, 4.0, 3.0), Walker(260, 70, 38, 95, 9.0, -3.0)]
+
+
+def track(config, frames: int = 40, segmenter: bool = True):
+    tracker = GraspTracker(config, trace=True)
+    out = []
+    for frame in range(frames):
+        inputs = frame_inputs(WALKERS, frame)
+        if not segmenter:
+            inputs = FrameInputs(
+                inputs.detections, inputs.depth, "m", inputs.masks, inputs.embeddings, CAMERA
+            )
+        out.append(tracker.update(inputs))
+    return out
+
+
+def test_principal_point_box_centre_moves_the_cloud_by_the_offset() -> None:
+    depth = np.full((HEIGHT, WIDTH), 5.0, np.float32)
+    box = np.array([[40.0, 20.0, 80.0, 100.0]])
+    masks = [InstanceMask.from_box(box[0], (HEIGHT, WIDTH))]
+    _, camera_pp = measure_objects(depth, CAMERA, box, masks, build_clouds=True)
+    _, box_pp = measure_objects(depth, CAMERA, box, masks, build_clouds=True, box_centre_principal_point=True)
+    shift_x = (60.0 - CAMERA.cx) * 5.0 / CAMERA.fx
+    shift_y = (60.0 - CAMERA.cy) * 5.0 / CAMERA.fy
+    np.testing.assert_allclose(camera_pp.points[:, 0] - box_pp.points[:, 0], shift_x, atol=1e-5)
+    np.testing.assert_allclose(camera_pp.points[:, 1] - box_pp.points[:, 1], shift_y, atol=1e-5)
+    # Under the box-centre convention every object is centred on the optical axis.
+    assert abs(float(box_pp.points[:, 0].mean())) < 0.01
+
+
+def test_global_voxel_grid_agrees_with_the_pair_grid_on_a_clean_scene() -> None:
+    pair = track(GRASPTRACK)
+    global_ = track(GRASPTRACK.replace(voxel_grid="global"))
+    assert [r.tracks[:, 4].tolist() for r in pair] == [r.tracks[:, 4].tolist() for r in global_]
+    a, b = pair[20].trace.stage("high").cues["voxel_iou"], global_[20].trace.stage("high").cues["voxel_iou"]
+    assert np.abs(a - b).max() < 0.35 and ((a > 0.3) == (b > 0.3)).all()
+
+
+def test_track_cloud_sources() -> None:
+    with pytest.raises(ValueError, match="box-prompted segmenter"):
+        track(GRASPTRACK, frames=3, segmenter=False)
+    last = track(GRASPTRACK.replace(track_cloud="last_observed"), segmenter=False)
+    trace = last[10].trace
+    # The stage-1 cloud of a track is the cloud of the detection it matched last frame.
+    previous = last[9].trace
+    matched = {int(t): int(d) for d, t in previous.stage("high").matches}
+    for track_trace in trace.tracks:
+        det = matched[track_trace.track_id]
+        np.testing.assert_array_equal(track_trace.cloud, previous.detections.clouds[det])
+
+
+def test_ocr_can_prompt_the_last_observed_box() -> None:
+    calls: list[int] = []
+    walkers = [Walker(20, 60, 40, 100, 5.0, 8.0)]
+    tracker = GraspTracker(GRASPTRACK.replace(ocr_track_cloud="last_box_mask"), trace=True)
+    events = []
+    for frame in range(30):
+        visible = not (15 <= frame < 21)
+        inputs = frame_inputs(walkers, min(frame, 14))
+        segment = inputs.segment_boxes
+
+        def counting(boxes: np.ndarray, segment=segment) -> list[InstanceMask]:
+            calls.append(len(boxes))
+            return segment(boxes)
+
+        dets = inputs.detections if visible else np.empty((0, 5))
+        masks = inputs.masks if visible else []
+        emb = inputs.embeddings if visible else np.empty((0, 16))
+        events += tracker.update(
+            FrameInputs(dets, inputs.depth, "m", masks, emb, CAMERA, counting)
+        ).trace.events
+    assert any(e.kind == "recovered" for e in events)
+
+
+def test_occlusion_test_by_voxels_ignores_overlaps_separated_in_depth() -> None:
+    """Two boxes overlapping 0.8 in 2D, 5 m apart in depth, each mask on its own surface: the 2D test
+    (paper) calls the far one occluded, the voxel test does not (their clouds share no voxel)."""
+    walkers = [Walker(100, 60, 40, 100, 4.0, 0.0), Walker(104, 60, 40, 100, 9.0, 0.0)]
+    inputs = frame_inputs(walkers, 0)
+    depth = inputs.depth.copy()
+    depth[:, 124:144] = 9.0  # the far person shows on the right, beside the near one
+    near, far = np.zeros((HEIGHT, WIDTH), bool), np.zeros((HEIGHT, WIDTH), bool)
+    near[60:160, 100:124] = True
+    far[60:160, 124:144] = True
+    masks = [InstanceMask.from_full(near), InstanceMask.from_full(far)]
+    framed = FrameInputs(
+        inputs.detections, depth, "m", masks, inputs.embeddings, CAMERA, inputs.segment_boxes
+    )
+    planar = GraspTracker(GRASPTRACK, trace=True).update(framed).trace.detections
+    voxel = (
+        GraspTracker(GRASPTRACK.replace(occlusion_test="voxel"), trace=True).update(framed).trace.detections
+    )
+    assert planar.occlusion[1] > 0.6 and planar.occluder[1] == 0
+    assert voxel.occlusion.tolist() == [0.0, 0.0]
+
+
+def test_docm_depth_scale_zero_is_planar_ocm() -> None:
+    flat = track(GRASPTRACK.replace(docm_depth_scale=0.0))
+    planar = track(GRASPTRACK.replace(docm=False))
+    for a, b in zip(flat, planar, strict=True):
+        stage_a, stage_b = a.trace.stage("high"), b.trace.stage("high")
+        if stage_a is not None and stage_b is not None and stage_a.cues["direction"].size:
+            np.testing.assert_allclose(stage_a.cues["direction"], stage_b.cues["direction"], atol=1e-12)
+
+
+def test_appearance_needs_geometric_overlap() -> None:
+    strict = track(GRASPTRACK)[20].trace.stage("high")
+    loose = track(GRASPTRACK.replace(appearance_needs_overlap=False))[20].trace.stage("high")
+    no_overlap = strict.cues["voxel_iou"] <= 0
+    assert no_overlap.any()
+    assert (strict.cues["appearance"][no_overlap] == 0).all()
+    assert (loose.cues["appearance"][no_overlap] != 0).any()
