@@ -1,0 +1,234 @@
+"""Synthetic perception: the providers that read a SyntheticSequence's renders instead of running models.
+
+- detector: the scenario's noisy detections (jitter, occlusion misses, false positives, score model);
+- depth: the exact metric depth map (unit "m", camera-frame z, NaN on the sky);
+- segmenter: emulates a box-prompted SAM: the person whose full-extent GT box best overlaps the prompt
+  (IoU), that person's visible pixels inside the prompt box; an empty mask when no box overlaps enough;
+- embedder: a ReID stand-in. Each person has a base vector (people are about identity_similarity alike:
+  0.45 by default, near 1 in `dance`); a crop's embedding mixes the base vectors of what it shows, by
+  visible pixel counts (background down-weighted), plus per-crop noise. So an occluded person's crop
+  looks partly like the person in front, as a real ReID model's would;
+- camera: the scenario's exact intrinsics.
+
+All of them render through the sequence's per-frame cache, so one render serves every provider.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tracker.errors import InputError
+from tracker.frame import DepthUnit, InstanceMask
+from tracker.geometry import Camera
+from tracker.io.mot import SequenceInfo
+from tracker.io.sequence import FrameContext
+from tracker.io.synthetic.render import RenderedFrame, pixel_window
+from tracker.io.synthetic.sequence import SyntheticSequence
+
+EMBEDDING_BASE_STREAM = 4
+EMBEDDING_NOISE_STREAM = 5
+
+
+def _box_iou(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
+    a, b = boxes_a[:, None, :], boxes_b[None, :, :]
+    w = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0.0, None)
+    h = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0.0, None)
+    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
+    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
+    inter = w * h
+    return inter / np.maximum(area_a + area_b - inter, 1e-9)
+
+
+def _image_window(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[slice, slice, int, int]:
+    """Row and column slices of the in-image pixels whose centres fall inside a box, and its origin."""
+    height, width = image_shape
+    r0, r1, c0, c1 = pixel_window(box)
+    r0, c0 = min(max(r0, 0), height), min(max(c0, 0), width)
+    r1, c1 = max(min(r1, height), r0), max(min(c1, width), c0)
+    return slice(r0, r1), slice(c0, c1), r0, c0
+
+
+class _SyntheticProvider:
+    """Binds a provider to its sequence and refuses frames of any other sequence."""
+
+    role = "provider"
+
+    def __init__(self, sequence: SyntheticSequence) -> None:
+        self.sequence = sequence
+
+    def _render(self, frame: FrameContext) -> RenderedFrame:
+        self._check(frame)
+        return self.sequence.frame(frame.index)
+
+    def _check(self, frame: FrameContext) -> None:
+        other = frame.sequence
+        same = other is self.sequence or (
+            isinstance(other, SyntheticSequence) and other.describe() == self.sequence.describe()
+        )
+        if not same:
+            raise InputError(
+                f"synthetic {self.role} works only on {self.sequence.source}; got a frame of {other.source}"
+            )
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": f"synthetic-{self.role}", **self.sequence.describe(), **self._settings()}
+
+    def _settings(self) -> dict[str, Any]:
+        return {}
+
+
+class SyntheticDetector(_SyntheticProvider):
+    role = "detector"
+
+    def detect(self, frame: FrameContext) -> np.ndarray:
+        self._check(frame)  # detections need only the frame's ground truth, not a full render
+        return self.sequence.detections(frame.index).copy()
+
+    def _settings(self) -> dict[str, Any]:
+        return {"noise": self.sequence.detection_noise.describe()}
+
+
+class SyntheticDepth(_SyntheticProvider):
+    role = "depth"
+    unit: DepthUnit = "m"
+
+    def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
+        return self._render(frame).depth.copy()
+
+    def _settings(self) -> dict[str, Any]:
+        return {"unit": self.unit, "exact": True}
+
+
+class SyntheticSegmenter(_SyntheticProvider):
+    role = "segmenter"
+
+    def __init__(self, sequence: SyntheticSequence, min_iou: float = 0.1) -> None:
+        super().__init__(sequence)
+        self.min_iou = min_iou
+
+    def segment(self, frame: FrameContext, boxes: np.ndarray) -> list[InstanceMask]:
+        rendered = self._render(frame)
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        annotations = rendered.annotations
+        iou = _box_iou(boxes, annotations.boxes)
+        masks = []
+        for k, box in enumerate(boxes):
+            best = int(np.argmax(iou[k])) if iou.shape[1] else -1
+            if best < 0 or iou[k, best] < self.min_iou:
+                masks.append(InstanceMask(0, 0, np.zeros((0, 0), bool)))
+                continue
+            rows, cols, r0, c0 = _image_window(box, rendered.instance_ids.shape)
+            crop = InstanceMask.from_full(rendered.instance_ids[rows, cols] == annotations.ids[best])
+            masks.append(InstanceMask(crop.x0 + c0, crop.y0 + r0, crop.bitmap) if crop.area else crop)
+        return masks
+
+    def _settings(self) -> dict[str, Any]:
+        return {"selection": "max_gt_box_iou", "min_iou": self.min_iou}
+
+
+class SyntheticEmbedder(_SyntheticProvider):
+    role = "embedder"
+
+    def __init__(
+        self,
+        sequence: SyntheticSequence,
+        dimension: int = 128,
+        noise: float = 0.5,
+        background_weight: float = 0.25,
+        identity_similarity: float | None = None,
+    ) -> None:
+        """identity_similarity: cosine between two people's base vectors (default: the scenario's)."""
+        super().__init__(sequence)
+        self.dimension = dimension
+        self.noise = noise
+        self.background_weight = background_weight
+        self.identity_similarity = (
+            sequence.spec.identity_similarity if identity_similarity is None else identity_similarity
+        )
+        self._bases = self._base_vectors()
+
+    def _base_vectors(self) -> np.ndarray:
+        """(max id + 1, D) unit vectors: row 0 the background, row i person i; persons share a common
+        direction so that any two have cosine about identity_similarity."""
+        rng = np.random.default_rng([self.sequence.seed, EMBEDDING_BASE_STREAM])
+        max_id = max((w.person_id for w in self.sequence.scene.walkers), default=0)
+        vectors = rng.standard_normal((max_id + 2, self.dimension))
+        vectors /= np.linalg.norm(vectors, axis=1, keepdims=True)
+        common, background, individual = vectors[0], vectors[1], vectors[2:]
+        s = self.identity_similarity
+        people = math.sqrt(s) * common + math.sqrt(1.0 - s) * individual
+        people /= np.linalg.norm(people, axis=1, keepdims=True)
+        return np.vstack([background, people])
+
+    def embed(self, frame: FrameContext, boxes: np.ndarray) -> np.ndarray:
+        rendered = self._render(frame)
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        bases = self._bases
+        out = np.empty((boxes.shape[0], self.dimension))
+        for k, box in enumerate(boxes):
+            rows, cols, _, _ = _image_window(box, rendered.instance_ids.shape)
+            counts = np.bincount(rendered.instance_ids[rows, cols].ravel(), minlength=bases.shape[0]).astype(
+                np.float64
+            )
+            if not counts.any():
+                counts[0] = 1.0  # a box off the image shows nothing but "background"
+            counts[0] *= self.background_weight
+            mix = (counts / counts.sum()) @ bases
+            mix /= max(np.linalg.norm(mix), 1e-12)
+            # Noise is seeded by the frame and the box itself, so a crop's embedding is the same whatever
+            # other boxes are asked for alongside it.
+            quantised = [round(v * 100.0) & 0xFFFFFFFF for v in box.tolist()]
+            rng = np.random.default_rng([self.sequence.seed, EMBEDDING_NOISE_STREAM, frame.index, *quantised])
+            noisy = mix + rng.standard_normal(self.dimension) * (self.noise / math.sqrt(self.dimension))
+            out[k] = noisy / np.linalg.norm(noisy)
+        return out.astype(np.float32)
+
+    def _settings(self) -> dict[str, Any]:
+        return {
+            "dimension": self.dimension,
+            "noise": self.noise,
+            "background_weight": self.background_weight,
+            "identity_similarity": self.identity_similarity,
+        }
+
+
+class SyntheticCamera(_SyntheticProvider):
+    role = "camera"
+
+    def camera(self, info: SequenceInfo) -> Camera:
+        rig = self.sequence.scene.rig
+        if (info.width, info.height) != (rig.width, rig.height):
+            raise InputError(
+                f"synthetic camera is {rig.width}x{rig.height}; the sequence {info.name} is "
+                f"{info.width}x{info.height}"
+            )
+        return rig.camera
+
+    def _settings(self) -> dict[str, Any]:
+        camera = self.sequence.camera
+        return {"fx": camera.fx, "fy": camera.fy, "cx": camera.cx, "cy": camera.cy}
+
+
+@dataclass(frozen=True)
+class SyntheticPerception:
+    """All five synthetic providers of one sequence."""
+
+    detector: SyntheticDetector
+    depth: SyntheticDepth
+    segmenter: SyntheticSegmenter
+    embedder: SyntheticEmbedder
+    camera: SyntheticCamera
+
+    @classmethod
+    def for_sequence(cls, sequence: SyntheticSequence) -> SyntheticPerception:
+        return cls(
+            detector=SyntheticDetector(sequence),
+            depth=SyntheticDepth(sequence),
+            segmenter=SyntheticSegmenter(sequence),
+            embedder=SyntheticEmbedder(sequence),
+            camera=SyntheticCamera(sequence),
+        )
