@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "grasp_viewer.commands.eval",
     "grasp_viewer.commands.models",
     "grasp_viewer.commands.view",
+    "grasp_viewer.commands.scenarios",
 )
 
 app = typer.Typer(
