@@ -18,6 +18,7 @@ import statistics
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -25,19 +26,36 @@ import numpy as np
 
 from tracker.io.sequence import FrameContext
 from tracker.perception import depth_anything, efficienttam
+from tracker.perception.torch_runtime import import_torch
 
 FRAME_SHAPE = (1080, 1920)
 
 
-def median_ms(run: Callable[[int], object], repeats: int) -> float:
-    """Median wall time of run(i) for i = 1..repeats, after one untimed warm-up run(0)."""
+@dataclass(frozen=True)
+class Timing:
+    """Median wall and process-CPU milliseconds of one call. CPU time (all threads together) is the
+    steadier number on a machine that other processes share; wall time is what a user waits."""
+
+    wall_ms: float
+    cpu_ms: float
+
+    def per(self, count: int) -> Timing:
+        return Timing(self.wall_ms / count, self.cpu_ms / count)
+
+    def __str__(self) -> str:
+        return f"{self.wall_ms:8.1f} ms wall ({self.cpu_ms:8.1f} ms CPU)"
+
+
+def median_timing(run: Callable[[int], object], repeats: int) -> Timing:
+    """Timing of run(i) for i = 1..repeats, after one untimed warm-up run(0)."""
     run(0)
-    times = []
+    walls, cpus = [], []
     for i in range(1, repeats + 1):
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         run(i)
-        times.append(time.perf_counter() - start)
-    return 1000.0 * statistics.median(times)
+        walls.append(time.perf_counter() - wall)
+        cpus.append(time.process_time() - cpu)
+    return Timing(1000.0 * statistics.median(walls), 1000.0 * statistics.median(cpus))
 
 
 def parameters(model: object) -> float:
@@ -85,11 +103,11 @@ def bench_depth(folder: Path, repeats: int, threads: int | None, real_size: bool
     depth_anything_model(real_size).save_pretrained(checkpoint)  # type: ignore[attr-defined]
     estimator = depth_anything.DepthAnythingV2(checkpoint, threads=threads)
     frames = [frame(i) for i in range(repeats + 1)]
-    ms = median_ms(lambda i: estimator.estimate(frames[i], np.empty((0, 5))), repeats)
+    timing = median_timing(lambda i: estimator.estimate(frames[i], np.empty((0, 5))), repeats)
     height, width = depth_anything.model_input_shape(*FRAME_SHAPE)
     print(
-        f"Depth Anything V2 {name:15s} {parameters(estimator.model):5.1f} M params, {height}x{width} input: "
-        f"{ms:8.1f} ms/frame"
+        f"Depth Anything V2 {name}, {parameters(estimator.model):.1f} M params, {height}x{width} input: "
+        f"{timing} per frame"
     )
 
 
@@ -102,19 +120,21 @@ def bench_efficienttam(folder: Path, arch_name: str, repeats: int, threads: int 
     torch.save({"model": efficienttam.build_model(arch).state_dict()}, checkpoint)
     segmenter = efficienttam.EfficientTAMSegmenter(checkpoint, arch=arch, threads=threads)
     frames = [frame(100 + i) for i in range(repeats + 1)]
-    encoder_ms = median_ms(lambda i: segmenter.image_embedding(frames[i].image), repeats)
+    encoder = median_timing(lambda i: segmenter.image_embedding(frames[i].image), repeats)
     rng = np.random.default_rng(7)
     corner = rng.uniform([0, 0], [FRAME_SHAPE[1] - 200, FRAME_SHAPE[0] - 400], (boxes, 2))
     prompts = np.hstack([corner, corner + rng.uniform([40, 100], [200, 400], (boxes, 2))])
-    image = frames[-1].image
-    decoder_ms = median_ms(lambda i: segmenter.mask_logits(image, prompts), repeats) / boxes
-    segment_ms = median_ms(lambda i: segmenter.segment(frames[-1], prompts), repeats) / boxes
+    image = frames[-1].image  # its embedding is cached by now: the decoder alone is timed
+    decoder = median_timing(lambda i: segmenter.mask_logits(image, prompts), repeats).per(boxes)
+    logits = segmenter.mask_logits(image, prompts)
+    upsampling = median_timing(
+        lambda i: [efficienttam.upsample_mask(one, FRAME_SHAPE, 0.0) for one in logits], repeats
+    ).per(boxes)
     size = arch.image_size
-    print(
-        f"EfficientTAM {arch_name:22s} {parameters(segmenter.model):5.1f} M params, {size}x{size} input: "
-        f"encoder {encoder_ms:8.1f} ms/frame, decoder {decoder_ms:6.1f} ms/box, "
-        f"upsampling {segment_ms - decoder_ms:5.1f} ms/box ({boxes} boxes)"
-    )
+    print(f"EfficientTAM {arch_name}, {parameters(segmenter.model):.1f} M params, {size}x{size} input:")
+    print(f"    image encoder    {encoder} per frame")
+    print(f"    mask decoder     {decoder} per box ({boxes} boxes, {segmenter.boxes_per_batch} per batch)")
+    print(f"    mask upsampling  {upsampling} per box (random weights: masks scattered over the frame)")
 
 
 def main() -> None:
@@ -124,6 +144,7 @@ def main() -> None:
     parser.add_argument("--boxes", type=int, default=16, help="box prompts per frame for the decoder timing")
     parser.add_argument("--skip-real", action="store_true", help="only the tiny depth model")
     args = parser.parse_args()
+    import_torch()  # first, so that the adapters' OpenMP wait policy applies (see torch_runtime)
     with tempfile.TemporaryDirectory(prefix="bench_neural_") as tmp:
         folder = Path(tmp)
         bench_depth(folder, args.repeats, args.threads, real_size=False)

@@ -9,6 +9,7 @@ what HF_HUB_OFFLINE=1 loading would see, without importing huggingface_hub.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -30,7 +31,14 @@ __all__ = [
 
 
 def import_torch() -> ModuleType:
-    """torch, or InputError saying how to install the CPU build (an unpinned install pulls CUDA)."""
+    """torch, or InputError saying how to install the CPU build (an unpinned install pulls CUDA).
+
+    Before torch's first import, OMP_WAIT_POLICY defaults to PASSIVE (an explicit setting is kept): with
+    OpenMP's spin-waiting, two torch threads on a 2-core machine that anything else also uses (another
+    process, onnxruntime's spinning pool) ran Depth Anything about 10x slower (4.3 s vs 0.33 s a frame).
+    """
+    if "torch" not in sys.modules:
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         import torch
     except ImportError:
