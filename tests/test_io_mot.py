@@ -115,3 +115,12 @@ def test_reads_the_shared_mot15_files() -> None:
     assert dets.last_frame == 71 and len(gt) == 359 and len(set(gt.ids.tolist())) == 8
     # ACF detections carry scores outside [0, 1]; they are read as they are.
     assert dets.frame(1)[:, 4].max() > 1.0
+
+
+@needs_shared("mot15", "TUD-Stadtmitte")
+def test_mot15_world_coordinates_are_not_classes() -> None:
+    """TUD-Stadtmitte's gt has world coordinates in columns 8-10: still MOT15, not a bad class column."""
+    from tracker.metrics import infer_benchmark
+
+    gt = read_ground_truth(MOT15 / "TUD-Stadtmitte" / "gt" / "gt.txt")
+    assert gt.columns == 10 and infer_benchmark("TUD-Stadtmitte", gt).value == "MOT15"

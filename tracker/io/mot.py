@@ -160,8 +160,9 @@ def read_detections(path: Path) -> Detections:
 class GroundTruth:
     """Ground truth rows as arrays (one entry per row, file order).
 
-    MOT15 files carry a flag in column 7 ("consider" 1/0, or -1 unused); MOT16/17/20 files carry
-    consider flag, class and visibility in columns 7-9.
+    MOT15 files have 10 columns: a flag in column 7 ("consider" 1/0, or -1 unused) and world
+    coordinates (or -1) in columns 8-10, read here into `classes`/`visibility` as they are. MOT16/17/20
+    and DanceTrack files have 9: consider flag, class and visibility in columns 7-9.
     """
 
     frames: np.ndarray
@@ -174,6 +175,8 @@ class GroundTruth:
     source: Path
     lines: np.ndarray | None = None
     """1-based line of each row in `source`, for error messages."""
+    columns: int = 0
+    """The most columns any row has: 10 in MOT15 files, 9 in MOT16/17/20 and DanceTrack files."""
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])
@@ -216,6 +219,7 @@ def read_ground_truth(path: Path) -> GroundTruth:
         visibility=np.array(visibility, dtype=np.float64),
         source=path,
         lines=np.array([number for number, _ in rows], dtype=np.int64),
+        columns=max((len(values) for _, values in rows), default=0),
     )
 
 

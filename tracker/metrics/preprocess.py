@@ -104,13 +104,13 @@ def _count_ids(ids_by_frame: list[np.ndarray], num_ids: int) -> np.ndarray:
 
 
 def infer_benchmark(sequence_name: str, gt: GroundTruth) -> Benchmark:
-    """MOT16/MOT17/MOT20/DanceTrack from the name's prefix; MOT15 when gt has no class column (all -1);
-    else MOT17."""
+    """MOT16/MOT17/MOT20/DanceTrack from the name's prefix; MOT15 for MOT15's 10-column gt files (world
+    coordinates, not classes, in columns 8-10) or gt without a class column (all -1); else MOT17."""
     lowered = sequence_name.lower()
     for prefix, benchmark in _NAME_PREFIXES:
         if lowered.startswith(prefix):
             return benchmark
-    if np.all(gt.classes == -1):
+    if gt.columns >= 10 or np.all(gt.classes == -1):
         return Benchmark.MOT15
     return Benchmark.MOT17
 
