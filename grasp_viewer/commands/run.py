@@ -203,7 +203,10 @@ def print_outcome(outcome: RunOutcome, recording: Path | None) -> None:
     computed = {k: s for k, s in outcome.perception_seconds.items() if s > 0}
     perception = ", ".join(f"{k} {s:.1f} s" for k, s in computed.items()) or "nothing computed"
     if cached:
-        perception += " (cached: " + ", ".join(f"{k} {n} frames" for k, n in cached.items()) + ")"
+        # Prompts are counted per box (the tracker prompts several boxes a frame), the rest per frame.
+        unit = {"prompts": "boxes"}
+        counts = ", ".join(f"{k} {n} {unit.get(k, 'frames')}" for k, n in cached.items())
+        perception += f" (cached: {counts})"
     state = "interrupted after" if outcome.interrupted else "tracked"
     name, seconds = outcome.sequence.info.name, outcome.total_seconds
     console.print(

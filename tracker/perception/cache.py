@@ -36,7 +36,7 @@ DEPTH_INVALID = 0
 DEPTH_MAX_CODE = 65534
 """Codes 1..65534 are depths; values beyond the range (e.g. > 65.5 m) are stored as invalid (0)."""
 
-CHUNK_FRAMES = {"detections": 256, "masks": 32, "embeddings": 128, "depth": 8}
+CHUNK_FRAMES = {"detections": 256, "masks": 32, "embeddings": 128, "depth": 8, "prompts": 32}
 """Frames per chunk: small for depth maps (memory), large for small arrays (fewer files)."""
 
 
@@ -118,6 +118,23 @@ class _Codec:
     unpack: Callable[[dict[str, np.ndarray]], list[Any]]
 
 
+def _pack_prompts(frames: list[tuple[np.ndarray, list[InstanceMask]]]) -> dict[str, np.ndarray]:
+    """Per frame: the integer prompt boxes (K, 4) and their masks."""
+    packed = _pack_masks([masks for _, masks in frames])
+    packed["boxes"] = (
+        np.concatenate([boxes for boxes, _ in frames]).astype(np.int32).reshape(-1, 4)
+        if frames
+        else np.empty((0, 4), np.int32)
+    )
+    return packed
+
+
+def _unpack_prompts(data: dict[str, np.ndarray]) -> list[tuple[np.ndarray, list[InstanceMask]]]:
+    masks = _unpack_masks(data)
+    bounds = np.concatenate([[0], np.cumsum(data["counts"])])
+    return [(data["boxes"][bounds[i] : bounds[i + 1]], masks[i]) for i in range(len(masks))]
+
+
 def _codec(component: str, unit: DepthUnit | None) -> _Codec:
     if component == "depth":
         assert unit is not None
@@ -127,6 +144,8 @@ def _codec(component: str, unit: DepthUnit | None) -> _Codec:
         )
     if component == "masks":
         return _Codec(_pack_masks, _unpack_masks)
+    if component == "prompts":
+        return _Codec(_pack_prompts, _unpack_prompts)
     dtype = np.float64 if component == "detections" else np.float32
     return _Codec(lambda arrays: _pack_ragged(arrays, dtype), _unpack_ragged)
 
@@ -190,6 +209,23 @@ class ComponentCache:
         if all(f in chunk for f in expected):
             self._write_chunk(start, chunk)
         return value
+
+    def peek(self, frame: int) -> Any | None:
+        """The cached value of a frame, or None (nothing is computed)."""
+        start = self._chunk_start(frame)
+        if start not in self._loaded:
+            self._loaded[start] = self._read_chunk(start)
+        return self._loaded[start].get(frame)
+
+    def put(self, frame: int, value: Any) -> None:
+        """Set a frame's value (for values that grow, like prompt answers); chunks behind it are saved."""
+        start = self._chunk_start(frame)
+        if start not in self._loaded:
+            self._loaded[start] = self._read_chunk(start)
+        self._loaded[start][frame] = value
+        self._unsaved.add(start)
+        for behind in sorted(s for s in self._unsaved if s < start):
+            self._write_chunk(behind, self._loaded[behind])
 
     def flush(self) -> None:
         """Write every chunk that holds unsaved frames, complete or not (an interrupted run keeps them)."""

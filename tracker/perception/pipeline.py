@@ -46,6 +46,50 @@ def sequence_identity(sequence: Sequence) -> dict[str, Any]:
     return identity
 
 
+def prompt_boxes(boxes: np.ndarray) -> np.ndarray:
+    """Prompt boxes rounded to whole pixels (at least one pixel wide and high), as int32 (K, 4).
+
+    Rounding before segmenting makes an answer a function of the rounded box alone, so a cached answer
+    is exactly what segmenting again would give: runs are the same with or without the cache.
+    """
+    rounded = np.rint(np.asarray(boxes, dtype=np.float64)[:, :4]).astype(np.int32).reshape(-1, 4)
+    rounded[:, 2] = np.maximum(rounded[:, 2], rounded[:, 0] + 1)
+    rounded[:, 3] = np.maximum(rounded[:, 3], rounded[:, 1] + 1)
+    return rounded
+
+
+@dataclass
+class PromptAnswers:
+    """The segmenter answering the tracker's box prompts on one frame, through the prompt cache."""
+
+    segmenter: Segmenter
+    context: FrameContext
+    cache: ComponentCache | None
+    stats: ComponentStats
+
+    def __call__(self, boxes: np.ndarray) -> list[InstanceMask]:
+        prompts = prompt_boxes(boxes)
+        index = self.context.index
+        known_boxes, known_masks = (self.cache.peek(index) if self.cache is not None else None) or (
+            np.empty((0, 4), np.int32),
+            [],
+        )
+        answers = {tuple(b): m for b, m in zip(known_boxes.tolist(), known_masks, strict=True)}
+        missing = [i for i, b in enumerate(prompts.tolist()) if tuple(b) not in answers]
+        if missing:
+            started = time.perf_counter()
+            fresh = self.segmenter.segment(self.context, prompts[missing].astype(np.float64))
+            self.stats.seconds += time.perf_counter() - started
+            self.stats.computed += len(missing)
+            for i, mask in zip(missing, fresh, strict=True):
+                answers[tuple(prompts[i].tolist())] = mask
+            if self.cache is not None:
+                keys = list(answers)
+                self.cache.put(index, (np.array(keys, np.int32).reshape(-1, 4), [answers[k] for k in keys]))
+        self.stats.cached += len(prompts) - len(missing)
+        return [answers[tuple(b)] for b in prompts.tolist()]
+
+
 @dataclass
 class PerceivedFrame:
     context: FrameContext
@@ -55,9 +99,8 @@ class PerceivedFrame:
     masks: list[InstanceMask] | None
     embeddings: np.ndarray | None
     camera: Camera | None
-    segmenter: Segmenter | None = field(default=None, repr=False)
-    prompt_stats: ComponentStats | None = field(default=None, repr=False)
-    """Where the time spent answering the tracker's box prompts is counted."""
+    prompts: PromptAnswers | None = field(default=None, repr=False)
+    """Answers the tracker's box prompts on this frame (None without a segmenter)."""
 
     @property
     def index(self) -> int:
@@ -65,18 +108,7 @@ class PerceivedFrame:
 
     def inputs(self) -> FrameInputs:
         """The tracker's inputs; the segmenter answers prompts on this frame's image."""
-        segment = None
-        if self.segmenter is not None:
-            segmenter, context, stats = self.segmenter, self.context, self.prompt_stats
-
-            def segment(boxes: np.ndarray) -> list[InstanceMask]:
-                started = time.perf_counter()
-                masks = segmenter.segment(context, boxes)
-                if stats is not None:
-                    stats.seconds += time.perf_counter() - started
-                    stats.computed += 1
-                return masks
-
+        segment = self.prompts
         try:
             return FrameInputs(
                 self.detections,
@@ -143,10 +175,10 @@ class Perception:
     # --- internals ----------------------------------------------------------------------------------
     def _open_caches(self, sequence: Sequence) -> dict[str, ComponentCache | None]:
         caches: dict[str, ComponentCache | None] = dict.fromkeys(
-            ("detections", "depth", "masks", "embeddings")
+            ("detections", "depth", "masks", "embeddings", "prompts")
         )
-        # "prompts": the segmenter answering the tracker's own box prompts (never cached).
-        self.stats = {name: ComponentStats() for name in (*caches, "prompts")}
+        # "prompts": the segmenter answering the tracker's own box prompts (predicted or last boxes).
+        self.stats = {name: ComponentStats() for name in caches}
         if self.cache is None:
             return caches
         identity = sequence_identity(sequence)
@@ -165,6 +197,9 @@ class Perception:
         if self.segmenter is not None:
             caches["masks"] = self.cache.component(
                 identity, "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
+            )
+            caches["prompts"] = self.cache.component(
+                identity, "prompts", {"masks": self.segmenter.describe()}
             )
         if self.embedder is not None:
             caches["embeddings"] = self.cache.component(
@@ -244,9 +279,10 @@ class Perception:
                 raise InputError(
                     f"{where}: {embeddings.shape[0]} embeddings for {detections.shape[0]} detections"
                 )
-        return PerceivedFrame(
-            context, detections, depth, unit, masks, embeddings, camera, self.segmenter, self.stats["prompts"]
-        )
+        prompts = None
+        if self.segmenter is not None:
+            prompts = PromptAnswers(self.segmenter, context, caches["prompts"], self.stats["prompts"])
+        return PerceivedFrame(context, detections, depth, unit, masks, embeddings, camera, prompts)
 
 
 def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:
