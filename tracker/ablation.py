@@ -1,0 +1,111 @@
+"""The paper's ablation studies as data: named rows, each a set of TrackerConfig changes to GRASPTrack.
+
+Every row is `GRASPTRACK.replace(**row.changes)`, so what a row switches is exactly its `changes`:
+
+components (the paper's component table; BYTE's two stages stay on in every row):
+  baseline          association iou2d, appearance off, DANC off, DOCM off, depth_state off: OC-SORT with BYTE,
+                    no depth cue and no appearance.
+  +appearance       baseline + appearance on (ReID cosine in stage 1).
+  +voxel IoU        baseline + association voxel (voxel 3D IoU replaces 2D IoU in every stage).
+  +DANC             baseline + DANC on (occlusion-scaled process noise; needs depth, not a depth state).
+  +voxel IoU+DANC   baseline + association voxel + DANC on.
+  all               GRASPTrack: no changes (the above plus DOCM and the 9-d depth Kalman state, which have no
+                    row of their own in the paper's table).
+voxel-size         voxel_size 0.2, 0.4, 0.6, 0.8, 1.0 (GRASPTrack's default: 0.4).
+occlusion-alpha    occlusion_alpha 1, 2, 3, 4, 5 (default: 3).
+projection         projection mask (default) vs box.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from tracker.config import GRASPTRACK, TrackerConfig
+
+PlotKind = Literal["bars", "lines"]
+
+
+@dataclass(frozen=True)
+class AblationRow:
+    """One row of a study: its label and the fields it changes in GRASPTrack."""
+
+    name: str
+    changes: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def config(self) -> TrackerConfig:
+        return GRASPTRACK.replace(**self.changes)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A table of rows; `reference` names the row the plot marks (the baseline, or GRASPTrack's default)."""
+
+    name: str
+    title: str
+    rows: tuple[AblationRow, ...]
+    reference: str
+    plot: PlotKind
+    varied: str | None = None
+    """The one TrackerConfig field the rows vary (line plots put it on the x axis); None for components."""
+
+    def row(self, name: str) -> AblationRow:
+        for row in self.rows:
+            if row.name == name:
+                return row
+        raise KeyError(name)
+
+
+_BASELINE: dict[str, Any] = {
+    "association": "iou2d",
+    "appearance": False,
+    "danc": False,
+    "docm": False,
+    "depth_state": False,
+}
+
+
+def _components() -> Study:
+    rows = (
+        AblationRow("baseline", _BASELINE),
+        AblationRow("+appearance", {**_BASELINE, "appearance": True}),
+        AblationRow("+voxel IoU", {**_BASELINE, "association": "voxel"}),
+        AblationRow("+DANC", {**_BASELINE, "danc": True}),
+        AblationRow("+voxel IoU+DANC", {**_BASELINE, "association": "voxel", "danc": True}),
+        AblationRow("all", {}),
+    )
+    return Study("components", "GRASPTrack components", rows, reference="baseline", plot="bars")
+
+
+def _one_field(name: str, title: str, field_name: str, values: tuple[Any, ...], plot: PlotKind) -> Study:
+    """Rows that vary one field of GRASPTrack; the row holding GRASPTrack's own value is the reference."""
+    rows = tuple(AblationRow(_label(value), {field_name: value}) for value in values)
+    default = _label(getattr(GRASPTRACK, field_name))
+    return Study(name, title, rows, reference=default, plot=plot, varied=field_name)
+
+
+def _label(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+STUDIES: dict[str, Study] = {
+    study.name: study
+    for study in (
+        _components(),
+        _one_field("voxel-size", "Voxel size", "voxel_size", (0.2, 0.4, 0.6, 0.8, 1.0), "lines"),
+        _one_field(
+            "occlusion-alpha", "DANC occlusion alpha", "occlusion_alpha", (1.0, 2.0, 3.0, 4.0, 5.0), "lines"
+        ),
+        _one_field("projection", "Point-cloud projection", "projection", ("mask", "box"), "bars"),
+    )
+}
+
+
+def study(name: str) -> Study:
+    """The named study; raises ValueError naming the known studies."""
+    try:
+        return STUDIES[name]
+    except KeyError:
+        raise ValueError(f"unknown study {name!r}; known: {', '.join(STUDIES)}") from None
