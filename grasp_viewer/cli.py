@@ -22,6 +22,8 @@ COMMAND_MODULES = (
     "grasp_viewer.commands.models",
     "grasp_viewer.commands.view",
     "grasp_viewer.commands.scenarios",
+    "grasp_viewer.commands.ablate",
+    "grasp_viewer.commands.tune",
 )
 
 app = typer.Typer(

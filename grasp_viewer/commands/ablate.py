@@ -1,0 +1,310 @@
+"""`grasp-viewer ablate SEQ... --study NAME`: the paper's ablation tables with this project's numbers.
+
+Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
+tracker run on the process pool or on Ray (grasp_viewer.sweep). Prints HOTA, AssA, IDF1 (percent, combined
+over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png. The
+sweep options declared here are shared with `grasp-viewer tune`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from grasp_viewer.options import expand_options
+from grasp_viewer.providers import PerceptionChoice
+from grasp_viewer.sweep import (
+    Job,
+    Summary,
+    check_backend,
+    expand_sequences,
+    prepare_perception,
+    run_jobs,
+    summarise,
+)
+from tracker.ablation import STUDIES, Study, study
+from tracker.errors import InputError
+from tracker.io.atomic import atomic_file
+from tracker.io.sequence import Sequence
+from tracker.metrics import COMBINED, Benchmark
+
+DEFAULT_OUT = Path("recordings") / "ablations"
+SCORES = ("HOTA", "AssA", "IDF1")
+console = Console()
+
+# --- options shared by the sweep commands (ablate, tune) ----------------------------------------------
+Sequences = Annotated[
+    list[str],
+    typer.Argument(
+        help="Sequences with ground truth: synthetic scenario names (`demo`, `crossing`, ...), MOTChallenge "
+        "sequence folders or split folders. Several are combined as TrackEval's COMBINED_SEQ.",
+        show_default=False,
+    ),
+]
+Frames = Annotated[
+    int | None,
+    typer.Option(
+        "--frames",
+        min=1,
+        help="Track only frames 1..N (scenarios are rendered N frames long). (default: all)",
+    ),
+]
+Seed = Annotated[int | None, typer.Option("--seed", help="Seed of a synthetic scenario. (default: 0)")]
+BenchmarkRules = Annotated[
+    Benchmark | None,
+    typer.Option(
+        "--benchmark",
+        help="Evaluation rules: MOT15, MOT16, MOT17, MOT20 or DanceTrack. (default: inferred per sequence)",
+        show_default=False,
+    ),
+]
+BackendName = Annotated[
+    str,
+    typer.Option(
+        "--backend",
+        help="Where the runs go: `process` (a local process pool) or `ray` (Ray; needs "
+        # rich markup: "\\[" keeps the extra's brackets.
+        '`pip install "grasp-viewer\\[ray]"`).',
+    ),
+]
+Workers = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        min=1,
+        help="Parallel runs: pool processes, or CPUs of the local Ray (1 = in this process with the "
+        "process backend). (default: the number of CPUs)",
+        show_default=False,
+    ),
+]
+Address = Annotated[
+    str | None,
+    typer.Option(
+        "--address",
+        help="Ray cluster address (e.g. ray://head:10001 or auto); every node needs grasp-viewer and the "
+        "perception cache folder. (default: start a local Ray, shut it down afterwards)",
+        show_default=False,
+    ),
+]
+JsonPath = Annotated[
+    Path | None,
+    typer.Option(
+        "--json",
+        help="Also write the results (every TrackEval field, as fractions, per row or trial, per sequence "
+        "and combined, with the configs) to this JSON file (written atomically). (default: no JSON)",
+        show_default=False,
+    ),
+]
+ShowProgress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")]
+
+
+def sequences_with_gt(specs: list[str], seed: int | None, frames: int | None) -> list[tuple[Any, Sequence]]:
+    """The named sequences; InputError for one without ground truth (a sweep's rows are metrics)."""
+    sequences = expand_sequences(specs, seed, frames)
+    for _, sequence in sequences:
+        if sequence.ground_truth is None:
+            raise InputError(
+                f"{sequence.source}: no ground truth (gt/gt.txt); ablations and searches need metrics"
+            )
+    return sequences
+
+
+def percent(value: float) -> str:
+    return f"{100 * value:.3f}"
+
+
+def write_text(path: Path, text: str) -> None:
+    try:
+        with atomic_file(path, text=True) as out:
+            out.write(text)
+    except OSError as error:
+        raise InputError(f"{path}: cannot write ({error.strerror})") from None
+
+
+# --- the command ----------------------------------------------------------------------------------------
+def ablate(
+    seqs: Sequences,
+    *,
+    study_name: Annotated[
+        str,
+        typer.Option(
+            "--study",
+            help=f"Which table: {', '.join(STUDIES)}. components: baseline (GRASPTrack with association "
+            "iou2d, no appearance, DANC, DOCM or depth state), +appearance, +voxel IoU, +DANC, "
+            "+voxel IoU+DANC, all (= GRASPTrack); the others vary one field of GRASPTrack: voxel size "
+            "0.2..1.0 (depth units), DANC alpha 1..5, mask vs box projection.",
+        ),
+    ] = "components",
+    out: Annotated[
+        Path, typer.Option("--out", help="Folder for <study>.csv and <study>.png (written atomically).")
+    ] = DEFAULT_OUT,
+    json_path: JsonPath = None,
+    frames: Frames = None,
+    seed: Seed = None,
+    benchmark: BenchmarkRules = None,
+    backend: BackendName = "process",
+    workers: Workers = None,
+    address: Address = None,
+    progress: ShowProgress = True,
+    perception: PerceptionChoice,
+) -> None:
+    """Re-run the tracker on cached perception for each row of an ablation study and print its table."""
+    try:
+        chosen = study(study_name)
+    except ValueError as error:
+        raise InputError(f"--study: {error}") from None
+    check_backend(backend, address)
+    sequences = sequences_with_gt(seqs, seed, frames)
+    choice = prepare_perception(sequences, perception, [row.config for row in chosen.rows], progress=progress)
+    rules = None if benchmark is None else benchmark.value
+    jobs = [
+        Job(row.name, spec, row.config.to_dict(), choice, rules)
+        for row in chosen.rows
+        for spec, _ in sequences
+    ]
+    results = run_jobs(
+        jobs,
+        backend=backend,  # type: ignore[arg-type]
+        workers=workers,
+        address=address,
+        progress=progress,
+        description=f"{chosen.name} runs",
+    )
+    rows = [summarise(row.name, results) for row in chosen.rows]
+    names = [sequence.info.name for _, sequence in sequences]
+    console.print(ablation_table(chosen, rows, names))
+    csv_path, png_path = out / f"{chosen.name}.csv", out / f"{chosen.name}.png"
+    write_text(csv_path, ablation_csv(chosen, rows, names))
+    plot_study(chosen, rows, names, png_path)
+    console.print(f"  table {csv_path}\n  plot  {png_path}")
+    if json_path is not None:
+        write_text(json_path, ablation_json(chosen, rows, names))
+        console.print(f"  json  {json_path}")
+
+
+def _display_name(chosen: Study, name: str) -> str:
+    if chosen.varied is not None and name == chosen.reference:
+        return f"{name} (default)"
+    return name
+
+
+def ablation_table(chosen: Study, rows: list[Summary], sequence_names: list[str]) -> Table:
+    """The study's table: one row per study row, HOTA/AssA/IDF1 in percent (3 decimals) and frames/s."""
+    title = f"{chosen.title} on {', '.join(sequence_names)}"
+    table = Table(title=Text(title))
+    table.add_column(chosen.varied or "Row", no_wrap=True)
+    for name in SCORES:
+        table.add_column(name, justify="right")
+    table.add_column("frames/s", justify="right")
+    for row in rows:
+        table.add_row(
+            _display_name(chosen, row.label),
+            *(percent(row.metrics[name]) for name in SCORES),
+            f"{row.tracker_fps:.1f}",
+            style="bold" if row.label == chosen.reference else None,
+        )
+    return table
+
+
+def _changes(chosen: Study, name: str) -> str:
+    changes = chosen.row(name).changes
+    return "; ".join(f"{field}={value}" for field, value in changes.items()) or "none (GRASPTrack)"
+
+
+def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) -> str:
+    """The printed table as CSV, one line per row, with what the row changes and the sequences it ran on
+    (per-sequence numbers are in --json)."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(
+        ["study", "row", "changes", "sequences", *SCORES, "frames", "tracker_seconds", "tracker_fps"]
+    )
+    for row in rows:
+        writer.writerow(
+            [
+                chosen.name,
+                row.label,
+                _changes(chosen, row.label),
+                " ".join(sequence_names),
+                *(percent(row.metrics[name]) for name in SCORES),
+                row.frames,
+                f"{row.tracker_seconds:.4f}",
+                f"{row.tracker_fps:.1f}",
+            ]
+        )
+    return text.getvalue()
+
+
+def ablation_json(chosen: Study, rows: list[Summary], sequence_names: list[str]) -> str:
+    payload = {
+        "study": chosen.name,
+        "title": chosen.title,
+        "sequences": sequence_names,
+        "rows": [
+            {
+                "name": row.label,
+                "changes": dict(chosen.row(row.label).changes),
+                "config": chosen.row(row.label).config.to_dict(),
+                "frames": row.frames,
+                "tracker_seconds": row.tracker_seconds,
+                "tracker_fps": row.tracker_fps,
+                "metrics": {
+                    **{name: dict(m) for name, m in row.per_sequence.items()},
+                    COMBINED: dict(row.metrics),
+                },
+            }
+            for row in rows
+        ],
+    }
+    return json.dumps(payload, indent=2) + "\n"
+
+
+def plot_study(chosen: Study, rows: list[Summary], sequence_names: list[str], path: Path) -> None:
+    """PNG of HOTA/AssA/IDF1: grouped bars per row (bars studies) or lines over the varied value, the
+    reference row (baseline or GRASPTrack's default) marked."""
+    # The Agg canvas directly: no pyplot, so no GUI backend and no global figure state.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8, 4.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    scores = {name: [100 * row.metrics[name] for row in rows] for name in SCORES}
+    labels = [row.label for row in rows]
+    reference = labels.index(chosen.reference)
+    if chosen.plot == "bars":
+        width = 0.8 / len(SCORES)
+        for k, name in enumerate(SCORES):
+            positions = [i + (k - (len(SCORES) - 1) / 2) * width for i in range(len(rows))]
+            bars = axes.bar(positions, scores[name], width, label=name)
+            axes.bar_label(bars, fmt="%.1f", fontsize=7, padding=2)
+        axes.axvspan(reference - 0.45, reference + 0.45, color="0.9", zorder=0, label=chosen.reference)
+        axes.set_xticks(range(len(rows)), [_display_name(chosen, name) for name in labels])
+        axes.set_ylim(0, 105)
+    else:
+        values = [chosen.row(name).changes[chosen.varied] for name in labels]
+        for name in SCORES:
+            axes.plot(values, scores[name], marker="o", label=name)
+        axes.axvline(values[reference], color="0.5", linestyle="--", label=f"default ({chosen.reference})")
+        axes.set_xlabel(chosen.varied or "")
+        axes.set_xticks(values)
+    axes.set_ylabel("score (%)")
+    axes.set_title(f"{chosen.title} on {', '.join(sequence_names)}")
+    axes.legend(loc="lower right", fontsize=8)
+    try:
+        with atomic_file(path) as out:
+            figure.savefig(out, format="png", dpi=120)
+    except OSError as error:
+        raise InputError(f"{path}: cannot write ({error.strerror})") from None
+
+
+def register(app: typer.Typer) -> None:
+    app.command("ablate")(expand_options(ablate))

@@ -1,0 +1,563 @@
+"""Sweeps: many independent tracker runs (one sequence, one config each) on cached perception, and searches.
+
+A Job is plain picklable data: the sequence as a spec to re-open (source, seed, frames), the config as a
+dict, the perception flags. Perception is computed once per sequence in this process (prepare_perception)
+before the jobs fan out, so every worker only reads the cache. Backends:
+
+- `process` (default): a local ProcessPoolExecutor; `workers=1` runs the jobs in this process.
+- `ray`: Ray tasks on a local Ray (num_cpus = workers) or on the cluster at `address`. A cluster needs
+  grasp-viewer installed on every node and the perception cache folder on a filesystem they all see.
+
+The tracker is deterministic, so both backends return the same metrics (only the timings differ).
+
+Searches (search_trials, run_search) draw the trials here, seeded (random) or as a grid, and evaluate them
+on the process pool or through Ray Tune (the same trials as points_to_evaluate), HOTA the objective.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import itertools
+import logging
+import multiprocessing
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from grasp_viewer.commands.run import evaluate
+from grasp_viewer.providers import PerceptionChoice, build_perception
+from grasp_viewer.session import progress_bar, run_sequence, stderr
+from tracker.config import TrackerConfig
+from tracker.errors import InputError
+from tracker.io.sequence import Sequence
+from tracker.io.sources import open_sequences
+from tracker.metrics import SequenceMetrics, combine_sequences
+from tracker.perception.cache import default_cache_root
+
+Backend = Literal["process", "ray"]
+BACKENDS: tuple[Backend, ...] = ("process", "ray")
+SearchKind = Literal["random", "grid"]
+RAY_MISSING = '--backend ray needs Ray, which is not installed: pip install "grasp-viewer[ray]"'
+OBJECTIVE = "HOTA"
+
+
+# --- jobs -----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SequenceSpec:
+    """What re-opens exactly one sequence in any process: open_sequences(source, seed, frames)."""
+
+    source: str
+    seed: int | None = None
+    frames: int | None = None
+
+    def open(self) -> Sequence:
+        (sequence,) = open_sequences(self.source, seed=self.seed, frames=self.frames)
+        return sequence
+
+
+def expand_sequences(
+    specs: list[str], seed: int | None, frames: int | None
+) -> list[tuple[SequenceSpec, Sequence]]:
+    """Every sequence the user named (a split names several), each with the spec that re-opens it.
+
+    Paths become absolute: workers (Ray Tune's trials above all) may run in another folder.
+    """
+    expanded: list[tuple[SequenceSpec, Sequence]] = []
+    names: set[str] = set()
+    for spec in specs:
+        absolute = str(Path(spec).resolve()) if Path(spec).exists() else spec
+        for sequence in open_sequences(absolute, seed=seed, frames=frames):
+            if sequence.info.name in names:
+                raise InputError(f"{spec}: sequence {sequence.info.name!r} is given twice")
+            names.add(sequence.info.name)
+            expanded.append((SequenceSpec(sequence.source, seed, frames), sequence))
+    return expanded
+
+
+@dataclass(frozen=True)
+class Job:
+    """One tracker run: `label` names the row or trial it belongs to."""
+
+    label: str
+    sequence: SequenceSpec
+    config: dict[str, Any]
+    perception: PerceptionChoice
+    benchmark: str | None = None
+
+
+@dataclass(frozen=True)
+class JobResult:
+    label: str
+    sequence: str
+    metrics: SequenceMetrics
+    frames: int
+    tracker_seconds: float
+
+
+def run_job(job: Job) -> JobResult:
+    """Run one job (in a worker): re-open the sequence and its cached perception, track, evaluate."""
+    sequence = job.sequence.open()
+    config = TrackerConfig.from_dict(job.config)
+    perception = build_perception(sequence, job.perception, config)
+    outcome = run_sequence(
+        sequence, config, perception, results_path=None, show_progress=False, last_frame=job.sequence.frames
+    )
+    if outcome.interrupted:
+        # run_sequence keeps a stopped run's frames; a sweep row of part of a sequence would be wrong.
+        raise KeyboardInterrupt
+    metrics = evaluate(outcome, job.benchmark)
+    if metrics is None:
+        raise InputError(f"{sequence.source}: no ground truth to evaluate against")
+    return JobResult(job.label, sequence.info.name, metrics, outcome.frames_done, outcome.tracker_seconds)
+
+
+def perception_config(configs: list[TrackerConfig]) -> TrackerConfig:
+    """A config whose perception holds every component any of `configs` needs.
+
+    build_perception chooses components from needs_depth, projection and appearance only; the cached
+    value of a component does not depend on the config, so each job's perception is a subset of this one.
+    """
+    needs_depth = any(c.needs_depth for c in configs)
+    return TrackerConfig(
+        depth_state=needs_depth,
+        projection="mask" if any(c.needs_depth and c.projection == "mask" for c in configs) else "box",
+        appearance=any(c.appearance for c in configs),
+    )
+
+
+def prepare_perception(
+    sequences: list[tuple[SequenceSpec, Sequence]],
+    choice: PerceptionChoice,
+    configs: list[TrackerConfig],
+    *,
+    progress: bool,
+) -> PerceptionChoice:
+    """Compute (or find) every sequence's perception in the cache, once; returns the choice jobs use
+    (explicit cache folder, no recompute: workers only read what was computed here)."""
+    if choice.no_cache:
+        return choice  # nothing can be shared: every job computes its own perception
+    choice = dataclasses.replace(choice, cache_dir=Path(choice.cache_dir or default_cache_root()).resolve())
+    union = perception_config(configs)
+    for spec, sequence in sequences:
+        perception = build_perception(sequence, choice, union)
+        length = sequence.info.length if spec.frames is None else min(spec.frames, sequence.info.length)
+        frames = perception.frames(sequence, last=length)
+        label = f"perception {sequence.info.name}"
+        with progress_bar(label, length, progress) as advance, contextlib.closing(frames):
+            for _ in frames:
+                advance()
+    return dataclasses.replace(choice, recompute=False)
+
+
+# --- backends -------------------------------------------------------------------------------------------
+def check_backend(backend: str, address: str | None) -> None:
+    """Fail before any work when the backend cannot run (unknown, or Ray not installed)."""
+    if backend not in BACKENDS:
+        raise InputError(f"--backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+    if address is not None and backend != "ray":
+        raise InputError("--address is the Ray cluster's address: use it with --backend ray")
+    if backend == "ray":
+        _import_ray()
+
+
+def _import_ray() -> Any:
+    # Ray phones home unless told not to; the new console output would interleave with our tables.
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+    try:
+        import ray
+    except ImportError:
+        raise InputError(RAY_MISSING) from None
+    return ray
+
+
+@contextlib.contextmanager
+def ray_session(address: str | None, workers: int) -> Iterator[Any]:
+    """Ray, connected: to `address`, or a local Ray of `workers` CPUs (no dashboard, logs in a temporary
+    folder) that is shut down afterwards. A Ray this process already started (a notebook, tests) is used
+    as it is and left running."""
+    ray = _import_ray()
+    if ray.is_initialized():
+        yield ray
+        return
+    temporary = None
+    if address is None:
+        temporary = tempfile.mkdtemp(prefix="grasp-ray-")
+        options: dict[str, Any] = {"num_cpus": workers, "include_dashboard": False, "_temp_dir": temporary}
+    else:
+        options = {"address": address}
+    try:
+        ray.init(**options, log_to_driver=False, logging_level=logging.WARNING)
+    except ConnectionError as error:
+        raise InputError(f"--address {address}: cannot connect to Ray ({error})") from None
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+        if temporary is not None:
+            shutil.rmtree(temporary, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def job_progress(description: str, total: int, enabled: bool) -> Iterator[Callable[[], None]]:
+    """A rich progress bar over jobs (or trials) on stderr; yields the function that advances it."""
+    if not enabled:
+        yield lambda: None
+        return
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=stderr) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda: bar.advance(task)
+
+
+def run_jobs(
+    jobs: list[Job],
+    *,
+    backend: Backend = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+    description: str = "runs",
+) -> list[JobResult]:
+    """Every job's result, in the order of `jobs`, whatever order they finish in."""
+    workers = max(1, workers or os.cpu_count() or 1)
+    with job_progress(description, len(jobs), progress) as advance:
+        if backend == "ray":
+            return _run_on_ray(jobs, workers, address, advance)
+        if workers == 1 or len(jobs) <= 1:
+            results = []
+            for job in jobs:
+                results.append(run_job(job))
+                advance()
+            return results
+        return _run_on_pool(jobs, workers, advance)
+
+
+def _run_on_pool(jobs: list[Job], workers: int, advance: Callable[[], None]) -> list[JobResult]:
+    # forkserver: workers fork from a clean process (not from this one, which may hold model threads)
+    # that has imported the tracker once for all of them.
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])
+    results: list[JobResult | None] = [None] * len(jobs)
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+        pending: dict[Future[JobResult], int] = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    results[pending.pop(future)] = future.result()
+                    advance()
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+    return results  # type: ignore[return-value]
+
+
+def _run_on_ray(
+    jobs: list[Job], workers: int, address: str | None, advance: Callable[[], None]
+) -> list[JobResult]:
+    with ray_session(address, workers) as ray:
+        task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+        pending = {task.remote(job): i for i, job in enumerate(jobs)}
+        results: list[JobResult | None] = [None] * len(jobs)
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    results[pending.pop(ref)] = _ray_result(ray, ref)
+                    advance()
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref)
+            raise
+    return results  # type: ignore[return-value]
+
+
+def _ray_result(ray: Any, ref: Any) -> Any:
+    """ray.get, with a worker's InputError raised as itself (Ray's wrapper carries a remote traceback)."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as error:
+        if isinstance(error.cause, InputError):
+            raise InputError(str(error.cause)) from None
+        raise
+
+
+# --- rows -----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Summary:
+    """A row of a sweep: a label's runs, combined over the sequences (TrackEval fields, fractions)."""
+
+    label: str
+    metrics: Mapping[str, float]
+    per_sequence: Mapping[str, Mapping[str, float]]
+    frames: int
+    tracker_seconds: float
+
+    @property
+    def tracker_fps(self) -> float:
+        return self.frames / self.tracker_seconds if self.tracker_seconds > 0 else float("inf")
+
+
+def summarise(label: str, results: list[JobResult]) -> Summary:
+    """One row from a label's results: one sequence's metrics as they are, several combined (TrackEval's
+    COMBINED_SEQ); frames/s is frames over the summed tracker seconds."""
+    chosen = [r for r in results if r.label == label]
+    if not chosen:
+        raise ValueError(f"no results for {label!r}")
+    combined = chosen[0].metrics if len(chosen) == 1 else combine_sequences([r.metrics for r in chosen])
+    return Summary(
+        label,
+        combined,
+        {r.sequence: r.metrics for r in chosen},
+        sum(r.frames for r in chosen),
+        sum(r.tracker_seconds for r in chosen),
+    )
+
+
+# --- searches -------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SearchParam:
+    """A TrackerConfig field to search: a range [low, high] (numbers) or a list of choices."""
+
+    name: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[Any, ...] = ()
+    integer: bool = False
+
+    def sample(self, rng: np.random.Generator) -> Any:
+        """A random value; floats rounded to 4 decimals, so tables and --set flags stay readable."""
+        if self.choices:
+            return self.choices[int(rng.integers(len(self.choices)))]
+        assert self.low is not None and self.high is not None
+        if self.integer:
+            return int(rng.integers(int(self.low), int(self.high) + 1))
+        return round(float(rng.uniform(self.low, self.high)), 4)
+
+    def grid(self, points: int) -> tuple[Any, ...]:
+        """The choices, or `points` evenly spaced values from low to high (distinct integers for ints)."""
+        if self.choices:
+            return self.choices
+        assert self.low is not None and self.high is not None
+        values = np.linspace(self.low, self.high, points)
+        if self.integer:
+            return tuple(int(v) for v in np.unique(np.rint(values)))
+        return tuple(round(float(v), 4) for v in values)
+
+    def tune_domain(self) -> Any:
+        """The same space as a Ray Tune search domain."""
+        from ray import tune
+
+        if self.choices:
+            return tune.choice(list(self.choices))
+        if self.integer:
+            return tune.randint(int(self.low), int(self.high) + 1)  # type: ignore[arg-type]
+        return tune.uniform(self.low, self.high)
+
+
+def parse_param(text: str, base: TrackerConfig) -> SearchParam:
+    """`FIELD=LOW:HIGH` (a number range) or `FIELD=A,B,...` (choices), typed by the field's current value;
+    InputError naming the flag for anything else, or for values the config rejects."""
+    fields = base.to_dict()
+    name, sep, spec = text.partition("=")
+    name = name.strip().replace("-", "_")
+    if not sep or name not in fields:
+        raise InputError(
+            f"--param {text!r}: expected FIELD=LOW:HIGH or FIELD=A,B with FIELD one of {', '.join(fields)}"
+        )
+    current = fields[name]
+    kind: type = int if current is None else type(current)  # max_cloud_points: int or None
+    try:
+        if ":" in spec:
+            if kind not in (int, float):
+                raise ValueError(f"{name} is a {kind.__name__} field: list choices, A,B")
+            low_text, high_text = spec.split(":", 1)
+            low, high = kind(low_text), kind(high_text)
+            if not low < high:
+                raise ValueError(f"LOW {low} must be below HIGH {high}")
+            param = SearchParam(name, low=low, high=high, integer=kind is int)
+            values: tuple[Any, ...] = (low, high)
+        else:
+            values = tuple(_typed(item.strip(), kind) for item in spec.split(","))
+            param = SearchParam(name, choices=values)
+        for value in values:
+            base.replace(**{name: value})  # the config's own validation of every end point or choice
+    except (ValueError, TypeError) as error:
+        raise InputError(f"--param {text!r}: {error}") from None
+    return param
+
+
+def _typed(text: str, kind: type) -> Any:
+    if kind is bool:
+        if text.lower() not in ("true", "false", "on", "off", "1", "0"):
+            raise ValueError(f"{text!r} is not a bool (true/false)")
+        return text.lower() in ("true", "on", "1")
+    if kind is int and text.lower() == "none":
+        return None
+    return kind(text)
+
+
+def search_trials(
+    params: list[SearchParam], *, search: SearchKind, samples: int, seed: int, grid_points: int
+) -> list[dict[str, Any]]:
+    """The trials' parameter values: `samples` seeded random draws, or the full grid (its product)."""
+    if len({p.name for p in params}) != len(params):
+        raise InputError("--param: each field may be searched once")
+    if search == "grid":
+        axes = [p.grid(grid_points) for p in params]
+        return [
+            dict(zip((p.name for p in params), values, strict=True)) for values in itertools.product(*axes)
+        ]
+    rng = np.random.default_rng(seed)
+    return [{p.name: p.sample(rng) for p in params} for _ in range(samples)]
+
+
+def trial_label(index: int) -> str:
+    return f"trial {index + 1}"
+
+
+def run_search(
+    trials: list[dict[str, Any]],
+    params: list[SearchParam],
+    base: TrackerConfig,
+    sequences: list[SequenceSpec],
+    perception: PerceptionChoice,
+    *,
+    benchmark: str | None = None,
+    backend: Backend = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+) -> list[Summary]:
+    """Each trial's row (base config with the trial's values), in trial order."""
+    if backend == "ray":
+        return _tune(trials, params, base, sequences, perception, benchmark, workers, address, progress)
+    jobs = [
+        Job(trial_label(i), spec, base.replace(**values).to_dict(), perception, benchmark)
+        for i, values in enumerate(trials)
+        for spec in sequences
+    ]
+    results = run_jobs(jobs, workers=workers, progress=progress, description="trials")
+    return [summarise(trial_label(i), results) for i in range(len(trials))]
+
+
+def tune_trial(
+    values: dict[str, Any],
+    *,
+    base: dict[str, Any],
+    sequences: list[SequenceSpec],
+    perception: PerceptionChoice,
+    benchmark: str | None,
+) -> None:
+    """Ray Tune's trainable: one trial on every sequence, reported as one result."""
+    from ray import tune
+
+    try:
+        config = TrackerConfig.from_dict({**base, **values}).to_dict()
+        results = [run_job(Job("trial", spec, config, perception, benchmark)) for spec in sequences]
+    except InputError as error:
+        # Reported, not raised: Tune would log a remote traceback; the driver raises it as one line.
+        tune.report({"input_error": str(error)})
+        return
+    summary = summarise("trial", results)
+    tune.report(
+        {
+            OBJECTIVE: summary.metrics[OBJECTIVE],
+            "metrics": dict(summary.metrics),
+            "per_sequence": {name: dict(m) for name, m in summary.per_sequence.items()},
+            "frames": summary.frames,
+            "tracker_seconds": summary.tracker_seconds,
+        }
+    )
+
+
+def _tune(
+    trials: list[dict[str, Any]],
+    params: list[SearchParam],
+    base: TrackerConfig,
+    sequences: list[SequenceSpec],
+    perception: PerceptionChoice,
+    benchmark: str | None,
+    workers: int | None,
+    address: str | None,
+    progress: bool,
+) -> list[Summary]:
+    workers = max(1, workers or os.cpu_count() or 1)
+    with ray_session(address, workers), job_progress("trials", len(trials), progress) as advance:
+        from ray import tune
+        from ray.tune.search.basic_variant import BasicVariantGenerator
+
+        class Advance(tune.Callback):
+            """Moves the progress bar as trials end."""
+
+            def __init__(self, step: Callable[[], None] | None) -> None:
+                self.step = step
+
+            def __getstate__(self) -> dict[str, Any]:
+                # The Tuner pickles its callbacks (to resume); a progress bar is neither state nor picklable.
+                return {"step": None}
+
+            def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+                if self.step is not None:
+                    self.step()
+
+            on_trial_error = on_trial_complete
+
+        storage = tempfile.mkdtemp(prefix="grasp-tune-")
+        try:
+            trainable = tune.with_parameters(
+                tune_trial,
+                base=base.to_dict(),
+                sequences=sequences,
+                perception=perception,
+                benchmark=benchmark,
+            )
+            # Tune evaluates exactly the trials drawn here (its search space describes the same ranges),
+            # so `--backend ray` and `--backend process` give the same table.
+            tuner = tune.Tuner(
+                trainable,
+                param_space={p.name: p.tune_domain() for p in params},
+                tune_config=tune.TuneConfig(
+                    metric=OBJECTIVE,
+                    mode="max",
+                    num_samples=len(trials),
+                    search_alg=BasicVariantGenerator(points_to_evaluate=[dict(t) for t in trials]),
+                ),
+                run_config=tune.RunConfig(
+                    storage_path=storage, name="search", verbose=0, callbacks=[Advance(advance)]
+                ),
+            )
+            grid = tuner.fit()
+            reported = [(result.config, result.metrics or {}, result.error) for result in grid]
+        finally:
+            shutil.rmtree(storage, ignore_errors=True)
+    return [_trial_summary(i, values, reported) for i, values in enumerate(trials)]
+
+
+def _trial_summary(index: int, values: dict[str, Any], reported: list[tuple[dict, dict, Any]]) -> Summary:
+    """The Tune result of a trial, found by its values (equal values give equal results)."""
+    for config, metrics, error in reported:
+        if config != values:
+            continue
+        if "input_error" in metrics:
+            raise InputError(metrics["input_error"])
+        if error is not None:
+            raise error
+        return Summary(
+            trial_label(index),
+            metrics["metrics"],
+            metrics["per_sequence"],
+            metrics["frames"],
+            metrics["tracker_seconds"],
+        )
+    raise RuntimeError(f"Ray Tune returned no result for {trial_label(index)} {values}")

@@ -1,0 +1,186 @@
+"""Ablation studies: the rows switch exactly what tracker/ablation.py documents, and `grasp-viewer ablate`
+prints the paper's six-row components table on `demo`, with its CSV, PNG and JSON, or one line for bad
+input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from grasp_viewer.providers import PerceptionChoice, build_perception
+from grasp_viewer.session import run_sequence
+from tests.cli import run_cli
+from tracker.ablation import STUDIES, study
+from tracker.config import GRASPTRACK, TrackerConfig
+from tracker.io.sources import open_sequences
+from tracker.metrics import evaluate_sequence
+
+FRAMES = 30
+BASELINE_CHANGES = {
+    "association": "iou2d",
+    "appearance": False,
+    "danc": False,
+    "docm": False,
+    "depth_state": False,
+}
+
+
+def differences(a: TrackerConfig, b: TrackerConfig) -> dict[str, object]:
+    """Fields where b differs from a, with b's values."""
+    first, second = a.to_dict(), b.to_dict()
+    return {name: second[name] for name in first if first[name] != second[name]}
+
+
+def test_components_rows_switch_what_is_documented() -> None:
+    components = study("components")
+    assert [row.name for row in components.rows] == [
+        "baseline",
+        "+appearance",
+        "+voxel IoU",
+        "+DANC",
+        "+voxel IoU+DANC",
+        "all",
+    ]
+    baseline = components.row("baseline").config
+    assert differences(GRASPTRACK, baseline) == BASELINE_CHANGES
+    assert baseline.use_byte  # OC-SORT with BYTE: the two stages stay in every row
+    expected = {
+        "+appearance": {"appearance": True},
+        "+voxel IoU": {"association": "voxel"},
+        "+DANC": {"danc": True},
+        "+voxel IoU+DANC": {"association": "voxel", "danc": True},
+        "all": {"association": "voxel", "appearance": True, "danc": True, "docm": True, "depth_state": True},
+    }
+    for name, changes in expected.items():
+        assert differences(baseline, components.row(name).config) == changes, name
+    assert components.row("all").config == GRASPTRACK
+    assert components.reference == "baseline"
+
+
+@pytest.mark.parametrize(
+    ("name", "field", "values"),
+    [
+        ("voxel-size", "voxel_size", [0.2, 0.4, 0.6, 0.8, 1.0]),
+        ("occlusion-alpha", "occlusion_alpha", [1.0, 2.0, 3.0, 4.0, 5.0]),
+        ("projection", "projection", ["mask", "box"]),
+    ],
+)
+def test_one_field_studies_vary_only_their_field(name: str, field: str, values: list[object]) -> None:
+    chosen = study(name)
+    assert chosen.varied == field
+    assert [getattr(row.config, field) for row in chosen.rows] == values
+    for row in chosen.rows:
+        assert set(differences(GRASPTRACK, row.config)) <= {field}
+    # The marked row is GRASPTrack's own value.
+    assert chosen.row(chosen.reference).config == GRASPTRACK
+
+
+def test_unknown_study_names_the_known_ones() -> None:
+    with pytest.raises(ValueError, match="components, voxel-size, occlusion-alpha, projection"):
+        study("everything")
+    assert list(STUDIES) == ["components", "voxel-size", "occlusion-alpha", "projection"]
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("perception-cache")
+
+
+@pytest.fixture(autouse=True)
+def _isolated_cache(monkeypatch: pytest.MonkeyPatch, cache_dir: Path) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(cache_dir))
+
+
+def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
+    out = tmp_path / "ablations"
+    code, stdout, err = run_cli(
+        capsys,
+        "ablate",
+        "demo",
+        "--study",
+        "components",
+        "--frames",
+        FRAMES,
+        "--workers",
+        2,
+        "--out",
+        out,
+        "--json",
+        tmp_path / "components.json",
+        "--no-progress",
+    )
+    assert code == 0, err
+    with (out / "components.csv").open() as handle:
+        lines = list(csv.DictReader(handle))
+    names = [line["row"] for line in lines]
+    assert names == [row.name for row in study("components").rows]
+    for line in lines:
+        # The printed table holds the CSV's numbers (percent, 3 decimals).
+        printed = next(text for text in stdout.splitlines() if f" {line['row']} " in text)
+        for column in ("HOTA", "AssA", "IDF1"):
+            assert 50.0 < float(line[column]) <= 100.0, (line["row"], column)
+            assert line[column] in printed
+        assert line["sequences"] == "demo" and int(line["frames"]) == FRAMES
+        assert float(line["tracker_fps"]) > 0
+    assert lines[0]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
+    with Image.open(out / "components.png") as image:
+        image.verify()
+        assert image.format == "PNG" and image.size[0] > 400
+    rows = json.loads((tmp_path / "components.json").read_text())["rows"]
+    assert [row["name"] for row in rows] == names
+    assert set(rows[0]["metrics"]) == {"demo", "COMBINED_SEQ"}
+
+    # The `all` row equals a plain run of GRASPTrack on freshly opened perception.
+    (sequence,) = open_sequences("demo", frames=FRAMES)
+    outcome = run_sequence(
+        sequence,
+        GRASPTRACK,
+        build_perception(sequence, PerceptionChoice(), GRASPTRACK),
+        results_path=None,
+        show_progress=False,
+    )
+    direct = evaluate_sequence(sequence.ground_truth, outcome.results, sequence.info)
+    assert rows[-1]["metrics"]["demo"] == json.loads(json.dumps(dict(direct)))
+
+
+def test_sequence_without_ground_truth_is_one_line(capsys, tmp_path: Path) -> None:
+    folder = tmp_path / "NoGT"
+    (folder / "det").mkdir(parents=True)
+    (folder / "seqinfo.ini").write_text(
+        "[Sequence]\nname=NoGT\nimDir=img1\nframeRate=25\nseqLength=2\nimWidth=64\nimHeight=48\nimExt=.jpg\n"
+    )
+    (folder / "det" / "det.txt").write_text("1,-1,1,1,10,20,0.9\n2,-1,2,1,10,20,0.9\n")
+    code, _, err = run_cli(capsys, "ablate", folder, "--out", tmp_path / "out", "--no-progress")
+    assert code == 2
+    assert err.count("\n") == 1 and "no ground truth" in err and str(folder) in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (("--study", "everything"), "--study: unknown study 'everything'"),
+        (("--backend", "slurm"), "--backend must be one of process, ray"),
+        (("--address", "auto"), "--address is the Ray cluster's address"),
+        (("nowhere-scenario",), "nowhere-scenario: no such folder or file"),
+    ],
+)
+def test_bad_input_is_one_line(capsys, tmp_path: Path, flags: tuple[str, ...], message: str) -> None:
+    sequences = () if flags[0].startswith("-") else flags
+    options = flags if flags[0].startswith("-") else ()
+    args = ("ablate", *(sequences or ("demo",)), *options, "--out", tmp_path, "--no-progress")
+    code, _, err = run_cli(capsys, *args)
+    assert code == 2
+    assert err.count("\n") == 1 and message in err, err
+
+
+def test_ray_backend_without_ray_says_how_to_install(capsys, monkeypatch, tmp_path: Path) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
+    code, _, err = run_cli(capsys, "ablate", "demo", "--backend", "ray", "--out", tmp_path, "--no-progress")
+    assert code == 2
+    assert err.count("\n") == 1 and 'pip install "grasp-viewer[ray]"' in err
