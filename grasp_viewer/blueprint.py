@@ -38,10 +38,10 @@ KF_PLOT_QUANTITIES = {
     "depth_sigma": "KF depth sigma",
     "position_sigma": "KF centre sigma (px)",
     "noise_scale": "DANC noise scale",
-    "occlusion": "occlusion score",
 }
-"""Plotted per track at KF_PLOTS/<quantity>/<id>: the state's depth, sqrt(P_dd), sqrt((P_xx + P_yy) / 2),
-the DANC factor on Q and the occlusion score behind it."""
+"""Plotted per track at KF_PLOTS/<quantity>/<id>: the state's depth, sqrt(P_dd), sqrt((P_xx + P_yy) / 2)
+and the DANC factor on Q (1 + alpha * occlusion, so it also shows the occlusion score). Depth plots
+exist only with the 9-d depth state."""
 
 GEOMETRIC_CUES = ("iou2d", "voxel_iou")
 FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
@@ -89,8 +89,9 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
         origin=WORLD,
         # A depth image under a Pinhole is back-projected in 3D views and would bury the scene.
         contents=["+ $origin/**", f"- {DEPTH_CAMERA}/**"],
+        # Above and behind the camera, looking down the optical axis (RDF: -y is up).
         eye_controls=rrb.EyeControls3D(
-            position=[0.0, -4.0, -6.0], look_target=[0.0, 0.0, 8.0], eye_up=[0.0, -1.0, 0.0]
+            position=[1.5, -3.0, -2.0], look_target=[0.0, 0.5, 7.0], eye_up=[0.0, -1.0, 0.0]
         ),
     )
     plots = [
@@ -111,5 +112,5 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="expanded", timeline=TIMELINE),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
     )

@@ -535,14 +535,16 @@ class Recording:
 
     def voxels(self, frame: int, track_id: int) -> np.ndarray | None:
         """The track's occupied voxels (m, 3) int32 on the global grid (full mode)."""
-        names = ["Boxes3D:centers", "Boxes3D:half_sizes"]
-        cells = self._cell_at(f"{track_path(track_id)}/voxels", names, frame)
+        path = f"{track_path(track_id)}/voxels"
+        cells = self._cell_at(path, ["Boxes3D:centers"], frame)
         if cells is None:
             return None
         centres = _list_values(cells["Boxes3D:centers"], np.float64).reshape(-1, 3)
         if centres.size == 0:
             return np.empty((0, 3), np.int32)
-        size = 2.0 * _list_values(cells["Boxes3D:half_sizes"], np.float64)[0]
+        # The voxel size is the track's static half size (x2).
+        static = [c.to_record_batch() for c in self._chunks(path, ["Boxes3D:half_sizes"], static=True)]
+        size = 2.0 * _list_values(static[-1].column("Boxes3D:half_sizes")[0], np.float64)[0]
         # Centres are (ijk + 0.5) * size in float32: half a voxel from any border, so floor is exact.
         return np.floor(centres / size).astype(np.int32)
 

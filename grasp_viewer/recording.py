@@ -18,7 +18,7 @@ Layout (rerun-sdk 0.41; timeline `frame` = the sequence's frame number, 1-based 
     /world/camera/tracks/<id>/covariance    Ellipsoids3D, KF (x, y, d) 2-sigma in camera space
                                             (the subtree is Clear'ed on the first frame without the track)
     /tracks/<id>/kf                         AnyValues: predicted and posterior state and covariance, ...
-    /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, sigmas, DANC scale, occlusion)
+    /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, its sigma, centre sigma, DANC)
     /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
     /association/<stage>/matches            AnyValues: matches, solver pairs below the gate, gate, cues
     /events                                 TextLog per event + AnyValues (kind, track_id, gt_id, ...)
@@ -30,9 +30,12 @@ Mask ids are track ids; the pixels of a detection matched to no track (and not s
 UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
 Light mode drops the images (rgb, depth, masks) and the clouds and voxels; everything else stays.
 
-Per-track KF values are buffered and sent with send_columns (one chunk per track per flush instead of
-one log call per track per frame); they are flushed every KF_FLUSH_FRAMES frames, when a track
-disappears and on close, so a killed process loses at most that many frames of KF series.
+Everything small (boxes, cue matrices, decisions, KF values and plots, ellipsoids, events, summary) is
+buffered and sent as columns (send_columns: one call per entity per flush instead of one rr.log per
+entity per frame, which costs 0.1-0.3 ms each in the SDK's Python layer). Buffers are flushed every
+FLUSH_FRAMES frames or FLUSH_SECONDS seconds and on close, the summary last: a frame the reader lists
+had all its rows sent. A killed process therefore loses up to that many frames; images and clouds
+are logged at once.
 
 The file is written to `<path>.partial` and renamed on close. Normal end and Ctrl-C (KeyboardInterrupt
 in the `with` block) publish it at `path`; another exception leaves the closed `<path>.partial`.
@@ -44,6 +47,7 @@ import io
 import json
 import math
 import platform
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from importlib import metadata
@@ -53,6 +57,7 @@ from typing import Any, Literal
 
 import cv2
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 from PIL import Image
 from scipy.spatial.transform import Rotation
@@ -64,6 +69,7 @@ from grasp_viewer.blueprint import (
     DETECTIONS,
     EVENTS,
     IMAGE,
+    KF_PLOT_QUANTITIES,
     KF_PLOTS,
     MASKS,
     PREDICTED,
@@ -105,7 +111,8 @@ a unit for relative depth in [0, 255], whose viewer readout is therefore in rela
 COVARIANCE_SIGMAS = 2.0
 """Half-axes of the covariance ellipsoid in standard deviations (2-sigma: ~74% of a 3-D Gaussian)."""
 
-KF_FLUSH_FRAMES = 10
+FLUSH_FRAMES = 60
+FLUSH_SECONDS = 1.0
 
 _ANNOTATION_START_CAPACITY = 256
 
@@ -175,10 +182,11 @@ def encode_depth(
     """The depth map as uint16 (DEPTH_UNITS per unit, 0 = invalid), strided, as a Rerun archetype."""
     stride = storage.stride(depth.shape[1])
     sampled = depth[::stride, ::stride]
+    scaled = np.rint(sampled * np.float32(DEPTH_UNITS[unit]))
+    valid = np.isfinite(scaled) & (sampled > 0)
+    # Valid depth never becomes 0 (= invalid) by rounding; beyond the uint16 range it saturates.
+    stored = np.where(valid, np.clip(scaled, 1, 65535), 0).astype(np.uint16)
     units = DEPTH_UNITS[unit]
-    valid = np.isfinite(sampled) & (sampled > 0)
-    scaled = np.clip(np.rint(np.where(valid, sampled, 0.0) * units), 1, 65535)
-    stored = np.where(valid, scaled, 0).astype(np.uint16)
     if storage.encoding == "raw":
         return rr.DepthImage(stored, meter=units, colormap="turbo")
     # Compression level 1: ~2x faster than the default for a few percent more bytes.
@@ -239,12 +247,111 @@ def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in values.items() if v is not None}
 
 
-@dataclass
-class _KfRow:
-    """One frame of a track's filter, waiting to be sent as columns."""
+Cell = tuple[type | None, str]
+"""A buffered component: (archetype class, field) or (None, name) for an AnyValues field."""
 
-    frame: int
-    track: TrackTrace
+_TENSOR_DESCRIPTOR = rr.Tensor(np.zeros((1, 1))).as_component_batches()[0].component_descriptor()
+_TENSOR_TYPE = rr.Tensor(np.zeros((1, 1))).as_component_batches()[0].as_arrow_array().type
+_TENSOR_UNION = _TENSOR_TYPE.field("buffer").type
+_F64 = [_TENSOR_UNION.field(i).name for i in range(_TENSOR_UNION.num_fields)].index("F64")
+_DIM_NAMES = ("detection", "track")
+
+
+def tensor_column(matrices: Sequence[np.ndarray]) -> rr.ComponentColumn:
+    """A Tensor:data column of 2-D float64 matrices, one per row, built directly in Arrow.
+
+    rr.Tensor takes ~0.2 ms per matrix in Python and its batches hold one tensor only, so cue
+    matrices could not be sent as columns; this builds the TensorData struct {shape, names,
+    buffer: dense union (F64 arm)} of rerun-sdk 0.41 for all rows at once (same descriptor and type
+    as rr.Tensor, so the viewer's TensorView and the reader see no difference).
+    """
+    count = len(matrices)
+    pairs = pa.array(np.arange(0, 2 * count + 1, 2, dtype=np.int32))
+    shapes = np.array([m.shape for m in matrices], np.uint64).reshape(-1)
+    shape = pa.ListArray.from_arrays(pairs, pa.array(shapes), type=_TENSOR_TYPE.field("shape").type)
+    names = pa.ListArray.from_arrays(
+        pairs, pa.array(_DIM_NAMES * count), type=_TENSOR_TYPE.field("names").type
+    )
+    offsets = np.concatenate([[0], np.cumsum([m.size for m in matrices])]).astype(np.int32)
+    values = np.concatenate([np.asarray(m, np.float64).ravel() for m in matrices])
+    arms = [pa.array([], type=_TENSOR_UNION.field(i).type) for i in range(_TENSOR_UNION.num_fields)]
+    arms[_F64] = pa.ListArray.from_arrays(
+        pa.array(offsets), pa.array(values), type=_TENSOR_UNION.field(_F64).type
+    )
+    type_ids = pa.py_buffer(np.full(count, _TENSOR_UNION.type_codes[_F64], np.int8).tobytes())
+    arm_offsets = pa.py_buffer(np.arange(count, dtype=np.int32).tobytes())
+    buffer = pa.Array.from_buffers(_TENSOR_UNION, count, [None, type_ids, arm_offsets], children=arms)
+    data = pa.StructArray.from_arrays([shape, names, buffer], fields=list(_TENSOR_TYPE))
+    return rr.ComponentColumn(
+        _TENSOR_DESCRIPTOR, rr.AnyBatchValue(_TENSOR_DESCRIPTOR, data), lengths=[1] * count
+    )
+
+
+def _columns(cell: Cell, values: list[np.ndarray]) -> list[rr.ComponentColumn]:
+    """One component's buffered rows as a column, each row keeping its own length."""
+    archetype, field = cell
+    if archetype is rr.Tensor:
+        return [tensor_column(values)]
+    lengths = [len(v) for v in values]
+    flat = np.concatenate(values)
+    if archetype is None:
+        if flat.size == 0:
+            return []  # AnyValues cannot type an empty column; the reader reads a missing one as empty
+        # A pyarrow array skips the SDK's per-element Python conversion of numpy input.
+        built = rr.AnyValues.columns(**{field: pa.array(flat)})
+    else:
+        built = archetype.columns(**{field: flat})
+    return list(built.partition(lengths))
+
+
+class _ColumnBuffer:
+    """Rows of the small per-frame entities, waiting to be sent with one send_columns per entity."""
+
+    def __init__(self) -> None:
+        self._rows: dict[tuple[str, str], tuple[list[int], dict[Cell, list[np.ndarray]]]] = {}
+        self.frames = 0
+        self.since = time.monotonic()
+
+    def add(self, path: str, frame: int, cells: Mapping[Cell, np.ndarray], tag: str = "") -> None:
+        """One row; every row of a (path, tag) must carry the same cells."""
+        frames, columns = self._rows.setdefault((path, tag), ([], {}))
+        frames.append(frame)
+        for cell, value in cells.items():
+            columns.setdefault(cell, []).append(value)
+
+    def due(self) -> bool:
+        return self.frames >= FLUSH_FRAMES or time.monotonic() - self.since >= FLUSH_SECONDS
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        # The summary goes last, so that a frame the reader lists had all its rows sent.
+        for (path, _), (frames, columns) in sorted(
+            self._rows.items(), key=lambda item: item[0][0] == SUMMARY
+        ):
+            built = [column for cell, values in columns.items() for column in _columns(cell, values)]
+            if built:
+                rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, sequence=frames)], columns=built)
+        self._rows.clear()
+        self.frames = 0
+        self.since = time.monotonic()
+
+
+def _boxes_cells(
+    boxes: np.ndarray, class_ids: np.ndarray, labels: list[str] | None
+) -> dict[Cell, np.ndarray]:
+    """Boxes2D components of x1, y1, x2, y2 boxes (centres and half sizes, as Boxes2D stores them)."""
+    cells: dict[Cell, np.ndarray] = {
+        (rr.Boxes2D, "centers"): (boxes[:, :2] + boxes[:, 2:4]) / 2.0,
+        (rr.Boxes2D, "half_sizes"): (boxes[:, 2:4] - boxes[:, :2]) / 2.0,
+        (rr.Boxes2D, "class_ids"): np.asarray(class_ids, np.uint16),
+    }
+    if labels is not None:
+        cells[(rr.Boxes2D, "labels")] = np.array(labels, dtype=str)
+    return cells
+
+
+def _values(**fields: Any) -> dict[Cell, np.ndarray]:
+    """AnyValues cells; scalars become one-element arrays (types stay fixed from the first row)."""
+    return {(None, name): np.atleast_1d(np.asarray(value)) for name, value in fields.items()}
 
 
 class RecordingWriter:
@@ -285,9 +392,9 @@ class RecordingWriter:
         self._with_images = mode == "full"
         self._annotation_capacity = 0
         self._live_tracks: set[int] = set()
-        self._plotted_tracks: set[int] = set()
+        self._seen_tracks: set[int] = set()
         self._association_paths: set[str] = set()
-        self._kf_rows: dict[int, list[_KfRow]] = {}
+        self._buffer = _ColumnBuffer()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
         blueprint = default_blueprint(with_images=self._with_images, config=config)
@@ -358,6 +465,9 @@ class RecordingWriter:
         self._grow_annotations(1)
         rec.log(WORLD, rr.ViewCoordinates.RDF, static=True)
         rec.log(CAMERA, rr.Transform3D(translation=[0.0, 0.0, 0.0]), static=True)
+        # Per-entity constants go in once, as static components, instead of in every buffered row.
+        rec.log(DETECTIONS, rr.Boxes2D.from_fields(show_labels=False), static=True)
+        rec.log(PREDICTED, rr.Boxes2D.from_fields(show_labels=False), static=True)
         width, height = self.sequence.width, self.sequence.height
         if self.camera is None:
             return
@@ -401,6 +511,31 @@ class RecordingWriter:
         self._rec.log("/", rr.AnnotationContext(infos), static=True)
         self._annotation_capacity = capacity
 
+    def _first_sight(self, track_id: int, voxel_size: float) -> None:
+        """Static per-track components: colours, styles, voxel size, plot series names."""
+        rec = self._rec
+        if self._with_images:
+            base = track_path(track_id)
+            rec.log(
+                f"{base}/points", rr.Points3D.from_fields(class_ids=[track_id], radii=[-1.5]), static=True
+            )
+            rec.log(
+                f"{base}/voxels",
+                rr.Boxes3D.from_fields(
+                    half_sizes=[[voxel_size / 2] * 3], class_ids=[track_id], fill_mode="MajorWireframe"
+                ),
+                static=True,
+            )
+        rec.log(
+            f"{track_path(track_id)}/covariance",
+            rr.Ellipsoids3D.from_fields(class_ids=[track_id], fill_mode="MajorWireframe"),
+            static=True,
+        )
+        color = track_colors(np.array([track_id]))
+        for quantity in KF_PLOT_QUANTITIES:
+            path = f"{KF_PLOTS}/{quantity}/{track_id}"
+            rec.log(path, rr.SeriesLines(names=[f"track {track_id}"], colors=color), static=True)
+
     # --- per frame ----------------------------------------------------------------------------------
     def log_frame(
         self,
@@ -418,22 +553,28 @@ class RecordingWriter:
         """
         if self._closed:
             raise RuntimeError(f"{self.path}: recording already closed")
-        rec = self._rec
-        rec.set_time(TIMELINE, sequence=frame_index)
+        self._rec.set_time(TIMELINE, sequence=frame_index)
         live = [t.track_id for t in trace.tracks]
         self._grow_annotations(max([*live, *trace.outputs[:, 4].astype(np.int64), 0]))
+        for track_id in live:
+            if track_id not in self._seen_tracks:
+                self._seen_tracks.add(track_id)
+                self._first_sight(track_id, trace.voxel_size)
         det_ids = detection_track_ids(trace)
         if self._with_images:
             self._log_images(trace, det_ids, image, depth, masks)
-        self._log_boxes(trace, det_ids)
-        self._log_tracks_3d(frame_index, trace)
+            for track in trace.tracks:
+                self._add_cloud(frame_index, track, trace.voxel_size)
+        self._add_boxes(frame_index, trace, det_ids)
+        self._add_tracks(frame_index, trace)
         for stage in trace.stages:
-            self._log_stage(stage)
+            self._add_stage(frame_index, stage)
         self._clear_absent_stages(trace)
-        self._log_events(trace)
-        rec.log(
+        self._add_events(frame_index, trace)
+        self._buffer.add(
             SUMMARY,
-            rr.AnyValues(
+            frame_index,
+            _values(
                 tracker_frame=np.int64(trace.frame_index),
                 detections=np.int64(trace.detections.boxes.shape[0]),
                 track_ids=np.array(live, np.int64),
@@ -442,8 +583,9 @@ class RecordingWriter:
             ),
         )
         self.frames_logged += 1
-        if self.frames_logged % KF_FLUSH_FRAMES == 0:
-            self._flush_kf(list(self._kf_rows))
+        self._buffer.frames += 1
+        if self._buffer.due():
+            self._buffer.send(self._rec)
 
     def _log_images(
         self,
@@ -463,19 +605,20 @@ class RecordingWriter:
             shape = (self.sequence.height, self.sequence.width)
             rec.log(MASKS, rr.SegmentationImage(paint_masks(masks, ids, trace.detections.depth, shape)))
 
-    def _log_boxes(self, trace: FrameTrace, det_ids: np.ndarray) -> None:
-        rec = self._rec
+    def _add_cloud(self, frame: int, track: TrackTrace, voxel_size: float) -> None:
+        base = track_path(track.track_id)
+        self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): track.cloud})
+        centres = (track.voxels.astype(np.float64) + 0.5) * voxel_size
+        self._buffer.add(f"{base}/voxels", frame, {(rr.Boxes3D, "centers"): centres})
+
+    def _add_boxes(self, frame: int, trace: FrameTrace, det_ids: np.ndarray) -> None:
         dets = trace.detections
-        rec.log(
+        shown_ids = np.where(det_ids >= 0, det_ids, UNMATCHED_DETECTION_ID)
+        self._buffer.add(
             DETECTIONS,
-            rr.Boxes2D(
-                array=dets.boxes[:, :4],
-                array_format=rr.Box2DFormat.XYXY,
-                class_ids=np.where(det_ids >= 0, det_ids, UNMATCHED_DETECTION_ID),
-                labels=[f"{score:.2f}" for score in dets.boxes[:, 4]],
-                show_labels=False,
-            ),
-            rr.AnyValues(
+            frame,
+            _boxes_cells(dets.boxes, shown_ids, [f"{score:.2f}" for score in dets.boxes[:, 4]])
+            | _values(
                 count=np.int64(dets.boxes.shape[0]),
                 boxes=dets.boxes.reshape(-1),
                 tier=dets.tier.astype(np.int64),
@@ -486,26 +629,16 @@ class RecordingWriter:
             ),
         )
         predicted = np.array([t.predicted_box for t in trace.tracks]).reshape(-1, 4)
-        rec.log(
-            PREDICTED,
-            rr.Boxes2D(
-                array=predicted,
-                array_format=rr.Box2DFormat.XYXY,
-                class_ids=[t.track_id for t in trace.tracks],
-                show_labels=False,
-            ),
+        self._buffer.add(
+            PREDICTED, frame, _boxes_cells(predicted, np.array([t.track_id for t in trace.tracks]), None)
         )
         outputs = trace.outputs
         ids = outputs[:, 4].astype(np.int64)
-        rec.log(
+        self._buffer.add(
             TRACK_BOXES,
-            rr.Boxes2D(
-                array=outputs[:, :4],
-                array_format=rr.Box2DFormat.XYXY,
-                class_ids=ids,
-                labels=[f"track {i}" for i in ids],
-            ),
-            rr.AnyValues(
+            frame,
+            _boxes_cells(outputs[:, :4], ids, [f"track {i}" for i in ids])
+            | _values(
                 count=np.int64(outputs.shape[0]),
                 track_id=ids,
                 box=outputs[:, :4].reshape(-1),
@@ -514,65 +647,79 @@ class RecordingWriter:
             ),
         )
 
-    def _log_tracks_3d(self, frame_index: int, trace: FrameTrace) -> None:
-        rec = self._rec
+    def _add_tracks(self, frame: int, trace: FrameTrace) -> None:
+        """Clear the tracks that are gone; buffer each live track's KF values, plots and ellipsoid."""
         live = {t.track_id for t in trace.tracks}
-        gone = sorted(self._live_tracks - live)
-        for track_id in gone:
-            rec.log(track_path(track_id), rr.Clear(recursive=True))
-        self._flush_kf(gone)
+        for track_id in sorted(self._live_tracks - live):
+            self._rec.log(track_path(track_id), rr.Clear(recursive=True))
         self._live_tracks = live
+        if not trace.tracks:
+            return
         for track in trace.tracks:
-            self._kf_rows.setdefault(track.track_id, []).append(_KfRow(frame_index, track))
-        if self._with_images:
-            for track in trace.tracks:
-                self._log_cloud(track, trace.voxel_size)
-        if self.camera is None or not trace.tracks or trace.tracks[0].state.shape[0] < 9:
+            self._add_kf(frame, track)
+        if self.camera is None or trace.tracks[0].state.shape[0] < 9:
             return  # no depth state: the uncertainty has no camera-space form
         states = np.array([t.state for t in trace.tracks])
         covariances = np.array([t.covariance for t in trace.tracks])
         centres, half_sizes, rotations = camera_ellipsoids(states, covariances, self.camera)
         finite = np.isfinite(centres).all(axis=1) & np.isfinite(half_sizes).all(axis=1)
         for i, track in enumerate(trace.tracks):
-            path = f"{track_path(track.track_id)}/covariance"
-            if not finite[i]:
-                rec.log(path, rr.Ellipsoids3D.cleared())
-                continue
-            rec.log(
-                path,
-                rr.Ellipsoids3D(
-                    centers=centres[i : i + 1],
-                    half_sizes=half_sizes[i : i + 1],
-                    quaternions=rotations[i : i + 1],
-                    class_ids=[track.track_id],
-                    fill_mode="MajorWireframe",
-                ),
+            keep = slice(i, i + 1) if finite[i] else slice(0, 0)
+            self._buffer.add(
+                f"{track_path(track.track_id)}/covariance",
+                frame,
+                {
+                    (rr.Ellipsoids3D, "centers"): centres[keep],
+                    (rr.Ellipsoids3D, "half_sizes"): half_sizes[keep],
+                    (rr.Ellipsoids3D, "quaternions"): rotations[keep],
+                },
             )
 
-    def _log_cloud(self, track: TrackTrace, voxel_size: float) -> None:
-        rec = self._rec
-        base = track_path(track.track_id)
-        rec.log(f"{base}/points", rr.Points3D(track.cloud, class_ids=[track.track_id], radii=[-1.5]))
-        rec.log(
-            f"{base}/voxels",
-            rr.Boxes3D(
-                centers=(track.voxels.astype(np.float64) + 0.5) * voxel_size,
-                half_sizes=[[voxel_size / 2] * 3],
-                class_ids=[track.track_id],
-                fill_mode="MajorWireframe",
+    def _add_kf(self, frame: int, track: TrackTrace) -> None:
+        dim = track.state.shape[0]
+        deleted = track.posterior_state is None
+        posterior = np.full(dim, np.nan) if deleted else track.posterior_state
+        posterior_cov = np.full((dim, dim), np.nan) if deleted else track.posterior_covariance
+        self._buffer.add(
+            kf_path(track.track_id),
+            frame,
+            _values(
+                state=track.state,
+                covariance=track.covariance.reshape(-1),
+                posterior_state=posterior,
+                posterior_covariance=posterior_cov.reshape(-1),
+                predicted_box=np.asarray(track.predicted_box, np.float64),
+                last_observation=np.asarray(track.last_observation, np.float64),
+                noise_scale=np.float64(track.noise_scale),
+                occlusion=np.float64(track.occlusion),
+                age=np.int64(track.age),
+                hit_streak=np.int64(track.hit_streak),
+                time_since_update=np.int64(track.time_since_update),
             ),
         )
+        covariance = track.covariance
+        plots = {
+            "position_sigma": math.sqrt((covariance[0, 0] + covariance[1, 1]) / 2.0),
+            "noise_scale": track.noise_scale,
+        }
+        if dim == 9:
+            plots["depth"] = track.state[4]
+            plots["depth_sigma"] = math.sqrt(covariance[4, 4])
+        for quantity, value in plots.items():
+            path = f"{KF_PLOTS}/{quantity}/{track.track_id}"
+            self._buffer.add(path, frame, {(rr.Scalars, "scalars"): np.array([value], np.float64)})
 
-    def _log_stage(self, stage: StageTrace) -> None:
-        rec = self._rec
-        ids = rr.AnyValues(det_rows=stage.det_rows, track_ids=stage.track_ids)
+    def _add_stage(self, frame: int, stage: StageTrace) -> None:
         for cue, matrix in stage.cues.items():
             path = association_path(stage.name, cue)
-            rec.log(path, rr.Tensor(matrix, dim_names=("detection", "track")), ids)
+            cells: dict[Cell, np.ndarray] = {(rr.Tensor, "data"): matrix}
+            self._buffer.add(path, frame, cells | _values(det_rows=stage.det_rows, track_ids=stage.track_ids))
             self._association_paths.add(path)
-        rec.log(
-            association_path(stage.name, "matches"),
-            rr.AnyValues(
+        path = association_path(stage.name, "matches")
+        self._buffer.add(
+            path,
+            frame,
+            _values(
                 det_rows=stage.det_rows,
                 track_ids=stage.track_ids,
                 match_det_rows=stage.matches[:, 0],
@@ -580,12 +727,12 @@ class RecordingWriter:
                 rejected_det_rows=stage.rejected[:, 0],
                 rejected_track_ids=stage.rejected[:, 1],
                 gate=stage.gate.reshape(-1),
-                shortcut=stage.shortcut,
-                geometric_cue=stage.geometric_cue,
+                shortcut=np.bool_(stage.shortcut),
+                geometric_cue=np.array([stage.geometric_cue], dtype=str),
                 cues=np.array(list(stage.cues), dtype=str),
             ),
         )
-        self._association_paths.add(association_path(stage.name, "matches"))
+        self._association_paths.add(path)
 
     def _clear_absent_stages(self, trace: FrameTrace) -> None:
         """Clear association entities this frame did not log, so no view shows a stale matrix."""
@@ -594,120 +741,62 @@ class RecordingWriter:
             self._rec.log(path, rr.Clear(recursive=False))
         self._association_paths = present
 
-    def _log_events(self, trace: FrameTrace) -> None:
-        if not trace.events:
-            return
-        rec = self._rec
+    def _add_event(self, frame: int, text: str, level: str, **fields: Any) -> None:
+        self._buffer.add(
+            EVENTS,
+            frame,
+            {
+                (rr.TextLog, "text"): np.array([text], dtype=str),
+                (rr.TextLog, "level"): np.array([level], dtype=str),
+            },
+            tag="text",
+        )
+        self._buffer.add(EVENTS, frame, _values(**fields), tag="values")
+
+    def _add_events(self, frame: int, trace: FrameTrace) -> None:
         for event in trace.events:
             where = f" (detection {event.det_index})" if event.det_index >= 0 else ""
             note = f": {event.detail}" if event.detail else ""
-            level = rr.TextLogLevel.DEBUG if event.kind == "lost" else rr.TextLogLevel.INFO
-            rec.log(EVENTS, rr.TextLog(f"track {event.track_id} {event.kind}{where}{note}", level=level))
-        count = len(trace.events)
-        rec.log(
-            EVENTS,
-            rr.AnyValues(
-                kind=np.array([e.kind for e in trace.events], dtype=str),
-                track_id=np.array([e.track_id for e in trace.events], np.int64),
-                det_index=np.array([e.det_index for e in trace.events], np.int64),
-                gt_id=np.full(count, -1, np.int64),
-                prev_track_id=np.full(count, -1, np.int64),
-                detail=np.array([e.detail for e in trace.events], dtype=str),
-            ),
-        )
+            self._add_event(
+                frame,
+                f"track {event.track_id} {event.kind}{where}{note}",
+                "DEBUG" if event.kind == "lost" else "INFO",
+                kind=np.array([event.kind], dtype=str),
+                track_id=np.int64(event.track_id),
+                det_index=np.int64(event.det_index),
+                gt_id=np.int64(-1),
+                prev_track_id=np.int64(-1),
+                detail=np.array([event.detail], dtype=str),
+            )
 
     def log_id_switches(self, switches: Sequence[IdSwitchEvent]) -> None:
         """Add identity switches against ground truth (known once the run is evaluated) as events at
         their frames: kind id_switch, track_id = the new track, prev_track_id, gt_id."""
         if self._closed:
             raise RuntimeError(f"{self.path}: recording already closed")
-        rec = self._rec
         for switch in switches:
-            rec.set_time(TIMELINE, sequence=switch.frame)
-            detail = (
-                f"GT {switch.gt_id} was track {switch.prev_tracker_id} at frame {switch.prev_match_frame}"
-            )
-            text = f"ID switch: GT {switch.gt_id} track {switch.prev_tracker_id} -> {switch.new_tracker_id}"
-            rec.log(EVENTS, rr.TextLog(text, level=rr.TextLogLevel.WARN))
-            rec.log(
-                EVENTS,
-                rr.AnyValues(
-                    kind=np.array(["id_switch"], dtype=str),
-                    track_id=np.array([switch.new_tracker_id], np.int64),
-                    det_index=np.array([-1], np.int64),
-                    gt_id=np.array([switch.gt_id], np.int64),
-                    prev_track_id=np.array([switch.prev_tracker_id], np.int64),
-                    detail=np.array([detail], dtype=str),
+            self._add_event(
+                switch.frame,
+                f"ID switch: GT {switch.gt_id} track {switch.prev_tracker_id} -> {switch.new_tracker_id}",
+                "WARN",
+                kind=np.array(["id_switch"], dtype=str),
+                track_id=np.int64(switch.new_tracker_id),
+                det_index=np.int64(-1),
+                gt_id=np.int64(switch.gt_id),
+                prev_track_id=np.int64(switch.prev_tracker_id),
+                detail=np.array(
+                    [f"last matched to {switch.prev_tracker_id} at frame {switch.prev_match_frame}"]
                 ),
             )
 
-    # --- KF series, batched -------------------------------------------------------------------------
-    def _flush_kf(self, track_ids: Sequence[int]) -> None:
-        for track_id in track_ids:
-            rows = self._kf_rows.pop(track_id, [])
-            if rows:
-                self._send_kf(track_id, rows)
-
-    def _send_kf(self, track_id: int, rows: list[_KfRow]) -> None:
-        rec = self._rec
-        count = len(rows)
-        tracks = [r.track for r in rows]
-        dim = tracks[0].state.shape[0]
-        nan_state = np.full(dim, np.nan)
-        nan_cov = np.full((dim, dim), np.nan)
-        states = np.array([t.state for t in tracks])
-        covariances = np.array([t.covariance for t in tracks])
-        posterior = np.array([nan_state if t.posterior_state is None else t.posterior_state for t in tracks])
-        posterior_cov = np.array(
-            [nan_cov if t.posterior_covariance is None else t.posterior_covariance for t in tracks]
-        )
-        noise = np.array([t.noise_scale for t in tracks], np.float64)
-        occlusion = np.array([t.occlusion for t in tracks], np.float64)
-        index = [rr.TimeColumn(TIMELINE, sequence=[r.frame for r in rows])]
-
-        columns = rr.AnyValues.columns(
-            state=states.reshape(-1),
-            covariance=covariances.reshape(-1),
-            posterior_state=posterior.reshape(-1),
-            posterior_covariance=posterior_cov.reshape(-1),
-            predicted_box=np.array([t.predicted_box for t in tracks], np.float64).reshape(-1),
-            last_observation=np.array([t.last_observation for t in tracks], np.float64).reshape(-1),
-        )
-        lengths = [dim, dim * dim, dim, dim * dim, 4, 5]
-        partitioned = [c.partition([size] * count) for c, size in zip(columns, lengths, strict=True)]
-        scalars = rr.AnyValues.columns(
-            noise_scale=noise,
-            occlusion=occlusion,
-            age=np.array([t.age for t in tracks], np.int64),
-            hit_streak=np.array([t.hit_streak for t in tracks], np.int64),
-            time_since_update=np.array([t.time_since_update for t in tracks], np.int64),
-        )
-        rec.send_columns(kf_path(track_id), indexes=index, columns=[*partitioned, *scalars])
-        plots = {
-            "position_sigma": np.sqrt((covariances[:, 0, 0] + covariances[:, 1, 1]) / 2.0),
-            "noise_scale": noise,
-            "occlusion": occlusion,
-        }
-        if dim == 9:
-            plots["depth"] = states[:, 4]
-            plots["depth_sigma"] = np.sqrt(covariances[:, 4, 4])
-        first_time = track_id not in self._plotted_tracks
-        self._plotted_tracks.add(track_id)
-        color = track_colors(np.array([track_id]))
-        for quantity, values in plots.items():
-            path = f"{KF_PLOTS}/{quantity}/{track_id}"
-            if first_time:
-                rec.log(path, rr.SeriesLines(names=[f"track {track_id}"], colors=color), static=True)
-            rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
-
     # --- end ----------------------------------------------------------------------------------------
     def close(self, status: CloseStatus = "complete", detail: str = "") -> None:
-        """Flush everything, write the footer, and publish the file (see the module docstring)."""
+        """Send what is buffered, write the footer, and publish the file (see the module docstring)."""
         if self._closed:
             return
         self._closed = True
         rec = self._rec
-        self._flush_kf(list(self._kf_rows))
+        self._buffer.send(rec)
         rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
         rec.flush()
         rec.disconnect()

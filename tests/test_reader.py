@@ -94,7 +94,8 @@ writer = RecordingWriter({path!r}, sequence=run.sequence, config=run.config.to_d
 for frame in run.frames:
     writer.log_frame(frame.index, frame.result.trace, image=frame.image, depth=frame.inputs.depth,
                      masks=frame.inputs.masks)
-time.sleep(1.5)  # let Rerun's batcher (200 ms tick) hand the frames to the file sink
+    time.sleep(0.2)  # a slow run: the writer's buffers go out by time (FLUSH_SECONDS), not by count
+time.sleep(1.5)  # let Rerun's batcher (200 ms tick) hand the sent rows to the file sink
 print("logged", flush=True)
 time.sleep(60)
 """
@@ -127,9 +128,9 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     track = last.tracks[0]
     np.testing.assert_array_equal(opened.points(frames[-1], track.track_id), track.cloud)
     assert opened.depth(frames[-1]) is not None
-    # KF series go out every KF_FLUSH_FRAMES frames: the first batch survived the kill.
-    first = run.frames[1].result.trace.tracks[0]
-    np.testing.assert_array_equal(opened.track_state(2, first.track_id).state, first.state)
+    np.testing.assert_array_equal(opened.track_state(frames[-1], track.track_id).state, track.state)
+    # Frames after the last flush are lost (at most FLUSH_SECONDS of a run), never half-listed.
+    assert len(frames) < len(run.frames)
 
 
 def foreign_recording(path: Path, application_id: str) -> Path:

@@ -21,6 +21,7 @@ from grasp_viewer.recording import (
     RecordingWriter,
     detection_track_ids,
     strided_camera,
+    tensor_column,
 )
 from tracker.config import TrackerConfig
 from tracker.io.mot import format_results
@@ -306,3 +307,14 @@ def test_strided_camera_maps_stored_pixels_to_their_full_resolution_rays(run: Tr
     np.testing.assert_allclose(
         (stored - small.cx) / small.fx, (stride * (stored - 0.5) + 0.5 - camera.cx) / camera.fx
     )
+
+
+def test_batched_tensor_column_is_what_rr_tensor_builds() -> None:
+    # The writer builds cue-matrix columns in Arrow itself; they must be byte-for-byte rr.Tensor's.
+    matrices = [np.arange(6.0).reshape(2, 3), np.empty((0, 4)), np.eye(3)]
+    column = tensor_column(matrices)
+    ours = column.as_arrow_array().values  # one struct per row
+    for i, matrix in enumerate(matrices):
+        reference = rr.Tensor(matrix, dim_names=("detection", "track")).as_component_batches()[0]
+        assert column.component_descriptor() == reference.component_descriptor()
+        assert ours.slice(i, 1).equals(reference.as_arrow_array())
