@@ -2,7 +2,10 @@
 
 A Job is plain picklable data: the sequence as a spec to re-open (source, seed, frames), the config as a
 dict, the perception flags. Perception is computed once per sequence in this process (prepare_perception)
-before the jobs fan out, so every worker only reads the cache. Backends:
+before the jobs fan out, so workers only read the detections, depth, masks and embeddings from the cache.
+(The answers to the tracker's own box prompts depend on the config; workers add them to the prompt
+cache, whose chunks are replaced atomically: two workers racing on a chunk at worst recompute an answer.)
+Backends:
 
 - `process` (default): a local ProcessPoolExecutor; `workers=1` runs the jobs in this process.
 - `ray`: Ray tasks on a local Ray (num_cpus = workers) or on the cluster at `address`. A cluster needs
@@ -23,6 +26,7 @@ import logging
 import multiprocessing
 import os
 import shutil
+import socket
 import tempfile
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -167,6 +171,23 @@ def check_backend(backend: str, address: str | None) -> None:
         raise InputError("--address is the Ray cluster's address: use it with --backend ray")
     if backend == "ray":
         _import_ray()
+        if address is not None:
+            _check_reachable(address)
+
+
+def _check_reachable(address: str) -> None:
+    """A quick TCP connect to the head, so that a wrong address fails in seconds (Ray retries for minutes)."""
+    if address == "auto":
+        return  # Ray finds the local cluster's address itself, and fails at once without one
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise InputError(f"--address {address!r}: expected HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as error:
+        raise InputError(
+            f"--address {address}: cannot reach a Ray head there ({error.strerror or error})"
+        ) from None
 
 
 def _import_ray() -> Any:
@@ -198,7 +219,8 @@ def ray_session(address: str | None, workers: int) -> Iterator[Any]:
     try:
         ray.init(**options, log_to_driver=False, logging_level=logging.WARNING)
     except ConnectionError as error:
-        raise InputError(f"--address {address}: cannot connect to Ray ({error})") from None
+        first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise InputError(f"--address {address}: cannot connect to Ray ({first_line})") from None
     try:
         yield ray
     finally:

@@ -17,8 +17,11 @@ import pytest
 os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "grasp-viewer[ray]")')
 
-from grasp_viewer.sweep import ray_session  # noqa: E402
+from grasp_viewer.providers import PerceptionChoice  # noqa: E402
+from grasp_viewer.sweep import Job, SequenceSpec, ray_session, run_jobs  # noqa: E402
 from tests.cli import run_cli  # noqa: E402
+from tracker.config import OCSORT  # noqa: E402
+from tracker.errors import InputError  # noqa: E402
 
 FRAMES = 20
 TIMING_COLUMNS = ("tracker_seconds", "tracker_fps")
@@ -109,3 +112,34 @@ def test_tune_ray_equals_process(capsys, local_ray: None, tmp_path: Path) -> Non
         best = next(line for line in out.splitlines() if line.startswith("best:"))
         tables[-1].append({"best": best})
     assert tables[0] == tables[1]
+
+
+def test_a_workers_input_error_stays_one_line(local_ray: None, tmp_path: Path) -> None:
+    """A job failing on bad input in a Ray worker raises the InputError itself, without Ray's remote
+    traceback (here: a sequence without ground truth, which the commands reject before the fan-out)."""
+    folder = tmp_path / "NoGT"
+    (folder / "det").mkdir(parents=True)
+    (folder / "seqinfo.ini").write_text(
+        "[Sequence]\nname=NoGT\nimDir=img1\nframeRate=25\nseqLength=2\nimWidth=64\nimHeight=48\nimExt=.jpg\n"
+    )
+    (folder / "det" / "det.txt").write_text("1,-1,1,1,10,20,0.9\n2,-1,2,1,10,20,0.9\n")
+    job = Job("row", SequenceSpec(str(folder)), OCSORT.to_dict(), PerceptionChoice(no_cache=True))
+    with pytest.raises(InputError) as raised:
+        run_jobs([job], backend="ray", progress=False)
+    assert type(raised.value) is InputError
+    assert str(raised.value) == f"{folder}: no ground truth to evaluate against"
+
+
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [
+        ("127.0.0.1:1", "--address 127.0.0.1:1: cannot reach a Ray head there"),
+        ("head-without-port", "expected HOST:PORT, ray://HOST:PORT or auto"),
+    ],
+)
+def test_an_unreachable_address_fails_fast(capsys, tmp_path: Path, address: str, message: str) -> None:
+    code, _, err = run_cli(
+        capsys, "ablate", "demo", "--backend", "ray", "--address", address, "--out", tmp_path, "--no-progress"
+    )
+    assert code == 2
+    assert err.count("\n") == 1 and message in err, err

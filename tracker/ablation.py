@@ -81,13 +81,9 @@ def _components() -> Study:
 
 def _one_field(name: str, title: str, field_name: str, values: tuple[Any, ...], plot: PlotKind) -> Study:
     """Rows that vary one field of GRASPTrack; the row holding GRASPTrack's own value is the reference."""
-    rows = tuple(AblationRow(_label(value), {field_name: value}) for value in values)
-    default = _label(getattr(GRASPTRACK, field_name))
+    rows = tuple(AblationRow(str(value), {field_name: value}) for value in values)
+    default = str(getattr(GRASPTRACK, field_name))
     return Study(name, title, rows, reference=default, plot=plot, varied=field_name)
-
-
-def _label(value: Any) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 STUDIES: dict[str, Study] = {

@@ -12,7 +12,7 @@ import csv
 import io
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -23,6 +23,7 @@ from grasp_viewer.options import expand_options
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.sweep import (
     Job,
+    SequenceSpec,
     Summary,
     check_backend,
     expand_sequences,
@@ -106,7 +107,9 @@ JsonPath = Annotated[
 ShowProgress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")]
 
 
-def sequences_with_gt(specs: list[str], seed: int | None, frames: int | None) -> list[tuple[Any, Sequence]]:
+def sequences_with_gt(
+    specs: list[str], seed: int | None, frames: int | None
+) -> list[tuple[SequenceSpec, Sequence]]:
     """The named sequences; InputError for one without ground truth (a sweep's rows are metrics)."""
     sequences = expand_sequences(specs, seed, frames)
     for _, sequence in sequences:
@@ -298,7 +301,7 @@ def plot_study(chosen: Study, rows: list[Summary], sequence_names: list[str], pa
         axes.set_xticks(values)
     axes.set_ylabel("score (%)")
     axes.set_title(f"{chosen.title} on {', '.join(sequence_names)}")
-    axes.legend(loc="lower right", fontsize=8)
+    figure.legend(loc="outside lower center", ncols=len(SCORES) + 1, fontsize=8)
     try:
         with atomic_file(path) as out:
             figure.savefig(out, format="png", dpi=120)
