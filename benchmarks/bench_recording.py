@@ -5,13 +5,17 @@ texture and noise (sigma 6 grey levels), a ground-plane depth map with 2 mm nois
 (max_cloud_points 2048). For each size, in one process:
 
 - the tracker alone with trace off and with trace on (the baselines);
-- RecordingWriter in light and full mode: ms per frame of log_frame (encoding included; close()
-  spread over the frames), frames/s written, MiB per frame (file minus an empty recording);
+- RecordingWriter in light and full mode: CPU ms per frame of log_frame (encoding included; all
+  threads, since the SDK compresses and writes in its own) and its wall time, close() spread over the
+  frames (the last send, flush and footer), frames/s written counting both (CPU), and MiB per frame
+  (file minus an empty recording); the ratios compare log_frame CPU with the tracker's;
 - full mode with the other depth storages (PNG-16 vs raw uint16 with LZ4, full-resolution vs strided)
   and JPEG qualities, to show what the default costs and saves.
 
 Aims (issue 4): full at 1080p under 1 MiB per frame and at least 10 frames/s written; light adds under
-10% to the tracker's time. Run: python benchmarks/bench_recording.py [--frames 30] [--sizes 960x540,...]
+10% to the tracker's time.
+
+Run: python benchmarks/bench_recording.py [--frames 60] [--repeats 3] [--sizes 960x540,1920x1080]
 """
 
 from __future__ import annotations
@@ -48,11 +52,11 @@ class Variant:
 
 VARIANTS = (
     Variant("light", "light"),
-    Variant("full (default: PNG-16, width <= 960, JPEG q85)", "full"),
+    Variant("full (default: PNG-16, width <= 960, JPEG q80)", "full"),
     Variant("full, PNG-16 depth at full resolution", "full", DepthStorage("png", max_width=100_000)),
     Variant("full, raw u16 depth at full resolution", "full", DepthStorage("raw", max_width=100_000)),
     Variant("full, raw u16 depth, width <= 960", "full", DepthStorage("raw")),
-    Variant("full, JPEG q75", "full", jpeg_quality=75),
+    Variant("full, JPEG q70", "full", jpeg_quality=70),
     Variant("full, JPEG q90", "full", jpeg_quality=90),
 )
 
@@ -87,8 +91,8 @@ def empty_size(folder: Path, run: TracedRun, mode: str) -> int:
     return path.stat().st_size
 
 
-def record(folder: Path, run: TracedRun, variant: Variant) -> tuple[Timing, float]:
-    """Time per frame of log_frame for every frame plus close() (opening excluded), and MiB per frame."""
+def record(folder: Path, run: TracedRun, variant: Variant) -> tuple[Timing, Timing, float]:
+    """Per frame: log_frame time, and close() time spread over the frames (opening excluded); MiB."""
     path = folder / "run.rrd"
     writer = RecordingWriter(
         path,
@@ -99,6 +103,7 @@ def record(folder: Path, run: TracedRun, variant: Variant) -> tuple[Timing, floa
         depth_storage=variant.depth,
         jpeg_quality=variant.jpeg_quality,
     )
+    count = len(run.frames)
     cpu, wall = time.process_time(), time.perf_counter()
     for frame in run.frames:
         writer.log_frame(
@@ -108,13 +113,16 @@ def record(folder: Path, run: TracedRun, variant: Variant) -> tuple[Timing, floa
             depth=frame.inputs.depth,
             masks=frame.inputs.masks,
         )
+    logged = Timing(
+        1000.0 * (time.process_time() - cpu) / count, 1000.0 * (time.perf_counter() - wall) / count
+    )
+    cpu, wall = time.process_time(), time.perf_counter()
     writer.close()
-    count = len(run.frames)
-    timing = Timing(
+    closed = Timing(
         1000.0 * (time.process_time() - cpu) / count, 1000.0 * (time.perf_counter() - wall) / count
     )
     size = path.stat().st_size - empty_size(folder, run, variant.mode)
-    return timing, size / MIB / count
+    return logged, closed, size / MIB / count
 
 
 def bench_size(width: int, height: int, frames: int, repeats: int) -> None:
@@ -132,35 +140,33 @@ def bench_size(width: int, height: int, frames: int, repeats: int) -> None:
     traced = best([tracker_time(run, trace=True) for _ in range(repeats)])
     print(f"  tracker, trace off: cpu {plain.cpu_ms:6.1f} ms/frame, wall {plain.wall_ms:6.1f}")
     print(f"  tracker, trace on:  cpu {traced.cpu_ms:6.1f} ms/frame, wall {traced.wall_ms:6.1f}")
-    header = (
-        f"  {'recording':<48} {'cpu ms':>7} {'wall ms':>8} {'fps(cpu)':>9} {'MiB/frame':>10} {'/traced':>8}"
+    print(
+        f"  {'recording (ms per frame)':<48} {'log cpu':>7} {'wall':>6} {'close':>6} {'fps':>6} "
+        f"{'MiB/frame':>10} {'/traced':>8} {'/plain':>7}"
     )
-    print(header + f" {'/plain':>7}")
-    shares = {}
+    results = {}
     with tempfile.TemporaryDirectory() as folder:
         for variant in VARIANTS:
             samples = [record(Path(folder), run, variant) for _ in range(repeats)]
-            timing, mib = best([t for t, _ in samples]), samples[-1][1]
-            shares[variant.name] = (timing, mib)
-            cpu = timing.cpu_ms
+            logged, closed, mib = best([s[0] for s in samples]), best([s[1] for s in samples]), samples[-1][2]
+            fps = 1000.0 / (logged.cpu_ms + closed.cpu_ms)
+            results[variant.name] = (logged.cpu_ms / traced.cpu_ms, fps, mib)
+            cpu = logged.cpu_ms
             print(
-                f"  {variant.name:<48} {cpu:7.1f} {timing.wall_ms:8.1f} {1000.0 / cpu:9.1f} "
+                f"  {variant.name:<48} {cpu:7.1f} {logged.wall_ms:6.1f} {closed.wall_ms:6.1f} {fps:6.1f} "
                 f"{mib:10.3f} {cpu / traced.cpu_ms:8.1%} {cpu / plain.cpu_ms:7.1%}"
             )
-    light = shares[VARIANTS[0].name][0].cpu_ms / traced.cpu_ms
-    print(
-        f"  aim light < 10% of the traced tracker (cpu): {'met' if light < 0.10 else 'NOT met'} ({light:.1%})"
-    )
+    light = results[VARIANTS[0].name][0]
+    print(f"  aim light < 10% of the traced tracker: {'met' if light < 0.10 else 'NOT met'} ({light:.1%})")
     if height >= 1080:
-        timing, mib = shares[VARIANTS[1].name]
-        fps = 1000.0 / timing.cpu_ms
+        _, fps, mib = results[VARIANTS[1].name]
         met = "met" if mib < 1.0 and fps >= 10 else "NOT met"
-        print(f"  aim full < 1 MiB/frame and >= 10 frames/s (cpu): {met} ({mib:.2f} MiB, {fps:.1f} fps)")
+        print(f"  aim full < 1 MiB/frame and >= 10 frames/s: {met} ({mib:.2f} MiB, {fps:.1f} fps)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=30)
+    parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--sizes", default="960x540,1920x1080")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()

@@ -364,9 +364,14 @@ class Recording:
             mode=own["mode"],
             depth_unit=own["depth_unit"],
             versions=self._raw_properties.get("versions", {}),
-            run=json.loads(own["properties_json"]),
+            run=self.logged_property("run") or {},
             status=end.get("status", "complete" if self.complete else "killed"),
         )
+
+    def logged_property(self, name: str) -> dict[str, Any] | None:
+        """A property the writer added with log_property (e.g. "run", "metrics"), exactly as given."""
+        fields = self._raw_properties.get(name)
+        return None if fields is None or "json" not in fields else json.loads(fields["json"])
 
     @cached_property
     def _summary(self) -> _Table:

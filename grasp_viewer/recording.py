@@ -24,7 +24,8 @@ Layout (rerun-sdk 0.41; timeline `frame` = the sequence's frame number, 1-based 
     /events                                 TextLog per event + AnyValues (kind, track_id, gt_id, ...)
     /summary                                AnyValues per frame: tracker frame, live track ids, stages
     properties                              grasp_viewer (layout, JSON of config/sequence/camera),
-                                            config, sequence, camera, versions, run, end (status)
+                                            config, sequence, camera, versions, end (status), and the
+                                            caller's (run: preset/variant...; metrics, ...) via log_property
 
 Mask ids are track ids; the pixels of a detection matched to no track (and not starting one) are
 UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
@@ -101,12 +102,15 @@ LAYOUT_VERSION = 1
 UNMATCHED_DETECTION_ID = 65535
 """Mask and box class id of a detection that no track took (uint16 max; track ids stay below it)."""
 
-JPEG_QUALITY = 85
-"""PIL JPEG quality of the RGB image: about 0.3 MiB per noisy 1080p frame, visually lossless for debugging."""
+JPEG_QUALITY = 80
+"""PIL JPEG quality of the RGB image: ~0.3 MiB for a noisy synthetic 1080p frame (q90 is ~40% more), and
+artefacts too faint to matter when looking at people and boxes."""
 
 DEPTH_UNITS: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
 """Stored uint16 units per depth unit (the DepthImage `meter`): millimetres for metric depth; 1/256 of
 a unit for relative depth in [0, 255], whose viewer readout is therefore in relative units, not metres."""
+
+RESERVED_PROPERTIES = frozenset({"grasp_viewer", "config", "sequence", "camera", "versions", "end"})
 
 COVARIANCE_SIGMAS = 2.0
 """Half-axes of the covariance ellipsoid in standard deviations (2-sigma: ~74% of a 3-D Gaussian)."""
@@ -243,8 +247,9 @@ def _version(package: str) -> str:
 
 
 def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
-    """The fields AnyValues can store as they are (None has no type; it lives in the JSON copy)."""
-    return {k: v for k, v in values.items() if v is not None}
+    """The plain fields (str, number, bool) to show as AnyValues; None and nested values have no single
+    Arrow type and live only in the JSON copy."""
+    return {k: v for k, v in values.items() if isinstance(v, str | int | float | bool)}
 
 
 Cell = tuple[type | None, str]
@@ -335,23 +340,29 @@ class _ColumnBuffer:
         self.since = time.monotonic()
 
 
-def _boxes_cells(
-    boxes: np.ndarray, class_ids: np.ndarray, labels: list[str] | None
-) -> dict[Cell, np.ndarray]:
-    """Boxes2D components of x1, y1, x2, y2 boxes (centres and half sizes, as Boxes2D stores them)."""
-    cells: dict[Cell, np.ndarray] = {
+def _boxes_cells(boxes: np.ndarray, class_ids: np.ndarray) -> dict[Cell, np.ndarray]:
+    """Boxes2D components of x1, y1, x2, y2 boxes (centres and half sizes, as Boxes2D stores them);
+    the labels ("track 7") come from the annotation context through the class ids."""
+    return {
         (rr.Boxes2D, "centers"): (boxes[:, :2] + boxes[:, 2:4]) / 2.0,
         (rr.Boxes2D, "half_sizes"): (boxes[:, 2:4] - boxes[:, :2]) / 2.0,
         (rr.Boxes2D, "class_ids"): np.asarray(class_ids, np.uint16),
     }
-    if labels is not None:
-        cells[(rr.Boxes2D, "labels")] = np.array(labels, dtype=str)
-    return cells
 
 
 def _values(**fields: Any) -> dict[Cell, np.ndarray]:
     """AnyValues cells; scalars become one-element arrays (types stay fixed from the first row)."""
     return {(None, name): np.atleast_1d(np.asarray(value)) for name, value in fields.items()}
+
+
+@dataclass
+class _TrackRow:
+    """One frame of a track, kept until the next send: its filter and its ellipsoid (centre, half sizes,
+    rotation), None where it has no camera-space form."""
+
+    frame: int
+    track: TrackTrace
+    ellipsoid: tuple[np.ndarray, np.ndarray, np.ndarray] | None
 
 
 class RecordingWriter:
@@ -395,6 +406,7 @@ class RecordingWriter:
         self._seen_tracks: set[int] = set()
         self._association_paths: set[str] = set()
         self._buffer = _ColumnBuffer()
+        self._track_rows: dict[int, list[_TrackRow]] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
         blueprint = default_blueprint(with_images=self._with_images, config=config)
@@ -441,11 +453,11 @@ class RecordingWriter:
                 config_json=json.dumps(dict(config), sort_keys=True),
                 sequence_json=json.dumps(sequence, sort_keys=True),
                 camera_json=json.dumps(camera),
-                properties_json=json.dumps(extra, sort_keys=True),
             ),
         )
-        rec.send_property("config", rr.AnyValues(**_scalar_fields(config)))
-        rec.send_property("sequence", rr.AnyValues(**_scalar_fields(sequence)))
+        for name, values in (("config", config), ("sequence", sequence)):
+            if _scalar_fields(values):  # AnyValues refuses an empty bundle
+                rec.send_property(name, rr.AnyValues(**_scalar_fields(values)))
         if camera is not None:
             rec.send_property("camera", rr.AnyValues(**camera))
         rec.send_property(
@@ -458,7 +470,7 @@ class RecordingWriter:
             ),
         )
         if extra:
-            rec.send_property("run", rr.AnyValues(**_scalar_fields(extra)))
+            self.log_property("run", extra)
 
     def _log_static_scene(self) -> None:
         rec = self._rec
@@ -585,7 +597,7 @@ class RecordingWriter:
         self.frames_logged += 1
         self._buffer.frames += 1
         if self._buffer.due():
-            self._buffer.send(self._rec)
+            self._send()
 
     def _log_images(
         self,
@@ -617,7 +629,7 @@ class RecordingWriter:
         self._buffer.add(
             DETECTIONS,
             frame,
-            _boxes_cells(dets.boxes, shown_ids, [f"{score:.2f}" for score in dets.boxes[:, 4]])
+            _boxes_cells(dets.boxes, shown_ids)
             | _values(
                 count=np.int64(dets.boxes.shape[0]),
                 boxes=dets.boxes.reshape(-1),
@@ -630,14 +642,14 @@ class RecordingWriter:
         )
         predicted = np.array([t.predicted_box for t in trace.tracks]).reshape(-1, 4)
         self._buffer.add(
-            PREDICTED, frame, _boxes_cells(predicted, np.array([t.track_id for t in trace.tracks]), None)
+            PREDICTED, frame, _boxes_cells(predicted, np.array([t.track_id for t in trace.tracks]))
         )
         outputs = trace.outputs
         ids = outputs[:, 4].astype(np.int64)
         self._buffer.add(
             TRACK_BOXES,
             frame,
-            _boxes_cells(outputs[:, :4], ids, [f"track {i}" for i in ids])
+            _boxes_cells(outputs[:, :4], ids)
             | _values(
                 count=np.int64(outputs.shape[0]),
                 track_id=ids,
@@ -648,66 +660,86 @@ class RecordingWriter:
         )
 
     def _add_tracks(self, frame: int, trace: FrameTrace) -> None:
-        """Clear the tracks that are gone; buffer each live track's KF values, plots and ellipsoid."""
+        """Clear the tracks that are gone; keep each live track's filter and ellipsoid for sending."""
         live = {t.track_id for t in trace.tracks}
         for track_id in sorted(self._live_tracks - live):
             self._rec.log(track_path(track_id), rr.Clear(recursive=True))
         self._live_tracks = live
         if not trace.tracks:
             return
-        for track in trace.tracks:
-            self._add_kf(frame, track)
-        if self.camera is None or trace.tracks[0].state.shape[0] < 9:
-            return  # no depth state: the uncertainty has no camera-space form
-        states = np.array([t.state for t in trace.tracks])
-        covariances = np.array([t.covariance for t in trace.tracks])
-        centres, half_sizes, rotations = camera_ellipsoids(states, covariances, self.camera)
-        finite = np.isfinite(centres).all(axis=1) & np.isfinite(half_sizes).all(axis=1)
-        for i, track in enumerate(trace.tracks):
-            keep = slice(i, i + 1) if finite[i] else slice(0, 0)
-            self._buffer.add(
-                f"{track_path(track.track_id)}/covariance",
-                frame,
-                {
-                    (rr.Ellipsoids3D, "centers"): centres[keep],
-                    (rr.Ellipsoids3D, "half_sizes"): half_sizes[keep],
-                    (rr.Ellipsoids3D, "quaternions"): rotations[keep],
-                },
-            )
+        ellipsoids: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(trace.tracks)
+        if self.camera is not None and trace.tracks[0].state.shape[0] == 9:
+            # Without the depth state the uncertainty has no camera-space form.
+            states = np.array([t.state for t in trace.tracks])
+            covariances = np.array([t.covariance for t in trace.tracks])
+            centres, half_sizes, rotations = camera_ellipsoids(states, covariances, self.camera)
+            finite = np.isfinite(centres).all(axis=1) & np.isfinite(half_sizes).all(axis=1)
+            ellipsoids = [
+                (centres[i], half_sizes[i], rotations[i]) if finite[i] else None
+                for i in range(len(trace.tracks))
+            ]
+        for track, ellipsoid in zip(trace.tracks, ellipsoids, strict=True):
+            self._track_rows.setdefault(track.track_id, []).append(_TrackRow(frame, track, ellipsoid))
 
-    def _add_kf(self, frame: int, track: TrackTrace) -> None:
-        dim = track.state.shape[0]
-        deleted = track.posterior_state is None
-        posterior = np.full(dim, np.nan) if deleted else track.posterior_state
-        posterior_cov = np.full((dim, dim), np.nan) if deleted else track.posterior_covariance
-        self._buffer.add(
-            kf_path(track.track_id),
-            frame,
-            _values(
-                state=track.state,
-                covariance=track.covariance.reshape(-1),
-                posterior_state=posterior,
-                posterior_covariance=posterior_cov.reshape(-1),
-                predicted_box=np.asarray(track.predicted_box, np.float64),
-                last_observation=np.asarray(track.last_observation, np.float64),
-                noise_scale=np.float64(track.noise_scale),
-                occlusion=np.float64(track.occlusion),
-                age=np.int64(track.age),
-                hit_streak=np.int64(track.hit_streak),
-                time_since_update=np.int64(track.time_since_update),
+    def _send_tracks(self) -> None:
+        """Each track's buffered frames as columns: KF values, plot series, covariance ellipsoid."""
+        for track_id, rows in self._track_rows.items():
+            self._send_track(track_id, rows)
+        self._track_rows = {}
+
+    def _send_track(self, track_id: int, rows: list[_TrackRow]) -> None:
+        rec = self._rec
+        count = len(rows)
+        tracks = [r.track for r in rows]
+        dim = tracks[0].state.shape[0]
+        index = [rr.TimeColumn(TIMELINE, sequence=[r.frame for r in rows])]
+        states = np.array([t.state for t in tracks])
+        covariances = np.array([t.covariance for t in tracks])
+        deleted = np.full(dim, np.nan), np.full((dim, dim), np.nan)
+        vectors = {
+            "state": states,
+            "covariance": covariances,
+            "posterior_state": np.array(
+                [deleted[0] if t.posterior_state is None else t.posterior_state for t in tracks]
             ),
-        )
-        covariance = track.covariance
+            "posterior_covariance": np.array(
+                [deleted[1] if t.posterior_covariance is None else t.posterior_covariance for t in tracks]
+            ),
+            "predicted_box": np.array([t.predicted_box for t in tracks], np.float64),
+            "last_observation": np.array([t.last_observation for t in tracks], np.float64),
+            "noise_scale": np.array([t.noise_scale for t in tracks], np.float64),
+            "occlusion": np.array([t.occlusion for t in tracks], np.float64),
+            "age": np.array([t.age for t in tracks], np.int64),
+            "hit_streak": np.array([t.hit_streak for t in tracks], np.int64),
+            "time_since_update": np.array([t.time_since_update for t in tracks], np.int64),
+        }
+        columns = []
+        for name, values in vectors.items():
+            flat = values.reshape(count, -1)
+            built = rr.AnyValues.columns(**{name: pa.array(flat.reshape(-1))})
+            columns += built.partition([flat.shape[1]] * count)
+        rec.send_columns(kf_path(track_id), indexes=index, columns=columns)
         plots = {
-            "position_sigma": math.sqrt((covariance[0, 0] + covariance[1, 1]) / 2.0),
-            "noise_scale": track.noise_scale,
+            "position_sigma": np.sqrt((covariances[:, 0, 0] + covariances[:, 1, 1]) / 2.0),
+            "noise_scale": vectors["noise_scale"],
         }
         if dim == 9:
-            plots["depth"] = track.state[4]
-            plots["depth_sigma"] = math.sqrt(covariance[4, 4])
-        for quantity, value in plots.items():
-            path = f"{KF_PLOTS}/{quantity}/{track.track_id}"
-            self._buffer.add(path, frame, {(rr.Scalars, "scalars"): np.array([value], np.float64)})
+            plots["depth"] = states[:, 4]
+            plots["depth_sigma"] = np.sqrt(covariances[:, 4, 4])
+        for quantity, values in plots.items():
+            path = f"{KF_PLOTS}/{quantity}/{track_id}"
+            rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
+        shown = [r.ellipsoid for r in rows]
+        if all(e is None for e in shown):
+            return
+        lengths = [0 if e is None else 1 for e in shown]
+        parts = [np.array([e[k] for e in shown if e is not None]) for k in range(3)]
+        columns = [
+            *rr.Ellipsoids3D.columns(centers=parts[0]).partition(lengths),
+            *rr.Ellipsoids3D.columns(half_sizes=parts[1]).partition(lengths),
+            *rr.Ellipsoids3D.columns(quaternions=parts[2]).partition(lengths),
+        ]
+        rec.send_columns(f"{track_path(track_id)}/covariance", indexes=index, columns=columns)
 
     def _add_stage(self, frame: int, stage: StageTrace) -> None:
         for cue, matrix in stage.cues.items():
@@ -789,14 +821,27 @@ class RecordingWriter:
                 ),
             )
 
+    def log_property(self, name: str, values: Mapping[str, Any]) -> None:
+        """A recording property (e.g. "metrics" once the run is evaluated): its fields for people, and
+        an exact JSON copy that Recording.property(name) returns. values must be JSON-serialisable."""
+        if name in RESERVED_PROPERTIES:
+            raise ValueError(f"property name {name!r} is reserved by the recording layout")
+        fields = _scalar_fields(values)
+        self._rec.send_property(name, rr.AnyValues(**fields, json=json.dumps(dict(values), sort_keys=True)))
+
     # --- end ----------------------------------------------------------------------------------------
+    def _send(self) -> None:
+        """Send everything buffered; the per-frame buffer (and so the summary) goes last."""
+        self._send_tracks()
+        self._buffer.send(self._rec)
+
     def close(self, status: CloseStatus = "complete", detail: str = "") -> None:
         """Send what is buffered, write the footer, and publish the file (see the module docstring)."""
         if self._closed:
             return
         self._closed = True
         rec = self._rec
-        self._buffer.send(rec)
+        self._send()
         rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
         rec.flush()
         rec.disconnect()

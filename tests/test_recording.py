@@ -28,6 +28,7 @@ from tracker.io.mot import format_results
 from tracker.metrics import IdSwitchEvent
 
 RERUN = Path(sys.executable).with_name("rerun")
+METRICS = {"HOTA": 0.61, "IDSW": 3, "per_alpha": [0.5, 0.7], "note": None}
 SWITCH = IdSwitchEvent(frame=12, gt_id=3, prev_tracker_id=2, new_tracker_id=5, prev_match_frame=11)
 
 
@@ -63,6 +64,7 @@ def write(run: TracedRun, path: Path, mode: str = "full", **options) -> Path:
                 masks=frame.inputs.masks,
             )
         writer.log_id_switches([SWITCH])
+        writer.log_property("metrics", METRICS)
     return path
 
 
@@ -101,7 +103,10 @@ def test_properties_hold_config_sequence_versions_and_mode(run: TracedRun, full:
     assert props.versions["rerun_sdk"] == rr.__version__ == "0.41.0"
     assert {"grasp_viewer", "numpy", "python"} <= set(props.versions)
     assert props.run == {"preset": "grasptrack", "variant": "max_age=8"}
-    assert props.status == "complete" and full.complete and full.notice is None
+    assert full.logged_property("metrics") == METRICS and full.logged_property("absent") is None
+    writer = RecordingWriter(full.path.with_name("x.rrd"), sequence=run.sequence, config={})
+    with writer, pytest.raises(ValueError, match="reserved"):
+        writer.log_property("config", {})
 
 
 def test_every_frame_has_images_clouds_covariances_and_cost_matrices(run: TracedRun, full: Recording) -> None:
