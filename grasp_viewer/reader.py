@@ -284,7 +284,7 @@ class Recording:
         self._reader = reader
         self._store = store
         self._tables: dict[tuple[str, tuple[str, ...]], _Table] = {}
-        self._series: dict[int, TrackSeries] = {}
+        self._series: dict[int, TrackSeries | None] = {}
 
     # --- access -------------------------------------------------------------------------------------
     @property
@@ -492,12 +492,13 @@ class Recording:
             track_ids=table.values("track_id", row, np.int64),
         )
 
-    def track_series(self, track_id: int) -> TrackSeries:
+    def track_series(self, track_id: int) -> TrackSeries | None:
+        """A track's filter over its life, or None for a track the recording never held."""
         if track_id not in self._series:
             self._series[track_id] = self._read_series(track_id)
         return self._series[track_id]
 
-    def _read_series(self, track_id: int) -> TrackSeries:
+    def _read_series(self, track_id: int) -> TrackSeries | None:
         vectors = ["state", "covariance", "posterior_state", "posterior_covariance"]
         vectors += ["predicted_box", "last_observation"]
         scalars = ["noise_scale", "occlusion", "age", "hit_streak", "time_since_update"]
@@ -506,12 +507,14 @@ class Recording:
         ]
         table = _Table(batches)
         count = table.frames.size
+        if count == 0:
+            return None
 
         def column(name: str, dtype: type = np.float64) -> np.ndarray:
             return table.flat(name, dtype)[0].reshape(count, -1)
 
         state = column("state")
-        dim = state.shape[1] if count else 0
+        dim = state.shape[1]
         return TrackSeries(
             track_id=track_id,
             frames=table.frames,
@@ -529,7 +532,8 @@ class Recording:
         )
 
     def track_state(self, frame: int, track_id: int) -> TrackState | None:
-        return self.track_series(track_id).at(frame)
+        series = self.track_series(track_id)
+        return None if series is None else series.at(frame)
 
     def points(self, frame: int, track_id: int) -> np.ndarray | None:
         """The track's camera-frame cloud (n, 3) float32 at a frame (full mode)."""

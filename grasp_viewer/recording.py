@@ -185,12 +185,12 @@ def encode_depth(
 ) -> rr.DepthImage | rr.EncodedDepthImage:
     """The depth map as uint16 (DEPTH_UNITS per unit, 0 = invalid), strided, as a Rerun archetype."""
     stride = storage.stride(depth.shape[1])
+    units = DEPTH_UNITS[unit]
     sampled = depth[::stride, ::stride]
-    scaled = np.rint(sampled * np.float32(DEPTH_UNITS[unit]))
+    scaled = np.rint(sampled * np.float32(units))
     valid = np.isfinite(scaled) & (sampled > 0)
     # Valid depth never becomes 0 (= invalid) by rounding; beyond the uint16 range it saturates.
     stored = np.where(valid, np.clip(scaled, 1, 65535), 0).astype(np.uint16)
-    units = DEPTH_UNITS[unit]
     if storage.encoding == "raw":
         return rr.DepthImage(stored, meter=units, colormap="turbo")
     # Compression level 1: ~2x faster than the default for a few percent more bytes.
@@ -255,8 +255,9 @@ def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
 Cell = tuple[type | None, str]
 """A buffered component: (archetype class, field) or (None, name) for an AnyValues field."""
 
-_TENSOR_DESCRIPTOR = rr.Tensor(np.zeros((1, 1))).as_component_batches()[0].component_descriptor()
-_TENSOR_TYPE = rr.Tensor(np.zeros((1, 1))).as_component_batches()[0].as_arrow_array().type
+_TENSOR_PROTOTYPE = rr.Tensor(np.zeros((1, 1))).as_component_batches()[0]
+_TENSOR_DESCRIPTOR = _TENSOR_PROTOTYPE.component_descriptor()
+_TENSOR_TYPE = _TENSOR_PROTOTYPE.as_arrow_array().type
 _TENSOR_UNION = _TENSOR_TYPE.field("buffer").type
 _F64 = [_TENSOR_UNION.field(i).name for i in range(_TENSOR_UNION.num_fields)].index("F64")
 _DIM_NAMES = ("detection", "track")
@@ -526,8 +527,8 @@ class RecordingWriter:
     def _first_sight(self, track_id: int, voxel_size: float) -> None:
         """Static per-track components: colours, styles, voxel size, plot series names."""
         rec = self._rec
+        base = track_path(track_id)
         if self._with_images:
-            base = track_path(track_id)
             rec.log(
                 f"{base}/points", rr.Points3D.from_fields(class_ids=[track_id], radii=[-1.5]), static=True
             )
@@ -539,7 +540,7 @@ class RecordingWriter:
                 static=True,
             )
         rec.log(
-            f"{track_path(track_id)}/covariance",
+            f"{base}/covariance",
             rr.Ellipsoids3D.from_fields(class_ids=[track_id], fill_mode="MajorWireframe"),
             static=True,
         )

@@ -178,6 +178,7 @@ def test_track_states_equal_the_trace(run: TracedRun, full: Recording) -> None:
                 np.testing.assert_array_equal(state.posterior_state, track.posterior_state)
                 np.testing.assert_array_equal(state.posterior_covariance, track.posterior_covariance)
     series = full.track_series(1)
+    assert full.track_series(999) is None and full.track_state(5, 999) is None
     assert series.frames.tolist() == list(range(2, 31))
     assert series.state.shape == (29, 9) and series.covariance.shape == (29, 9, 9)
 
