@@ -31,12 +31,12 @@ Mask ids are track ids; the pixels of a detection matched to no track (and not s
 UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
 Light mode drops the images (rgb, depth, masks) and the clouds and voxels; everything else stays.
 
-Everything small (boxes, cue matrices, decisions, KF values and plots, ellipsoids, events, summary) is
-buffered and sent as columns (send_columns: one call per entity per flush instead of one rr.log per
-entity per frame, which costs 0.1-0.3 ms each in the SDK's Python layer). Buffers are flushed every
-FLUSH_FRAMES frames or FLUSH_SECONDS seconds and on close, the summary last: a frame the reader lists
-had all its rows sent. A killed process therefore loses up to that many frames; images and clouds
-are logged at once.
+Everything but the images (boxes, cue matrices, decisions, KF values and plots, ellipsoids, clouds,
+voxels, events, summary) is buffered and sent as columns (send_columns: one call per entity per flush
+instead of one rr.log per entity per frame, which costs 0.1-0.3 ms each in the SDK's Python layer).
+Buffers are flushed every FLUSH_FRAMES frames or FLUSH_SECONDS seconds and on close, the summary last:
+a frame the reader lists had all its rows sent. A killed process therefore loses up to that many
+frames (their images, logged at once, stay in the file but the frames are not listed).
 
 The file is written to `<path>.partial` and renamed on close. Normal end and Ctrl-C (KeyboardInterrupt
 in the `with` block) publish it at `path`; another exception leaves the closed `<path>.partial`.
