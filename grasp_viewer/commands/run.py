@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import typer
 from rich.console import Console
@@ -147,6 +147,9 @@ def track_one(
             "variant": tracker.variant,
             "run": tracker.run_name,
             "perception": description,
+            # What `replay --rerun-tracker` needs to rebuild this run's inputs from the cache.
+            "perception_flags": perception_flags(choice),
+            "sequence_spec": sequence_spec(sequence, last_frame),
         },
     )
     full = mode == "full"
@@ -175,12 +178,23 @@ def track_one(
         outcome.metrics = evaluate(outcome, benchmark)
         if outcome.metrics is not None:
             writer.log_id_switches(outcome.metrics.id_switches)
+            writer.log_property("metrics", dict(outcome.metrics))
     except BaseException as error:
         writer.close(status="failed", detail=f"{type(error).__name__}: {error}")
         raise
     writer.close(status="interrupted" if outcome.interrupted else "complete")
     print_outcome(outcome, recording_path)
     return outcome
+
+
+def perception_flags(choice: PerceptionChoice) -> dict[str, Any]:
+    """The perception flags as JSON values (paths as strings), so a recording can name its inputs."""
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(choice).items()}
+
+
+def sequence_spec(sequence: Sequence, last_frame: int | None) -> dict[str, Any]:
+    """How to open this sequence again: its source, a scenario's seed, the frames tracked."""
+    return {"spec": sequence.source, "seed": getattr(sequence, "seed", None), "frames": last_frame}
 
 
 def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | None:

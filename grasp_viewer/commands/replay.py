@@ -1,0 +1,279 @@
+"""`grasp-viewer replay REC.rrd`: a recording, headless: summary, one frame's decisions, results, re-run."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections import Counter
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from grasp_viewer.commands.run import RECORD_MODES, report_metrics, track_one
+from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.providers import PerceptionChoice
+from grasp_viewer.reader import Recording, open_recording
+from tracker.errors import InputError
+from tracker.io.mot import format_results, write_atomic
+from tracker.io.sources import open_sequences
+
+console = Console()
+PERCENT_FIELDS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1")
+STAGE_TITLES = {"high": "stage 1 (high scores)", "low": "stage 2 (BYTE, low scores)", "ocr": "stage 3 (OCR)"}
+
+
+def replay(
+    recording: Annotated[Path, typer.Argument(help="A recording written by `grasp-viewer run` (.rrd).")],
+    *,
+    frame: Annotated[
+        int | None,
+        typer.Option("--frame", help="Print this frame's detections, cost matrices and decisions as tables."),
+    ] = None,
+    export: Annotated[
+        Path | None,
+        typer.Option("--export", help="Write the MOT results read back from the recording to this file."),
+    ] = None,
+    rerun_tracker: Annotated[
+        bool,
+        typer.Option(
+            "--rerun-tracker",
+            help="Re-run the tracker (settings from the tracker flags below) on the perception cached for "
+            "this recording, and write a new recording.",
+        ),
+    ] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Output folder of --rerun-tracker, as for `run`. Default: recordings/"),
+    ] = None,
+    record: Annotated[
+        str | None,
+        typer.Option(
+            "--record",
+            help="Recording mode of --rerun-tracker: full, light or off. Default: the recording's own mode.",
+        ),
+    ] = None,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")] = True,
+    tracker: TrackerChoice,
+) -> None:
+    """Summarise a recording; with options, one frame's decisions, the results, or a re-run."""
+    rec = open_recording(recording)
+    if frame is not None:
+        print_frame(rec, frame)
+    if export is not None:
+        write_atomic(export, format_results((r.frame, r.track_id, r.box) for r in rec.results()))
+        console.print(f"results read back from the recording: {export}")
+    if rerun_tracker:
+        rerun(rec, tracker, out=out, mode=record or rec.properties.mode, progress=progress)
+    if frame is None and export is None and not rerun_tracker:
+        print_summary(rec)
+
+
+def print_summary(rec: Recording) -> None:
+    props = rec.properties
+    info = props.sequence
+    run = props.run
+    if rec.notice:
+        console.print(Text(rec.notice, style="yellow"))
+    frames = rec.frames
+    span = f"{frames[0]}..{frames[-1]}" if frames.size else "none"
+    console.print(Text(f"{rec.path}", style="bold"))
+    console.print(
+        f"  sequence  {info.name} ({props.source}), {info.width}x{info.height}, {info.length} frames "
+        f"at {info.frame_rate:g} fps"
+    )
+    console.print(
+        f"  run       {run.get('run', '?')} (preset {run.get('preset', '?')}), {props.mode} recording, "
+        f"depth unit {props.depth_unit}, status {props.status}"
+    )
+    console.print(f"  frames    {frames.size} recorded ({span})")
+    tracks = rec.tracks
+    console.print(f"  tracks    {len(tracks)}")
+    events = rec.events()
+    counts = Counter(e.kind for e in events)
+    console.print("  events    " + (", ".join(f"{n} {kind}" for kind, n in sorted(counts.items())) or "none"))
+    config = props.config
+    switches = (
+        "association",
+        "appearance",
+        "danc",
+        "docm",
+        "use_byte",
+        "projection",
+        "voxel_size",
+        "occlusion_alpha",
+        "det_thresh",
+        "iou_threshold",
+    )
+    console.print("  config    " + ", ".join(f"{k}={config[k]}" for k in switches if k in config))
+    if tracks:
+        table = Table(title="tracks", title_justify="left")
+        for column in ("track", "first frame", "last frame", "frames alive"):
+            table.add_column(column, justify="right")
+        for span_ in tracks:
+            table.add_row(
+                str(span_.track_id),
+                str(span_.first_frame),
+                str(span_.last_frame),
+                str(span_.last_frame - span_.first_frame + 1),
+            )
+        console.print(table)
+    id_switches = [e for e in events if e.kind == "id_switch"]
+    if id_switches:
+        table = Table(title="identity switches against ground truth", title_justify="left")
+        for column in ("frame", "GT id", "previous track", "new track"):
+            table.add_column(column, justify="right")
+        for event in id_switches:
+            table.add_row(str(event.frame), str(event.gt_id), str(event.prev_track_id), str(event.track_id))
+        console.print(table)
+    metrics = rec.logged_property("metrics")
+    if metrics is not None:
+        table = Table(title="metrics (TrackEval definitions)", title_justify="left")
+        for name in (*PERCENT_FIELDS, "IDSW"):
+            table.add_column(name, justify="right")
+        table.add_row(*[f"{100 * metrics[n]:.3f}" for n in PERCENT_FIELDS], str(metrics["IDSW"]))
+        console.print(table)
+    elif not rec.path.name.endswith(".partial"):
+        console.print("  metrics   none recorded (the sequence has no ground truth)")
+
+
+def print_frame(rec: Recording, frame: int) -> None:
+    frames = rec.frames
+    if frame not in frames:
+        span = f"{frames[0]}..{frames[-1]}" if frames.size else "none"
+        raise InputError(f"{rec.path}: frame {frame} is not in the recording (frames {span})")
+    detections = rec.detections(frame)
+    if detections is not None:
+        table = Table(title=f"frame {frame}: detections", title_justify="left")
+        for column in (
+            "row",
+            "x1",
+            "y1",
+            "x2",
+            "y2",
+            "score",
+            "tier",
+            "depth",
+            "occlusion",
+            "occluder",
+            "track",
+        ):
+            table.add_column(column, justify="right")
+        tiers = {2: "high", 1: "low", 0: "dropped"}
+        for row, box in enumerate(detections.boxes):
+            table.add_row(
+                str(row),
+                *[f"{v:.1f}" for v in box[:4]],
+                f"{box[4]:.3f}",
+                tiers.get(int(detections.tier[row]), "?"),
+                f"{detections.depth[row]:.2f}",
+                f"{detections.occlusion[row]:.2f}",
+                str(int(detections.occluder[row])) if detections.occluder[row] >= 0 else "-",
+                str(int(detections.track_ids[row])) if detections.track_ids[row] >= 0 else "-",
+            )
+        console.print(table)
+    for stage in rec.stages(frame):
+        decisions = rec.matches(frame, stage)
+        if decisions is None:
+            continue
+        matched = {(int(d), int(t)) for d, t in decisions.matches}
+        rejected = {(int(d), int(t)) for d, t in decisions.rejected}
+        how = "one-hit shortcut" if decisions.shortcut else "solver"
+        console.print(
+            Text(
+                f"{STAGE_TITLES.get(stage, stage)}: {len(matched)} matched, {len(rejected)} gated "
+                f"({how}; gate on {decisions.geometric_cue})",
+                style="bold",
+            )
+        )
+        for cue in decisions.cues:
+            matrix = rec.cost_matrix(frame, stage, cue)
+            if matrix is not None and matrix.values.size:
+                console.print(
+                    cue_table(stage, cue, matrix.values, matrix.det_rows, matrix.track_ids, matched, rejected)
+                )
+    events = [e for e in rec.events() if e.frame == frame]
+    for event in events:
+        what = (
+            f"GT {event.gt_id}: track {event.prev_track_id} -> {event.track_id}"
+            if event.kind == "id_switch"
+            else f"track {event.track_id}"
+            + (f" (detection {event.det_index})" if event.det_index >= 0 else "")
+        )
+        console.print(f"  event {event.kind}: {what}" + (f" - {event.detail}" if event.detail else ""))
+
+
+def cue_table(
+    stage: str,
+    cue: str,
+    values: np.ndarray,
+    det_rows: np.ndarray,
+    track_ids: np.ndarray,
+    matched: set[tuple[int, int]],
+    rejected: set[tuple[int, int]],
+) -> Table:
+    """Rows = detections, columns = tracks; matched pairs bold green, gated pairs red."""
+    table = Table(title=f"{stage} / {cue}  (rows: detection, columns: track)", title_justify="left")
+    table.add_column("det", justify="right")
+    for track_id in track_ids:
+        table.add_column(f"t{track_id}", justify="right")
+    for r, det in enumerate(det_rows):
+        cells = []
+        for c, track_id in enumerate(track_ids):
+            pair = (int(det), int(track_id))
+            style = "bold green" if pair in matched else ("red" if pair in rejected else "")
+            cells.append(Text(f"{values[r, c]:.3f}", style=style))
+        table.add_row(str(det), *cells)
+    return table
+
+
+def perception_from_flags(flags: dict[str, Any]) -> PerceptionChoice:
+    """The PerceptionChoice a run recorded (paths back from strings)."""
+    hints = typing.get_type_hints(PerceptionChoice)
+    values: dict[str, Any] = {}
+    for field in dataclasses.fields(PerceptionChoice):
+        if field.name not in flags:
+            continue
+        value = flags[field.name]
+        if value is not None and Path in typing.get_args(hints[field.name]):
+            value = Path(value)
+        elif field.name == "intrinsics" and value is not None:
+            value = tuple(value)
+        values[field.name] = value
+    return PerceptionChoice(**values)
+
+
+def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str, progress: bool) -> None:
+    if mode not in RECORD_MODES:
+        raise InputError(f"--record must be one of {', '.join(RECORD_MODES)}; got {mode!r}")
+    run = rec.properties.run
+    spec, flags = run.get("sequence_spec"), run.get("perception_flags")
+    if spec is None or flags is None:
+        raise InputError(
+            f"{rec.path}: the recording does not say how to rebuild its inputs (written by an "
+            "older grasp-viewer); run `grasp-viewer run` again instead"
+        )
+    sequences = open_sequences(spec["spec"], seed=spec.get("seed"), frames=spec.get("frames"))
+    choice = dataclasses.replace(perception_from_flags(flags), recompute=False, no_cache=False)
+    outcomes = [
+        track_one(
+            sequence,
+            tracker,
+            choice,
+            out=out,
+            mode=mode,
+            last_frame=spec.get("frames"),  # type: ignore[arg-type]
+            benchmark=None,
+            progress=progress,
+        )
+        for sequence in sequences
+    ]
+    report_metrics(outcomes, title=f"{tracker.run_name} on {spec['spec']} (re-run of {rec.path.name})")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("replay")(expand_options(replay))

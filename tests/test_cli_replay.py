@@ -1,0 +1,85 @@
+"""`grasp-viewer run demo` then `grasp-viewer replay`: summary, a frame's tables, export, re-run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.cli import run_cli
+
+FRAMES = "24"
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One short traced demo run (full recording) shared by the tests of this module."""
+    out = tmp_path_factory.mktemp("replay")
+    monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(out / "cache"))
+    from grasp_viewer.cli import main
+
+    try:
+        main(["run", "demo", "--frames", FRAMES, "--out", str(out), "--no-progress"])
+    except SystemExit as exit_:
+        assert exit_.code in (0, None)
+    yield out
+    monkeypatch.undo()
+
+
+def test_summary_names_sequence_run_tracks_and_metrics(capsys, demo_run: Path) -> None:
+    code, out, err = run_cli(capsys, "replay", demo_run / "demo__grasptrack.rrd")
+    assert code == 0, err
+    assert "demo (scenario:demo), 960x540" in out and "grasptrack" in out
+    assert f"{FRAMES} recorded (1..{FRAMES})" in out
+    assert "metrics (TrackEval definitions)" in out and "HOTA" in out
+
+
+def test_frame_prints_detections_cost_matrices_and_decisions(capsys, demo_run: Path) -> None:
+    code, out, err = run_cli(capsys, "replay", demo_run / "demo__grasptrack.rrd", "--frame", "12")
+    assert code == 0, err
+    assert "frame 12: detections" in out and "stage 1 (high scores)" in out
+    for cue in ("iou2d", "voxel_iou", "direction", "appearance", "total"):
+        assert f"high / {cue}" in out
+    code, _, err = run_cli(capsys, "replay", demo_run / "demo__grasptrack.rrd", "--frame", "999")
+    assert code == 2 and "frame 999 is not in the recording" in err and err.count("\n") == 1
+
+
+def test_export_equals_the_runs_results_file(capsys, demo_run: Path, tmp_path: Path) -> None:
+    code, _, err = run_cli(
+        capsys, "replay", demo_run / "demo__grasptrack.rrd", "--export", tmp_path / "r.txt"
+    )
+    assert code == 0, err
+    assert (tmp_path / "r.txt").read_bytes() == (demo_run / "demo.txt").read_bytes()
+
+
+def test_rerun_tracker_uses_the_cached_perception(capsys, demo_run: Path, monkeypatch) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(demo_run / "cache"))
+    code, out, err = run_cli(
+        capsys,
+        "replay",
+        demo_run / "demo__grasptrack.rrd",
+        "--rerun-tracker",
+        "--association",
+        "iou2d",
+        "--record",
+        "light",
+        "--out",
+        demo_run / "rerun",
+        "--no-progress",
+    )
+    assert code == 0, err
+    assert (demo_run / "rerun" / "demo__grasptrack__association-iou2d.rrd").is_file()
+    assert (demo_run / "rerun" / "demo.txt").is_file()
+    # Detections, depth, masks and embeddings all come from the cache: nothing of them is computed.
+    first_line = " ".join(out.split())
+    assert "cached: detections" in first_line and "detections 0." not in first_line
+
+
+def test_bad_recordings_exit_2_with_one_line(capsys, tmp_path: Path) -> None:
+    corrupt = tmp_path / "corrupt.rrd"
+    corrupt.write_bytes(b"RRF2 this is not a recording")
+    code, _, err = run_cli(capsys, "replay", corrupt)
+    assert code == 2 and str(corrupt) in err and err.count("\n") == 1
+    code, _, err = run_cli(capsys, "replay", tmp_path / "missing.rrd")
+    assert code == 2 and err.count("\n") == 1
