@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 import typer
@@ -41,15 +42,23 @@ for _module in COMMAND_MODULES:
     importlib.import_module(_module).register(app)
 
 
+def _one_line_warning(message: Warning | str, *args: object, **kwargs: object) -> None:
+    """Warnings about the input (e.g. NaN depth masked out) as one line, like errors."""
+    print(f"grasp-viewer: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point; `argv` (without the program name) is for tests, default sys.argv[1:]."""
     # Rerun's SDK phones home unless told not to; a debugging tool for offline labs must not.
     os.environ.setdefault("RERUN_ANALYTICS", "0")
-    try:
-        app(args=list(argv) if argv is not None else None, prog_name="grasp-viewer")
-    except InputError as error:
-        print(f"grasp-viewer: error: {error}", file=sys.stderr)
-        sys.exit(2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", UserWarning)
+        warnings.showwarning = _one_line_warning
+        try:
+            app(args=list(argv) if argv is not None else None, prog_name="grasp-viewer")
+        except InputError as error:
+            print(f"grasp-viewer: error: {error}", file=sys.stderr)
+            sys.exit(2)
 
 
 if __name__ == "__main__":

@@ -415,6 +415,8 @@ class RecordingWriter:
         self._rec.save(self.partial_path, default_blueprint=blueprint)
         self._log_properties(config, source, dict(properties or {}))
         self._log_static_scene()
+        # On disk before the first frame, so even a file whose writer is killed at once says what it is.
+        self._rec.flush()
 
     # --- context manager ----------------------------------------------------------------------------
     def __enter__(self) -> RecordingWriter:
