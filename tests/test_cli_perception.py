@@ -1,0 +1,67 @@
+"""`grasp-viewer run` end to end with synthetic and with real (ONNX + offline) perception, and the cache."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.cli import run_cli
+from tests.conftest import MODELS, MOT15, needs_shared
+
+
+def flat(text: str) -> str:
+    return " ".join(text.split())
+
+
+def test_demo_second_run_reuses_the_cache(capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    args = ("run", "demo", "--frames", "10", "--record", "off", "--out", tmp_path, "--no-progress")
+    code, first, err = run_cli(capsys, *args)
+    assert code == 0, err
+    assert "perception: detections" in flat(first)
+    code, second, err = run_cli(capsys, *args)
+    assert code == 0, err
+    assert "nothing computed" in flat(second) and "cached: detections 10 frames, depth 10 frames" in flat(
+        second
+    )
+    assert (tmp_path / "demo.txt").is_file()
+
+
+@needs_shared("models", "detector", "yolox_nano_416x416.onnx")
+@needs_shared("mot15", "TUD-Stadtmitte")
+def test_real_models_on_tud_stadtmitte(capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The issue's command (YOLOX-nano, box-height depth prior, GrabCut masks, OSNet ReID) on a few frames."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    args = (
+        "run",
+        MOT15 / "TUD-Stadtmitte",
+        "--detector",
+        "yolox",
+        "--detector-model",
+        MODELS / "detector" / "yolox_nano_416x416.onnx",
+        "--depth",
+        "box-height",
+        "--masks",
+        "grabcut",
+        "--reid",
+        "onnx",
+        "--reid-model",
+        MODELS / "reid" / "osnet_x0_25_msmt17.onnx",
+        "--frames",
+        "12",
+        "--record",
+        "light",
+        "--out",
+        tmp_path,
+        "--no-progress",
+    )
+    code, first, err = run_cli(capsys, *args)
+    assert code == 0, err
+    assert (tmp_path / "TUD-Stadtmitte.txt").stat().st_size > 0
+    assert (tmp_path / "TUD-Stadtmitte__grasptrack.rrd").is_file()
+    assert "TUD-Stadtmitte" in first and "HOTA" in first  # evaluated against the sequence's GT
+    code, second, err = run_cli(capsys, *args)
+    assert code == 0, err
+    assert "nothing computed" in flat(second)
+    assert (tmp_path / "TUD-Stadtmitte.txt").read_text() != ""
