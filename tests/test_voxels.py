@@ -11,12 +11,17 @@ from tracker.voxels import MAX_CELLS_PER_CHUNK, candidate_pairs, voxel_indices, 
 
 
 def brute_force_iou(a: np.ndarray, b: np.ndarray, size: float, grid: str) -> float:
-    """Python sets of voxel tuples, the definition written out (slow, obviously right)."""
+    """Python sets of voxel tuples, the definition written out (slow, obviously right). The pair grid
+    works in the points' float32, the global grid in float64, as the implementation documents."""
     if len(a) == 0 or len(b) == 0:
         return 0.0
-    origin = np.minimum(a.min(axis=0), b.min(axis=0)).astype(np.float64) if grid == "pair" else np.zeros(3)
-    va = {tuple(v) for v in np.floor((a.astype(np.float64) - origin) / size).astype(int)}
-    vb = {tuple(v) for v in np.floor((b.astype(np.float64) - origin) / size).astype(int)}
+    if grid == "pair":
+        origin = np.minimum(a.min(axis=0), b.min(axis=0))
+        va = {tuple(v) for v in np.floor((a - origin) / np.float32(size)).astype(int)}
+        vb = {tuple(v) for v in np.floor((b - origin) / np.float32(size)).astype(int)}
+    else:
+        va = {tuple(v) for v in np.floor(a.astype(np.float64) / size).astype(int)}
+        vb = {tuple(v) for v in np.floor(b.astype(np.float64) / size).astype(int)}
     return len(va & vb) / len(va | vb)
 
 

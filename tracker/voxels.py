@@ -119,14 +119,21 @@ def _global_grid_iou(
 
 # --- per-pair grid ---------------------------------------------------------------------------------
 def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, voxel_size: float) -> np.ndarray:
-    """IoU on per-pair grids anchored at each pair's min corner."""
-    origin = np.minimum(a.lows[ia], b.lows[ib])
-    shape = np.floor((np.maximum(a.highs[ia], b.highs[ib]) - origin) / voxel_size).astype(np.int64) + 1
+    """IoU on per-pair grids anchored at each pair's min corner.
+
+    Voxel indices are floor((p - origin) / voxel_size) in float32, the points' own precision: the
+    origin is a point coordinate, so p - origin is non-negative and truncation is the floor.
+    """
+    size = np.float32(voxel_size)
+    origin = np.minimum(a.lows[ia], b.lows[ib]).astype(np.float32)
+    top = np.maximum(a.highs[ia], b.highs[ib]).astype(np.float32)
+    # The same float32 arithmetic as the points' indices, so no point's index reaches `shape`.
+    shape = ((top - origin) / size).astype(np.int64) + 1
     cells = shape.prod(axis=1)
     out = np.empty(ia.size)
     huge = np.flatnonzero(cells > MAX_CELLS_PER_CHUNK)
     if huge.size:
-        out[huge] = _sorted_pairs(a, b, ia[huge], ib[huge], origin[huge], voxel_size)
+        out[huge] = _sorted_pairs(a, b, ia[huge], ib[huge], origin[huge], size)
     chosen = np.flatnonzero(cells <= MAX_CELLS_PER_CHUNK)
     start = 0
     while start < chosen.size:
@@ -134,22 +141,20 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
         budget = np.cumsum(cells[chosen[start:]])
         stop = start + max(1, int(np.searchsorted(budget, MAX_CELLS_PER_CHUNK, side="right")))
         part = chosen[start:stop]
-        out[part] = _scattered_pairs(
-            a, b, ia[part], ib[part], origin[part], shape[part], cells[part], voxel_size
-        )
+        out[part] = _scattered_pairs(a, b, ia[part], ib[part], origin[part], shape[part], cells[part], size)
         start = stop
     return out
 
 
 def _pair_voxels(
-    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, voxel_size: float
+    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, voxel_size: np.float32
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Voxel coordinates of the points of clouds[which[k]] on pair k's grid, and k for each point."""
+    """Voxel coordinates (int32) of the points of clouds[which[k]] on pair k's grid, and k for each point."""
     sizes = clouds.sizes[which]
-    pair = np.repeat(np.arange(which.size), sizes)
-    points = clouds.points[point_indices(clouds.offsets[which], sizes)]
-    relative = np.subtract(points, origin[pair], dtype=np.float64)
-    return np.floor(relative / voxel_size).astype(np.int64), pair
+    pair = np.repeat(np.arange(which.size, dtype=np.int32), sizes)
+    relative = clouds.points[point_indices(clouds.offsets[which], sizes)] - origin[pair]
+    relative /= voxel_size
+    return relative.astype(np.int32), pair
 
 
 def _representatives(flat: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -167,16 +172,17 @@ def _scattered_pairs(
     origin: np.ndarray,
     shape: np.ndarray,
     cells: np.ndarray,
-    voxel_size: float,
+    voxel_size: np.float32,
 ) -> np.ndarray:
     count = ia.size
-    offsets = np.concatenate([[0], np.cumsum(cells)[:-1]])
+    # Cell numbers of a chunk stay below MAX_CELLS_PER_CHUNK (2**25): int32 throughout.
+    offsets = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int32)
+    stride_y = shape[:, 0].astype(np.int32)
+    stride_z = (shape[:, 0] * shape[:, 1]).astype(np.int32)
 
     def cell_indices(clouds: CloudSet, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ijk, pair = _pair_voxels(clouds, which, origin, voxel_size)
-        # A point exactly at the far corner can round onto `shape`; it belongs to the last voxel.
-        ijk = np.minimum(ijk, shape[pair] - 1)
-        return offsets[pair] + ijk[:, 0] + shape[pair, 0] * (ijk[:, 1] + shape[pair, 1] * ijk[:, 2]), pair
+        return offsets[pair] + ijk[:, 0] + stride_y[pair] * ijk[:, 1] + stride_z[pair] * ijk[:, 2], pair
 
     total = int(cells.sum())
     flat_a, pair_a = cell_indices(a, ia)
@@ -193,14 +199,14 @@ def _scattered_pairs(
 
 
 def _sorted_pairs(
-    a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, origin: np.ndarray, voxel_size: float
+    a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, origin: np.ndarray, voxel_size: np.float32
 ) -> np.ndarray:
     """Packed (pair, voxel) keys and a sort, for pairs whose grids are too large to address."""
     count = ia.size
     ijk_a, pair_a = _pair_voxels(a, ia, origin, voxel_size)
     ijk_b, pair_b = _pair_voxels(b, ib, origin, voxel_size)
-    keys_a = np.unique(_pack(ijk_a, pair_a))
-    keys_b = np.unique(_pack(ijk_b, pair_b))
+    keys_a = np.unique(_pack(ijk_a.astype(np.int64), pair_a))
+    keys_b = np.unique(_pack(ijk_b.astype(np.int64), pair_b))
     shared = np.intersect1d(keys_a, keys_b, assume_unique=True)
     shift = 3 * AXIS_BITS
     count_a = np.bincount(keys_a >> shift, minlength=count)
