@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("RERUN_ANALYTICS", "0")
+# Torch's OpenMP threads spin while waiting unless told not to; on 2 shared cores that slows everything.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("GRASP_SHARED", REPO.parent / "shared"))
@@ -23,3 +27,11 @@ def needs_shared(*parts: str) -> pytest.MarkDecorator:
     return pytest.mark.skipif(
         not path.exists(), reason=f"needs {path} (shared MOT data is not in a fresh clone)"
     )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def rerun_analytics_off() -> None:
+    """Rerun's viewer and CLI collect usage data unless switched off; tests switch it off."""
+    rerun = shutil.which("rerun")
+    if rerun is not None:
+        subprocess.run([rerun, "analytics", "disable"], capture_output=True, timeout=60, check=False)
