@@ -32,6 +32,10 @@ ASSOCIATION = "/association"
 EVENTS = "/events"
 SUMMARY = "/summary"
 PROPERTIES = "/__properties"
+RUNS = "/runs"
+"""Side-by-side recordings (grasp-viewer diff) hold each run's whole layout under RUNS/<run name>."""
+DIFF_LOG = "/diff"
+"""A side-by-side recording's own events: the differences between its runs."""
 
 KF_PLOT_QUANTITIES = {
     "depth": "KF depth d",
@@ -62,14 +66,23 @@ def association_path(stage: str, name: str) -> str:
     return f"{ASSOCIATION}/{stage}/{name}"
 
 
-def _cost_views(config: Mapping[str, Any]) -> list[rrb.TensorView]:
+def run_root(name: str) -> str:
+    """Where a run's entities live in a side-by-side recording."""
+    return f"{RUNS}/{name}"
+
+
+def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.TensorView]:
     geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
     stages = [("high", cue) for cue in FIRST_STAGE_CUES]
     later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
     stages += [(stage, geometric) for stage in later]
     mapping = rrb.TensorScalarMapping(mag_filter="Nearest", colormap="Viridis")
     return [
-        rrb.TensorView(name=f"{stage} · {cue}", origin=association_path(stage, cue), scalar_mapping=mapping)
+        rrb.TensorView(
+            name=f"{title}{stage} · {cue}",
+            origin=root + association_path(stage, cue),
+            scalar_mapping=mapping,
+        )
         for stage, cue in stages
     ]
 
@@ -110,6 +123,42 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
             ),
             column_shares=[4, 4, 3],
         ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
+    )
+
+
+def side_by_side_blueprint(configs: Mapping[str, Mapping[str, Any]], *, with_images: bool) -> rrb.Blueprint:
+    """One column per run (camera view over its depth and 3D tabs, its cost matrices, its events), the
+    runs in the order given, and a narrow column with the differences between them (DIFF_LOG).
+
+    configs: run name -> TrackerConfig.to_dict() of that run (for the stages and cues it shows).
+    """
+    columns = []
+    for name, config in configs.items():
+        root, title = run_root(name), f"{name}: "
+        views: list[rrb.View] = [rrb.Spatial2DView(name=f"{title}camera", origin=root + IMAGE)]
+        if with_images:
+            views.append(rrb.Spatial2DView(name=f"{title}depth", origin=root + DEPTH_CAMERA))
+        views.append(
+            rrb.Spatial3DView(
+                name=f"{title}3D",
+                origin=root + WORLD,
+                contents=["+ $origin/**", f"- {root}{DEPTH_CAMERA}/**"],
+            )
+        )
+        columns.append(
+            rrb.Vertical(
+                rrb.Tabs(*views),
+                rrb.Tabs(*_cost_views(config, root, title)),
+                rrb.TextLogView(name=f"{title}events", origin=root + EVENTS),
+                row_shares=[4, 3, 2],
+            )
+        )
+    differences = rrb.TextLogView(name="differences between the runs", origin=DIFF_LOG)
+    return rrb.Blueprint(
+        rrb.Horizontal(*columns, differences, column_shares=[5] * len(columns) + [2]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed", timeline=TIMELINE),

@@ -10,6 +10,10 @@ component before any data is decoded, never collecting the whole store.
 
 A query for something the recording does not hold at that frame (light mode has no images or
 clouds; a stage that did not run) returns None.
+
+A side-by-side recording (grasp-viewer diff) holds several runs, each under /runs/<name>; a Recording
+reads one of them (`open_recording(path, run=name)`, the first by default) exactly as it reads a
+single-run file: every query is prefixed with the run's root.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from grasp_viewer.blueprint import (
     TRACK_BOXES,
     association_path,
     kf_path,
+    run_root,
     track_path,
 )
 from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
@@ -279,8 +284,20 @@ class _Table:
 class Recording:
     """A GRASPTrack recording opened for reading; see the module docstring for the access model."""
 
-    def __init__(self, path: Path, reader: rr.chunk.RrdReader, store: rr.chunk.LazyStore | None) -> None:
+    def __init__(
+        self,
+        path: Path,
+        reader: rr.chunk.RrdReader,
+        store: rr.chunk.LazyStore | None,
+        run: str | None = None,
+        runs: tuple[str, ...] = (),
+    ) -> None:
         self.path = path
+        self.run = run
+        """The run this Recording reads in a side-by-side recording (None in a single-run file)."""
+        self.runs = runs
+        """Every run of a side-by-side recording (empty for a single-run file)."""
+        self._root = "" if run is None else run_root(run)
         self._reader = reader
         self._store = store
         self._tables: dict[tuple[str, tuple[str, ...]], _Table] = {}
@@ -310,7 +327,7 @@ class Recording:
     ) -> Iterator[rr.chunk.Chunk]:
         stream = self._store.stream() if self._store is not None else self._reader.stream()
         try:
-            yield from stream.filter(content=content, is_static=static, components=components)
+            yield from stream.filter(content=self._root + content, is_static=static, components=components)
         except (RuntimeError, ValueError) as error:
             raise InputError(f"{self.path}: corrupt recording ({_first_line(error)})") from None
 
@@ -339,7 +356,7 @@ class Recording:
         props: dict[str, dict[str, Any]] = {}
         for chunk in self._chunks(f"{PROPERTIES}/**", None, static=True):
             batch = chunk.to_record_batch()
-            name = chunk.entity_path.removeprefix(f"{PROPERTIES}/")
+            name = chunk.entity_path.removeprefix(f"{self._root}{PROPERTIES}/")
             fields = props.setdefault(name, {})
             for column in batch.schema.names:
                 if not pa.types.is_list(batch.schema.field(column).type):
@@ -636,8 +653,11 @@ def _first_line(error: BaseException) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
-def open_recording(path: Path | str, application_id: str = APPLICATION_ID) -> Recording:
-    """Open a recording written by RecordingWriter; anything else raises InputError naming the file."""
+def open_recording(
+    path: Path | str, application_id: str = APPLICATION_ID, run: str | None = None
+) -> Recording:
+    """Open a recording written by RecordingWriter, or one run of a side-by-side recording (`run`, by
+    default its first); anything else raises InputError naming the file."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such recording file")
@@ -660,12 +680,29 @@ def open_recording(path: Path | str, application_id: str = APPLICATION_ID) -> Re
         except (RuntimeError, ValueError):
             store = None  # no footer: the writer was killed; fall back to linear scans
     recording = Recording(path, reader, store)
+    _check_layout(recording)
+    runs = tuple(json.loads(recording._raw_properties["grasp_viewer"].get("runs_json", "[]")))
+    if not runs:
+        if run is not None:
+            raise InputError(f"{path}: holds a single run, not a side-by-side recording with run {run!r}")
+        return recording
+    chosen = runs[0] if run is None else run
+    if chosen not in runs:
+        raise InputError(
+            f"{path}: no run {chosen!r} in this side-by-side recording (runs: {', '.join(runs)})"
+        )
+    recording = Recording(path, reader, store, run=chosen, runs=runs)
+    _check_layout(recording)
+    return recording
+
+
+def _check_layout(recording: Recording) -> None:
+    where = recording.path if recording.run is None else f"{recording.path} (run {recording.run})"
     own = recording._raw_properties.get("grasp_viewer", {})
     if own.get("tool") != TOOL:
-        raise InputError(f"{path}: not written by {TOOL} (no {TOOL} recording properties)")
+        raise InputError(f"{where}: not written by {TOOL} (no {TOOL} recording properties)")
     if own.get("layout_version") != LAYOUT_VERSION:
         raise InputError(
-            f"{path}: recording layout version {own.get('layout_version')} is not the one this "
+            f"{where}: recording layout version {own.get('layout_version')} is not the one this "
             f"{TOOL} reads ({LAYOUT_VERSION}); use the {TOOL} version that wrote it"
         )
-    return recording

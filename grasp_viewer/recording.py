@@ -40,6 +40,11 @@ frames (their images, logged at once, stay in the file but the frames are not li
 
 The file is written to `<path>.partial` and renamed on close. Normal end and Ctrl-C (KeyboardInterrupt
 in the `with` block) publish it at `path`; another exception leaves the closed `<path>.partial`.
+
+A side-by-side recording (write_side_by_side, for grasp-viewer diff) holds several complete runs in one
+recording: each run's chunks, as its own writer wrote them, moved under /runs/<run name> (so
+/runs/voxel/world/camera/image/rgb, /runs/voxel/__properties/config, ...), a TextLog of the differences
+at /diff, a `grasp_viewer` property listing the runs, and a blueprint with the runs next to each other.
 """
 
 from __future__ import annotations
@@ -68,6 +73,7 @@ from grasp_viewer.blueprint import (
     DEPTH,
     DEPTH_CAMERA,
     DETECTIONS,
+    DIFF_LOG,
     EVENTS,
     IMAGE,
     KF_PLOT_QUANTITIES,
@@ -82,6 +88,8 @@ from grasp_viewer.blueprint import (
     association_path,
     default_blueprint,
     kf_path,
+    run_root,
+    side_by_side_blueprint,
     track_path,
 )
 from tracker.frame import DepthUnit, InstanceMask
@@ -850,3 +858,61 @@ class RecordingWriter:
         rec.disconnect()
         if status != "failed":
             self.partial_path.replace(self.path)
+
+
+@dataclass(frozen=True)
+class DiffNote:
+    """A line of a side-by-side recording's difference log, at a frame."""
+
+    frame: int
+    text: str
+    level: str = "INFO"
+
+
+def write_side_by_side(
+    path: Path | str,
+    runs: Mapping[str, Path],
+    *,
+    configs: Mapping[str, Mapping[str, Any]],
+    with_images: bool,
+    notes: Sequence[DiffNote] = (),
+    title: str = "",
+    application_id: str = APPLICATION_ID,
+) -> None:
+    """One recording holding the complete recordings `runs` (run name -> .rrd written by RecordingWriter)
+    side by side, each under run_root(name), with `notes` at DIFF_LOG (see the module docstring).
+
+    configs: run name -> its TrackerConfig.to_dict(), for the blueprint. Written to `<path>.partial`
+    and renamed when complete; on any error the partial file is removed.
+    """
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(application_id, recording_id=path.stem)
+    try:
+        rec.save(partial, default_blueprint=side_by_side_blueprint(configs, with_images=with_images))
+        rec.send_recording_name(title or " | ".join(runs))
+        rec.send_property(
+            "grasp_viewer",
+            rr.AnyValues(
+                tool=TOOL,
+                layout_version=LAYOUT_VERSION,
+                kind="side_by_side",
+                runs_json=json.dumps(list(runs)),
+            ),
+        )
+        for name, source in runs.items():
+            root = run_root(name)
+            # The chunks move as they are (no decoding); "/" (the annotation context) becomes the root.
+            chunks = rr.chunk.RrdReader(source).store().stream()
+            rec.send_chunks(c.with_entity_path(root + c.entity_path.rstrip("/")) for c in chunks)
+        for note in notes:
+            rec.set_time(TIMELINE, sequence=note.frame)
+            rec.log(DIFF_LOG, rr.TextLog(note.text, level=note.level))
+        rec.flush()
+        rec.disconnect()
+        partial.replace(path)
+    except BaseException:
+        rec.disconnect()
+        partial.unlink(missing_ok=True)
+        raise
