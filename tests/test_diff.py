@@ -1,0 +1,371 @@
+"""grasp_viewer.diff on a scene built for it: two people meet and turn back, which fools 2D IoU (the KF's
+predictions run on past each other) in a way depth can tell apart; and on hand-made digests for the
+divergence definition."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pytest
+
+from grasp_viewer.diff import (
+    BIRTH,
+    DiffReport,
+    FrameDigest,
+    RunDigest,
+    compare_runs,
+    gt_detections,
+)
+from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, frame_inputs, render
+from tracker.config import GRASPTRACK, TrackerConfig
+from tracker.frame import FrameInputs
+from tracker.grasptrack import GraspTracker
+from tracker.io.mot import GroundTruth, SequenceInfo, TrackResults
+from tracker.metrics import IdSwitchEvent, id_switch_events
+from tracker.trace import FrameTrace
+
+SCENE_FRAMES = 50
+SCENE_CONFIG = GRASPTRACK.replace(appearance=False)
+"""The paper preset without ReID, whose synthetic embeddings would make identities trivial here."""
+MIN_VISIBLE = 0.3
+"""A person shows less than this fraction of their box: the detector misses them."""
+INFO = SequenceInfo(name="turnback", length=SCENE_FRAMES, width=WIDTH, height=HEIGHT, frame_rate=30.0)
+RUNS = ("iou2d", "voxel")
+
+
+@dataclass(frozen=True)
+class TurningWalker:
+    """A rectangle walking at vx px/frame that turns back at frame `turn` (duck-types scenes.Walker)."""
+
+    x1: float
+    y1: float
+    width: float
+    height: float
+    depth_m: float
+    vx: float
+    turn: int
+
+    def box(self, frame: int) -> np.ndarray:
+        t = frame if frame <= self.turn else 2 * self.turn - frame
+        x1 = self.x1 + self.vx * t
+        return np.array([x1, self.y1, x1 + self.width, self.y1 + self.height])
+
+    def depth(self, frame: int) -> float:
+        return self.depth_m
+
+
+WALKERS = [
+    TurningWalker(20, 100, 40, 90, 4.0, 4.0, 28),
+    TurningWalker(240, 80, 50, 120, 9.0, -4.0, 28),
+]
+"""They meet near frame 28, 5 m apart in depth, the far one larger (visible around the near one)."""
+
+
+@dataclass
+class SceneFrame:
+    index: int
+    inputs: FrameInputs
+    image: np.ndarray
+    trace: FrameTrace
+
+
+@dataclass
+class SceneRun:
+    name: str
+    config: TrackerConfig
+    frames: list[SceneFrame]
+    results: TrackResults
+    switches: list[IdSwitchEvent]
+
+    def digest(self) -> RunDigest:
+        digest = RunDigest(self.name, self.config.to_dict(), switches=self.switches)
+        for frame in self.frames:
+            digest.add(frame.index, frame.trace)
+        return digest
+
+
+def scene_image(ids: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8: a gradient background, each walker a flat colour."""
+    rows, cols = np.mgrid[0:HEIGHT, 0:WIDTH]
+    background = np.stack([cols * 255 // WIDTH, rows * 255 // HEIGHT, np.full_like(rows, 90)], axis=-1)
+    palette = np.array([[0, 0, 0], [220, 70, 60], [60, 110, 220]])
+    return np.where((ids > 0)[..., None], palette[ids], background).astype(np.uint8)
+
+
+def scene_inputs(frame: int) -> tuple[FrameInputs, np.ndarray]:
+    """The walkers' detections with their visible masks; a walker mostly hidden is not detected."""
+    inputs = frame_inputs(WALKERS, frame, embeddings=False)
+    _, ids = render(WALKERS, frame)
+    boxes = np.array([w.box(frame) for w in WALKERS])
+    visible = np.array([(ids == i + 1).sum() for i in range(len(WALKERS))])
+    areas = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+    keep = visible >= MIN_VISIBLE * areas
+    assert inputs.masks is not None
+    masks = [m for m, k in zip(inputs.masks, keep, strict=True) if k]
+    kept = FrameInputs(
+        inputs.detections[keep], inputs.depth, "m", masks, None, inputs.camera, inputs.segment_boxes
+    )
+    return kept, scene_image(ids)
+
+
+def scene_gt() -> GroundTruth:
+    frames = np.repeat(np.arange(1, SCENE_FRAMES + 1), len(WALKERS))
+    boxes = np.array([w.box(f) for f in range(1, SCENE_FRAMES + 1) for w in WALKERS])
+    return GroundTruth(
+        frames=frames,
+        ids=np.tile(np.arange(1, len(WALKERS) + 1), SCENE_FRAMES),
+        boxes=np.concatenate([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]], axis=1),
+        consider=np.ones(frames.size),
+        classes=np.ones(frames.size),
+        visibility=np.ones(frames.size),
+        source=Path("turnback/gt/gt.txt"),
+        columns=9,
+    )
+
+
+def track_scene(name: str) -> SceneRun:
+    config = SCENE_CONFIG.replace(association=name)
+    tracker = GraspTracker(config, trace=True)
+    frames, rows = [], []
+    for index in range(1, SCENE_FRAMES + 1):
+        inputs, image = scene_inputs(index)
+        result = tracker.update(inputs)
+        assert result.trace is not None
+        frames.append(SceneFrame(index, inputs, image, result.trace))
+        rows += [(index, int(r[4]), r[:4]) for r in result.tracks]
+    boxes = np.array([box for _, _, box in rows]).reshape(-1, 4)
+    results = TrackResults(
+        frames=np.array([f for f, _, _ in rows]),
+        ids=np.array([i for _, i, _ in rows]),
+        boxes=np.concatenate([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]], axis=1),
+        scores=np.ones(len(rows)),
+    )
+    switches = id_switch_events(scene_gt(), results, "MOT17", INFO)
+    return SceneRun(name, config, frames, results, switches)
+
+
+def record_scene(run: SceneRun, path: Path, mode: Literal["full", "light"] = "full", name: str = "") -> Path:
+    """The run as `grasp-viewer run` records it, ID switches and metrics included."""
+    from grasp_viewer.recording import RecordingWriter
+
+    info = INFO if not name else dataclasses.replace(INFO, name=name)
+    with RecordingWriter(
+        path, sequence=info, config=run.config.to_dict(), camera=CAMERA, mode=mode, source="test:turnback"
+    ) as writer:
+        for frame in run.frames:
+            full = mode == "full"
+            writer.log_frame(
+                frame.index,
+                frame.trace,
+                image=frame.image if full else None,
+                depth=frame.inputs.depth if full else None,
+                masks=frame.inputs.masks if full else None,
+            )
+        writer.log_id_switches(run.switches)
+        writer.log_property("metrics", {"IDSW": len(run.switches)})
+    return path
+
+
+@functools.cache
+def traced_scene() -> dict[str, SceneRun]:
+    """Both runs of the scene (traced once per test session, shared by the diff and report tests)."""
+    return {name: track_scene(name) for name in RUNS}
+
+
+@functools.cache
+def scene_comparison() -> DiffReport:
+    digests = [traced_scene()[name].digest() for name in RUNS]
+    objects = gt_detections(scene_gt(), digests[0].frames, "MOT17", INFO.name)
+    return compare_runs(*digests, sequence=INFO.name, objects=objects)
+
+
+@pytest.fixture
+def scene_runs() -> dict[str, SceneRun]:
+    return traced_scene()
+
+
+@pytest.fixture
+def scene_diff() -> DiffReport:
+    return scene_comparison()
+
+
+def test_the_scene_makes_switches_only_one_run_makes(scene_diff: DiffReport) -> None:
+    # The scene's purpose; if the tracker changes so that it no longer does, the other tests prove less.
+    assert scene_diff.only_in["iou2d"] and scene_diff.only_in["voxel"]
+
+
+def test_events_per_run_are_the_clear_id_switches(
+    scene_runs: dict[str, SceneRun], scene_diff: DiffReport
+) -> None:
+    for name in RUNS:
+        got = [
+            (e.frame, e.gt_id, e.prev_track_id, e.new_track_id, e.prev_match_frame)
+            for e in scene_diff.runs[name].events
+        ]
+        want = [
+            (s.frame, s.gt_id, s.prev_tracker_id, s.new_tracker_id, s.prev_match_frame)
+            for s in scene_runs[name].switches
+        ]
+        assert got == want
+        assert scene_diff.runs[name].idsw == len(want)
+
+
+def test_only_in_is_the_symmetric_difference(scene_runs: dict[str, SceneRun], scene_diff: DiffReport) -> None:
+    keys = {name: {(s.frame, s.gt_id) for s in scene_runs[name].switches} for name in RUNS}
+    for name, other in (RUNS, RUNS[::-1]):
+        assert {e.key for e in scene_diff.only_in[name]} == keys[name] - keys[other]
+        assert all(e.only_in_run == (e.key not in keys[other]) for e in scene_diff.runs[name].events)
+
+
+def test_cue_values_are_the_traced_cost_matrices(
+    scene_runs: dict[str, SceneRun], scene_diff: DiffReport
+) -> None:
+    checked = 0
+    for name in RUNS:
+        other = RUNS[1 - RUNS.index(name)]
+        for event in scene_diff.runs[name].events:
+            trace = scene_runs[name].frames[event.frame - 1].trace
+            # The event's detection is the one the tracker reported the new track with.
+            output = trace.outputs[trace.outputs[:, 4] == event.new_track_id]
+            assert event.det_row == int(output[0, 6])
+            pairs = [(event.chosen, trace), (event.previous, trace)]
+            pairs.append((event.other_chosen, scene_runs[other].frames[event.frame - 1].trace))
+            for pair, source in pairs:
+                if pair is None:
+                    continue
+                stage = source.stage(pair.stage)
+                assert stage is not None
+                i = int(np.flatnonzero(stage.det_rows == pair.det_row)[0])
+                j = int(np.flatnonzero(stage.track_ids == pair.track_id)[0])
+                assert pair.cues == {cue: matrix[i, j] for cue, matrix in stage.cues.items()}
+                checked += 1
+            if event.stage != BIRTH:
+                assert event.chosen is not None and event.chosen.stage == event.stage
+                stage = trace.stage(event.stage)
+                assert stage is not None and [event.det_row, event.new_track_id] in stage.matches.tolist()
+            for row in event.decision_rows:
+                source = trace if row.run == name else scene_runs[other].frames[event.frame - 1].trace
+                stage = source.stage(row.stage)
+                assert stage is not None
+                i = int(np.flatnonzero(stage.det_rows == row.det_row)[0])
+                assert row.track_ids == tuple(stage.track_ids.tolist())
+                assert {c: list(v) for c, v in row.cues.items()} == {
+                    c: m[i].tolist() for c, m in stage.cues.items()
+                }
+            detection = event.detection
+            assert detection is not None
+            assert detection.depth == trace.detections.depth[event.det_row]
+            assert detection.occlusion == trace.detections.occlusion[event.det_row]
+    assert checked > 0
+
+
+def test_json_is_strict_and_complete(scene_diff: DiffReport) -> None:
+    payload = json.loads(json.dumps(scene_diff.to_json(), allow_nan=False))
+    for name in RUNS:
+        assert payload["runs"][name]["idsw"] == scene_diff.runs[name].idsw
+        events = payload["runs"][name]["events"]
+        assert [(e["frame"], e["gt_id"], e["prev_track_id"], e["new_track_id"]) for e in events] == [
+            (e.frame, e.gt_id, e.prev_track_id, e.new_track_id) for e in scene_diff.runs[name].events
+        ]
+        assert [(e["frame"], e["gt_id"]) for e in payload["only_in"][name]] == [
+            e.key for e in scene_diff.only_in[name]
+        ]
+    assert payload["config_differences"] == {"association": {"iou2d": "iou2d", "voxel": "voxel"}}
+
+
+# --- the divergence definition on hand-made digests ---------------------------------------------------
+def _digest(name: str, assigned: list[list[int]], switches: list[IdSwitchEvent] | None) -> RunDigest:
+    """A run whose detection row r at frame t (1-based) went to track assigned[t-1][r] (-1: none); each
+    frame has as many detections, side by side, as its list has entries."""
+    run = RunDigest(name, {"association": name}, switches=switches)
+    for index, ids in enumerate(assigned, start=1):
+        count = len(ids)
+        boxes = np.array([[50.0 * r, 0.0, 50.0 * r + 40, 80.0, 0.9] for r in range(count)]).reshape(-1, 5)
+        births = {r: t for r, t in enumerate(ids) if t >= 0}
+        nan = np.full(count, np.nan)
+        run.frames[index] = FrameDigest.build(
+            index, boxes, nan, np.zeros(count), np.full(count, -1), (), births, {}
+        )
+    return run
+
+
+def test_divergence_is_the_streak_of_disagreement_before_the_switch() -> None:
+    # Two objects on detections 0 and 1. Run A swaps their tracks from frame 3 on; run B never does.
+    a = _digest("a", [[1, 2], [1, 2], [2, 1], [2, 1], [2, 1]], [IdSwitchEvent(3, 7, 1, 2, 2)])
+    b = _digest("b", [[1, 2], [1, 2], [1, 2], [1, 2], [1, 2]], [])
+    diff = compare_runs(a, b, "hand", objects={t: {7: 0, 8: 1} for t in range(1, 6)})
+    (event,) = diff.only_in["a"]
+    assert event.divergence_frame == 3
+    assert diff.divergence_frames == (3, 4, 5)
+    assert [(d.first_frame, d.last_frame, d.track_ids) for d in diff.divergences] == [
+        (3, 5, {"a": 1, "b": 2}),
+        (3, 5, {"a": 2, "b": 1}),
+    ]
+
+
+def test_frames_without_the_objects_detection_are_skipped_and_agreement_ends_the_streak() -> None:
+    # Detection 1 is unassigned in A at frames 2-3 (a disagreement), the object is undetected at frame 4,
+    # and A gives it a new track 3 at frame 5 where B keeps track 2: the streak runs 2..5, skipping 4.
+    a = _digest("a", [[1, 2], [1, -1], [1, -1], [1], [1, 3]], [IdSwitchEvent(5, 8, 2, 3, 1)])
+    b = _digest("b", [[1, 2], [1, 2], [1, 2], [1], [1, 2]], [])
+    objects = {1: {8: 1}, 2: {8: 1}, 3: {8: 1}, 5: {8: 1}}
+    (event,) = compare_runs(a, b, "hand", objects=objects).only_in["a"]
+    assert event.divergence_frame == 2
+    # Without GT the object's earlier detections are those its previous track took in run A: only
+    # frame 1, where the runs agree, so the streak is the switch frame alone.
+    (event,) = compare_runs(a, b, "hand").only_in["a"]
+    assert event.divergence_frame == 5
+
+
+def test_a_switch_where_the_runs_agree_goes_back_to_their_last_disagreement() -> None:
+    # Run B makes A's change of track (1 -> 2 for the object on detection 0) two frames later.
+    a = _digest("a", [[1, 2], [3, 1], [3, 1], [3, 1]], [IdSwitchEvent(2, 7, 1, 3, 1)])
+    b = _digest("b", [[1, 2], [1, 3], [1, 3], [3, 1]], [IdSwitchEvent(4, 7, 1, 3, 3)])
+    diff = compare_runs(a, b, "hand", objects={t: {7: 0} for t in range(1, 5)})
+    assert diff.only_in["b"][0].divergence_frame == diff.only_in["a"][0].divergence_frame == 2
+
+
+def test_no_divergence_when_the_runs_agree_up_to_the_switch() -> None:
+    switch = IdSwitchEvent(2, 7, 1, 2, 1)
+    a = _digest("a", [[1, 2], [2, 1]], [switch])
+    b = _digest("b", [[1, 2], [2, 1]], [switch])
+    diff = compare_runs(a, b, "hand", objects={1: {7: 0}, 2: {7: 0}})
+    assert diff.only_in == {"a": (), "b": ()}
+    assert diff.runs["a"].events[0].divergence_frame is None and diff.divergence_frames == ()
+
+
+def test_runs_on_different_detections_are_refused() -> None:
+    a = _digest("a", [[1, 2]], None)
+    b = _digest("b", [[1]], None)
+    with pytest.raises(ValueError, match="different detections at frame 1"):
+        compare_runs(a, b, "hand")
+
+
+def test_without_gt_there_are_no_events_only_divergences() -> None:
+    diff = compare_runs(_digest("a", [[1, 2], [2, 1]], None), _digest("b", [[1, 2], [1, 2]], None), "hand")
+    assert not diff.has_gt and diff.runs["a"].idsw is None and diff.runs["a"].events == ()
+    assert diff.first_divergence == 2
+
+
+def test_gt_detections_match_by_iou_and_skip_what_clear_ignores() -> None:
+    digest = _digest("a", [[1, 2, 3]], None).frames[1]
+    boxes = digest.boxes[:, :4]
+    xywh = np.concatenate([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]], axis=1)
+    xywh[2, 0] += 30.0  # GT 3 overlaps detection 2 by IoU < 0.5
+    gt = GroundTruth(
+        frames=np.ones(4, np.int64),
+        ids=np.array([1, 2, 3, 4]),
+        boxes=np.concatenate([xywh, xywh[:1]]),
+        consider=np.array([1.0, 1.0, 1.0, 1.0]),
+        classes=np.array([1.0, 1.0, 1.0, 8.0]),  # GT 4, a distractor on detection 0, is not evaluated
+        visibility=np.ones(4),
+        source=Path("gt.txt"),
+        columns=9,
+    )
+    assert gt_detections(gt, {1: digest}, "MOT17") == {1: {1: 0, 2: 1}}
