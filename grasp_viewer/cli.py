@@ -20,6 +20,7 @@ from tracker.errors import InputError
 COMMAND_MODULES = (
     "grasp_viewer.commands.run",
     "grasp_viewer.commands.replay",
+    "grasp_viewer.commands.diff",
     "grasp_viewer.commands.eval",
     "grasp_viewer.commands.models",
     "grasp_viewer.commands.view",

@@ -1,0 +1,444 @@
+"""The HTML failure report of a diff, for people who would rather look than read.
+
+One self-contained file (images embedded as JPEG data URIs, no scripts, no external resources): a
+summary (ID switches per run, those only one run makes, where the runs diverge, the config), every ID
+switch in a table, then one card per switch that only one run makes: image crops of the frame before
+(where the GT object was last matched to its previous track) and the switch frame, with the masks and
+the detection boxes of each run drawn and labelled with that run's track ids, the depth crop
+(colour-mapped), the cue values of the deciding pairs and the cost-matrix rows that decided it, with
+the chosen pair highlighted. Images come from a FrameSource (the recordings); without one the report
+says why there are none. Written atomically.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import cv2
+import numpy as np
+from PIL import Image
+
+from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
+from grasp_viewer.recording import UNMATCHED_DETECTION_ID, track_colors
+from tracker.io.atomic import atomic_file
+
+CROP_HEIGHT = 220
+"""Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""
+CROP_PADDING = 0.35
+"""Context around the boxes involved, as a fraction of their union's size."""
+MASK_OPACITY = 0.45
+JPEG_QUALITY = 85
+MAX_DIVERGENCE_ROWS = 200
+
+
+@dataclass(frozen=True)
+class FrameView:
+    """What one run's recording shows at one frame."""
+
+    rgb: np.ndarray | None
+    """(H, W, 3) uint8, None when the recording holds no images."""
+    depth: np.ndarray | None
+    """(H, W) float32 in the recording's depth unit, NaN where invalid."""
+    masks: np.ndarray | None
+    """(H, W) uint16 track ids (0 background, UNMATCHED_DETECTION_ID for unmatched detections)."""
+    boxes: np.ndarray
+    """(N, 4) detections x1, y1, x2, y2 (the same rows in every run)."""
+    track_ids: np.ndarray
+    """(N,) the track this run gave each detection, -1 for none."""
+    depth_unit: str = "m"
+
+
+class FrameSource(Protocol):
+    def view(self, run: str, frame: int) -> FrameView | None:
+        """The frame as the run recorded it, None when the recording does not hold that frame."""
+        ...
+
+
+# --- images -------------------------------------------------------------------------------------------
+def _data_uri(image: np.ndarray) -> str:
+    buffer = io.BytesIO()
+    Image.fromarray(image).save(buffer, format="JPEG", quality=JPEG_QUALITY)
+    return "data:image/jpeg;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _id_colours(ids: np.ndarray) -> np.ndarray:
+    """(H, W, 3) float colours of a track-id image: each id's track colour, unmatched grey."""
+    unique, inverse = np.unique(ids, return_inverse=True)
+    palette = track_colors(unique).astype(np.float32)
+    palette[unique == UNMATCHED_DETECTION_ID] = 160.0
+    return palette[inverse.reshape(ids.shape)]
+
+
+def crop_region(boxes: Iterable[np.ndarray], shape: tuple[int, int]) -> tuple[int, int, int, int] | None:
+    """x0, y0, x1, y1 (pixels, within the image) around the union of the boxes, with context."""
+    stacked = np.array([np.asarray(b, np.float64)[:4] for b in boxes]).reshape(-1, 4)
+    if stacked.shape[0] == 0:
+        return None
+    x0, y0 = stacked[:, :2].min(axis=0)
+    x1, y1 = stacked[:, 2:].max(axis=0)
+    pad_x, pad_y = CROP_PADDING * max(x1 - x0, 32.0), CROP_PADDING * max(y1 - y0, 32.0)
+    height, width = shape
+    region = (
+        int(max(0, math.floor(x0 - pad_x))),
+        int(max(0, math.floor(y0 - pad_y))),
+        int(min(width, math.ceil(x1 + pad_x))),
+        int(min(height, math.ceil(y1 + pad_y))),
+    )
+    return region if region[2] > region[0] and region[3] > region[1] else None
+
+
+def render_crop(view: FrameView, region: tuple[int, int, int, int], highlight_row: int = -1) -> np.ndarray:
+    """The region of the image with the run's masks blended in and its detection boxes labelled with
+    the run's track ids (the highlighted detection drawn thicker, in white), scaled to CROP_HEIGHT."""
+    assert view.rgb is not None
+    x0, y0, x1, y1 = region
+    crop = view.rgb[y0:y1, x0:x1].astype(np.float32)
+    if view.masks is not None:
+        ids = view.masks[y0:y1, x0:x1]
+        on = ids > 0
+        crop[on] = (1.0 - MASK_OPACITY) * crop[on] + MASK_OPACITY * _id_colours(ids)[on]
+    scale = CROP_HEIGHT / (y1 - y0)
+    size = (max(1, round((x1 - x0) * scale)), CROP_HEIGHT)
+    out = cv2.resize(np.clip(crop, 0, 255).astype(np.uint8), size, interpolation=cv2.INTER_LINEAR)
+    colours = track_colors(np.maximum(view.track_ids, 0))
+    for row, (box, track_id) in enumerate(zip(view.boxes, view.track_ids, strict=True)):
+        if box[2] < x0 or box[0] > x1 or box[3] < y0 or box[1] > y1:
+            continue
+        a = (round((box[0] - x0) * scale), round((box[1] - y0) * scale))
+        b = (round((box[2] - x0) * scale), round((box[3] - y0) * scale))
+        colour = (255, 255, 255) if row == highlight_row else tuple(int(c) for c in colours[row])
+        if track_id < 0:
+            colour = (160, 160, 160)
+        cv2.rectangle(out, a, b, colour, 3 if row == highlight_row else 1, cv2.LINE_AA)
+        label = str(int(track_id)) if track_id >= 0 else "-"
+        (tw, th), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+        top = max(a[1], th + 4)
+        cv2.rectangle(out, (a[0], top - th - 4), (a[0] + tw + 4, top), colour, -1)
+        cv2.putText(out, label, (a[0] + 2, top - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    return out
+
+
+def render_depth(depth: np.ndarray, region: tuple[int, int, int, int]) -> tuple[np.ndarray, float, float]:
+    """The region of the depth map colour-mapped (turbo, near = blue) over its own 2-98% range, invalid
+    pixels black; with that range's ends."""
+    x0, y0, x1, y1 = region
+    crop = depth[y0:y1, x0:x1]
+    valid = np.isfinite(crop) & (crop > 0)
+    if not valid.any():
+        return np.zeros((CROP_HEIGHT, max(1, round((x1 - x0) * CROP_HEIGHT / (y1 - y0))), 3), np.uint8), 0, 0
+    low, high = np.percentile(crop[valid], [2.0, 98.0])
+    scaled = np.clip((np.where(valid, crop, low) - low) / max(high - low, 1e-6), 0.0, 1.0)
+    coloured = cv2.applyColorMap(np.round(255 * scaled).astype(np.uint8), cv2.COLORMAP_TURBO)
+    coloured = cv2.cvtColor(coloured, cv2.COLOR_BGR2RGB)
+    coloured[~valid] = 0
+    scale = CROP_HEIGHT / (y1 - y0)
+    size = (max(1, round((x1 - x0) * scale)), CROP_HEIGHT)
+    return cv2.resize(coloured, size, interpolation=cv2.INTER_NEAREST), float(low), float(high)
+
+
+# --- HTML pieces --------------------------------------------------------------------------------------
+STYLE = """
+body { font: 14px/1.4 system-ui, sans-serif; margin: 24px; color: #222; max-width: 1500px; }
+h1 { font-size: 22px; } h2 { font-size: 18px; margin-top: 32px; } h3 { font-size: 15px; margin: 8px 0; }
+table { border-collapse: collapse; margin: 6px 0 12px; }
+td, th { border: 1px solid #ccc; padding: 2px 7px; text-align: right; font-variant-numeric: tabular-nums; }
+th { background: #f2f2f2; } td.name, th.name { text-align: left; }
+tr.only td { background: #fff3cd; }
+td.chosen, th.chosen { background: #c8f0c8; font-weight: bold; }
+td.prev, th.prev { background: #f8d7da; }
+.card { border: 1px solid #bbb; border-radius: 6px; padding: 12px 16px; margin: 18px 0; }
+.figures { display: flex; flex-wrap: wrap; gap: 10px; align-items: flex-start; }
+figure { margin: 0; display: table; }
+figcaption { display: table-caption; caption-side: bottom; font-size: 12px; color: #555; }
+.note { color: #8a5300; } .facts td, .facts th { text-align: left; } .config { columns: 3; font-size: 12px; }
+"""
+
+
+def _e(value: Any) -> str:
+    return html.escape(str(value))
+
+
+def _num(value: float | None) -> str:
+    return "–" if value is None or not math.isfinite(value) else f"{value:.3f}"
+
+
+def _table(header: Sequence[str], rows: Iterable[Sequence[str]], classes: str = "") -> str:
+    """A table from already escaped cells; a header or cell starting with '<' is used as is."""
+    head = "".join(h if h.startswith("<") else f"<th>{h}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(c if c.startswith("<") else f"<td>{c}</td>" for c in row) + "</tr>" for row in rows
+    )
+    return f'<table class="{classes}"><tr>{head}</tr>{body}</table>'
+
+
+def _anchor(event: SwitchEvent) -> str:
+    return f"switch-{event.run}-{event.frame}-{event.gt_id}"
+
+
+def _summary(diff: DiffReport) -> str:
+    names = list(diff.runs)
+    rows = []
+    for name, run in diff.runs.items():
+        idsw = "no GT" if run.idsw is None else str(run.idsw)
+        rows.append(
+            [
+                f'<td class="name">{_e(name)}</td>',
+                f'<td data-idsw-run="{_e(name)}">{idsw}</td>',
+                f'<td data-only-run="{_e(name)}">{len(diff.only_in[name])}</td>',
+                str(run.frames),
+            ]
+        )
+    parts = [
+        f"<p>Sequence <b>{_e(diff.sequence)}</b>, {diff.frames_compared} frames compared. "
+        f"The runs differ in: {_e(', '.join(diff.config_differences()) or 'nothing')}.</p>",
+        _table(['<th class="name">run</th>', "ID switches", "only in this run", "frames"], rows),
+    ]
+    if diff.divergence_frames:
+        parts.append(
+            f"<p>The runs' assignments diverge on {len(diff.divergence_frames)} frames, first at frame "
+            f"{diff.first_divergence} ({len(diff.divergences)} streaks; divergence of a switch traced by "
+            f"{_e(diff.divergence_basis)}).</p>"
+        )
+    else:
+        parts.append("<p>The runs' assignments never diverge.</p>")
+    if not diff.has_gt:
+        parts.append('<p class="note">No ground truth: no ID switches, only where the runs diverge.</p>')
+    first = diff.runs[names[0]].config
+    differing = diff.config_differences()
+    items = []
+    for key in sorted(first):
+        value = " / ".join(_e(v) for v in differing[key].values()) if key in differing else _e(first[key])
+        items.append(f"<div>{_e(key)} = {'<b>' + value + '</b>' if key in differing else value}</div>")
+    parts.append(f"<h3>Config ({_e(' / '.join(names))} where they differ)</h3>")
+    parts.append(f'<div class="config">{"".join(items)}</div>')
+    return "".join(parts)
+
+
+def _events_table(diff: DiffReport) -> str:
+    header = ["run", "frame", "GT id", "previous track", "new track", "stage", "divergence from", "only here"]
+    rows = []
+    for run in diff.runs.values():
+        for e in run.events:
+            cells = [
+                _e(e.run),
+                str(e.frame),
+                str(e.gt_id),
+                str(e.prev_track_id),
+                str(e.new_track_id),
+                _e(e.stage or "?"),
+                "–" if e.divergence_frame is None else str(e.divergence_frame),
+                f'<a href="#{_anchor(e)}">yes</a>' if e.only_in_run else "",
+            ]
+            attributes = (
+                f'class="event{" only" if e.only_in_run else ""}" data-run="{_e(e.run)}" '
+                f'data-frame="{e.frame}" data-gt="{e.gt_id}" data-prev="{e.prev_track_id}" '
+                f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"'
+            )
+            rows.append(f"<tr {attributes}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    head = "".join(f"<th>{h}</th>" for h in header)
+    if not rows:
+        return "<p>No ID switches in either run.</p>"
+    return f'<table id="switches"><tr>{head}</tr>{"".join(rows)}</table>'
+
+
+def _divergence_table(diff: DiffReport) -> str:
+    names = list(diff.runs)
+    header = ["first frame", "last frame", "frames", *(f"{_e(n)} track" for n in names)]
+    shown = diff.divergences[:MAX_DIVERGENCE_ROWS]
+    rows = [
+        [str(d.first_frame), str(d.last_frame), str(d.frames)]
+        + [str(d.track_ids[n]) if d.track_ids[n] >= 0 else "none" for n in names]
+        for d in shown
+    ]
+    more = len(diff.divergences) - len(shown)
+    tail = f"<p>… and {more} more (see the JSON).</p>" if more > 0 else ""
+    return _table(header, rows) + tail
+
+
+def _pairs_table(event: SwitchEvent) -> str:
+    other = f"track {event.other_track_id}" if event.other_track_id >= 0 else "no track"
+    pairs = [
+        (f"{event.run}: detection → new track {event.new_track_id}", event.chosen, "chosen", event.stage),
+        (
+            f"{event.run}: detection vs previous track {event.prev_track_id}",
+            event.previous,
+            "prev",
+            "in no stage",
+        ),
+        (f"{event.other_run}: detection → {other}", event.other_chosen, "", event.other_stage or "–"),
+    ]
+    header = ['<th class="name">pair</th>', "stage", *(CUE_LABELS.values())]
+    rows = []
+    for title, pair, css, missing in pairs:
+        if pair is None:
+            rows.append([f'<td class="name">{_e(title)}</td>', _e(missing)] + ["–"] * len(CUE_LABELS))
+            continue
+        values = [_num(pair.cues.get(cue)) for cue in CUE_LABELS]
+        rows.append([f'<td class="name {css}">{_e(title)}</td>', _e(pair.stage), *values])
+    return _table(header, rows)
+
+
+def _cue_row_table(row: CueRow, prev_track: int | None) -> str:
+    def css(track_id: int) -> str:
+        if track_id == row.matched_track:
+            return "chosen"
+        return "prev" if track_id == prev_track else ""
+
+    header = ['<th class="name">cue</th>'] + [f'<th class="{css(t)}">track {t}</th>' for t in row.track_ids]
+    body = [
+        [f'<td class="name">{_e(CUE_LABELS.get(cue, cue))}</td>']
+        + [f'<td class="{css(t)}">{_num(v)}</td>' for t, v in zip(row.track_ids, values, strict=True)]
+        for cue, values in row.cues.items()
+    ]
+    body.append(
+        ['<td class="name">gate</td>']
+        + [
+            f'<td class="{css(t)}">{"✓" if g else "·"}</td>'
+            for t, g in zip(row.track_ids, row.gate, strict=True)
+        ]
+    )
+    matched = f"track {row.matched_track}" if row.matched_track >= 0 else "no track"
+    title = f"{row.run}, stage {row.stage}: detection {row.det_row} → {matched}"
+    return f"<h3>{_e(title)}</h3>" + _table(header, body)
+
+
+def _facts(event: SwitchEvent) -> str:
+    rows: list[tuple[str, str]] = [("decided by", event.stage or "unknown")]
+    det = event.detection
+    if det is not None:
+        rows.append(
+            (
+                "detection",
+                f"row {det.row}, score {det.score:.2f}, depth {_num(det.depth)}, "
+                f"DANC occlusion {_num(det.occlusion)}",
+            )
+        )
+    if event.occluder is not None:
+        occ = event.occluder
+        tracks = ", ".join(f"{run} track {t}" for run, t in occ.track_ids.items())
+        rows.append(("occluded by", f"detection {occ.row}, depth {_num(occ.depth)} ({tracks})"))
+    for title, track in (("new track", event.new_track), ("previous track", event.prev_track)):
+        if track is not None:
+            rows.append(
+                (
+                    title,
+                    f"{track.track_id}: predicted depth {_num(track.depth)}, DANC noise scale "
+                    f"{_num(track.noise_scale)}, occlusion {_num(track.occlusion)}",
+                )
+            )
+    took = "nothing" if event.prev_track_took < 0 else f"detection {event.prev_track_took}"
+    alive = "alive" if event.prev_track_alive else "not alive"
+    rows.append(("previous track at the switch", f"{event.prev_track_id} ({alive}) took {took}"))
+    other = "no track" if event.other_track_id < 0 else f"track {event.other_track_id}"
+    rows.append((f"{event.other_run} run", f"gave the detection to {other} ({event.other_stage or '–'})"))
+    others = ", ".join(f"frame {f} ({a} → {b})" for f, a, b in event.other_switches) or "none"
+    rows.append((f"{event.other_run}'s switches of GT {event.gt_id}", others))
+    rows.append(("last matched before", str(event.prev_match_frame) if event.prev_match_frame > 0 else "–"))
+    divergence = "never (the runs agree up to the switch)"
+    if event.divergence_frame is not None:
+        divergence = str(event.divergence_frame)
+    rows.append(("assignments diverged from frame", divergence))
+    return _table(["what", "value"], ([_e(a), _e(b)] for a, b in rows), classes="facts")
+
+
+def _figures(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str) -> str:
+    """Before/after crops per run and the depth crop at the switch, or why there are none."""
+    if frames is None:
+        return f'<p class="note">{_e(no_images)}</p>'
+    before_frame = event.prev_match_frame if event.prev_match_frame > 0 else event.frame - 1
+    after = {run: frames.view(run, event.frame) for run in runs}
+    before = {run: frames.view(run, before_frame) if before_frame >= 1 else None for run in runs}
+    shown = after[event.run]
+    if shown is None or shown.rgb is None:
+        return f'<p class="note">{_e(no_images)}</p>'
+    before_own = before[event.run]
+    before_row = -1
+    if before_own is not None:
+        hits = np.flatnonzero(before_own.track_ids == event.prev_track_id)
+        before_row = int(hits[0]) if hits.size else -1
+    involved = {event.prev_track_id, event.new_track_id, event.other_track_id}
+    boxes = []
+    for view in [*after.values(), *before.values()]:
+        if view is not None:
+            boxes += [box for box, t in zip(view.boxes, view.track_ids, strict=True) if t in involved]
+    if event.detection is not None:
+        boxes.append(np.array(event.detection.box))
+    region = crop_region(boxes, shown.rgb.shape[:2])
+    if region is None:
+        return '<p class="note">no boxes to crop around</p>'
+    rows = []
+    for run in runs:
+        figures = []
+        for label, frame, view, row in (
+            ("before", before_frame, before[run], before_row),
+            ("switch", event.frame, after[run], event.det_row),
+        ):
+            if view is not None and view.rgb is not None:
+                caption = f"{run}, frame {frame} ({label}): boxes labelled with {run}'s track ids"
+                figures.append(_figure(render_crop(view, region, row), caption))
+        if run == event.run and shown.depth is not None:
+            image, low, high = render_depth(shown.depth, region)
+            unit = shown.depth_unit
+            caption = f"depth at frame {event.frame}, {low:.2f} (blue) to {high:.2f} (red) {unit}"
+            figures.append(_figure(image, caption))
+        rows.append(f'<div class="figures">{"".join(figures)}</div>')
+    return "".join(rows)
+
+
+def _figure(image: np.ndarray, caption: str) -> str:
+    text = _e(caption)
+    return f'<figure><img src="{_data_uri(image)}" alt="{text}"><figcaption>{text}</figcaption></figure>'
+
+
+def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str) -> str:
+    title = (
+        f"Only in {event.run}: frame {event.frame}, GT {event.gt_id}: "
+        f"track {event.prev_track_id} → {event.new_track_id}"
+    )
+    rows = "".join(
+        _cue_row_table(r, event.prev_track_id if r.run == event.run else None) for r in event.decision_rows
+    )
+    attributes = (
+        f'id="{_anchor(event)}" data-run="{_e(event.run)}" data-frame="{event.frame}" '
+        f'data-gt="{event.gt_id}" data-prev="{event.prev_track_id}" data-new="{event.new_track_id}"'
+    )
+    return (
+        f'<section class="card" {attributes}><h2>{_e(title)}</h2>'
+        f"{_facts(event)}{_figures(event, runs, frames, no_images)}"
+        f"<h3>Cue values of the pairs involved</h3>{_pairs_table(event)}{rows}</section>"
+    )
+
+
+def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str = "no images") -> str:
+    """The whole report as one HTML document. no_images: shown where images would be, when there are
+    none (no recording, a light recording, ...)."""
+    runs = list(diff.runs)
+    title = f"ID switches: {' vs '.join(runs)} on {diff.sequence}"
+    cards = "".join(_card(e, runs, frames, no_images) for name in runs for e in diff.only_in[name])
+    body = [f"<h1>{_e(title)}</h1>", _summary(diff), "<h2>ID switches</h2>", _events_table(diff)]
+    if cards:
+        body += ["<h2>Switches only one run makes</h2>", cards]
+    elif diff.has_gt:
+        body.append("<p>Both runs make the same ID switches.</p>")
+    if diff.divergences:
+        body += ["<h2>Where the assignments diverge</h2>", _divergence_table(diff)]
+    return (
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{_e(title)}</title>'
+        f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
+    )
+
+
+def write_report(
+    path: Path, diff: DiffReport, frames: FrameSource | None, no_images: str = "no images"
+) -> None:
+    """Render the report and write it atomically."""
+    text = render_report(diff, frames, no_images)
+    with atomic_file(Path(path), text=True) as out:
+        out.write(text)

@@ -1,0 +1,159 @@
+"""`grasp-viewer diff`: end to end on the demo scenario and on two recordings; the table, the JSON and the
+report say the same; bad input is one line and exit code 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from grasp_viewer.reader import open_recording
+from tests.cli import run_cli
+from tests.test_diff import RUNS, record_scene, scene_comparison, traced_scene
+from tests.test_report import parse
+
+DEMO_FRAMES = 30
+RERUN = Path(sys.executable).with_name("rerun")
+
+
+@pytest.fixture(autouse=True)
+def wide_terminal(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Tables unwrapped (rich reads the width from COLUMNS), and a private perception cache."""
+    monkeypatch.setenv("COLUMNS", "250")
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+
+
+def table_rows(out: str, title: str) -> list[list[str]]:
+    """The body rows of the rich table printed under `title` (cells stripped)."""
+    lines = out.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.strip().startswith(title))
+    rows = []
+    for line in lines[start + 4 :]:
+        if not line.startswith("│"):
+            break
+        rows.append([cell.strip() for cell in line.strip().strip("│").split("│")])
+    return rows
+
+
+def check_outputs_agree(out: str, payload: dict, report: Path) -> None:
+    """The summary table, the per-run event tables, the only-in table, the JSON and the report agree."""
+    summary = {row[0]: row for row in table_rows(out, "ID switches on")}
+    parsed = parse(report.read_text())
+    for name, run in payload["runs"].items():
+        only = payload["only_in"][name]
+        assert summary[name][1:3] == [str(run["idsw"]), str(len(only))]
+        assert parsed.counts[("idsw", name)] == str(run["idsw"]) and parsed.counts[("only", name)] == str(
+            len(only)
+        )
+        events = [
+            [str(e["frame"]), str(e["gt_id"]), str(e["prev_track_id"]), str(e["new_track_id"])]
+            for e in run["events"]
+        ]
+        if events:
+            assert [row[:4] for row in table_rows(out, f"ID switches of {name}")] == events
+        else:
+            assert f"{name}: no ID switches" in out
+        rows = [r for r in parsed.events if r["data-run"] == name]
+        assert [[r["data-frame"], r["data-gt"], r["data-prev"], r["data-new"]] for r in rows] == events
+        assert {e["frame"] for e in only} <= {e["frame"] for e in run["events"]}
+    only_rows = [
+        [e["run"], str(e["frame"]), str(e["gt_id"]), f"{e['prev_track_id']} -> {e['new_track_id']}"]
+        for name in payload["only_in"]
+        for e in payload["only_in"][name]
+    ]
+    if only_rows:
+        assert [row[:4] for row in table_rows(out, "ID switches only one run makes")] == only_rows
+    assert len(parsed.cards) == len(only_rows)
+
+
+def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    out_dir, json_path = tmp_path / "out", tmp_path / "diff.json"
+    code, out, err = run_cli(
+        capsys,
+        "diff",
+        "demo",
+        "--frames",
+        DEMO_FRAMES,
+        "--out",
+        out_dir,
+        "--json",
+        json_path,
+        "--no-progress",
+    )
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    assert (
+        set(payload["runs"]) == set(RUNS) and payload["has_gt"] and payload["frames_compared"] == DEMO_FRAMES
+    )
+    assert payload["config_differences"] == {"association": {"iou2d": "iou2d", "voxel": "voxel"}}
+    for run in payload["runs"].values():
+        assert run["idsw"] == len(run["events"])
+        for event in run["events"]:
+            assert {"frame", "gt_id", "prev_track_id", "new_track_id", "chosen", "divergence_frame"} <= set(
+                event
+            )
+    report = out_dir / "demo__diff.html"
+    check_outputs_agree(out, payload, report)
+    recording = out_dir / "demo__diff.rrd"
+    assert f"recording {recording}" in out and f"report    {report}" in out
+    verified = subprocess.run([str(RERUN), "rrd", "verify", str(recording)], capture_output=True, check=False)
+    assert verified.returncode == 0, verified.stderr
+    for name in RUNS:
+        rec = open_recording(recording, run=name)
+        assert rec.properties.config["association"] == name and len(rec.frames) == DEMO_FRAMES
+        assert rec.properties.run["run"] == name and rec.logged_property("metrics") is not None
+        assert (
+            rec.rgb(DEMO_FRAMES) is not None and rec.cost_matrix(DEMO_FRAMES, "high", "voxel_iou") is not None
+        )
+    assert not [p for p in out_dir.iterdir() if p.name.startswith(".")], "scratch recordings left behind"
+
+
+def test_diff_of_two_recordings(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    paths = [record_scene(traced_scene()[name], tmp_path / f"turnback__{name}.rrd") for name in RUNS]
+    json_path = tmp_path / "diff.json"
+    code, out, err = run_cli(capsys, "diff", *paths, "--json", json_path)
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    traced = scene_comparison()
+    for name in RUNS:
+        assert [(e["frame"], e["gt_id"]) for e in payload["only_in"][name]] == [
+            e.key for e in traced.only_in[name]
+        ]
+    report = tmp_path / "turnback__iou2d__vs__turnback__voxel.html"
+    check_outputs_agree(out, payload, report)
+    assert parse(report.read_text()).images
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("no-such-scenario",), "no-such-scenario: no such folder or file, and not a scenario"),
+        (("demo", "--association", "iou2d"), "leave out --association"),
+        (("demo", "crossing"), "one sequence or two recordings"),
+        (("demo", "--record", "heavy"), "--record must be one of"),
+    ],
+)
+def test_bad_arguments_are_one_line(
+    capsys: pytest.CaptureFixture[str], args: tuple[str, ...], message: str
+) -> None:
+    code, _, err = run_cli(capsys, "diff", *args, "--no-progress")
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_corrupt_or_mismatched_recordings_are_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    good = record_scene(traced_scene()["voxel"], tmp_path / "good.rrd", mode="light")
+    corrupt = tmp_path / "corrupt.rrd"
+    corrupt.write_bytes(b"RRF2" + b"\x00garbage" * 64)
+    other = record_scene(traced_scene()["iou2d"], tmp_path / "other.rrd", mode="light", name="elsewhere")
+    for first, second, message in (
+        (good, corrupt, "corrupt.rrd"),
+        (good, tmp_path / "missing.rrd", "no such recording file"),
+        (good, other, "record different sequences"),
+    ):
+        code, _, err = run_cli(capsys, "diff", first, second)
+        assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err

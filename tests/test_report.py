@@ -1,0 +1,167 @@
+"""The HTML failure report: it says what the diff says, its images are real, and a browser shows them."""
+
+from __future__ import annotations
+
+import base64
+import io
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from grasp_viewer.commands.diff import RecordedFrames, diff_recordings
+from grasp_viewer.diff import DiffReport
+from grasp_viewer.report import CROP_HEIGHT, FrameView, crop_region, render_crop, render_report, write_report
+from tests.test_diff import RUNS, record_scene, traced_scene
+
+CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
+IMAGES_PER_CARD = 2 * len(RUNS) + 1
+"""Before and switch crops of each run, and the depth crop."""
+
+
+class ReportParser(HTMLParser):
+    """The report's machine-readable parts: event rows, cards, per-run counts, image sources."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.events: list[dict[str, str]] = []
+        self.cards: list[dict[str, str]] = []
+        self.images: list[str] = []
+        self.card_images: list[int] = []
+        self.counts: dict[tuple[str, str], str] = {}
+        self._count: tuple[str, str] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        values = {k: v or "" for k, v in attrs}
+        if tag == "tr" and "event" in values.get("class", ""):
+            self.events.append(values)
+        elif tag == "section" and values.get("class") == "card":
+            self.cards.append(values)
+            self.card_images.append(0)
+        elif tag == "img":
+            self.images.append(values["src"])
+            if self.card_images:
+                self.card_images[-1] += 1
+        elif tag == "td":
+            for kind in ("idsw", "only"):
+                if f"data-{kind}-run" in values:
+                    self._count = (kind, values[f"data-{kind}-run"])
+
+    def handle_data(self, data: str) -> None:
+        if self._count is not None:
+            self.counts[self._count] = data.strip()
+            self._count = None
+
+
+def parse(text: str) -> ReportParser:
+    parser = ReportParser()
+    parser.feed(text)
+    return parser
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory: pytest.TempPathFactory) -> tuple[DiffReport, RecordedFrames]:
+    folder = tmp_path_factory.mktemp("report-recordings")
+    paths = [record_scene(traced_scene()[name], folder / f"turnback__{name}.rrd") for name in RUNS]
+    return diff_recordings(*paths)
+
+
+@pytest.fixture(scope="module")
+def report(compared: tuple[DiffReport, RecordedFrames], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("report") / "turnback__diff.html"
+    write_report(path, *compared)
+    return path
+
+
+def test_the_report_agrees_with_the_diff(compared: tuple[DiffReport, RecordedFrames], report: Path) -> None:
+    diff, _ = compared
+    parsed = parse(report.read_text())
+    rows = [
+        (r["data-run"], int(r["data-frame"]), int(r["data-gt"]), int(r["data-prev"]), int(r["data-new"]))
+        for r in parsed.events
+    ]
+    assert rows == [
+        (e.run, e.frame, e.gt_id, e.prev_track_id, e.new_track_id)
+        for run in diff.runs.values()
+        for e in run.events
+    ]
+    assert [r["data-only"] == "1" for r in parsed.events] == [
+        e.only_in_run for run in diff.runs.values() for e in run.events
+    ]
+    cards = [(c["data-run"], int(c["data-frame"]), int(c["data-gt"])) for c in parsed.cards]
+    assert cards == [(e.run, e.frame, e.gt_id) for name in RUNS for e in diff.only_in[name]]
+    for name in RUNS:
+        assert parsed.counts[("idsw", name)] == str(diff.runs[name].idsw)
+        assert parsed.counts[("only", name)] == str(len(diff.only_in[name]))
+    assert parsed.card_images == [IMAGES_PER_CARD] * len(cards)
+
+
+def test_every_image_is_an_embedded_jpeg(report: Path) -> None:
+    parsed = parse(report.read_text())
+    assert parsed.images
+    for source in parsed.images:
+        prefix = "data:image/jpeg;base64,"
+        assert source.startswith(prefix)
+        image = Image.open(io.BytesIO(base64.b64decode(source[len(prefix) :])))
+        image.load()
+        assert image.height == CROP_HEIGHT and image.width > 0
+
+
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="no chromium binary (CI installs it: apt-get install -y chromium)"
+)
+def test_headless_chromium_loads_every_image(report: Path, tmp_path: Path) -> None:
+    # A copy with a script that, once the page has loaded, counts the images the browser decoded.
+    check = (
+        "<script>window.addEventListener('load', () => { const images = [...document.images];"
+        " const broken = images.filter(i => !(i.complete && i.naturalWidth > 0)).length;"
+        " document.body.setAttribute('data-images', images.length + ':' + broken); });</script>"
+    )
+    page = tmp_path / "page.html"
+    page.write_text(report.read_text().replace("</body>", check + "</body>"))
+    assert CHROMIUM is not None
+    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+    command += ["--disable-component-update", "--disable-sync", "--no-first-run"]
+    command += [f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000", "--dump-dom"]
+    dom = subprocess.run(
+        [*command, page.as_uri()], capture_output=True, text=True, timeout=120, check=True
+    ).stdout
+    found = re.search(r'data-images="(\d+):(\d+)"', dom)
+    assert found is not None, "the page's load handler did not run"
+    assert (int(found.group(1)), int(found.group(2))) == (len(parse(report.read_text()).images), 0)
+
+
+def test_without_images_the_report_says_why(compared: tuple[DiffReport, RecordedFrames]) -> None:
+    diff, _ = compared
+    text = render_report(diff, None, "no images: --record off")
+    parsed = parse(text)
+    assert not parsed.images and len(parsed.cards) == sum(len(v) for v in diff.only_in.values())
+    assert text.count("no images: --record off") == len(parsed.cards)
+
+
+def test_light_recordings_have_no_images_and_say_so(tmp_path: Path) -> None:
+    paths = [record_scene(traced_scene()[name], tmp_path / f"{name}.rrd", mode="light") for name in RUNS]
+    diff, frames = diff_recordings(*paths)
+    text = render_report(diff, frames, "no images: the recordings are light")
+    assert not parse(text).images and "no images: the recordings are light" in text
+
+
+def test_crops_are_scaled_to_a_fixed_height_around_the_boxes() -> None:
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    masks = np.zeros((240, 320), np.uint16)
+    masks[50:100, 100:120] = 7
+    view = FrameView(rgb, None, masks, np.array([[100.0, 50.0, 120.0, 100.0]]), np.array([7]))
+    region = crop_region([view.boxes[0]], (240, 320))
+    assert region is not None
+    x0, y0, x1, y1 = region
+    assert x0 < 100 and y0 < 50 and x1 > 120 and y1 > 100
+    crop = render_crop(view, region, highlight_row=0)
+    assert crop.shape[0] == CROP_HEIGHT and crop.dtype == np.uint8
+    # The mask is blended in: the crop is no longer black where the track's pixels are.
+    assert crop.max() > 0
+    assert crop_region([], (240, 320)) is None
