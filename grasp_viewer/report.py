@@ -422,7 +422,10 @@ def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str =
     runs = list(diff.runs)
     title = f"ID switches: {' vs '.join(runs)} on {diff.sequence}"
     cards = "".join(_card(e, runs, frames, no_images) for name in runs for e in diff.only_in[name])
-    body = [f"<h1>{_e(title)}</h1>", _summary(diff), "<h2>ID switches</h2>", _events_table(diff)]
+    body = [f"<h1>{_e(title)}</h1>", _summary(diff)]
+    if frames is None:
+        body.append(f'<p class="note">{_e(no_images)}</p>')
+    body += ["<h2>ID switches</h2>", _events_table(diff)]
     if cards:
         body += ["<h2>Switches only one run makes</h2>", cards]
     elif diff.has_gt:

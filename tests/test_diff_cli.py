@@ -111,6 +111,18 @@ def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path
     assert not [p for p in out_dir.iterdir() if p.name.startswith(".")], "scratch recordings left behind"
 
 
+def test_without_a_recording_the_report_says_why_it_has_no_images(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    code, _, err = run_cli(
+        capsys, "diff", "demo", "--frames", 6, "--record", "off", "--out", tmp_path, "--no-progress"
+    )
+    assert code == 0, err
+    assert not list(tmp_path.glob("*.rrd"))
+    text = (tmp_path / "demo__diff.html").read_text()
+    assert not parse(text).images and "no images: --record off writes no recording" in text
+
+
 def test_diff_of_two_recordings(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     paths = [record_scene(traced_scene()[name], tmp_path / f"turnback__{name}.rrd") for name in RUNS]
     json_path = tmp_path / "diff.json"

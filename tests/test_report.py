@@ -141,7 +141,8 @@ def test_without_images_the_report_says_why(compared: tuple[DiffReport, Recorded
     text = render_report(diff, None, "no images: --record off")
     parsed = parse(text)
     assert not parsed.images and len(parsed.cards) == sum(len(v) for v in diff.only_in.values())
-    assert text.count("no images: --record off") == len(parsed.cards)
+    # Once in the summary, once per card.
+    assert text.count("no images: --record off") == len(parsed.cards) + 1
 
 
 def test_light_recordings_have_no_images_and_say_so(tmp_path: Path) -> None:
