@@ -348,16 +348,19 @@ def _facts(event: SwitchEvent) -> str:
     return _table(["what", "value"], ([_e(a), _e(b)] for a, b in rows), classes="facts")
 
 
-def _figures(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str) -> str:
+def _figures(
+    event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str | None
+) -> str:
     """Before/after crops per run and the depth crop at the switch, or why there are none."""
+    missing = f'<p class="note">{_e(no_images or "no images recorded at this frame")}</p>'
     if frames is None:
-        return f'<p class="note">{_e(no_images)}</p>'
+        return missing
     before_frame = event.prev_match_frame if event.prev_match_frame > 0 else event.frame - 1
     after = {run: frames.view(run, event.frame) for run in runs}
     before = {run: frames.view(run, before_frame) if before_frame >= 1 else None for run in runs}
     shown = after[event.run]
     if shown is None or shown.rgb is None:
-        return f'<p class="note">{_e(no_images)}</p>'
+        return missing
     before_own = before[event.run]
     before_row = -1
     if before_own is not None:
@@ -397,7 +400,7 @@ def _figure(image: np.ndarray, caption: str) -> str:
     return f'<figure><img src="{_data_uri(image)}" alt="{text}"><figcaption>{text}</figcaption></figure>'
 
 
-def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str) -> str:
+def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str | None) -> str:
     title = (
         f"Only in {event.run}: frame {event.frame}, GT {event.gt_id}: "
         f"track {event.prev_track_id} → {event.new_track_id}"
@@ -416,14 +419,15 @@ def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, n
     )
 
 
-def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str = "no images") -> str:
-    """The whole report as one HTML document. no_images: shown where images would be, when there are
-    none (no recording, a light recording, ...)."""
+def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str | None = None) -> str:
+    """The whole report as one HTML document. frames: where the images come from (None: nowhere);
+    no_images: why there are none (no recording, a light recording, ...), said at the top and where
+    images would be."""
     runs = list(diff.runs)
     title = f"ID switches: {' vs '.join(runs)} on {diff.sequence}"
     cards = "".join(_card(e, runs, frames, no_images) for name in runs for e in diff.only_in[name])
     body = [f"<h1>{_e(title)}</h1>", _summary(diff)]
-    if frames is None:
+    if no_images:
         body.append(f'<p class="note">{_e(no_images)}</p>')
     body += ["<h2>ID switches</h2>", _events_table(diff)]
     if cards:
@@ -439,7 +443,7 @@ def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str =
 
 
 def write_report(
-    path: Path, diff: DiffReport, frames: FrameSource | None, no_images: str = "no images"
+    path: Path, diff: DiffReport, frames: FrameSource | None, no_images: str | None = None
 ) -> None:
     """Render the report and write it atomically."""
     text = render_report(diff, frames, no_images)

@@ -150,8 +150,11 @@ def track_scene(name: str) -> SceneRun:
     return SceneRun(name, config, frames, results, switches)
 
 
-def record_scene(run: SceneRun, path: Path, mode: Literal["full", "light"] = "full", name: str = "") -> Path:
-    """The run as `grasp-viewer run` records it, ID switches and metrics included."""
+def record_scene(
+    run: SceneRun, path: Path, mode: Literal["full", "light"] = "full", name: str = "", evaluated: bool = True
+) -> Path:
+    """The run as `grasp-viewer run` records it, with its ID switches and metrics unless not `evaluated`
+    (as for a sequence without ground truth); `name` renames the sequence."""
     from grasp_viewer.recording import RecordingWriter
 
     info = INFO if not name else dataclasses.replace(INFO, name=name)
@@ -167,8 +170,9 @@ def record_scene(run: SceneRun, path: Path, mode: Literal["full", "light"] = "fu
                 depth=frame.inputs.depth if full else None,
                 masks=frame.inputs.masks if full else None,
             )
-        writer.log_id_switches(run.switches)
-        writer.log_property("metrics", {"IDSW": len(run.switches)})
+        if evaluated:
+            writer.log_id_switches(run.switches)
+            writer.log_property("metrics", {"IDSW": len(run.switches)})
     return path
 
 

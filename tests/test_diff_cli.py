@@ -139,6 +139,28 @@ def test_diff_of_two_recordings(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     assert parse(report.read_text()).images
 
 
+def test_without_gt_the_table_lists_where_the_assignments_diverge(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    paths = [
+        record_scene(traced_scene()[name], tmp_path / f"{name}.rrd", mode="light", evaluated=False)
+        for name in RUNS
+    ]
+    json_path = tmp_path / "diff.json"
+    code, out, err = run_cli(capsys, "diff", *paths, "--json", json_path)
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    assert not payload["has_gt"] and all(run["idsw"] is None for run in payload["runs"].values())
+    assert payload["divergences"], "the scene's runs diverge"
+    rows = table_rows(out, "where the assignments diverge")
+    assert rows == [
+        [str(d["first_frame"]), str(d["last_frame"]), str(d["frames"])]
+        + [str(d["track_ids"][n]) if d["track_ids"][n] >= 0 else "none" for n in RUNS]
+        for d in payload["divergences"]
+    ]
+    assert "no images" in (tmp_path / "iou2d__vs__voxel.html").read_text()
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

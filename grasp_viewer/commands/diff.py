@@ -43,14 +43,15 @@ from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
 from grasp_viewer.recording import DiffNote, RecordingWriter, write_side_by_side
 from grasp_viewer.report import FrameView, write_report
-from grasp_viewer.session import run_sequence
+from grasp_viewer.session import FrameSink, run_sequence
 from tracker.config import TrackerConfig, preset
 from tracker.errors import InputError
+from tracker.frame import FrameResult
 from tracker.io.atomic import atomic_file
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.metrics import IdSwitchEvent
-from tracker.perception.pipeline import Perception
+from tracker.perception.pipeline import PerceivedFrame, Perception
 
 RUN_NAMES = ("iou2d", "voxel")
 """The two runs of `diff SEQ`, named by their association."""
@@ -91,11 +92,12 @@ class RecordedFrames:
         )
 
 
-def _images_note(recordings: dict[str, Recording]) -> str:
+def _images_note(recordings: dict[str, Recording]) -> str | None:
+    """Why the report has no images (light recordings), or None."""
     light = [name for name, rec in recordings.items() if rec.properties.mode != "full"]
     if light:
         return f"no images: the recording of {', '.join(light)} is light (no images, depth or masks)"
-    return "no images recorded at these frames"
+    return None
 
 
 # --- digests of recordings --------------------------------------------------------------------------
@@ -177,10 +179,11 @@ def _run_once(
     interrupted; recorded to `path` unless mode is off."""
     digest = RunDigest(name, config.to_dict())
 
-    def keep(frame, result) -> None:  # type: ignore[no-untyped-def]
+    def keep(frame: PerceivedFrame, result: FrameResult) -> None:
+        assert result.trace is not None
         digest.add(frame.index, result.trace)
 
-    sinks = [keep]
+    sinks: list[FrameSink] = [keep]
     writer = None
     if mode != "off":
         writer = RecordingWriter(
@@ -194,7 +197,7 @@ def _run_once(
             recording_id=f"{sequence.info.name}-{name}",
             properties={
                 "preset": tracker.preset_name,
-                "variant": "_".join(v for v in (tracker.variant, f"association-{name}") if v),
+                "variant": _variant(tracker, name),
                 "run": name,
                 "perception": perception.describe(),
                 "perception_flags": perception_flags(choice),
@@ -204,7 +207,8 @@ def _run_once(
         full = mode == "full"
         log_frame = writer.log_frame
 
-        def record(frame, result) -> None:  # type: ignore[no-untyped-def]
+        def record(frame: PerceivedFrame, result: FrameResult) -> None:
+            assert result.trace is not None
             log_frame(
                 frame.index,
                 result.trace,
@@ -239,6 +243,12 @@ def _run_once(
     if writer is not None:
         writer.close(status="interrupted" if outcome.interrupted else "complete")
     return digest, outcome.interrupted
+
+
+def _variant(tracker: TrackerChoice, association: str) -> str:
+    """The run's variant name as `run` would give it: what differs from the preset."""
+    changed = association != preset(tracker.preset_name).association
+    return "_".join(v for v in (tracker.variant, f"association-{association}" if changed else "") if v)
 
 
 def diff_sequence(
