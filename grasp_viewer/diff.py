@@ -24,8 +24,9 @@ it is the detection the new track took.
 
 from __future__ import annotations
 
+import bisect
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
@@ -492,19 +493,22 @@ def _track(digest: FrameDigest, track_id: int) -> TrackFacts | None:
 
 def _object_rows(
     switch: IdSwitchEvent, run: RunDigest, frames: Sequence[int], objects: ObjectDetections | None
-) -> list[tuple[int, int]]:
-    """(frame, detection row) of the switch's GT object at each frame up to the switch, latest first."""
-    out = [(switch.frame, run.frames[switch.frame].row_of_track(switch.new_tracker_id))]
-    for frame in reversed([f for f in frames if f < switch.frame]):
+) -> Iterator[tuple[int, int]]:
+    """(frame, detection row) of the switch's GT object at each frame up to the switch where it has a
+    detection, latest first (lazily: the search stops where the streak does)."""
+    new_row = run.frames[switch.frame].row_of_track(switch.new_tracker_id)
+    if new_row >= 0:
+        yield switch.frame, new_row
+    for frame in reversed(frames[: bisect.bisect_left(frames, switch.frame)]):
         if objects is not None:
             row = objects.get(frame, {}).get(switch.gt_id, -1)
         else:
             row = run.frames[frame].row_of_track(switch.prev_tracker_id)
-        out.append((frame, row))
-    return [(f, r) for f, r in out if r >= 0]
+        if row >= 0:
+            yield frame, row
 
 
-def _divergence_frame(rows: Sequence[tuple[int, int]], agreement: _Agreement) -> int | None:
+def _divergence_frame(rows: Iterable[tuple[int, int]], agreement: _Agreement) -> int | None:
     """rows: (frame, detection of the object), latest first."""
     start = None
     for frame, row in rows:
