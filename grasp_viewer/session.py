@@ -118,11 +118,12 @@ def run_sequence(
                 tracker_seconds += (
                     time.perf_counter() - tick - (perception.stats["prompts"].seconds - prompts)
                 )
-                for row in result.tracks:
-                    rows.append((frame.index, int(row[4]), row[:4].copy(), float(row[5])))
+                # A frame counts as done once tracked, before the sinks: Ctrl-C while it is being recorded
+                # still leaves results and frame count in agreement.
+                frames_done += 1
+                rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
                 for sink in sinks:
                     sink(frame, result)
-                frames_done += 1
                 advance()
     except KeyboardInterrupt:
         interrupted = True

@@ -206,9 +206,11 @@ def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | No
     if gt is None or outcome.frames_done == 0:
         return None
     info = outcome.sequence.info
-    if outcome.frames_done < info.length:
-        info = dataclasses.replace(info, length=outcome.frames_done)
-        gt = gt.until(outcome.frames_done)
+    # Ctrl-C can land between counting a frame and keeping its rows; the rows decide the length then.
+    done = max(outcome.frames_done, int(outcome.results.frames.max(initial=0)))
+    if done < info.length:
+        info = dataclasses.replace(info, length=done)
+        gt = gt.until(done)
     return evaluate_sequence(gt, outcome.results, info, benchmark)
 
 
