@@ -56,7 +56,9 @@ def test_ctrl_c_keeps_a_recording_that_opens_and_the_results_done(tmp_path: Path
     assert recording.properties.status == "interrupted"
     frames = recording.frames
     results = read_results(tmp_path / "demo.txt")
-    assert 0 < frames.size < 120 and results.frames.max() <= frames.max()
+    # Every tracked frame is in the results; Ctrl-C while a frame was being recorded leaves that one
+    # frame out of the recording.
+    assert 0 < frames.size < 120 and frames.max() <= results.frames.max() <= frames.max() + 1
     assert not (tmp_path / "demo__grasptrack.rrd.partial").exists()
 
 
