@@ -67,7 +67,7 @@ def test_miss_rate_rises_with_occlusion_and_scores_fall() -> None:
                 scores[person].append(float(detections[best, 4]))
     miss_rate = 1.0 - hits / FRAMES
     assert (np.diff(miss_rate) >= -0.03).all(), f"miss rate should rise as visibility falls: {miss_rate}"
-    assert miss_rate[0] < 0.06 and miss_rate[4] > 0.5 and miss_rate[-1] == 1.0
+    assert miss_rate[0] < noise.base_miss_rate + 0.04 and miss_rate[4] > 0.5 and miss_rate[-1] == 1.0
     np.testing.assert_allclose(
         miss_rate[:-1], miss_probability(visibility, np.full(7, 150.0), noise)[:-1], atol=0.06
     )

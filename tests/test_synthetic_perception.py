@@ -15,8 +15,8 @@ from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.synthetic import SyntheticPerception
 
-FRAME = 46
-"""A demo frame where walker 2 is partly hidden behind walker 1."""
+FRAME = 25
+"""A demo frame where walkers 2 and 4 are partly hidden behind walkers 1 and 3."""
 
 
 @pytest.fixture(scope="module")
@@ -83,21 +83,40 @@ def test_segmenter_returns_the_prompted_person(
 def test_embeddings_are_unit_and_tell_people_apart(
     demo: SyntheticSequence, perception: SyntheticPerception
 ) -> None:
-    first, later = 10, 30
-    boxes = [demo.annotations(f).boxes for f in (first, later)]
-    ids = [demo.annotations(f).ids for f in (first, later)]
-    common = np.intersect1d(ids[0], ids[1])
+    frames = (46, 52)
+    annotations = [demo.annotations(f) for f in frames]
+    # People fully in view in both frames (an occluded person's crop shows the occluder too).
+    clear = [set(a.ids[a.visibility > 0.97].tolist()) for a in annotations]
+    people = np.array(sorted(clear[0] & clear[1]))
+    assert people.size >= 3
     emb = [
-        perception.embedder.embed(FrameContext(demo, f), b[np.isin(i, common)])
-        for f, b, i in zip((first, later), boxes, ids, strict=True)
+        perception.embedder.embed(FrameContext(demo, f), a.boxes[np.isin(a.ids, people)])
+        for f, a in zip(frames, annotations, strict=True)
     ]
     assert emb[0].dtype == np.float32
     np.testing.assert_allclose(np.linalg.norm(emb[0], axis=1), 1.0, rtol=1e-6)
     similarity = emb[0] @ emb[1].T
-    same, different = np.diag(similarity), similarity[~np.eye(common.size, dtype=bool)]
-    assert same.mean() > 0.7 and different.mean() < 0.55 and same.min() > different.max()
-    again = perception.embedder.embed(FrameContext(demo, first), boxes[0][np.isin(ids[0], common)][:1])
-    np.testing.assert_array_equal(again[0], emb[0][0])
+    same, different = np.diag(similarity), similarity[~np.eye(people.size, dtype=bool)]
+    assert same.mean() > 0.7 and different.mean() < 0.55
+    # Rank-1 re-identification: each person is most similar to themselves in the other frame.
+    np.testing.assert_array_equal(np.argmax(similarity, axis=1), np.arange(people.size))
+    box = annotations[0].boxes[np.isin(annotations[0].ids, people)][:1]
+    np.testing.assert_array_equal(perception.embedder.embed(FrameContext(demo, frames[0]), box)[0], emb[0][0])
+
+
+def test_an_occluded_crop_looks_like_its_occluder(
+    demo: SyntheticSequence, perception: SyntheticPerception
+) -> None:
+    def box(frame: int, person_id: int) -> np.ndarray:
+        annotations = demo.annotations(frame)
+        return annotations.boxes[annotations.ids == person_id]
+
+    front, hidden = perception.embedder.embed(
+        FrameContext(demo, FRAME), np.vstack([box(FRAME, 1), box(FRAME, 2)])
+    )
+    (clear,) = perception.embedder.embed(FrameContext(demo, 52), box(52, 2))
+    # Walker 2 is 40% visible behind walker 1: its crop is closer to walker 1 than to itself seen clearly.
+    assert hidden @ front > hidden @ clear
 
 
 def test_dancers_look_alike() -> None:

@@ -12,8 +12,8 @@ from tracker.io.synthetic.body import pose_figure
 from tracker.io.synthetic.render import cast_ellipsoid, pixel_window
 from tracker.io.synthetic.sequence import SyntheticSequence
 
-FRAME = 46
-"""A demo frame where the first pair overlaps: walker 2 is partly hidden behind walker 1."""
+FRAME = 25
+"""A demo frame where walkers 2 and 4 are partly hidden behind walkers 1 and 3."""
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_boxes_are_tight_full_extent_and_visibility_is_consistent(demo: Syntheti
     np.testing.assert_allclose(
         annotations.visibility, annotations.visible_pixels / annotations.covered_pixels
     )
-    assert annotations.visibility.min() < 0.9, "one walker of the first pair is partly hidden"
+    assert annotations.visibility.min() < 0.9, "the far walkers are partly hidden"
     for person_id, box, visible in zip(
         annotations.ids, annotations.boxes, annotations.visible_pixels, strict=True
     ):

@@ -44,7 +44,13 @@ def export(
     directory: Annotated[
         Path, typer.Argument(help="Folder to write into; the sequence goes to DIRECTORY/NAME.")
     ],
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the image noise, detections and looks.")] = 0,
+    seed: Annotated[
+        int,
+        typer.Option(
+            "--seed",
+            help="Seed of the noise: image noise, detections and ReID embeddings (the layout is fixed).",
+        ),
+    ] = 0,
     frames: Annotated[
         int | None,
         typer.Option("--frames", min=1, help="Render this many frames. (default: the scenario's length)"),

@@ -4,10 +4,12 @@
 - depth: the exact metric depth map (unit "m", camera-frame z, NaN on the sky);
 - segmenter: emulates a box-prompted SAM: the person whose full-extent GT box best overlaps the prompt
   (IoU), that person's visible pixels inside the prompt box; an empty mask when no box overlaps enough;
-- embedder: a ReID stand-in. Each person has a base vector (people are about identity_similarity alike:
-  0.45 by default, near 1 in `dance`); a crop's embedding mixes the base vectors of what it shows, by
-  visible pixel counts (background down-weighted), plus per-crop noise. So an occluded person's crop
-  looks partly like the person in front, as a real ReID model's would;
+- embedder: a ReID stand-in. Each person has a base vector; two people's vectors have cosine 0.5 when
+  dressed differently and 0.97 in the same clothes (the `dance` troupe, look-alike pairs). A crop's
+  embedding mixes the base vectors of what it shows, by visible pixel counts (background down-weighted),
+  plus per-crop noise, so an occluded person's crop looks partly like the person in front, as a real
+  ReID model's would. Calibrated on OSNet x0.25 (shared data README): same person about 0.8 across
+  frames, different people about 0.4;
 - camera: the scenario's exact intrinsics.
 
 All of them render through the sequence's per-frame cache, so one render serves every provider.
@@ -27,6 +29,7 @@ from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
 from tracker.io.synthetic.render import RenderedFrame, pixel_window
+from tracker.io.synthetic.scene import FigureLook
 from tracker.io.synthetic.sequence import SyntheticSequence
 
 EMBEDDING_BASE_STREAM = 4
@@ -130,6 +133,11 @@ class SyntheticSegmenter(_SyntheticProvider):
         return {"selection": "max_gt_box_iou", "min_iou": self.min_iou}
 
 
+def _outfit(look: FigureLook) -> tuple[tuple[float, ...], tuple[float, ...], float]:
+    """What a ReID model mostly sees of a person: the clothes."""
+    return (look.shirt_rgb, look.trousers_rgb, look.stripe_cycles)
+
+
 class SyntheticEmbedder(_SyntheticProvider):
     role = "embedder"
 
@@ -139,30 +147,45 @@ class SyntheticEmbedder(_SyntheticProvider):
         dimension: int = 128,
         noise: float = 0.5,
         background_weight: float = 0.25,
-        identity_similarity: float | None = None,
+        identity_similarity: float = 0.5,
+        same_outfit_similarity: float = 0.97,
     ) -> None:
-        """identity_similarity: cosine between two people's base vectors (default: the scenario's)."""
+        """identity_similarity: cosine between the base vectors of two people dressed differently;
+        same_outfit_similarity: between two people in the same clothes (shirt, trousers, stripes)."""
         super().__init__(sequence)
         self.dimension = dimension
         self.noise = noise
         self.background_weight = background_weight
-        self.identity_similarity = (
-            sequence.spec.identity_similarity if identity_similarity is None else identity_similarity
-        )
+        self.identity_similarity = identity_similarity
+        self.same_outfit_similarity = same_outfit_similarity
         self._bases = self._base_vectors()
 
     def _base_vectors(self) -> np.ndarray:
-        """(max id + 1, D) unit vectors: row 0 the background, row i person i; persons share a common
-        direction so that any two have cosine about identity_similarity."""
+        """(max id + 1, D) unit vectors: row 0 the background, row i person i.
+
+        A person's vector mixes a direction common to everyone, one per outfit and one of their own, in
+        proportions that give the two cosines above: ReID sees clothes first.
+        """
+        walkers = self.sequence.scene.walkers
+        outfits = sorted({_outfit(w.look) for w in walkers})
+        max_id = max((w.person_id for w in walkers), default=0)
         rng = np.random.default_rng([self.sequence.seed, EMBEDDING_BASE_STREAM])
-        max_id = max((w.person_id for w in self.sequence.scene.walkers), default=0)
-        vectors = rng.standard_normal((max_id + 2, self.dimension))
+        vectors = rng.standard_normal((2 + len(outfits) + max_id, self.dimension))
         vectors /= np.linalg.norm(vectors, axis=1, keepdims=True)
-        common, background, individual = vectors[0], vectors[1], vectors[2:]
-        s = self.identity_similarity
-        people = math.sqrt(s) * common + math.sqrt(1.0 - s) * individual
-        people /= np.linalg.norm(people, axis=1, keepdims=True)
-        return np.vstack([background, people])
+        common, background = vectors[0], vectors[1]
+        outfit_vectors, own = vectors[2 : 2 + len(outfits)], vectors[2 + len(outfits) :]
+        s, o = self.identity_similarity, self.same_outfit_similarity
+        bases = np.zeros((max_id + 1, self.dimension))
+        bases[0] = background
+        for walker in walkers:
+            outfit = outfit_vectors[outfits.index(_outfit(walker.look))]
+            dressed = (
+                math.sqrt((o - s) / (1.0 - s)) * outfit
+                + math.sqrt((1.0 - o) / (1.0 - s)) * own[walker.person_id - 1]
+            )
+            vector = math.sqrt(s) * common + math.sqrt(1.0 - s) * dressed
+            bases[walker.person_id] = vector / np.linalg.norm(vector)
+        return bases
 
     def embed(self, frame: FrameContext, boxes: np.ndarray) -> np.ndarray:
         rendered = self._render(frame)
@@ -193,6 +216,7 @@ class SyntheticEmbedder(_SyntheticProvider):
             "noise": self.noise,
             "background_weight": self.background_weight,
             "identity_similarity": self.identity_similarity,
+            "same_outfit_similarity": self.same_outfit_similarity,
         }
 
 

@@ -32,8 +32,9 @@ class DetectionNoise:
     """Standard deviation of each box edge, as a fraction of the box width (x edges) or height (y edges)."""
     occlusion_jitter_gain: float = 2.0
     """Edge jitter grows by (1 + gain * (1 - visibility)): partly hidden people get sloppier boxes."""
-    base_miss_rate: float = 0.02
-    """Probability of missing a fully visible, large person."""
+    base_miss_rate: float = 0.08
+    """Probability of missing a fully visible, large person (a light detector: YOLOX-nano found 64% of
+    the people on a crowded MOT frame, see the shared data README)."""
     occlusion_onset: float = 0.65
     """Visibility below which the miss probability starts rising towards 1 (reached at visibility 0)."""
     occlusion_miss_exponent: float = 1.5

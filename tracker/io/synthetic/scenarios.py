@@ -1,9 +1,10 @@
 """The named scenarios: who walks where, seen by which camera, for how many frames.
 
-Each builder takes the seed (for looks and, where the layout is random, the paths) and the number of
-frames, and returns a Scene. The designed scenarios (demo, crossing, approach) place their crossings
-with CameraRig.ground_x_at_column, so two walkers meet at a chosen image column and time however far
-apart in depth they walk.
+Each builder takes the number of frames and returns a Scene. A scenario's layout (paths, looks) is part
+of its definition and never changes with the run's seed, which drives only the noise (image, detections,
+ReID); random layouts (crowd, dance) come from fixed layout seeds. The designed scenarios (demo,
+crossing, approach) place their crossings with CameraRig.ground_x_at_column, so two walkers meet at a
+chosen image column and time however far apart in depth they walk.
 """
 
 from __future__ import annotations
@@ -77,19 +78,29 @@ def lateral_walk(
     return np.stack([x, np.full_like(x, forward_m)], axis=1)
 
 
-def _demo(seed: int, frames: int) -> Scene:
-    """Three depth-separated pairs: two opposite-direction crossings and one overtaking, plus timing
-    so that each pair's boxes overlap heavily for about a second."""
-    rng = np.random.default_rng([seed, 101])
+def same_image_speed(speed_mps: float, from_m: float, to_m: float) -> float:
+    """Walking speed at depth to_m that crosses the image as fast as speed_mps does at depth from_m."""
+    return speed_mps * to_m / from_m
+
+
+def _demo(frames: int) -> Scene:
+    """Three pairs 2-2.5 m apart in depth whose boxes overlap heavily while they pass.
+
+    In the first two the far walker starts hidden behind the near one and slowly walks out from behind
+    (15% faster in the image), so for a second or more it is seen only in part: low scores, misses, a
+    crop that shows mostly the near walker. That is when a 2D tracker hands the near walker's track to
+    the far walker's detections. In the third pair the near walker overtakes the far one.
+    """
+    rng = np.random.default_rng(101)
     rig, times = STREET_RIG, frame_times(frames, FRAME_RATE)
     plans = [
-        # (depth m, meet column px, meet s, speed m/s, rightwards)
-        (6.0, 300.0, 1.8, 1.2, True),
-        (7.2, 300.0, 1.8, 1.8, True),
-        (7.5, 600.0, 2.0, 1.3, False),
-        (8.8, 600.0, 2.0, 1.3, True),
-        (8.0, 760.0, 2.4, 1.0, False),
-        (9.6, 760.0, 2.4, 1.6, False),
+        # (depth m, column px where the pair overlaps, at time s, speed m/s, rightwards)
+        (5.8, 240.0, 0.4, 1.15, True),
+        (7.8, 240.0, 0.4, 1.15 * same_image_speed(1.15, 5.8, 7.8), True),
+        (6.4, 740.0, 0.4, 1.1, False),
+        (8.6, 740.0, 0.4, 1.15 * same_image_speed(1.1, 6.4, 8.6), False),
+        (7.0, 420.0, 3.2, 1.2, True),
+        (9.5, 420.0, 3.2, 0.82 * same_image_speed(1.2, 7.0, 9.5), True),
     ]
     walkers = tuple(
         make_walker(i + 1, random_look(rng, i), lateral_walk(rig, times, *plan))
@@ -98,15 +109,16 @@ def _demo(seed: int, frames: int) -> Scene:
     return Scene("demo", rig, walkers, FRAME_RATE, frames)
 
 
-def _crossing(seed: int, frames: int) -> Scene:
-    """Two pairs: one crossing in opposite directions (6 m and 9 m), one overtaking (7 m and 11 m)."""
-    rng = np.random.default_rng([seed, 102])
+def _crossing(frames: int) -> Scene:
+    """Two pairs: a far walker (8.2 m) walking out from behind a near one (6 m), as in `demo`, and two
+    walkers crossing in opposite directions at 7 m and 9.5 m."""
+    rng = np.random.default_rng(102)
     rig, times = STREET_RIG, frame_times(frames, FRAME_RATE)
     plans = [
-        (6.0, 400.0, 1.4, 1.4, True),
-        (9.0, 400.0, 1.4, 1.3, False),
-        (7.0, 600.0, 2.2, 1.8, True),
-        (11.0, 600.0, 2.2, 0.8, True),
+        (6.0, 260.0, 0.4, 1.2, True),
+        (8.2, 260.0, 0.4, 1.15 * same_image_speed(1.2, 6.0, 8.2), True),
+        (7.0, 600.0, 1.8, 1.3, False),
+        (9.5, 600.0, 1.8, 1.3, True),
     ]
     walkers = tuple(
         make_walker(i + 1, random_look(rng, i), lateral_walk(rig, times, *plan))
@@ -115,9 +127,9 @@ def _crossing(seed: int, frames: int) -> Scene:
     return Scene("crossing", rig, walkers, FRAME_RATE, frames)
 
 
-def _crowd(seed: int, frames: int) -> Scene:
+def _crowd(frames: int) -> Scene:
     """MOT20-like density: 50 people crossing a plaza in random straight lines, 6-26 m from the camera."""
-    rng = np.random.default_rng([seed, 103])
+    rng = np.random.default_rng(103)
     rig, times = PLAZA_RIG, frame_times(frames, FRAME_RATE)
     walkers = []
     for i in range(50):
@@ -133,9 +145,9 @@ def _crowd(seed: int, frames: int) -> Scene:
     return Scene("crowd", rig, tuple(walkers), FRAME_RATE, frames)
 
 
-def _dance(seed: int, frames: int) -> Scene:
+def _dance(frames: int) -> Scene:
     """Eight dancers dressed alike in two rows, each on a fast Lissajous figure that keeps crossing others."""
-    rng = np.random.default_rng([seed, 104])
+    rng = np.random.default_rng(104)
     rig, times = STREET_RIG, frame_times(frames, FRAME_RATE)
     costume = FigureLook(
         height_m=1.7,
@@ -164,10 +176,10 @@ def _dance(seed: int, frames: int) -> Scene:
     return Scene("dance", rig, tuple(walkers), FRAME_RATE, frames)
 
 
-def _approach(seed: int, frames: int) -> Scene:
+def _approach(frames: int) -> Scene:
     """Walks along the optical axis: two pairs pass each other in depth on nearly the same line of sight,
     one walking towards the camera and one away, so their boxes overlap while their depths swap."""
-    rng = np.random.default_rng([seed, 105])
+    rng = np.random.default_rng(105)
     rig, times = STREET_RIG, frame_times(frames, FRAME_RATE)
     paths = [
         polyline_walk(np.array([[-0.6, 15.0], [-0.4, 5.0]]), 1.6, times),
@@ -186,13 +198,11 @@ class ScenarioSpec:
     name: str
     description: str
     default_frames: int
-    build: Callable[[int, int], Scene]
-    """(seed, frames) -> Scene."""
-    identity_similarity: float = 0.5
-    """Cosine between two different people's ReID base vectors (dancers look alike: near 1)."""
+    build: Callable[[int], Scene]
+    """frames -> Scene."""
 
-    def scene(self, seed: int = 0, frames: int | None = None) -> Scene:
-        return self.build(seed, self.default_frames if frames is None else frames)
+    def scene(self, frames: int | None = None) -> Scene:
+        return self.build(self.default_frames if frames is None else frames)
 
 
 SCENARIOS: dict[str, ScenarioSpec] = {
@@ -200,12 +210,15 @@ SCENARIOS: dict[str, ScenarioSpec] = {
     for spec in (
         ScenarioSpec(
             "demo",
-            "six walkers, two opposite-direction crossings and an overtaking at 2-3 m depth separation",
+            "six walkers in three pairs 2-2.5 m apart in depth, passing with heavily overlapping boxes",
             120,
             _demo,
         ),
         ScenarioSpec(
-            "crossing", "two pairs crossing at different depths (opposite and same direction)", 90, _crossing
+            "crossing",
+            "two pairs passing at 2-2.5 m depth separation: one walks out from behind, one crosses",
+            90,
+            _crossing,
         ),
         ScenarioSpec("crowd", "MOT20-like density: 50 people crossing a plaza 6-26 m away", 120, _crowd),
         ScenarioSpec(
@@ -213,7 +226,6 @@ SCENARIOS: dict[str, ScenarioSpec] = {
             "eight near-identical dancers on fast curving paths (DanceTrack-like)",
             120,
             _dance,
-            identity_similarity=0.97,
         ),
         ScenarioSpec(
             "approach",

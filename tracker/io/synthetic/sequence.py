@@ -38,7 +38,7 @@ class SyntheticSequence:
             raise InputError(f"scenario:{spec.name}: --frames must be at least 1, got {frames}")
         self.spec = spec
         self.seed = seed
-        self.scene = spec.scene(seed, frames)
+        self.scene = spec.scene(frames)
         self.detection_noise = detection_noise or DetectionNoise()
         rig = self.scene.rig
         self.info = SequenceInfo(
