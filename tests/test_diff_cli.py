@@ -4,6 +4,7 @@ report say the same; bad input is one line and exit code 2."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -38,6 +39,13 @@ def table_rows(out: str, title: str) -> list[list[str]]:
     return rows
 
 
+def only_in_printed(out: str) -> list[list[str]]:
+    """The (run, frame, GT id, "prev -> new") of each printed block of an event only one run makes."""
+    flat = " ".join(out.split())  # headlines may wrap at the terminal width
+    found = re.findall(r"(\S+), frame (\d+): GT (\d+) went from track (\d+) to track (\d+) ", flat)
+    return [[run, frame, gt, f"{prev} -> {new}"] for run, frame, gt, prev, new in found]
+
+
 def check_outputs_agree(out: str, payload: dict, report: Path) -> None:
     """The summary table, the per-run event tables, the only-in table, the JSON and the report agree."""
     summary = {row[0]: row for row in table_rows(out, "ID switches on")}
@@ -65,7 +73,7 @@ def check_outputs_agree(out: str, payload: dict, report: Path) -> None:
         for e in payload["only_in"][name]
     ]
     if only_rows:
-        assert [row[:4] for row in table_rows(out, "ID switches only one run makes")] == only_rows
+        assert only_in_printed(out) == only_rows
     assert len(parsed.cards) == len(only_rows)
 
 

@@ -28,7 +28,6 @@ from rich.table import Table
 from grasp_viewer.commands.run import DEFAULT_OUT, RECORD_MODES, evaluate, perception_flags, sequence_spec
 from grasp_viewer.diff import (
     CUE_LABELS,
-    CuePair,
     DiffReport,
     FrameDigest,
     RunDigest,
@@ -375,13 +374,6 @@ def _recording_names(recordings: list[Recording]) -> list[str]:
 
 
 # --- the terminal -------------------------------------------------------------------------------------
-def _cues(pair: CuePair | None, cues: tuple[str, ...]) -> str:
-    if pair is None:
-        return "–"
-    values = [pair.cues.get(c) for c in cues]
-    return " / ".join("–" if v is None or v != v else f"{v:.2f}" for v in values)
-
-
 def _depth(value: float | None) -> str:
     return "–" if value is None or value != value else f"{value:.2f}"
 
@@ -439,34 +431,47 @@ def _print_events(console: Console, name: str, events: tuple[SwitchEvent, ...]) 
 
 
 def _print_only_in(console: Console, diff: DiffReport) -> None:
+    """One block per event: what happened, then the cues of the pairs that decided it, cue per row, so
+    it reads in an 80-column terminal."""
     events = [e for name in diff.runs for e in diff.only_in[name]]
     if not events:
         console.print("  both runs make the same ID switches")
         return
-    cues = ("iou2d", "voxel_iou", "direction", "appearance", "total")
-    labels = " / ".join(CUE_LABELS[c] for c in cues)
-    table = Table(title=f"ID switches only one run makes (cues: {labels})", title_justify="left")
-    for column in ("run", "frame", "GT id", "tracks", "stage", "det depth", "occlusion", "occluder depth"):
-        table.add_column(column, justify="right")
-    for column in ("cues to new track", "cues to previous track", "other run's track", "diverged from"):
-        table.add_column(column, justify="right")
+    console.print(f"ID switches only one run makes ({len(events)})", style="bold")
     for e in events[:MAX_TABLE_ROWS]:
         det, occluder = e.detection, e.occluder
-        table.add_row(
-            e.run,
-            str(e.frame),
-            str(e.gt_id),
-            f"{e.prev_track_id} -> {e.new_track_id}",
-            e.stage,
-            _depth(det.depth if det else None),
-            _depth(det.occlusion if det else None),
-            _depth(occluder.depth if occluder else None),
-            _cues(e.chosen, cues),
-            _cues(e.previous, cues),
-            f"{e.other_track_id} ({e.other_stage})" if e.other_track_id >= 0 else "none",
-            "–" if e.divergence_frame is None else str(e.divergence_frame),
+        diverged = (
+            "never diverged" if e.divergence_frame is None else f"diverged from frame {e.divergence_frame}"
         )
-    console.print(table)
+        console.print(
+            f"  {e.run}, frame {e.frame}: GT {e.gt_id} went from track {e.prev_track_id} to track "
+            f"{e.new_track_id} ({e.stage}); {diverged}",
+            markup=False,
+        )
+        facts = []
+        if det is not None:
+            facts.append(f"detection {det.row}: depth {_depth(det.depth)}, occlusion {_depth(det.occlusion)}")
+        if occluder is not None:
+            facts.append(f"occluded by detection {occluder.row} at depth {_depth(occluder.depth)}")
+        other = f"track {e.other_track_id} ({e.other_stage})" if e.other_track_id >= 0 else "no track"
+        facts.append(f"{e.other_run} gave it {other}")
+        console.print("    " + "; ".join(facts), markup=False)
+        pairs = [
+            (f"new t{e.new_track_id}", e.chosen),
+            (f"previous t{e.prev_track_id}", e.previous),
+            (f"{e.other_run} t{e.other_track_id}", e.other_chosen),
+        ]
+        shown = [(label, pair) for label, pair in pairs if pair is not None]
+        if not shown:
+            continue
+        table = Table(box=None, padding=(0, 2), show_edge=False)
+        table.add_column("cue", justify="left")
+        for label, pair in shown:
+            table.add_column(f"{label} ({pair.stage})", justify="right")
+        for cue in ("iou2d", "voxel_iou", "direction", "appearance", "total"):
+            values = [pair.cues.get(cue) for _, pair in shown]
+            table.add_row(CUE_LABELS[cue], *("–" if v is None or v != v else f"{v:.3f}" for v in values))
+        console.print(table)
     _more(console, len(events))
 
 
