@@ -150,6 +150,14 @@ def test_ground_truth_and_public_detections_cover_every_frame() -> None:
     assert sequence.source == "scenario:crossing" and sequence.info.length == 5
 
 
+def test_description_names_the_layout(demo: SyntheticSequence) -> None:
+    description = demo.describe()
+    assert description == load_scenario("demo", frames=60).describe()
+    assert description["scene"] != load_scenario("demo", frames=61).describe()["scene"]
+    assert description["scene"] != load_scenario("crossing", frames=60).describe()["scene"]
+    assert load_scenario("demo", seed=5, frames=60).describe()["scene"] == description["scene"]
+
+
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
 def test_every_scenario_renders(name: str) -> None:
     sequence = load_scenario(name, frames=2)

@@ -7,6 +7,7 @@ OpenCV's (x right, y down, z forward), the frame the tracker's point clouds live
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -115,6 +116,18 @@ class Scene:
     frame_rate: float
     length: int
     backdrop: Backdrop = Backdrop()
+
+    def fingerprint(self) -> str:
+        """A digest of everything in the scene (camera, backdrop, every walker's look and motion), so a
+        perception cache keyed on it never serves frames of an older layout of the same scenario."""
+        digest = hashlib.sha256(
+            repr((self.name, self.rig, self.backdrop, self.frame_rate, self.length)).encode()
+        )
+        for walker in self.walkers:
+            digest.update(repr((walker.person_id, walker.look, walker.swing_deg)).encode())
+            for array in (walker.ground_xy, walker.heading_rad, walker.gait_phase_rad):
+                digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+        return digest.hexdigest()[:16]
 
     def __post_init__(self) -> None:
         ids = [w.person_id for w in self.walkers]

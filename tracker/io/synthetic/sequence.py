@@ -21,6 +21,8 @@ from tracker.io.synthetic.render import FrameAnnotations, RenderedFrame, Rendere
 from tracker.io.synthetic.scenarios import SCENARIOS, ScenarioSpec
 
 DEFAULT_SCENARIO = "demo"
+MODEL_VERSION = 1
+"""Version of the rendering and noise models; bump it when they change outputs for an unchanged scene."""
 
 
 class SyntheticSequence:
@@ -56,8 +58,14 @@ class SyntheticSequence:
         self._detections: dict[int, np.ndarray] = {}
 
     def describe(self) -> dict[str, Any]:
-        """What determines every output of this sequence."""
-        return {"scenario": self.spec.name, "seed": self.seed, "frames": self.info.length}
+        """What determines every output of this sequence (perception caches key on it)."""
+        return {
+            "scenario": self.spec.name,
+            "seed": self.seed,
+            "frames": self.info.length,
+            "scene": self.scene.fingerprint(),
+            "model_version": MODEL_VERSION,
+        }
 
     def _check(self, frame: int) -> int:
         if isinstance(frame, bool) or not isinstance(frame, int | np.integer):
