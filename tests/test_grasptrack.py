@@ -250,3 +250,18 @@ def test_frame_inputs_validation() -> None:
     with pytest.raises(ValueError, match=r"embeddings must have shape \(1, D\)"):
         FrameInputs(np.array([[0, 0, 1, 1, 0.9]]), embeddings=np.zeros((2, 4)))
     assert FrameInputs(np.empty((0, 5))).detections.shape == (0, 5)
+
+
+@pytest.mark.parametrize("trace", [False, True])
+def test_a_frame_without_detections_keeps_voxel_tracking_going(trace: bool) -> None:
+    """Tracks alive, nothing detected: no clouds are needed, the tracks just miss a frame."""
+    tracker = GraspTracker(GRASPTRACK, trace=trace)
+    first = frame_inputs(WALKERS, 0)
+    tracker.update(first)
+    empty = FrameInputs(
+        np.empty((0, 5)), first.depth, "m", [], np.empty((0, 16)), first.camera, first.segment_boxes
+    )
+    for _ in range(3):
+        assert tracker.update(empty).tracks.shape == (0, 7)
+    assert len(tracker.tracks) == 3 and all(t.time_since_update == 3 for t in tracker.tracks)
+    assert tracker.update(frame_inputs(WALKERS, 4)).tracks.shape[0] == 3

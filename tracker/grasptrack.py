@@ -353,7 +353,11 @@ class GraspTracker:
         cues: dict[str, np.ndarray] = {}
         if not voxel or self.trace_enabled:
             cues["iou2d"] = iou2d(det_boxes, track_boxes)
-        if dets.clouds is not None and track_clouds is not None:
+        if det_rows.size == 0 or track_cols.size == 0:
+            # Nothing to compare (e.g. a frame without detections): no clouds were built, none needed.
+            if voxel or (dets.clouds is not None and track_clouds is not None):
+                cues["voxel_iou"] = np.zeros((det_rows.size, track_cols.size))
+        elif dets.clouds is not None and track_clouds is not None:
             cues["voxel_iou"] = voxel_iou_matrix(
                 dets.clouds.subset(det_rows),
                 track_clouds.subset(track_cols),
