@@ -264,4 +264,6 @@ def test_a_frame_without_detections_keeps_voxel_tracking_going(trace: bool) -> N
     for _ in range(3):
         assert tracker.update(empty).tracks.shape == (0, 7)
     assert len(tracker.tracks) == 3 and all(t.time_since_update == 3 for t in tracker.tracks)
-    assert tracker.update(frame_inputs(WALKERS, 4)).tracks.shape[0] == 3
+    tracker.update(frame_inputs(WALKERS, 4))
+    # Matched again (not reported yet: the hit streak restarts, OC-SORT's min_hits rule).
+    assert len(tracker.tracks) == 3 and all(t.time_since_update == 0 for t in tracker.tracks)
