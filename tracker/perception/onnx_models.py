@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from tracker.errors import InputError
+from tracker.perception.base import ModelStatus
 
 MODELS_DIR_ENV = "GRASP_MODELS_DIR"
 USER_CACHE_DIR = Path("~/.cache/grasp-viewer/models")
@@ -34,6 +36,44 @@ def find_weights(relative_path: str) -> tuple[tuple[Path, ...], Path | None]:
     existing file, or None."""
     candidates = tuple(directory / relative_path for directory in model_search_dirs())
     return candidates, next((path for path in candidates if path.is_file()), None)
+
+
+@dataclass(frozen=True)
+class KnownWeights:
+    """A weights file an adapter knows: where it lives under the model folders, its name, how to get it."""
+
+    relative_path: str
+    name: str
+    fetch: Callable[[Path], str]
+    """The command a user with internet runs to put the file at the given path."""
+
+
+def weights_statuses(adapter: str, known: Sequence[KnownWeights]) -> list[ModelStatus]:
+    """What `grasp-viewer models` prints for an adapter's known weights."""
+    statuses = []
+    for weights in known:
+        searched, found = find_weights(weights.relative_path)
+        statuses.append(
+            ModelStatus(
+                adapter=adapter,
+                model=weights.name,
+                searched=tuple(str(p) for p in searched),
+                found=None if found is None else str(found),
+                fetch_command=weights.fetch(USER_CACHE_DIR / weights.relative_path),
+            )
+        )
+    return statuses
+
+
+def default_weights(weights: KnownWeights, what: str) -> Path:
+    """The default weights from the model folders, or InputError saying where it looked and how to fetch."""
+    searched, found = find_weights(weights.relative_path)
+    if found is None:
+        raise InputError(
+            f"no {what} weights given and none found at {', '.join(map(str, searched))}; "
+            f"get them with: {weights.fetch(USER_CACHE_DIR / weights.relative_path)}"
+        )
+    return found
 
 
 def file_sha256(path: Path) -> str:

@@ -26,11 +26,12 @@ from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.box_masks import as_boxes, box_bounds
 from tracker.perception.onnx_models import (
-    USER_CACHE_DIR,
+    KnownWeights,
     OnnxModel,
-    find_weights,
+    default_weights,
     load_onnx_model,
     resolve_input_size,
+    weights_statuses,
 )
 
 Normalisation = Literal["imagenet", "fastreid"]
@@ -93,35 +94,20 @@ def _fetch_fastreid(destination: Path) -> str:
     )
 
 
+KNOWN_WEIGHTS = (
+    KnownWeights(DEFAULT_MODEL, "OSNet x0.25 MSMT17 256x128 (default)", _fetch_osnet),
+    KnownWeights(FASTREID_MODEL, "FastReID SBS-S50 MOT17 384x128", _fetch_fastreid),
+)
+
+
 def model_status() -> list[ModelStatus]:
     """The ReID weights `grasp-viewer models` reports: OSNet x0.25 (default) and FastReID SBS-S50."""
-    statuses = []
-    for relative, name, fetch in (
-        (DEFAULT_MODEL, "OSNet x0.25 MSMT17 256x128 (default)", _fetch_osnet),
-        (FASTREID_MODEL, "FastReID SBS-S50 MOT17 384x128", _fetch_fastreid),
-    ):
-        searched, found = find_weights(relative)
-        statuses.append(
-            ModelStatus(
-                adapter="--reid onnx",
-                model=name,
-                searched=tuple(str(p) for p in searched),
-                found=None if found is None else str(found),
-                fetch_command=fetch(USER_CACHE_DIR / relative),
-            )
-        )
-    return statuses
+    return weights_statuses("--reid onnx", KNOWN_WEIGHTS)
 
 
 def default_model_path() -> Path:
     """The default OSNet weights from the model directories, or InputError saying where it looked."""
-    searched, found = find_weights(DEFAULT_MODEL)
-    if found is None:
-        raise InputError(
-            f"no {_WHAT} weights given and none found at {', '.join(map(str, searched))}; "
-            f"get them with: {_fetch_osnet(USER_CACHE_DIR / DEFAULT_MODEL)}"
-        )
-    return found
+    return default_weights(KNOWN_WEIGHTS[0], _WHAT)
 
 
 class OnnxReidEmbedder:

@@ -32,11 +32,12 @@ from tracker.errors import InputError
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.onnx_models import (
-    USER_CACHE_DIR,
+    KnownWeights,
     OnnxModel,
-    find_weights,
+    default_weights,
     load_onnx_model,
     resolve_input_size,
+    weights_statuses,
 )
 
 Preprocessing = Literal["yolox", "bytetrack"]
@@ -197,35 +198,20 @@ def _fetch_bytetrack(destination: Path) -> str:
     )
 
 
+KNOWN_WEIGHTS = (
+    KnownWeights(DEFAULT_MODEL, "YOLOX-nano 416x416 (COCO, default)", _fetch_nano),
+    KnownWeights(BYTETRACK_MODEL, "YOLOX-X 800x1440 (ByteTrack MOT17)", _fetch_bytetrack),
+)
+
+
 def model_status() -> list[ModelStatus]:
     """The YOLOX weights `grasp-viewer models` reports: the default nano and ByteTrack's YOLOX-X."""
-    statuses = []
-    for relative, name, fetch in (
-        (DEFAULT_MODEL, "YOLOX-nano 416x416 (COCO, default)", _fetch_nano),
-        (BYTETRACK_MODEL, "YOLOX-X 800x1440 (ByteTrack MOT17)", _fetch_bytetrack),
-    ):
-        searched, found = find_weights(relative)
-        statuses.append(
-            ModelStatus(
-                adapter="--detector yolox",
-                model=name,
-                searched=tuple(str(p) for p in searched),
-                found=None if found is None else str(found),
-                fetch_command=fetch(USER_CACHE_DIR / relative),
-            )
-        )
-    return statuses
+    return weights_statuses("--detector yolox", KNOWN_WEIGHTS)
 
 
 def default_model_path() -> Path:
     """The default YOLOX-nano weights from the model directories, or InputError saying where it looked."""
-    searched, found = find_weights(DEFAULT_MODEL)
-    if found is None:
-        raise InputError(
-            f"no {_WHAT} weights given and none found at {', '.join(map(str, searched))}; "
-            f"get them with: {_fetch_nano(USER_CACHE_DIR / DEFAULT_MODEL)}"
-        )
-    return found
+    return default_weights(KNOWN_WEIGHTS[0], _WHAT)
 
 
 class YoloxDetector:
