@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from tracker.cues import iou2d
 from tracker.errors import InputError
 from tracker.frame import DepthUnit, InstanceMask
 from tracker.geometry import Camera
@@ -34,16 +35,6 @@ from tracker.io.synthetic.sequence import SyntheticSequence
 
 EMBEDDING_BASE_STREAM = 4
 EMBEDDING_NOISE_STREAM = 5
-
-
-def _box_iou(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
-    a, b = boxes_a[:, None, :], boxes_b[None, :, :]
-    w = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0.0, None)
-    h = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0.0, None)
-    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
-    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
-    inter = w * h
-    return inter / np.maximum(area_a + area_b - inter, 1e-9)
 
 
 def _image_window(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[slice, slice, int, int]:
@@ -117,7 +108,7 @@ class SyntheticSegmenter(_SyntheticProvider):
         rendered = self._render(frame)
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         annotations = rendered.annotations
-        iou = _box_iou(boxes, annotations.boxes)
+        iou = iou2d(boxes, annotations.boxes)
         masks = []
         for k, box in enumerate(boxes):
             best = int(np.argmax(iou[k])) if iou.shape[1] else -1

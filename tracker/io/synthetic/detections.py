@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from tracker.cues import iou2d
 from tracker.io.synthetic.render import FrameAnnotations
 from tracker.io.synthetic.scene import CameraRig
 
@@ -71,16 +72,6 @@ def _clip_boxes(boxes: np.ndarray, width: int, height: int) -> np.ndarray:
     return np.clip(boxes, 0.0, [width, height, width, height])
 
 
-def _iou(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:
-    a, b = boxes_a[:, None, :], boxes_b[None, :, :]
-    w = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0.0, None)
-    h = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0.0, None)
-    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
-    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
-    inter = w * h
-    return inter / np.maximum(area_a + area_b - inter, 1e-9)
-
-
 def false_positives(
     gt_boxes: np.ndarray, rig: CameraRig, noise: DetectionNoise, seed: int, frame: int
 ) -> np.ndarray:
@@ -106,7 +97,7 @@ def false_positives(
     inside = (
         (boxes[:, 0] >= 0) & (boxes[:, 1] >= 0) & (boxes[:, 2] <= rig.width) & (boxes[:, 3] <= rig.height)
     )
-    empty = _iou(boxes, gt_boxes).max(axis=1, initial=0.0) < 0.05
+    empty = iou2d(boxes, gt_boxes).max(axis=1, initial=0.0) < 0.05
     keep = np.flatnonzero(inside & empty)[:wanted]
     return np.concatenate([boxes[keep], scores[keep, None]], axis=1)
 
