@@ -40,28 +40,13 @@ def sequence(exported: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) ->
     return copy
 
 
-def run_real(capsys, sequence: Path, *flags: str) -> tuple[int, str, str]:
-    """grasptrack on the exported folder with its own detections, depth and masks."""
+def run_real(capsys, sequence: Path, *flags: str, depth_dir: Path | None = None) -> tuple[int, str, str]:
+    """grasptrack on the exported folder with its own detections, depth (or depth_dir) and box masks."""
     return run_cli(
-        capsys,
-        "run",
-        sequence,
-        "--detector",
-        "public",
-        "--depth",
-        "precomputed",
-        "--depth-dir",
-        sequence / "depth",
-        "--masks",
-        "box",
-        "--reid",
-        "none",
-        "--no-appearance",
-        "--out",
-        sequence.parent / "out",
-        "--no-progress",
-        *flags,
-    )
+        capsys, "run", sequence, "--detector", "public", "--depth", "precomputed", "--depth-dir",
+        depth_dir or sequence / "depth", "--masks", "box", "--reid", "none", "--no-appearance", "--out",
+        sequence.parent / "out", "--no-progress", *flags,
+    )  # fmt: skip
 
 
 def assert_one_line(code: int, err: str, *needles: str) -> None:
@@ -112,25 +97,7 @@ def test_nan_and_infinite_depth_is_masked_counted_and_warned(capsys, sequence: P
         depth[depth == 0] = np.nan
         depth[:5, :5] = np.inf
         np.save(depth_npy / f"{frame:06d}.npy", depth)
-    code, _, err = run_cli(
-        capsys,
-        "run",
-        sequence,
-        "--detector",
-        "public",
-        "--depth",
-        "precomputed",
-        "--depth-dir",
-        depth_npy,
-        "--masks",
-        "box",
-        "--reid",
-        "none",
-        "--no-appearance",
-        "--out",
-        sequence.parent / "out",
-        "--no-progress",
-    )
+    code, _, err = run_real(capsys, sequence, depth_dir=depth_npy)
     assert code == 0, err
     warned = [line for line in err.splitlines() if "NaN or infinite depth pixels" in line]
     assert len(warned) == 1 and "masked out" in warned[0]

@@ -18,6 +18,21 @@ def rows(path: Path) -> list[list[float]]:
     return [[float(v) for v in line.split(",")] for line in path.read_text().splitlines()]
 
 
+def tiny_sequence(tmp_path: Path) -> Path:
+    """A 3-frame sequence folder with only its seqinfo.ini (runs on a detections file read no image)."""
+    sequence = tmp_path / "seq"
+    sequence.mkdir()
+    (sequence / "seqinfo.ini").write_text(
+        "[Sequence]\nname=seq\nimDir=img1\nframeRate=25\nseqLength=3\nimWidth=64\nimHeight=48\nimExt=.jpg\n"
+    )
+    return sequence
+
+
+def ocsort_on(capsys, sequence: Path, detections: Path, out: Path, *flags: object) -> tuple[int, str, str]:
+    return run_cli(capsys, "run", sequence, "--preset", "ocsort", "--detections", detections, "--no-record",
+                   "--out", out, "--no-progress", *flags)  # fmt: skip
+
+
 @needs_shared("reference", "ocsort")
 @pytest.mark.parametrize(("flags", "folder"), [((), "frcnn"), (("--byte",), "frcnn_byte")])
 def test_ocsort_run_equals_the_reference_file(
@@ -63,19 +78,7 @@ def test_detection_file_run_reads_no_image(capsys, tmp_path: Path) -> None:
     dets = (CAMPUS / "det" / "det_sort_frcnn.txt").read_text().splitlines()
     gap = [line for line in dets if not line.startswith(("10,", "11,", "12,"))]  # frames 10-12 empty
     (tmp_path / "dets.txt").write_text("\n".join(gap) + "\n")
-    code, _, err = run_cli(
-        capsys,
-        "run",
-        sequence,
-        "--preset",
-        "ocsort",
-        "--detections",
-        tmp_path / "dets.txt",
-        "--no-record",
-        "--out",
-        tmp_path / "out",
-        "--no-progress",
-    )
+    code, _, err = ocsort_on(capsys, sequence, tmp_path / "dets.txt", tmp_path / "out")
     assert code == 0, err
     frames = {int(r[0]) for r in rows(tmp_path / "out" / "TUD-Campus.txt")}
     assert not frames & {10, 11, 12} and max(frames) == 71
@@ -90,26 +93,10 @@ def test_detection_file_run_reads_no_image(capsys, tmp_path: Path) -> None:
     ],
 )
 def test_malformed_detections_exit_2_with_one_line(capsys, tmp_path: Path, line: str, message: str) -> None:
-    sequence = tmp_path / "seq"
-    sequence.mkdir()
-    (sequence / "seqinfo.ini").write_text(
-        "[Sequence]\nname=seq\nimDir=img1\nframeRate=25\nseqLength=3\nimWidth=64\nimHeight=48\nimExt=.jpg\n"
-    )
+    sequence = tiny_sequence(tmp_path)
     det = tmp_path / "det.txt"
     det.write_text("1,-1,10,20,30,40,0.9,-1,-1,-1\n" + line + "\n")
-    code, _, err = run_cli(
-        capsys,
-        "run",
-        sequence,
-        "--preset",
-        "ocsort",
-        "--detections",
-        det,
-        "--no-record",
-        "--out",
-        tmp_path / "out",
-        "--no-progress",
-    )
+    code, _, err = ocsort_on(capsys, sequence, det, tmp_path / "out")
     assert code == 2
     assert err.count("\n") == 1 and message in err and str(det) in err
     assert not (tmp_path / "out").exists()
