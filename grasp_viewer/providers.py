@@ -58,6 +58,18 @@ def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:
     return value
 
 
+def _resolve_auto(kind: str, synthetic: object, needed: bool, missing: str) -> str:
+    """`auto`: the synthetic provider on a scenario, `none` where the tracker does not need the input,
+    else InputError(missing) naming the choices; any other kind as given."""
+    if kind != "auto":
+        return kind
+    if synthetic is not None:
+        return "synthetic"
+    if not needed:
+        return "none"
+    raise InputError(missing)
+
+
 def _is_synthetic(sequence: Sequence) -> bool:
     return sequence.source.startswith("scenario:")
 
@@ -147,17 +159,13 @@ def _camera(sequence: Sequence, choice: PerceptionChoice, synthetic) -> CameraSo
 def _depth(
     sequence: Sequence, choice: PerceptionChoice, synthetic, camera: CameraSource, needed: bool
 ) -> DepthEstimator | None:
-    kind = _check(choice.depth, DEPTHS, "--depth")
-    if kind == "auto":
-        if synthetic is not None:
-            kind = "synthetic"
-        elif not needed:
-            return None
-        else:
-            raise InputError(
-                f"{sequence.source}: this tracker configuration needs depth; choose --depth "
-                "depth-anything, box-height, ground-plane or precomputed (or --preset ocsort for a 2D run)"
-            )
+    kind = _resolve_auto(
+        _check(choice.depth, DEPTHS, "--depth"),
+        synthetic,
+        needed,
+        f"{sequence.source}: this tracker configuration needs depth; choose --depth "
+        "depth-anything, box-height, ground-plane or precomputed (or --preset ocsort for a 2D run)",
+    )
     if kind == "none":
         if needed:
             raise InputError(
@@ -192,17 +200,13 @@ def _depth(
 
 
 def _segmenter(choice: PerceptionChoice, synthetic, needed: bool) -> Segmenter | None:
-    kind = _check(choice.masks, MASKS, "--masks")
-    if kind == "auto":
-        if synthetic is not None:
-            kind = "synthetic"
-        elif not needed:
-            return None
-        else:
-            raise InputError(
-                "mask-guided projection needs masks: choose --masks efficienttam, grabcut, box or "
-                "precomputed (or --projection box)"
-            )
+    kind = _resolve_auto(
+        _check(choice.masks, MASKS, "--masks"),
+        synthetic,
+        needed,
+        "mask-guided projection needs masks: choose --masks efficienttam, grabcut, box or "
+        "precomputed (or --projection box)",
+    )
     if kind == "none":
         if needed:
             raise InputError("--masks none, but --projection mask needs masks (use --projection box)")
