@@ -1,6 +1,6 @@
 """Recording overhead and size per frame (printed, not asserted), at 960x540 and 1920x1080.
 
-Content: the walkers scene of tests/test_recording_scene.py with 12 people-like objects, an image with
+Content: the walkers scene of tests/helpers/walkers.py with 12 people-like objects, an image with
 texture and noise (sigma 6 grey levels), a ground-plane depth map with 2 mm noise, ~2k-point clouds
 (max_cloud_points 2048). For each size, in one process:
 
@@ -30,11 +30,11 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from test_recording_scene import SCENE_CONFIG, TracedRun, traced_run
+# The scene is the tests' (tests/helpers/walkers.py); benchmarks run from a checkout, whose root holds it.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from grasp_viewer.recording import JPEG_QUALITY, DepthStorage, RecordingWriter
+from tests.helpers.walkers import SCENE_CONFIG, TracedRun, traced_run
 from tracker.grasptrack import GraspTracker
 
 MIB = 1024 * 1024

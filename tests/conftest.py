@@ -1,37 +1,34 @@
-"""Shared test fixtures: where ../shared lives, and a skip marker for tests that need it."""
+"""Test session set-up: Rerun kept away from the user's settings, and the `shared` marker's skip.
+
+Rerun's SDK and CLI (the tests run `rerun rrd verify`) keep settings and an analytics queue in the user's
+folders; the session switches analytics off through the environment (RERUN_ANALYTICS=0) and points
+Rerun at folders of its own (tests/helpers/rerun_home.py), so a test run never changes what the user has
+set up. test_session.py checks that.
+"""
 
 from __future__ import annotations
 
 import os
-import shutil
-import subprocess
-from pathlib import Path
 
 import pytest
 
-os.environ.setdefault("RERUN_ANALYTICS", "0")
+from tests.helpers import rerun_home
+from tests.helpers.shared_data import SHARED_DATA
+
+os.environ["RERUN_ANALYTICS"] = "0"
+rerun_home.isolate()
 # Torch's OpenMP threads spin while waiting unless told not to; on 2 shared cores that slows everything.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-REPO = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("GRASP_SHARED", REPO.parent / "shared"))
-SHARED_DATA = SHARED / "data"
-MOT15 = SHARED_DATA / "mot15"
-REFERENCE = SHARED_DATA / "reference"
-MODELS = SHARED_DATA / "models"
 
-
-def needs_shared(*parts: str) -> pytest.MarkDecorator:
-    """Skip unless the file or folder ../shared/data/<parts> exists (a fresh clone has no ../shared)."""
-    path = SHARED_DATA.joinpath(*parts)
-    return pytest.mark.skipif(
-        not path.exists(), reason=f"needs {path} (shared MOT data is not in a fresh clone)"
-    )
-
-
-@pytest.fixture(scope="session", autouse=True)
-def rerun_analytics_off() -> None:
-    """Rerun's viewer and CLI collect usage data unless switched off; tests switch it off."""
-    rerun = shutil.which("rerun")
-    if rerun is not None:
-        subprocess.run([rerun, "analytics", "disable"], capture_output=True, timeout=60, check=False)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """`@pytest.mark.shared(*parts)`: skip unless SHARED_DATA/<parts> exists (a fresh clone has no
+    ../shared); `-m "not shared"` deselects these tests."""
+    for item in items:
+        missing = [
+            p for p in (SHARED_DATA.joinpath(*m.args) for m in item.iter_markers("shared")) if not p.exists()
+        ]
+        if missing:
+            item.add_marker(
+                pytest.mark.skip(reason=f"needs {missing[0]} (shared MOT data is not in a fresh clone)")
+            )

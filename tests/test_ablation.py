@@ -14,7 +14,7 @@ from PIL import Image
 
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.session import run_sequence
-from tests.cli import run_cli
+from tests.helpers.cli import run_cli
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.io.sources import open_sequences

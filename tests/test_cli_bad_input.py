@@ -13,8 +13,8 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.cli import run_cli
-from tests.conftest import MODELS, needs_shared
+from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import MODELS
 
 FRAMES = 4
 
@@ -120,7 +120,7 @@ def test_weights_path_that_does_not_exist(capsys, sequence: Path) -> None:
     assert_one_line(code, err, "nope.onnx")
 
 
-@needs_shared("models", "detector", "yolox_nano_416x416.onnx")
+@pytest.mark.shared("models", "detector", "yolox_nano_416x416.onnx")
 def test_onnx_model_with_an_unexpected_input_shape(capsys, sequence: Path) -> None:
     """The ReID model where the detector belongs: a model of the wrong kind is refused by its input."""
     code, _, err = run_cli(

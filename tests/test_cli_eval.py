@@ -7,9 +7,9 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import MOT15, REFERENCE, needs_shared
 
 from grasp_viewer.cli import main
+from tests.helpers.shared_data import MOT15, REFERENCE
 
 SEQINFO = "[Sequence]\nname={name}\nframeRate=25\nseqLength={length}\nimWidth=640\nimHeight=480\n"
 GOOD_RESULTS = "1,7,0,0,10,10,1,-1,-1,-1\n2,7,0,0,10,10,1,-1,-1,-1\n3,8,0,0,10,10,1,-1,-1,-1\n"
@@ -41,9 +41,8 @@ def small(tmp_path: Path) -> tuple[Path, Path]:
     return gt_root, results
 
 
-@pytest.mark.shared
-@needs_shared("mot15", "TUD-Campus")
-@needs_shared("reference", "trackeval", "frcnn", "TUD-Campus.json")
+@pytest.mark.shared("mot15", "TUD-Campus")
+@pytest.mark.shared("reference", "trackeval", "frcnn", "TUD-Campus.json")
 def test_reference_run_prints_and_writes_trackeval_values(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli import run_cli
-from tests.conftest import MODELS, MOT15, needs_shared
+from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import MODELS, MOT15
 
 
 def flat(text: str) -> str:
@@ -28,8 +28,8 @@ def test_demo_second_run_reuses_the_cache(capsys, tmp_path: Path, monkeypatch: p
     assert (tmp_path / "demo.txt").is_file()
 
 
-@needs_shared("models", "detector", "yolox_nano_416x416.onnx")
-@needs_shared("mot15", "TUD-Stadtmitte")
+@pytest.mark.shared("models", "detector", "yolox_nano_416x416.onnx")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
 def test_real_models_on_tud_stadtmitte(capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The issue's command (YOLOX-nano, box-height depth prior, GrabCut masks, OSNet ReID) on a few frames."""
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.cli import run_cli
-from tests.conftest import MOT15, REFERENCE, needs_shared
+from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import MOT15, REFERENCE
 
 CAMPUS = MOT15 / "TUD-Campus"
 
@@ -33,7 +33,7 @@ def ocsort_on(capsys, sequence: Path, detections: Path, out: Path, *flags: objec
                    "--out", out, "--no-progress", *flags)  # fmt: skip
 
 
-@needs_shared("reference", "ocsort")
+@pytest.mark.shared("reference", "ocsort")
 @pytest.mark.parametrize(("flags", "folder"), [((), "frcnn"), (("--byte",), "frcnn_byte")])
 def test_ocsort_run_equals_the_reference_file(
     capsys, tmp_path: Path, flags: tuple[str, ...], folder: str
@@ -68,7 +68,7 @@ def test_ocsort_run_equals_the_reference_file(
         assert "49.889" in out and "58.774" in out and "69.243" in out
 
 
-@needs_shared("mot15", "TUD-Campus")
+@pytest.mark.shared("mot15", "TUD-Campus")
 def test_detection_file_run_reads_no_image(capsys, tmp_path: Path) -> None:
     """With --no-record and a detections file frames run 1..seqLength from seqinfo.ini, images unread:
     a copy of the sequence without img1/ still runs, and frames without detections advance the tracker."""
@@ -113,7 +113,7 @@ def test_unknown_sequence_and_bad_flags_exit_2(capsys, tmp_path: Path) -> None:
     assert code == 2 and "--set 'colour=red'" in err
 
 
-@needs_shared("mot15", "TUD-Campus")
+@pytest.mark.shared("mot15", "TUD-Campus")
 def test_missing_images_named_when_a_recording_needs_them(capsys, tmp_path: Path) -> None:
     sequence = tmp_path / "TUD-Campus"
     sequence.mkdir()

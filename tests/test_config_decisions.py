@@ -7,7 +7,7 @@ import pytest
 
 from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
 from tracker.clouds import measure_objects
-from tracker.config import GRASPTRACK
+from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.frame import FrameInputs, InstanceMask
 from tracker.grasptrack import GraspTracker
 
@@ -62,27 +62,38 @@ def test_track_cloud_sources() -> None:
         np.testing.assert_array_equal(track_trace.cloud, previous.detections.clouds[det])
 
 
-def test_ocr_can_prompt_the_last_observed_box() -> None:
-    calls: list[int] = []
+def prompts_at_recovery(config: TrackerConfig) -> tuple[np.ndarray, np.ndarray]:
+    """One walker seen at frames 0-14, hidden at 15-20, seen again where it stopped: its prediction has
+    run on, so OCR (last observation vs detection) recovers it. Returns the boxes the segmenter was
+    prompted with at the recovery frame, and the track's last observed box there."""
     walkers = [Walker(20, 60, 40, 100, 5.0, 8.0)]
-    tracker = GraspTracker(GRASPTRACK.replace(ocr_track_cloud="last_box_mask"), trace=True)
-    events = []
+    tracker = GraspTracker(config, trace=True)
     for frame in range(30):
         visible = not (15 <= frame < 21)
         inputs = frame_inputs(walkers, min(frame, 14))
-        segment = inputs.segment_boxes
+        prompted: list[np.ndarray] = []
 
-        def counting(boxes: np.ndarray, segment=segment) -> list[InstanceMask]:
-            calls.append(len(boxes))
-            return segment(boxes)
+        def segment(boxes: np.ndarray, answer=inputs.segment_boxes, prompted=prompted) -> list[InstanceMask]:
+            prompted.append(np.array(boxes, dtype=np.float64).reshape(-1, 4))
+            return answer(boxes)
 
         dets = inputs.detections if visible else np.empty((0, 5))
         masks = inputs.masks if visible else []
         emb = inputs.embeddings if visible else np.empty((0, 16))
-        events += tracker.update(
-            FrameInputs(dets, inputs.depth, "m", masks, emb, CAMERA, counting)
-        ).trace.events
-    assert any(e.kind == "recovered" for e in events)
+        trace = tracker.update(FrameInputs(dets, inputs.depth, "m", masks, emb, CAMERA, segment)).trace
+        recovered = [e for e in trace.events if e.kind == "recovered"]
+        if recovered:
+            track = trace.track(recovered[0].track_id)
+            return np.concatenate([np.empty((0, 4)), *prompted]), track.last_observation[:4]
+    raise AssertionError("OCR never recovered the track")
+
+
+def test_ocr_can_prompt_the_last_observed_box() -> None:
+    prompts, last_box = prompts_at_recovery(GRASPTRACK.replace(ocr_track_cloud="last_box_mask"))
+    assert (prompts == last_box).all(axis=1).any()
+    # The default takes the last observed cloud as it is: the segmenter only sees predicted boxes.
+    prompts, last_box = prompts_at_recovery(GRASPTRACK)
+    assert prompts.size and not (prompts == last_box).all(axis=1).any()
 
 
 def test_occlusion_test_by_voxels_ignores_overlaps_separated_in_depth() -> None:

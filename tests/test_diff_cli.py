@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from grasp_viewer.reader import open_recording
-from tests.cli import run_cli
-from tests.test_diff import RUNS, record_scene, scene_comparison, traced_scene
-from tests.test_report import parse
+from tests.helpers.cli import run_cli
+from tests.helpers.report_html import parse
+from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
 
 DEMO_FRAMES = 30
 RERUN = Path(sys.executable).with_name("rerun")

@@ -13,7 +13,7 @@ import pytest
 from grasp_viewer.commands.diff import diff_recordings
 from grasp_viewer.reader import open_recording
 from grasp_viewer.recording import DiffNote, write_side_by_side
-from tests.test_diff import RUNS, record_scene, scene_comparison, traced_scene
+from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
 from tracker.errors import InputError
 
 RERUN = Path(sys.executable).with_name("rerun")

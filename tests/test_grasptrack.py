@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import MOT15, REFERENCE, needs_shared
 from tests.helpers.scenes import Walker, frame_inputs
+from tests.helpers.shared_data import MOT15, REFERENCE
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.frame import FrameInputs
 from tracker.grasptrack import GraspTracker
@@ -31,7 +31,7 @@ def read_reference(path: Path) -> list[list[float]]:
     return [[float(v) for v in line.split(",")[:6]] for line in path.read_text().splitlines()]
 
 
-@needs_shared("reference", "ocsort")
+@pytest.mark.shared("reference", "ocsort")
 @pytest.mark.parametrize(("use_byte", "folder"), [(False, "frcnn"), (True, "frcnn_byte")])
 def test_ocsort_preset_equals_reference_row_for_row(use_byte: bool, folder: str) -> None:
     ours = run_ocsort_rows(MOT15 / "TUD-Campus", "det_sort_frcnn.txt", OCSORT.replace(use_byte=use_byte))
@@ -169,7 +169,7 @@ def identity_map(outputs_a: list[np.ndarray], outputs_b: list[np.ndarray], order
     assert len(set(mapping.values())) == len(mapping)
 
 
-@needs_shared("mot15", "TUD-Stadtmitte")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
 @pytest.mark.parametrize("use_byte", [False, True])
 def test_ocsort_is_independent_of_detection_order(use_byte: bool) -> None:
     sequence = MOT15 / "TUD-Stadtmitte"

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import MOT15, needs_shared
+from tests.helpers.shared_data import MOT15
 from tracker.io.mot import (
     MotFormatError,
     format_results,
@@ -108,7 +108,7 @@ def test_seqinfo(tmp_path: Path) -> None:
         read_seqinfo(write(tmp_path, "empty.ini", "[Other]\n"))
 
 
-@needs_shared("mot15", "TUD-Campus")
+@pytest.mark.shared("mot15", "TUD-Campus")
 def test_reads_the_shared_mot15_files() -> None:
     dets = read_detections(MOT15 / "TUD-Campus" / "det" / "det.txt")
     gt = read_ground_truth(MOT15 / "TUD-Campus" / "gt" / "gt.txt")
@@ -117,7 +117,7 @@ def test_reads_the_shared_mot15_files() -> None:
     assert dets.frame(1)[:, 4].max() > 1.0
 
 
-@needs_shared("mot15", "TUD-Stadtmitte")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
 def test_mot15_world_coordinates_are_not_classes() -> None:
     """TUD-Stadtmitte's gt has world coordinates in columns 8-10: still MOT15, not a bad class column."""
     from tracker.metrics import infer_benchmark

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from metrics_cases import evaluate, make_gt, make_results
 
+from tests.helpers.metrics_cases import evaluate, make_gt, make_results
 from tracker.metrics import IdSwitchEvent, id_switch_events
 from tracker.metrics.clear import clear
 from tracker.metrics.identity import identity

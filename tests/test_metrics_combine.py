@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from metrics_cases import evaluate
 
+from tests.helpers.metrics_cases import evaluate
 from tracker.metrics import SequenceMetrics, combine_sequences
 
 BOX = (0, 0, 10, 10)

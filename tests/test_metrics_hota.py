@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 import pytest
-from metrics_cases import evaluate
 
+from tests.helpers.metrics_cases import evaluate
 from tracker.metrics import ALPHAS
 
 GT_BOX = (0, 0, 10, 10)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from metrics_cases import evaluate
+
+from tests.helpers.metrics_cases import evaluate
 
 A = (0, 0, 10, 10)
 B = (50, 0, 10, 10)

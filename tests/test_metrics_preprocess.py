@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from metrics_cases import evaluate, make_gt, make_results
 
+from tests.helpers.metrics_cases import evaluate, make_gt, make_results
 from tracker.errors import InputError
 from tracker.metrics import Benchmark, infer_benchmark
 from tracker.metrics.preprocess import preprocess

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import csv
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import MOT15, REFERENCE, needs_shared
 
+from tests.helpers.shared_data import MOT15, REFERENCE
 from tracker.io.mot import read_ground_truth, read_results, read_seqinfo
 from tracker.metrics import ALPHAS, combine_sequences, evaluate_sequence, id_switch_events
 
@@ -21,7 +20,7 @@ CASES = {
 }
 TOLERANCE = 1e-9
 
-pytestmark = [pytest.mark.shared, needs_shared("mot15", "TUD-Campus"), needs_shared("reference", "trackeval")]
+pytestmark = [pytest.mark.shared("mot15", "TUD-Campus"), pytest.mark.shared("reference", "trackeval")]
 
 
 def reference(case: str) -> dict:
@@ -79,16 +78,3 @@ def test_combining_the_one_sequence_changes_nothing() -> None:
     combined = combine_sequences([metrics])
     for name in metrics:
         assert combined[name] == pytest.approx(metrics[name], abs=1e-12), name
-
-
-def test_speed_of_tud_campus_evaluation() -> None:
-    gt = read_ground_truth(SEQUENCE / "gt" / "gt.txt")
-    results = read_results(CASES["frcnn"])
-    info = read_seqinfo(SEQUENCE / "seqinfo.ini")
-    evaluate_sequence(gt, results, info, "MOT15")  # warm-up: imports and caches
-    runs = 10
-    started = time.perf_counter()
-    for _ in range(runs):
-        evaluate_sequence(gt, results, info, "MOT15")
-    elapsed = (time.perf_counter() - started) / runs
-    print(f"\nTUD-Campus (71 frames, {len(results)} tracker rows): evaluate_sequence {1000 * elapsed:.1f} ms")

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.conftest import MOT15, SHARED_DATA, needs_shared
+from tests.helpers.shared_data import MOT15, SHARED_DATA
 from tracker.errors import InputError
 from tracker.frame import InstanceMask
 from tracker.geometry import Camera, box_pixels
@@ -118,7 +118,7 @@ def test_malformed_det_line_is_an_input_error(tmp_path: Path) -> None:
         DetectionFileDetector(bad)
 
 
-@needs_shared("mot15", "TUD-Stadtmitte")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
 def test_public_tud_detections() -> None:
     detector = DetectionFileDetector(MOT15 / "TUD-Stadtmitte" / "det" / "det_sort_frcnn.txt", min_score=0.6)
     frame = FrameContext(StillSequence(np.zeros((480, 640, 3), np.uint8)), 1)
@@ -247,7 +247,7 @@ def test_ground_plane_depth_by_hand(tmp_path: Path) -> None:
 # --- cameras ----------------------------------------------------------------------------------------------
 
 
-@needs_shared("ucmc_cam_para", "MOT17", "MOT17-02-FRCNN.txt")
+@pytest.mark.shared("ucmc_cam_para", "MOT17", "MOT17-02-FRCNN.txt")
 def test_ucmc_camera_file_mot17_02() -> None:
     camera = read_ucmc_camera(UCMC_MOT17_02)
     assert camera.intrinsics == Camera(1300.0, 1300.0, 960.0, 540.0)

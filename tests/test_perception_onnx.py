@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.conftest import MODELS, MOT15, needs_shared
+from tests.helpers.shared_data import MODELS, MOT15
 from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo, read_ground_truth
@@ -303,9 +303,8 @@ def gt_boxes(frame: int) -> tuple[np.ndarray, np.ndarray]:
     return gt.ids[rows], boxes
 
 
-@pytest.mark.shared
-@needs_shared("models", "detector", "yolox_nano_416x416.onnx")
-@needs_shared("mot15", "TUD-Stadtmitte")
+@pytest.mark.shared("models", "detector", "yolox_nano_416x416.onnx")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
 def test_yolox_nano_finds_tud_people() -> None:
     detector = YoloxDetector(YOLOX_NANO)
     sequence = ImageSequence(folder=TUD / "img1")
@@ -336,9 +335,8 @@ def test_yolox_nano_finds_tud_people() -> None:
     assert recall > 0.3
 
 
-@pytest.mark.shared
-@needs_shared("models", "reid", "osnet_x0_25_msmt17.onnx")
-@needs_shared("mot15", "TUD-Stadtmitte")
+@pytest.mark.shared("models", "reid", "osnet_x0_25_msmt17.onnx")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
 def test_osnet_prefers_the_same_person_across_frames() -> None:
     embedder = OnnxReidEmbedder(OSNET)
     sequence = ImageSequence(folder=TUD / "img1")

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rerun as rr
-from test_recording_scene import TracedRun, traced_run
 
 from grasp_viewer import recording as recording_module
 from grasp_viewer.reader import open_recording
 from grasp_viewer.recording import RecordingWriter
+from tests.helpers.walkers import TracedRun, traced_run
 from tracker.errors import InputError
 
 TESTS = Path(__file__).resolve().parent
@@ -86,8 +86,8 @@ def test_an_exception_leaves_only_the_closed_partial_file(run: TracedRun, tmp_pa
 
 CHILD = """
 import sys, time
-sys.path.insert(0, {tests!r})
-from test_recording_scene import traced_run
+sys.path.insert(0, {repo!r})
+from tests.helpers.walkers import traced_run
 from grasp_viewer.recording import RecordingWriter
 run = traced_run(frames={frames})
 writer = RecordingWriter({path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera)
@@ -105,7 +105,7 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     run: TracedRun, tmp_path: Path
 ) -> None:
     target = tmp_path / "killed.rrd"
-    script = textwrap.dedent(CHILD).format(tests=str(TESTS), frames=len(run.frames), path=str(target))
+    script = textwrap.dedent(CHILD).format(repo=str(TESTS.parent), frames=len(run.frames), path=str(target))
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
     try:

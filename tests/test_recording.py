@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
-from test_recording_scene import TracedRun, traced_run
 
 from grasp_viewer.reader import Recording, open_recording
 from grasp_viewer.recording import (
@@ -23,6 +22,7 @@ from grasp_viewer.recording import (
     strided_camera,
     tensor_column,
 )
+from tests.helpers.walkers import TracedRun, traced_run
 from tracker.config import TrackerConfig
 from tracker.io.mot import format_results
 from tracker.metrics import IdSwitchEvent

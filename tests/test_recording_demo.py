@@ -10,7 +10,7 @@ import pytest
 
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
-from tests.cli import run_cli
+from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK
 from tracker.grasptrack import GraspTracker
 from tracker.io.sources import open_sequences

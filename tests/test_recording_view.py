@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 import typer
-from test_recording_scene import traced_run
 from typer.testing import CliRunner
 
 from grasp_viewer.commands import view
 from grasp_viewer.recording import RecordingWriter
+from tests.helpers.walkers import traced_run
 from tracker.errors import InputError
 
 

@@ -23,7 +23,7 @@ from grasp_viewer.sweep import (
     search_trials,
     summarise,
 )
-from tests.cli import run_cli
+from tests.helpers.cli import run_cli
 from tracker.ablation import study
 from tracker.config import GRASPTRACK, OCSORT
 from tracker.errors import InputError

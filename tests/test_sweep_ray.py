@@ -19,7 +19,7 @@ ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "gras
 
 from grasp_viewer.providers import PerceptionChoice  # noqa: E402
 from grasp_viewer.sweep import Job, SequenceSpec, ray_session, run_jobs  # noqa: E402
-from tests.cli import run_cli  # noqa: E402
+from tests.helpers.cli import run_cli  # noqa: E402
 from tracker.config import OCSORT  # noqa: E402
 from tracker.errors import InputError  # noqa: E402
 

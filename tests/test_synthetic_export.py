@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from cli import run_cli
 
+from tests.helpers.cli import run_cli
 from tracker.errors import InputError
 from tracker.io.mot import read_detections, read_ground_truth, read_seqinfo
 from tracker.io.synthetic import load_scenario

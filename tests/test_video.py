@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.cli import run_cli
-from tests.conftest import MODELS, MOT15, needs_shared
+from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import MODELS, MOT15
 from tracker.errors import InputError
 from tracker.io.sources import open_sequences
 from tracker.io.video import VideoSequence
@@ -55,8 +55,8 @@ def test_sources_open_videos_and_refuse_other_files(tmp_path: Path) -> None:
         open_sequences(str(tmp_path / "broken.mp4"))
 
 
-@needs_shared("models", "detector", "yolox_nano_416x416.onnx")
-@needs_shared("mot15", "TUD-Campus")
+@pytest.mark.shared("models", "detector", "yolox_nano_416x416.onnx")
+@pytest.mark.shared("mot15", "TUD-Campus")
 def test_run_on_a_video_with_the_onnx_detector(capsys, tmp_path: Path, monkeypatch) -> None:
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
     images = [

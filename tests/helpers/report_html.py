@@ -1,0 +1,45 @@
+"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources."""
+
+from __future__ import annotations
+
+from html.parser import HTMLParser
+
+
+class ReportParser(HTMLParser):
+    """The report's machine-readable parts: event rows, cards, per-run counts, image sources."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.events: list[dict[str, str]] = []
+        self.cards: list[dict[str, str]] = []
+        self.images: list[str] = []
+        self.card_images: list[int] = []
+        self.counts: dict[tuple[str, str], str] = {}
+        self._count: tuple[str, str] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        values = {k: v or "" for k, v in attrs}
+        if tag == "tr" and "event" in values.get("class", ""):
+            self.events.append(values)
+        elif tag == "section" and values.get("class") == "card":
+            self.cards.append(values)
+            self.card_images.append(0)
+        elif tag == "img":
+            self.images.append(values["src"])
+            if self.card_images:
+                self.card_images[-1] += 1
+        elif tag == "td":
+            for kind in ("idsw", "only"):
+                if f"data-{kind}-run" in values:
+                    self._count = (kind, values[f"data-{kind}-run"])
+
+    def handle_data(self, data: str) -> None:
+        if self._count is not None:
+            self.counts[self._count] = data.strip()
+            self._count = None
+
+
+def parse(text: str) -> ReportParser:
+    parser = ReportParser()
+    parser.feed(text)
+    return parser
