@@ -9,13 +9,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
+from tracker.frame import DepthUnit
+from tracker.io.mot_sequence import MotSequence
 from tracker.io.sequence import Sequence
+from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.cache import PerceptionCache
 from tracker.perception.pipeline import Perception
+
+if TYPE_CHECKING:
+    from tracker.perception.synthetic import SyntheticPerception
 
 DETECTORS = ("auto", "synthetic", "file", "public", "yolox")
 DEPTHS = ("auto", "synthetic", "depth-anything", "box-height", "ground-plane", "precomputed", "none")
@@ -35,7 +42,8 @@ class PerceptionChoice:
     depth: str = "auto"
     depth_model: Path | None = None
     depth_dir: Path | None = None
-    depth_unit: str = "m"
+    depth_unit: DepthUnit = "m"
+    """Checked by the precomputed depth provider, the one that reads it."""
     person_height_m: float = 1.7
     masks: str = "auto"
     masks_model: Path | None = None
@@ -70,17 +78,13 @@ def _resolve_auto(kind: str, synthetic: object, needed: bool, missing: str) -> s
     raise InputError(missing)
 
 
-def _is_synthetic(sequence: Sequence) -> bool:
-    return sequence.source.startswith("scenario:")
-
-
 def build_perception(sequence: Sequence, choice: PerceptionChoice, config: TrackerConfig) -> Perception:
     """The providers for one sequence; raises InputError when a needed input has no source."""
     synthetic = None
-    if _is_synthetic(sequence):
+    if isinstance(sequence, SyntheticSequence):
         from tracker.perception.synthetic import SyntheticPerception
 
-        synthetic = SyntheticPerception.for_sequence(sequence)  # type: ignore[arg-type]
+        synthetic = SyntheticPerception.for_sequence(sequence)
     camera = _camera(sequence, choice, synthetic)
     detector = _detector(sequence, choice, synthetic)
     needs_depth = config.needs_depth
@@ -92,17 +96,22 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
     return Perception(detector, depth, segmenter, embedder, camera, cache)
 
 
-def _detector(sequence: Sequence, choice: PerceptionChoice, synthetic) -> Detector:
+def _public_detections(sequence: Sequence) -> Path | None:
+    """Where a MOTChallenge folder keeps its public detections (det/det.txt); None for other sources.
+    The path is given even when the file is missing, so that `--detector public` can say so."""
+    return sequence.folder / "det" / "det.txt" if isinstance(sequence, MotSequence) else None
+
+
+def _detector(
+    sequence: Sequence, choice: PerceptionChoice, synthetic: SyntheticPerception | None
+) -> Detector:
     kind = _check(choice.detector, DETECTORS, "--detector")
     if kind == "auto":
         if choice.detections is not None:
             kind = "file"
         elif synthetic is not None:
             kind = "synthetic"
-        elif (
-            getattr(sequence, "folder", None) is not None
-            and (Path(sequence.folder) / "det" / "det.txt").is_file()
-        ):
+        elif (public := _public_detections(sequence)) is not None and public.is_file():
             kind = "public"
         else:
             raise InputError(
@@ -118,10 +127,9 @@ def _detector(sequence: Sequence, choice: PerceptionChoice, synthetic) -> Detect
 
         path = choice.detections
         if kind == "public" or path is None:
-            folder = getattr(sequence, "folder", None)
-            if folder is None:
+            path = _public_detections(sequence)
+            if path is None:
                 raise InputError(f"--detector {kind} needs --detections FILE for {sequence.source}")
-            path = Path(folder) / "det" / "det.txt"
         if not Path(path).is_file():
             raise InputError(f"{path}: detections file does not exist")
         return DetectionFileDetector(Path(path), min_score=choice.detector_min_score)
@@ -130,7 +138,9 @@ def _detector(sequence: Sequence, choice: PerceptionChoice, synthetic) -> Detect
     return YoloxDetector(choice.detector_model)
 
 
-def _camera(sequence: Sequence, choice: PerceptionChoice, synthetic) -> CameraSource:
+def _camera(
+    sequence: Sequence, choice: PerceptionChoice, synthetic: SyntheticPerception | None
+) -> CameraSource:
     from tracker.perception import intrinsics
 
     kind = _check(choice.camera, CAMERAS, "--camera")
@@ -157,7 +167,11 @@ def _camera(sequence: Sequence, choice: PerceptionChoice, synthetic) -> CameraSo
 
 
 def _depth(
-    sequence: Sequence, choice: PerceptionChoice, synthetic, camera: CameraSource, needed: bool
+    sequence: Sequence,
+    choice: PerceptionChoice,
+    synthetic: SyntheticPerception | None,
+    camera: CameraSource,
+    needed: bool,
 ) -> DepthEstimator | None:
     kind = _resolve_auto(
         _check(choice.depth, DEPTHS, "--depth"),
@@ -179,27 +193,25 @@ def _depth(
     from tracker.perception import depth_priors
 
     if kind == "box-height":
-        depth = depth_priors.BoxHeightDepth(camera, person_height_m=choice.person_height_m)
-        depth.uses_detections = True  # type: ignore[attr-defined]
-        return depth
+        return depth_priors.BoxHeightDepth(camera, person_height_m=choice.person_height_m)
     if kind == "ground-plane":
         if choice.camera_file is None:
             raise InputError("--depth ground-plane needs --camera-file PATH (a UCMCTrack camera file)")
-        depth = depth_priors.GroundPlaneDepth.from_file(choice.camera_file)
-        depth.uses_detections = True  # type: ignore[attr-defined]
-        return depth
+        return depth_priors.GroundPlaneDepth.from_file(choice.camera_file)
     if kind == "precomputed":
         from tracker.perception.precomputed import PrecomputedDepth
 
         if choice.depth_dir is None:
             raise InputError("--depth precomputed needs --depth-dir FOLDER")
-        return PrecomputedDepth(choice.depth_dir, unit=choice.depth_unit)  # type: ignore[arg-type]
+        return PrecomputedDepth(choice.depth_dir, unit=choice.depth_unit)
     from tracker.perception.depth_anything import DepthAnythingV2
 
     return DepthAnythingV2(choice.depth_model) if choice.depth_model is not None else DepthAnythingV2()
 
 
-def _segmenter(choice: PerceptionChoice, synthetic, needed: bool) -> Segmenter | None:
+def _segmenter(
+    choice: PerceptionChoice, synthetic: SyntheticPerception | None, needed: bool
+) -> Segmenter | None:
     kind = _resolve_auto(
         _check(choice.masks, MASKS, "--masks"),
         synthetic,
@@ -238,7 +250,9 @@ def _segmenter(choice: PerceptionChoice, synthetic, needed: bool) -> Segmenter |
     )
 
 
-def _embedder(choice: PerceptionChoice, synthetic, wanted: bool) -> Embedder | None:
+def _embedder(
+    choice: PerceptionChoice, synthetic: SyntheticPerception | None, wanted: bool
+) -> Embedder | None:
     kind = _check(choice.reid, REIDS, "--reid")
     if kind == "auto":
         kind = "synthetic" if (synthetic is not None and wanted) else "none"

@@ -40,6 +40,8 @@ class CountingSequence:
 
 
 class CountingDetector:
+    cheap = False
+
     def __init__(self) -> None:
         self.calls = 0
 
@@ -56,6 +58,7 @@ class CountingDetector:
 
 class CountingDepth:
     unit = "m"
+    uses_detections = False
 
     def __init__(self) -> None:
         self.calls = 0

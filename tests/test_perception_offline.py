@@ -19,6 +19,7 @@ from tracker.geometry import Camera, box_pixels
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
 from tracker.perception.box_masks import BoxMaskSegmenter, box_bounds
+from tracker.perception.cache import PerceptionCache
 from tracker.perception.depth_priors import (
     BoxHeightDepth,
     GroundPlaneDepth,
@@ -34,6 +35,7 @@ from tracker.perception.intrinsics import (
     UcmcCameraSource,
     read_ucmc_camera,
 )
+from tracker.perception.pipeline import Perception
 from tracker.perception.precomputed import (
     PrecomputedDepth,
     PrecomputedEmbeddings,
@@ -202,6 +204,24 @@ def test_box_height_prior_by_hand() -> None:
     assert tall.estimate(blank(), dets)[50, 20] == pytest.approx(9.5)
     assert "not a measurement" in prior.describe()["what"] and prior.describe()["person_height_m"] == 1.7
     assert np.isnan(prior.estimate(blank(), np.empty((0, 5)))).all()
+
+
+def test_a_box_prior_is_cached_per_detector(tmp_path: Path) -> None:
+    """Through the library alone (no CLI): a box-height map depends on the detections, so a second
+    detector's run on the same cache gets its own maps, not the first detector's."""
+    sequence = StillSequence(np.zeros((240, 320, 3), np.uint8))
+    camera = ExplicitCamera(1000.0, 1000.0, 160.0, 120.0)
+    cache = PerceptionCache(tmp_path / "cache")
+    maps = {}
+    for name, height in (("tall", 200), ("short", 100)):
+        det_file = tmp_path / f"{name}.txt"
+        det_file.write_text("".join(f"{f},-1,10,10,40,{height},0.9,-1,-1,-1\n" for f in (1, 2)))
+        perception = Perception(DetectionFileDetector(det_file), BoxHeightDepth(camera), cache=cache)
+        maps[name] = [frame.depth for frame in perception.frames(sequence, last=2)]
+        assert perception.stats["depth"].computed == 2 and perception.stats["depth"].cached == 0
+    # 1000 px * 1.7 m / 200 px and / 100 px, to the cache's millimetres
+    assert maps["tall"][0][50, 20] == pytest.approx(8.5, abs=1e-3)
+    assert maps["short"][0][50, 20] == pytest.approx(17.0, abs=1e-3)
 
 
 def test_painting_order_is_by_depth_not_by_row() -> None:

@@ -25,6 +25,10 @@ class Provider(Protocol):
 
 @runtime_checkable
 class Detector(Provider, Protocol):
+    cheap: bool
+    """Reading the detections again is faster than reading a cache of them (a detections file): the
+    perception cache then keeps none."""
+
     def detect(self, frame: FrameContext) -> np.ndarray:
         """(N, 5) float64 x1, y1, x2, y2, score of the people in the frame."""
         ...
@@ -34,6 +38,9 @@ class Detector(Provider, Protocol):
 class DepthEstimator(Provider, Protocol):
     unit: DepthUnit
     """Unit of the maps it returns; larger values are always farther."""
+    uses_detections: bool
+    """The map is built from the frame's detections (a prior painted into the boxes), so a cached map
+    holds only for the detector that gave them: the cache key then includes the detector's."""
 
     def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
         """(H, W) float32 depth at the image size; invalid pixels are NaN. `detections` (N, 5) is there

@@ -223,6 +223,8 @@ class DepthAnythingV2:
     unit: "m" for metric checkpoints, "relative255" for relative ones (see the module: inverted-minmax).
     """
 
+    uses_detections = False
+
     def __init__(
         self,
         model: str | Path = DEFAULT_CHECKPOINT,

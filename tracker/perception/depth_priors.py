@@ -80,6 +80,7 @@ class BoxHeightDepth:
     """
 
     unit: DepthUnit = "m"
+    uses_detections = True
 
     def __init__(self, camera: CameraSource, *, person_height_m: float = DEFAULT_PERSON_HEIGHT_M) -> None:
         if not 0.0 < person_height_m < 3.0:
@@ -113,6 +114,7 @@ class GroundPlaneDepth:
     """
 
     unit: DepthUnit = "m"
+    uses_detections = True
 
     def __init__(self, camera: UcmcCamera, *, paint_ground: bool = False) -> None:
         self.ucmc = camera

@@ -184,12 +184,11 @@ class Perception:
         identity = sequence_identity(sequence)
         detector_description = {"detector": self.detector.describe()}
         detector_key = settings_key(detector_description)
-        if not getattr(self.detector, "cheap", False):
+        if not self.detector.cheap:
             caches["detections"] = self.cache.component(identity, "detections", detector_description)
-        # Depth priors read the boxes, so depth depends on the detector; image models do not.
         if self.depth is not None:
             depth_description = {"depth": self.depth.describe()}
-            if getattr(self.depth, "uses_detections", False):
+            if self.depth.uses_detections:
                 depth_description["detections"] = detector_key
             caches["depth"] = self.cache.component(
                 identity, "depth", depth_description, depth_unit=self.depth.unit
@@ -246,35 +245,32 @@ class Perception:
         )
         depth = None
         unit: DepthUnit = "m"
-        if self.depth is not None:
-            unit = self.depth.unit
+        # The providers are bound to locals: a closure sees them as narrowed from None.
+        if (estimator := self.depth) is not None:
+            unit = estimator.unit
             depth = self._cached(
-                "depth", caches, context.index, last, lambda: self.depth.estimate(context, detections)
-            )  # type: ignore[union-attr]
+                "depth", caches, context.index, last, lambda: estimator.estimate(context, detections)
+            )
             if depth.shape != (height, width):
                 raise InputError(
                     f"{where}: depth map is {depth.shape[1]}x{depth.shape[0]}, image is {width}x{height}"
                 )
         masks = None
-        if self.segmenter is not None:
+        if (segmenter := self.segmenter) is not None:
             masks = self._cached(
                 "masks",
                 caches,
                 context.index,
                 last,
-                lambda: list(self.segmenter.segment(context, detections[:, :4])),
-            )  # type: ignore[union-attr]
+                lambda: list(segmenter.segment(context, detections[:, :4])),
+            )
             if len(masks) != detections.shape[0]:
                 raise InputError(f"{where}: {len(masks)} masks for {detections.shape[0]} detections")
         embeddings = None
-        if self.embedder is not None:
+        if (embedder := self.embedder) is not None:
             embeddings = self._cached(
-                "embeddings",
-                caches,
-                context.index,
-                last,
-                lambda: self.embedder.embed(context, detections[:, :4]),
-            )  # type: ignore[union-attr]
+                "embeddings", caches, context.index, last, lambda: embedder.embed(context, detections[:, :4])
+            )
             if embeddings.shape[0] != detections.shape[0]:
                 raise InputError(
                     f"{where}: {embeddings.shape[0]} embeddings for {detections.shape[0]} detections"

@@ -97,6 +97,8 @@ class PrecomputedDepth:
     unit: the unit of .npy maps ("m" or "relative255"); PNG maps are millimetres, so they need "m".
     """
 
+    uses_detections = False
+
     def __init__(self, folder: Path, *, unit: DepthUnit = "m") -> None:
         if unit not in ("m", "relative255"):
             raise InputError(f"precomputed depth unit must be 'm' or 'relative255', got {unit!r}")

@@ -77,6 +77,7 @@ class _SyntheticProvider:
 
 class SyntheticDetector(_SyntheticProvider):
     role = "detector"
+    cheap = False
 
     def detect(self, frame: FrameContext) -> np.ndarray:
         self._check(frame)  # detections need only the frame's ground truth, not a full render
@@ -89,6 +90,7 @@ class SyntheticDetector(_SyntheticProvider):
 class SyntheticDepth(_SyntheticProvider):
     role = "depth"
     unit: DepthUnit = "m"
+    uses_detections = False
 
     def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
         return self._render(frame).depth.copy()

@@ -226,6 +226,8 @@ class YoloxDetector:
     threads: onnxruntime intra-op threads (default: the usable cores).
     """
 
+    cheap = False
+
     def __init__(
         self,
         model_path: Path | None = None,
