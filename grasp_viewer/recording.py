@@ -1,4 +1,4 @@
-"""RecordingWriter: FrameTrace -> Rerun .rrd. The only module that writes Rerun data.
+"""RecordingWriter: FrameTrace -> Rerun .rrd. The only writer of a run's Rerun data.
 
 Layout (rerun-sdk 0.41; timeline `frame` = the sequence's frame number, 1-based for MOT):
 
@@ -41,10 +41,9 @@ frames (their images, logged at once, stay in the file but the frames are not li
 The file is written to `<path>.partial` and renamed on close. Normal end and Ctrl-C (KeyboardInterrupt
 in the `with` block) publish it at `path`; another exception leaves the closed `<path>.partial`.
 
-A side-by-side recording (write_side_by_side, for grasp-viewer diff) holds several complete runs in one
-recording: each run's chunks, as its own writer wrote them, moved under /runs/<run name> (so
-/runs/voxel/world/camera/image/rgb, /runs/voxel/__properties/config, ...), a TextLog of the differences
-at /diff, a `grasp_viewer` property listing the runs, and a blueprint with the runs next to each other.
+The side-by-side recording of `grasp-viewer diff` is put together from such files (side_by_side.py);
+the geometry and colours drawn here come from scene_geometry.py, the cue-matrix columns from
+arrow_tensor.py.
 """
 
 from __future__ import annotations
@@ -66,14 +65,13 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 from PIL import Image
-from scipy.spatial.transform import Rotation
 
+from grasp_viewer.arrow_tensor import tensor_column
 from grasp_viewer.blueprint import (
     CAMERA,
     DEPTH,
     DEPTH_CAMERA,
     DETECTIONS,
-    DIFF_LOG,
     EVENTS,
     IMAGE,
     KF_PLOT_QUANTITIES,
@@ -88,9 +86,14 @@ from grasp_viewer.blueprint import (
     association_path,
     default_blueprint,
     kf_path,
-    run_root,
-    side_by_side_blueprint,
     track_path,
+)
+from grasp_viewer.scene_geometry import (
+    COVARIANCE_SIGMAS,
+    camera_ellipsoids,
+    paint_masks,
+    strided_camera,
+    track_colors,
 )
 from tracker.frame import DepthUnit, InstanceMask
 from tracker.geometry import Camera
@@ -120,9 +123,6 @@ a unit for relative depth in [0, 255], whose viewer readout is therefore in rela
 
 RESERVED_PROPERTIES = frozenset({"grasp_viewer", "config", "sequence", "camera", "versions", "end"})
 
-COVARIANCE_SIGMAS = 2.0
-"""Half-axes of the covariance ellipsoid in standard deviations (2-sigma: ~74% of a 3-D Gaussian)."""
-
 FLUSH_FRAMES = 60
 FLUSH_SECONDS = 1.0
 
@@ -141,13 +141,6 @@ class DepthStorage:
         return max(1, math.ceil(width / self.max_width))
 
 
-def track_colors(ids: np.ndarray) -> np.ndarray:
-    """Stable, well separated RGB colours (N, 3) uint8: golden-ratio hue steps per id."""
-    hue = (np.asarray(ids, dtype=np.float64) * 0.6180339887498949) % 1.0
-    hsv = np.stack([hue * 180.0, np.full_like(hue, 190.0), np.full_like(hue, 240.0)], axis=-1)
-    return cv2.cvtColor(hsv.astype(np.uint8)[None], cv2.COLOR_HSV2RGB)[0]
-
-
 def detection_track_ids(trace: FrameTrace) -> np.ndarray:
     """(N,) the track id each detection row was matched to or started, -1 for none."""
     ids = np.full(trace.detections.boxes.shape[0], -1, np.int64)
@@ -157,35 +150,6 @@ def detection_track_ids(trace: FrameTrace) -> np.ndarray:
         if event.kind == "birth" and event.det_index >= 0:
             ids[event.det_index] = event.track_id
     return ids
-
-
-def camera_ellipsoids(
-    states: np.ndarray, covariances: np.ndarray, camera: Camera, sigmas: float = COVARIANCE_SIGMAS
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The KF's (x, y, d) uncertainty as camera-frame ellipsoids: centres, half-axes, xyzw rotations.
-
-    x, y are the box centre in pixels and d the depth, so the centre is the back-projection
-    X = (x - cx) d / fx, Y = (y - cy) d / fy, Z = d, and the covariance is carried to camera space to
-    first order with the Jacobian of that map at the state: J = [[d/fx, 0, (x-cx)/fx],
-    [0, d/fy, (y-cy)/fy], [0, 0, 1]], Sigma_cam = J Sigma_xyd J^T. Its eigenvectors give the rotation,
-    sigmas * sqrt(eigenvalues) the half-axes. Needs the 9-d state [x, y, s, r, d, ...].
-    """
-    x, y, d = states[:, 0], states[:, 1], states[:, 4]
-    picked = [0, 1, 4]
-    sigma_xyd = covariances[:, picked][:, :, picked]
-    jacobian = np.zeros((states.shape[0], 3, 3))
-    jacobian[:, 0, 0] = d / camera.fx
-    jacobian[:, 0, 2] = (x - camera.cx) / camera.fx
-    jacobian[:, 1, 1] = d / camera.fy
-    jacobian[:, 1, 2] = (y - camera.cy) / camera.fy
-    jacobian[:, 2, 2] = 1.0
-    sigma_cam = jacobian @ sigma_xyd @ jacobian.transpose(0, 2, 1)
-    eigenvalues, eigenvectors = np.linalg.eigh(sigma_cam)
-    # eigh may return a reflection; flip one axis so every basis is a proper rotation.
-    eigenvectors[:, :, 2] *= np.sign(np.linalg.det(eigenvectors))[:, None]
-    centres = np.stack([(x - camera.cx) * d / camera.fx, (y - camera.cy) * d / camera.fy, d], axis=1)
-    half_sizes = sigmas * np.sqrt(np.maximum(eigenvalues, 0.0))
-    return centres, half_sizes, Rotation.from_matrix(eigenvectors).as_quat()
 
 
 def encode_depth(
@@ -206,39 +170,6 @@ def encode_depth(
     if not ok:
         raise RuntimeError("OpenCV could not encode the depth map as PNG")
     return rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=units, colormap="turbo")
-
-
-def strided_camera(camera: Camera, stride: int) -> Camera:
-    """Intrinsics of the image made of every stride-th pixel (pixel r shows full-res pixel stride * r).
-
-    A stored pixel's centre u_s + 0.5 shows full-res u = stride * u_s + 0.5, so
-    fx_s = fx / stride and cx_s = (cx + stride / 2 - 0.5) / stride (same for y).
-    """
-    return Camera(
-        fx=camera.fx / stride,
-        fy=camera.fy / stride,
-        cx=(camera.cx + stride / 2 - 0.5) / stride,
-        cy=(camera.cy + stride / 2 - 0.5) / stride,
-    )
-
-
-def paint_masks(
-    masks: Sequence[InstanceMask], ids: np.ndarray, depths: np.ndarray, shape: tuple[int, int]
-) -> np.ndarray:
-    """Segmentation image (H, W) uint16: each mask's pixels get its id, far masks painted first."""
-    height, width = shape
-    image = np.zeros(shape, np.uint16)
-    # NaN depth (unknown) is painted first, so any object with a known depth lies above it.
-    order = np.argsort(-np.nan_to_num(depths, nan=np.inf), kind="stable")
-    for row in order:
-        mask = masks[row]
-        h, w = mask.bitmap.shape
-        r0, c0 = max(mask.y0, 0), max(mask.x0, 0)
-        r1, c1 = min(mask.y0 + h, height), min(mask.x0 + w, width)
-        if r1 > r0 and c1 > c0:
-            crop = mask.bitmap[r0 - mask.y0 : r1 - mask.y0, c0 - mask.x0 : c1 - mask.x0]
-            image[r0:r1, c0:c1][crop] = ids[row]
-    return image
 
 
 def _jpeg(image: np.ndarray, quality: int) -> bytes:
@@ -262,43 +193,6 @@ def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
 
 Cell = tuple[type | None, str]
 """A buffered component: (archetype class, field) or (None, name) for an AnyValues field."""
-
-_TENSOR_PROTOTYPE = rr.Tensor(np.zeros((1, 1))).as_component_batches()[0]
-_TENSOR_DESCRIPTOR = _TENSOR_PROTOTYPE.component_descriptor()
-_TENSOR_TYPE = _TENSOR_PROTOTYPE.as_arrow_array().type
-_TENSOR_UNION = _TENSOR_TYPE.field("buffer").type
-_F64 = [_TENSOR_UNION.field(i).name for i in range(_TENSOR_UNION.num_fields)].index("F64")
-_DIM_NAMES = ("detection", "track")
-
-
-def tensor_column(matrices: Sequence[np.ndarray]) -> rr.ComponentColumn:
-    """A Tensor:data column of 2-D float64 matrices, one per row, built directly in Arrow.
-
-    rr.Tensor takes ~0.2 ms per matrix in Python and its batches hold one tensor only, so cue
-    matrices could not be sent as columns; this builds the TensorData struct {shape, names,
-    buffer: dense union (F64 arm)} of rerun-sdk 0.41 for all rows at once (same descriptor and type
-    as rr.Tensor, so the viewer's TensorView and the reader see no difference).
-    """
-    count = len(matrices)
-    pairs = pa.array(np.arange(0, 2 * count + 1, 2, dtype=np.int32))
-    shapes = np.array([m.shape for m in matrices], np.uint64).reshape(-1)
-    shape = pa.ListArray.from_arrays(pairs, pa.array(shapes), type=_TENSOR_TYPE.field("shape").type)
-    names = pa.ListArray.from_arrays(
-        pairs, pa.array(_DIM_NAMES * count), type=_TENSOR_TYPE.field("names").type
-    )
-    offsets = np.concatenate([[0], np.cumsum([m.size for m in matrices])]).astype(np.int32)
-    values = np.concatenate([np.asarray(m, np.float64).ravel() for m in matrices])
-    arms = [pa.array([], type=_TENSOR_UNION.field(i).type) for i in range(_TENSOR_UNION.num_fields)]
-    arms[_F64] = pa.ListArray.from_arrays(
-        pa.array(offsets), pa.array(values), type=_TENSOR_UNION.field(_F64).type
-    )
-    type_ids = pa.py_buffer(np.full(count, _TENSOR_UNION.type_codes[_F64], np.int8).tobytes())
-    arm_offsets = pa.py_buffer(np.arange(count, dtype=np.int32).tobytes())
-    buffer = pa.Array.from_buffers(_TENSOR_UNION, count, [None, type_ids, arm_offsets], children=arms)
-    data = pa.StructArray.from_arrays([shape, names, buffer], fields=list(_TENSOR_TYPE))
-    return rr.ComponentColumn(
-        _TENSOR_DESCRIPTOR, rr.AnyBatchValue(_TENSOR_DESCRIPTOR, data), lengths=[1] * count
-    )
 
 
 def _columns(cell: Cell, values: list[np.ndarray]) -> list[rr.ComponentColumn]:
@@ -858,61 +752,3 @@ class RecordingWriter:
         rec.disconnect()
         if status != "failed":
             self.partial_path.replace(self.path)
-
-
-@dataclass(frozen=True)
-class DiffNote:
-    """A line of a side-by-side recording's difference log, at a frame."""
-
-    frame: int
-    text: str
-    level: str = "INFO"
-
-
-def write_side_by_side(
-    path: Path | str,
-    runs: Mapping[str, Path],
-    *,
-    configs: Mapping[str, Mapping[str, Any]],
-    with_images: bool,
-    notes: Sequence[DiffNote] = (),
-    title: str = "",
-    application_id: str = APPLICATION_ID,
-) -> None:
-    """One recording holding the complete recordings `runs` (run name -> .rrd written by RecordingWriter)
-    side by side, each under run_root(name), with `notes` at DIFF_LOG (see the module docstring).
-
-    configs: run name -> its TrackerConfig.to_dict(), for the blueprint. Written to `<path>.partial`
-    and renamed when complete; on any error the partial file is removed.
-    """
-    path = Path(path)
-    partial = path.with_name(path.name + ".partial")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream(application_id, recording_id=path.stem)
-    try:
-        rec.save(partial, default_blueprint=side_by_side_blueprint(configs, with_images=with_images))
-        rec.send_recording_name(title or " | ".join(runs))
-        rec.send_property(
-            "grasp_viewer",
-            rr.AnyValues(
-                tool=TOOL,
-                layout_version=LAYOUT_VERSION,
-                kind="side_by_side",
-                runs_json=json.dumps(list(runs)),
-            ),
-        )
-        for name, source in runs.items():
-            root = run_root(name)
-            # The chunks move as they are (no decoding); "/" (the annotation context) becomes the root.
-            chunks = rr.chunk.RrdReader(source).store().stream()
-            rec.send_chunks(c.with_entity_path(root + c.entity_path.rstrip("/")) for c in chunks)
-        for note in notes:
-            rec.set_time(TIMELINE, sequence=note.frame)
-            rec.log(DIFF_LOG, rr.TextLog(note.text, level=note.level))
-        rec.flush()
-        rec.disconnect()
-        partial.replace(path)
-    except BaseException:
-        rec.disconnect()
-        partial.unlink(missing_ok=True)
-        raise

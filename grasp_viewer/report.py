@@ -26,7 +26,8 @@ import numpy as np
 from PIL import Image
 
 from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
-from grasp_viewer.recording import UNMATCHED_DETECTION_ID, track_colors
+from grasp_viewer.recording import UNMATCHED_DETECTION_ID
+from grasp_viewer.scene_geometry import track_colors
 from tracker.io.atomic import atomic_file
 
 CROP_HEIGHT = 220

@@ -12,7 +12,7 @@ import pytest
 
 from grasp_viewer.commands.diff import diff_recordings
 from grasp_viewer.reader import open_recording
-from grasp_viewer.recording import DiffNote, write_side_by_side
+from grasp_viewer.side_by_side import DiffNote, write_side_by_side
 from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
 from tracker.errors import InputError
 

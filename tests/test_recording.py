@@ -12,16 +12,10 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from grasp_viewer.arrow_tensor import tensor_column
 from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.recording import (
-    COVARIANCE_SIGMAS,
-    UNMATCHED_DETECTION_ID,
-    DepthStorage,
-    RecordingWriter,
-    detection_track_ids,
-    strided_camera,
-    tensor_column,
-)
+from grasp_viewer.recording import UNMATCHED_DETECTION_ID, DepthStorage, RecordingWriter, detection_track_ids
+from grasp_viewer.scene_geometry import COVARIANCE_SIGMAS, strided_camera
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.config import TrackerConfig
 from tracker.io.mot import format_results

@@ -40,9 +40,10 @@ from grasp_viewer.diff import (
 from grasp_viewer.options import TrackerChoice, expand_options
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.recording import DiffNote, RecordingWriter, write_side_by_side
+from grasp_viewer.recording import RecordingWriter
 from grasp_viewer.report import FrameView, write_report
 from grasp_viewer.session import FrameSink, run_sequence
+from grasp_viewer.side_by_side import DiffNote, write_side_by_side
 from tracker.config import TrackerConfig, preset
 from tracker.errors import InputError
 from tracker.frame import FrameResult

@@ -1,0 +1,78 @@
+"""The side-by-side recording of `grasp-viewer diff`: several complete runs in one file.
+
+Each run's chunks, as its own RecordingWriter wrote them, move under /runs/<run name> (so
+/runs/voxel/world/camera/image/rgb, /runs/voxel/__properties/config, ...) without being decoded; a
+TextLog of the differences goes to /diff, a `grasp_viewer` property lists the runs, and a blueprint puts
+the runs next to each other. The reader opens one run of it as it opens a single-run file.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import rerun as rr
+
+from grasp_viewer.blueprint import DIFF_LOG, TIMELINE, run_root, side_by_side_blueprint
+from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
+
+
+@dataclass(frozen=True)
+class DiffNote:
+    """A line of a side-by-side recording's difference log, at a frame."""
+
+    frame: int
+    text: str
+    level: str = "INFO"
+
+
+def write_side_by_side(
+    path: Path | str,
+    runs: Mapping[str, Path],
+    *,
+    configs: Mapping[str, Mapping[str, Any]],
+    with_images: bool,
+    notes: Sequence[DiffNote] = (),
+    title: str = "",
+    application_id: str = APPLICATION_ID,
+) -> None:
+    """One recording holding the complete recordings `runs` (run name -> .rrd written by RecordingWriter)
+    side by side, each under run_root(name), with `notes` at DIFF_LOG (see the module docstring).
+
+    configs: run name -> its TrackerConfig.to_dict(), for the blueprint. Written to `<path>.partial`
+    and renamed when complete; on any error the partial file is removed.
+    """
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(application_id, recording_id=path.stem)
+    try:
+        rec.save(partial, default_blueprint=side_by_side_blueprint(configs, with_images=with_images))
+        rec.send_recording_name(title or " | ".join(runs))
+        rec.send_property(
+            "grasp_viewer",
+            rr.AnyValues(
+                tool=TOOL,
+                layout_version=LAYOUT_VERSION,
+                kind="side_by_side",
+                runs_json=json.dumps(list(runs)),
+            ),
+        )
+        for name, source in runs.items():
+            root = run_root(name)
+            # The chunks move as they are (no decoding); "/" (the annotation context) becomes the root.
+            chunks = rr.chunk.RrdReader(source).store().stream()
+            rec.send_chunks(c.with_entity_path(root + c.entity_path.rstrip("/")) for c in chunks)
+        for note in notes:
+            rec.set_time(TIMELINE, sequence=note.frame)
+            rec.log(DIFF_LOG, rr.TextLog(note.text, level=note.level))
+        rec.flush()
+        rec.disconnect()
+        partial.replace(path)
+    except BaseException:
+        rec.disconnect()
+        partial.unlink(missing_ok=True)
+        raise
