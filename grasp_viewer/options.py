@@ -19,6 +19,7 @@ import typer
 from grasp_viewer.providers import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.config import TrackerConfig, preset
 from tracker.errors import InputError
+from tracker.metrics import Benchmark
 
 TRACKER_PANEL = "Tracker (preset and the paper's ablation switches)"
 PERCEPTION_PANEL = "Perception (detections, depth, masks, ReID, camera) and its cache"
@@ -26,15 +27,28 @@ PERCEPTION_PANEL = "Perception (detections, depth, masks, ReID, camera) and its 
 
 @dataclass(frozen=True)
 class TrackerChoice:
-    """The preset name, the resolved config and a variant name listing what differs from the preset."""
+    """A preset and the config the tracker flags made of it."""
 
     preset_name: str
     config: TrackerConfig
-    variant: str
+
+    @property
+    def changes(self) -> dict[str, Any]:
+        """The fields where the config differs from the preset, with their values."""
+        reference = preset(self.preset_name).to_dict()
+        return {k: v for k, v in self.config.to_dict().items() if reference[k] != v}
+
+    @property
+    def variant(self) -> str:
+        """What differs from the preset, as a name: `association-iou2d_voxel-size-0.5` ("" for none)."""
+        return "_".join(f"{k.replace('_', '-')}-{_short(v)}" for k, v in sorted(self.changes.items()))
 
     @property
     def run_name(self) -> str:
         return self.preset_name if not self.variant else f"{self.preset_name}__{self.variant}"
+
+    def with_changes(self, **changes: Any) -> TrackerChoice:
+        return TrackerChoice(self.preset_name, self.config.replace(**changes))
 
 
 def _opt(flag: str, help_text: str, panel: str, **kwargs: Any) -> typer.models.OptionInfo:
@@ -322,8 +336,7 @@ def resolve_tracker(
         config = base.replace(**given)
     except (ValueError, TypeError) as error:
         raise InputError(f"tracker settings: {error}") from None
-    variant = "_".join(f"{k.replace('_', '-')}-{_short(v)}" for k, v in sorted(given.items()))
-    return TrackerChoice(preset, config, variant)
+    return TrackerChoice(preset, config)
 
 
 def _preset(name: str) -> TrackerConfig:
@@ -418,3 +431,69 @@ def expand_options(command: Callable[..., Any]) -> Callable[..., Any]:
     wrapper.__signature__ = signature.replace(parameters=expanded)  # type: ignore[attr-defined]
     wrapper.__annotations__ = {p.name: p.annotation for p in expanded}
     return wrapper
+
+
+# --- options of the sweep commands (ablate, tune) ------------------------------------------------------
+Sequences = Annotated[
+    list[str],
+    typer.Argument(
+        help="Sequences with ground truth: synthetic scenario names (`demo`, `crossing`, ...), MOTChallenge "
+        "sequence folders or split folders. Several are combined as TrackEval's COMBINED_SEQ.",
+        show_default=False,
+    ),
+]
+Frames = Annotated[
+    int | None,
+    typer.Option(
+        "--frames",
+        min=1,
+        help="Track only frames 1..N (scenarios are rendered N frames long). (default: all)",
+    ),
+]
+Seed = Annotated[int | None, typer.Option("--seed", help="Seed of a synthetic scenario. (default: 0)")]
+BenchmarkRules = Annotated[
+    Benchmark | None,
+    typer.Option(
+        "--benchmark",
+        help="Evaluation rules: MOT15, MOT16, MOT17, MOT20 or DanceTrack. (default: inferred per sequence)",
+        show_default=False,
+    ),
+]
+BackendName = Annotated[
+    str,
+    typer.Option(
+        "--backend",
+        help="Where the runs go: `process` (a local process pool) or `ray` (Ray; needs "
+        # rich markup: "\\[" keeps the extra's brackets.
+        '`pip install "grasp-viewer\\[ray]"`).',
+    ),
+]
+Workers = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        min=1,
+        help="Parallel runs: pool processes, or CPUs of the local Ray (1 = in this process with the "
+        "process backend). (default: the number of CPUs)",
+        show_default=False,
+    ),
+]
+Address = Annotated[
+    str | None,
+    typer.Option(
+        "--address",
+        help="Ray cluster address (e.g. ray://head:10001 or auto); every node needs grasp-viewer and the "
+        "perception cache folder. (default: start a local Ray, shut it down afterwards)",
+        show_default=False,
+    ),
+]
+JsonPath = Annotated[
+    Path | None,
+    typer.Option(
+        "--json",
+        help="Also write the results (every TrackEval field, as fractions, per row or trial, per sequence "
+        "and combined, with the configs) to this JSON file (written atomically). (default: no JSON)",
+        show_default=False,
+    ),
+]
+ShowProgress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")]

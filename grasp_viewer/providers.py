@@ -7,9 +7,12 @@ error names the choices. Nothing falls back silently: a model that is asked for 
 
 from __future__ import annotations
 
+import dataclasses
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
@@ -58,6 +61,26 @@ class PerceptionChoice:
     cache_dir: Path | None = None
     recompute: bool = False
     no_cache: bool = False
+
+    def to_json(self) -> dict[str, Any]:
+        """The choice as JSON values (paths as strings), so that a recording can name its inputs."""
+        return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(self).items()}
+
+    @classmethod
+    def from_json(cls, values: Mapping[str, Any]) -> PerceptionChoice:
+        """The choice to_json() gave (paths and the intrinsics' tuple back); unknown keys are left out."""
+        hints = typing.get_type_hints(cls)
+        known: dict[str, Any] = {}
+        for name in (f.name for f in dataclasses.fields(cls)):
+            if name not in values:
+                continue
+            value = values[name]
+            if value is not None and Path in typing.get_args(hints[name]):
+                value = Path(value)
+            elif name == "intrinsics" and value is not None:
+                value = tuple(value)
+            known[name] = value
+        return cls(**known)
 
 
 def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:

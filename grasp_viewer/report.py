@@ -26,9 +26,9 @@ import numpy as np
 from PIL import Image
 
 from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
+from grasp_viewer.output_files import write_text
 from grasp_viewer.recording import UNMATCHED_DETECTION_ID
 from grasp_viewer.scene_geometry import track_colors
-from tracker.io.atomic import atomic_file
 
 CROP_HEIGHT = 220
 """Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""
@@ -447,6 +447,4 @@ def write_report(
     path: Path, diff: DiffReport, frames: FrameSource | None, no_images: str | None = None
 ) -> None:
     """Render the report and write it atomically."""
-    text = render_report(diff, frames, no_images)
-    with atomic_file(Path(path), text=True) as out:
-        out.write(text)
+    write_text(Path(path), render_report(diff, frames, no_images))

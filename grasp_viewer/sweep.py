@@ -35,11 +35,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from grasp_viewer.commands.run import evaluate
+from grasp_viewer.progress import progress_bar
 from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.session import progress_bar, run_sequence, stderr
+from grasp_viewer.runs import SequenceSpec, track
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.sequence import Sequence
@@ -52,22 +51,11 @@ BACKENDS: tuple[Backend, ...] = ("process", "ray")
 SearchKind = Literal["random", "grid"]
 RAY_MISSING = '--backend ray needs Ray, which is not installed: pip install "grasp-viewer[ray]"'
 OBJECTIVE = "HOTA"
+SCORES = ("HOTA", "AssA", "IDF1")
+"""The scores a sweep's tables, CSV and plots show for each row or trial (in percent)."""
 
 
 # --- jobs -----------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SequenceSpec:
-    """What re-opens exactly one sequence in any process: open_sequences(source, seed, frames)."""
-
-    source: str
-    seed: int | None = None
-    frames: int | None = None
-
-    def open(self) -> Sequence:
-        (sequence,) = open_sequences(self.source, seed=self.seed, frames=self.frames)
-        return sequence
-
-
 def expand_sequences(
     specs: list[str], seed: int | None, frames: int | None
 ) -> list[tuple[SequenceSpec, Sequence]]:
@@ -83,8 +71,21 @@ def expand_sequences(
             if sequence.info.name in names:
                 raise InputError(f"{spec}: sequence {sequence.info.name!r} is given twice")
             names.add(sequence.info.name)
-            expanded.append((SequenceSpec(sequence.source, seed, frames), sequence))
+            expanded.append((SequenceSpec.of(sequence, frames), sequence))
     return expanded
+
+
+def sequences_with_gt(
+    specs: list[str], seed: int | None, frames: int | None
+) -> list[tuple[SequenceSpec, Sequence]]:
+    """The named sequences; InputError for one without ground truth (a sweep's rows are metrics)."""
+    sequences = expand_sequences(specs, seed, frames)
+    for _, sequence in sequences:
+        if sequence.ground_truth is None:
+            raise InputError(
+                f"{sequence.source}: no ground truth (gt/gt.txt); ablations and searches need metrics"
+            )
+    return sequences
 
 
 @dataclass(frozen=True)
@@ -110,18 +111,22 @@ class JobResult:
 def run_job(job: Job) -> JobResult:
     """Run one job (in a worker): re-open the sequence and its cached perception, track, evaluate."""
     sequence = job.sequence.open()
-    config = TrackerConfig.from_dict(job.config)
-    perception = build_perception(sequence, job.perception, config)
-    outcome = run_sequence(
-        sequence, config, perception, results_path=None, show_progress=False, last_frame=job.sequence.frames
+    outcome = track(
+        sequence,
+        TrackerConfig.from_dict(job.config),
+        job.perception,
+        last_frame=job.sequence.frames,
+        benchmark=job.benchmark,
+        progress=False,
     )
     if outcome.interrupted:
-        # run_sequence keeps a stopped run's frames; a sweep row of part of a sequence would be wrong.
+        # A run keeps a stopped run's frames; a sweep row of part of a sequence would be wrong.
         raise KeyboardInterrupt
-    metrics = evaluate(outcome, job.benchmark)
-    if metrics is None:
+    if outcome.metrics is None:
         raise InputError(f"{sequence.source}: no ground truth to evaluate against")
-    return JobResult(job.label, sequence.info.name, metrics, outcome.frames_done, outcome.tracker_seconds)
+    return JobResult(
+        job.label, sequence.info.name, outcome.metrics, outcome.frames_done, outcome.tracker_seconds
+    )
 
 
 def perception_config(configs: list[TrackerConfig]) -> TrackerConfig:
@@ -229,18 +234,6 @@ def ray_session(address: str | None, workers: int) -> Iterator[Any]:
             shutil.rmtree(temporary, ignore_errors=True)
 
 
-@contextlib.contextmanager
-def job_progress(description: str, total: int, enabled: bool) -> Iterator[Callable[[], None]]:
-    """A rich progress bar over jobs (or trials) on stderr; yields the function that advances it."""
-    if not enabled:
-        yield lambda: None
-        return
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=stderr) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda: bar.advance(task)
-
-
 def run_jobs(
     jobs: list[Job],
     *,
@@ -252,7 +245,7 @@ def run_jobs(
 ) -> list[JobResult]:
     """Every job's result, in the order of `jobs`, whatever order they finish in."""
     workers = max(1, workers or os.cpu_count() or 1)
-    with job_progress(description, len(jobs), progress) as advance:
+    with progress_bar(description, len(jobs), progress, unit="runs") as advance:
         if backend == "ray":
             return _run_on_ray(jobs, workers, address, advance)
         if workers == 1 or len(jobs) <= 1:
@@ -344,6 +337,11 @@ def summarise(label: str, results: list[JobResult]) -> Summary:
         sum(r.frames for r in chosen),
         sum(r.tracker_seconds for r in chosen),
     )
+
+
+def percent(value: float) -> str:
+    """A score (a fraction) as the sweep tables print it: percent, 3 decimals."""
+    return f"{100 * value:.3f}"
 
 
 # --- searches -------------------------------------------------------------------------------------------
@@ -515,7 +513,10 @@ def _tune(
     progress: bool,
 ) -> list[Summary]:
     workers = max(1, workers or os.cpu_count() or 1)
-    with ray_session(address, workers), job_progress("trials", len(trials), progress) as advance:
+    with (
+        ray_session(address, workers),
+        progress_bar("trials", len(trials), progress, unit="trials") as advance,
+    ):
         from ray import tune
         from ray.tune.search.basic_variant import BasicVariantGenerator
 

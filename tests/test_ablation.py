@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.session import run_sequence
+from grasp_viewer.runs import run_sequence
 from tests.helpers.cli import run_cli
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, TrackerConfig

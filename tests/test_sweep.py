@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.session import run_sequence
+from grasp_viewer.runs import run_sequence
 from grasp_viewer.sweep import (
     Job,
     SearchParam,

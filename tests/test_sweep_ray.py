@@ -18,7 +18,8 @@ os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "grasp-viewer[ray]")')
 
 from grasp_viewer.providers import PerceptionChoice  # noqa: E402
-from grasp_viewer.sweep import Job, SequenceSpec, ray_session, run_jobs  # noqa: E402
+from grasp_viewer.runs import SequenceSpec  # noqa: E402
+from grasp_viewer.sweep import Job, ray_session, run_jobs  # noqa: E402
 from tests.helpers.cli import run_cli  # noqa: E402
 from tracker.config import OCSORT  # noqa: E402
 from tracker.errors import InputError  # noqa: E402

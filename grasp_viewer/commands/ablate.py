@@ -2,8 +2,7 @@
 
 Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
 tracker run on the process pool or on Ray (grasp_viewer.sweep). Prints HOTA, AssA, IDF1 (percent, combined
-over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png. The
-sweep options declared here are shared with `grasp-viewer tune`.
+over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
 """
 
 from __future__ import annotations
@@ -19,117 +18,38 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.options import expand_options
+from grasp_viewer.options import (
+    Address,
+    BackendName,
+    BenchmarkRules,
+    Frames,
+    JsonPath,
+    Seed,
+    Sequences,
+    ShowProgress,
+    Workers,
+    expand_options,
+)
+from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.sweep import (
+    SCORES,
     Job,
-    SequenceSpec,
     Summary,
     check_backend,
-    expand_sequences,
+    percent,
     prepare_perception,
     run_jobs,
+    sequences_with_gt,
     summarise,
 )
 from tracker.ablation import STUDIES, Study, study
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file
-from tracker.io.sequence import Sequence
-from tracker.metrics import COMBINED, Benchmark
+from tracker.metrics import COMBINED
 
 DEFAULT_OUT = Path("recordings") / "ablations"
-SCORES = ("HOTA", "AssA", "IDF1")
 console = Console()
-
-# --- options shared by the sweep commands (ablate, tune) ----------------------------------------------
-Sequences = Annotated[
-    list[str],
-    typer.Argument(
-        help="Sequences with ground truth: synthetic scenario names (`demo`, `crossing`, ...), MOTChallenge "
-        "sequence folders or split folders. Several are combined as TrackEval's COMBINED_SEQ.",
-        show_default=False,
-    ),
-]
-Frames = Annotated[
-    int | None,
-    typer.Option(
-        "--frames",
-        min=1,
-        help="Track only frames 1..N (scenarios are rendered N frames long). (default: all)",
-    ),
-]
-Seed = Annotated[int | None, typer.Option("--seed", help="Seed of a synthetic scenario. (default: 0)")]
-BenchmarkRules = Annotated[
-    Benchmark | None,
-    typer.Option(
-        "--benchmark",
-        help="Evaluation rules: MOT15, MOT16, MOT17, MOT20 or DanceTrack. (default: inferred per sequence)",
-        show_default=False,
-    ),
-]
-BackendName = Annotated[
-    str,
-    typer.Option(
-        "--backend",
-        help="Where the runs go: `process` (a local process pool) or `ray` (Ray; needs "
-        # rich markup: "\\[" keeps the extra's brackets.
-        '`pip install "grasp-viewer\\[ray]"`).',
-    ),
-]
-Workers = Annotated[
-    int | None,
-    typer.Option(
-        "--workers",
-        min=1,
-        help="Parallel runs: pool processes, or CPUs of the local Ray (1 = in this process with the "
-        "process backend). (default: the number of CPUs)",
-        show_default=False,
-    ),
-]
-Address = Annotated[
-    str | None,
-    typer.Option(
-        "--address",
-        help="Ray cluster address (e.g. ray://head:10001 or auto); every node needs grasp-viewer and the "
-        "perception cache folder. (default: start a local Ray, shut it down afterwards)",
-        show_default=False,
-    ),
-]
-JsonPath = Annotated[
-    Path | None,
-    typer.Option(
-        "--json",
-        help="Also write the results (every TrackEval field, as fractions, per row or trial, per sequence "
-        "and combined, with the configs) to this JSON file (written atomically). (default: no JSON)",
-        show_default=False,
-    ),
-]
-ShowProgress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")]
-
-
-def sequences_with_gt(
-    specs: list[str], seed: int | None, frames: int | None
-) -> list[tuple[SequenceSpec, Sequence]]:
-    """The named sequences; InputError for one without ground truth (a sweep's rows are metrics)."""
-    sequences = expand_sequences(specs, seed, frames)
-    for _, sequence in sequences:
-        if sequence.ground_truth is None:
-            raise InputError(
-                f"{sequence.source}: no ground truth (gt/gt.txt); ablations and searches need metrics"
-            )
-    return sequences
-
-
-def percent(value: float) -> str:
-    return f"{100 * value:.3f}"
-
-
-def write_text(path: Path, text: str) -> None:
-    try:
-        with atomic_file(path, text=True) as out:
-            out.write(text)
-    except OSError as error:
-        raise InputError(f"{path}: cannot write ({error.strerror})") from None
 
 
 # --- the command ----------------------------------------------------------------------------------------
@@ -179,7 +99,7 @@ def ablate(
         workers=workers,
         address=address,
         progress=progress,
-        description=f"{chosen.name} runs",
+        description=chosen.name,
     )
     rows = [summarise(row.name, results) for row in chosen.rows]
     names = [sequence.info.name for _, sequence in sequences]

@@ -19,13 +19,12 @@ import re
 import tempfile
 from collections import defaultdict
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from grasp_viewer.commands.run import DEFAULT_OUT, RECORD_MODES, evaluate, perception_flags, sequence_spec
 from grasp_viewer.diff import (
     CUE_LABELS,
     DiffReport,
@@ -38,20 +37,17 @@ from grasp_viewer.diff import (
     gt_detections,
 )
 from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.recording import RecordingWriter
 from grasp_viewer.report import FrameView, write_report
-from grasp_viewer.session import FrameSink, run_sequence
+from grasp_viewer.runs import DEFAULT_OUT, RecordingTarget, RecordMode, record_mode, track
 from grasp_viewer.side_by_side import DiffNote, write_side_by_side
-from tracker.config import TrackerConfig, preset
 from tracker.errors import InputError
-from tracker.frame import FrameResult
-from tracker.io.atomic import atomic_file
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.metrics import IdSwitchEvent
-from tracker.perception.pipeline import PerceivedFrame, Perception
+from tracker.perception.pipeline import Perception
 
 RUN_NAMES = ("iou2d", "voxel")
 """The two runs of `diff SEQ`, named by their association."""
@@ -164,91 +160,39 @@ def _prev_match_frame(detail: str) -> int:
 def _run_once(
     sequence: Sequence,
     name: str,
-    config: TrackerConfig,
-    perception: Perception,
     tracker: TrackerChoice,
+    perception: Perception,
     choice: PerceptionChoice,
     *,
-    mode: Literal["full", "light", "off"],
+    mode: RecordMode | None,
     path: Path,
     last_frame: int | None,
     benchmark: str | None,
     progress: bool,
 ) -> tuple[RunDigest, bool]:
     """One traced run: its digest (with GT switches when the sequence has GT) and whether it was
-    interrupted; recorded to `path` unless mode is off."""
-    digest = RunDigest(name, config.to_dict())
-
-    def keep(frame: PerceivedFrame, result: FrameResult) -> None:
-        assert result.trace is not None
-        digest.add(frame.index, result.trace)
-
-    sinks: list[FrameSink] = [keep]
-    writer = None
-    if mode != "off":
-        writer = RecordingWriter(
-            path,
-            sequence=sequence.info,
-            config=config.to_dict(),
-            camera=perception.camera_for(sequence),
-            mode=mode,
-            source=sequence.source,
-            depth_unit=perception.depth.unit if perception.depth is not None else "m",
-            recording_id=f"{sequence.info.name}-{name}",
-            properties={
-                "preset": tracker.preset_name,
-                "variant": _variant(tracker, name),
-                "run": name,
-                "perception": perception.describe(),
-                "perception_flags": perception_flags(choice),
-                "sequence_spec": sequence_spec(sequence, last_frame),
-            },
-        )
-        full = mode == "full"
-        log_frame = writer.log_frame
-
-        def record(frame: PerceivedFrame, result: FrameResult) -> None:
-            assert result.trace is not None
-            log_frame(
-                frame.index,
-                result.trace,
-                image=frame.context.image if full else None,
-                depth=frame.depth if full else None,
-                masks=frame.masks if full else None,
-            )
-
-        sinks.append(record)
-    try:
-        outcome = run_sequence(
-            sequence,
-            config,
-            perception,
-            results_path=None,
-            trace=True,
-            sinks=tuple(sinks),
-            label=f"{sequence.info.name} {name}",
-            show_progress=progress,
-            last_frame=last_frame,
-        )
-        metrics = evaluate(outcome, benchmark)
-        if metrics is not None:
-            digest.switches = list(metrics.id_switches)
-            if writer is not None:
-                writer.log_id_switches(metrics.id_switches)
-                writer.log_property("metrics", dict(metrics))
-    except BaseException as error:
-        if writer is not None:
-            writer.close(status="failed", detail=f"{type(error).__name__}: {error}")
-        raise
-    if writer is not None:
-        writer.close(status="interrupted" if outcome.interrupted else "complete")
+    interrupted; recorded to `path` unless mode is None."""
+    digest = RunDigest(name, tracker.config.to_dict())
+    recording = (
+        None
+        if mode is None
+        else RecordingTarget.of(tracker, path, mode, run=name, recording_id=f"{sequence.info.name}-{name}")
+    )
+    outcome = track(
+        sequence,
+        tracker.config,
+        choice,
+        last_frame=last_frame,
+        benchmark=benchmark,
+        recording=recording,
+        sinks=(lambda frame, trace: digest.add(frame.index, trace),),
+        perception=perception,
+        label=f"{sequence.info.name} {name}",
+        progress=progress,
+    )
+    if outcome.metrics is not None:
+        digest.switches = list(outcome.metrics.id_switches)
     return digest, outcome.interrupted
-
-
-def _variant(tracker: TrackerChoice, association: str) -> str:
-    """The run's variant name as `run` would give it: what differs from the preset."""
-    changed = association != preset(tracker.preset_name).association
-    return "_".join(v for v in (tracker.variant, f"association-{association}" if changed else "") if v)
 
 
 def diff_sequence(
@@ -257,35 +201,34 @@ def diff_sequence(
     choice: PerceptionChoice,
     *,
     folder: Path,
-    mode: Literal["full", "light", "off"],
+    mode: RecordMode | None,
     frames: int | None,
     seed: int | None,
     benchmark: str | None,
     progress: bool,
 ) -> tuple[DiffReport, Path | None, RecordedFrames | None]:
     """Both runs, compared; with the side-by-side recording (None when mode is off) and its frames."""
-    if tracker.config.association != preset(tracker.preset_name).association:
+    if "association" in tracker.changes:
         raise InputError("diff runs both associations itself; leave out --association")
     sequences = open_sequences(spec, seed=seed, frames=frames)
     if len(sequences) != 1:
         raise InputError(f"{spec}: holds {len(sequences)} sequences; diff compares runs on one, name it")
     sequence = sequences[0]
-    configs = {name: tracker.config.replace(association=name) for name in RUN_NAMES}
+    runs = {name: tracker.with_changes(association=name) for name in RUN_NAMES}
     # Perception for the voxel run is a superset (depth and masks); both runs read the same cache.
-    perception = build_perception(sequence, choice, configs["voxel"])
+    perception = build_perception(sequence, choice, runs["voxel"].config)
     stem = _output_stem(sequence.info.name, tracker)
     folder.mkdir(parents=True, exist_ok=True)
     recording_path = folder / f"{stem}.rrd"
     digests: list[RunDigest] = []
     with tempfile.TemporaryDirectory(dir=folder, prefix=f".{stem}.") as scratch:
         paths = {name: Path(scratch) / f"{name}.rrd" for name in RUN_NAMES}
-        for name, config in configs.items():
+        for name, run in runs.items():
             digest, interrupted = _run_once(
                 sequence,
                 name,
-                config,
+                run,
                 perception,
-                tracker,
                 choice,
                 mode=mode,
                 path=paths[name],
@@ -302,12 +245,12 @@ def diff_sequence(
             gt = sequence.ground_truth.until(max(digests[0].frames, default=0))
             objects = gt_detections(gt, digests[0].frames, benchmark, sequence.info.name)
         diff = compare_runs(*digests, sequence=sequence.info.name, objects=objects)
-        if mode == "off":
+        if mode is None:
             return diff, None, None
         write_side_by_side(
             recording_path,
             paths,
-            configs={name: c.to_dict() for name, c in configs.items()},
+            configs={name: run.config.to_dict() for name, run in runs.items()},
             with_images=mode == "full",
             notes=diff_notes(diff),
             title=f"{sequence.info.name}: {' | '.join(RUN_NAMES)}",
@@ -563,15 +506,14 @@ def diff_command(
     else:
         if len(given) != 1:
             raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
-        if record not in RECORD_MODES:
-            raise InputError(f"--record must be one of {', '.join(RECORD_MODES)}; got {record!r}")
+        mode = record_mode(record)
         folder = out if out is not None else DEFAULT_OUT
         diff, written, frames_source = diff_sequence(
             given[0],
             tracker,
             perception,
             folder=folder,
-            mode=record,  # type: ignore[arg-type]
+            mode=mode,
             frames=frames,
             seed=seed,
             benchmark=benchmark,
@@ -586,8 +528,7 @@ def diff_command(
     print_diff(diff, console)
     write_report(report, diff, frames_source, no_images)
     if json_path is not None:
-        with atomic_file(json_path, text=True) as handle:
-            json.dump(diff.to_json(), handle, indent=1)
+        write_text(json_path, json.dumps(diff.to_json(), indent=1))
     if written is not None:
         console.print(f"  recording {written}", markup=False)
     console.print(f"  report    {report}", markup=False)

@@ -16,6 +16,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from grasp_viewer.output_files import write_text
 from tracker.errors import InputError
 from tracker.io.mot import (
     GroundTruth,
@@ -24,7 +25,6 @@ from tracker.io.mot import (
     read_ground_truth,
     read_results,
     read_seqinfo,
-    write_atomic,
 )
 from tracker.metrics import (
     COMBINED,
@@ -94,10 +94,7 @@ def eval_command(
         typer.echo(f"note: not evaluated, no results file: {', '.join(without_results)}", err=True)
     if json_path is not None:
         payload = {name: dict(metrics) for name, metrics in {**per_sequence, COMBINED: combined}.items()}
-        try:
-            write_atomic(json_path, json.dumps(payload, indent=2) + "\n")
-        except OSError as error:
-            raise InputError(f"{json_path}: cannot write ({error.strerror})") from None
+        write_text(json_path, json.dumps(payload, indent=2) + "\n")
 
 
 def _sequences(gt_root: Path, results_dir: Path) -> tuple[dict[str, Path], list[str]]:

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections import Counter
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 import typer
@@ -14,13 +13,14 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.commands.run import RECORD_MODES, report_metrics, track_one
 from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.reader import Recording, open_recording
+from grasp_viewer.run_console import print_metrics, print_outcome
+from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
 from tracker.errors import InputError
-from tracker.io.mot import format_results, write_atomic
-from tracker.io.sources import open_sequences
+from tracker.io.mot import format_results
 
 console = Console()
 PERCENT_FIELDS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1")
@@ -65,7 +65,7 @@ def replay(
     if frame is not None:
         print_frame(rec, frame)
     if export is not None:
-        write_atomic(export, format_results((r.frame, r.track_id, r.box) for r in rec.results()))
+        write_text(export, format_results((r.frame, r.track_id, r.box) for r in rec.results()))
         console.print(f"results read back from the recording: {export}")
     if rerun_tracker:
         rerun(rec, tracker, out=out, mode=record or rec.properties.mode, progress=progress)
@@ -231,25 +231,8 @@ def cue_table(
     return table
 
 
-def perception_from_flags(flags: dict[str, Any]) -> PerceptionChoice:
-    """The PerceptionChoice a run recorded (paths back from strings)."""
-    hints = typing.get_type_hints(PerceptionChoice)
-    values: dict[str, Any] = {}
-    for field in dataclasses.fields(PerceptionChoice):
-        if field.name not in flags:
-            continue
-        value = flags[field.name]
-        if value is not None and Path in typing.get_args(hints[field.name]):
-            value = Path(value)
-        elif field.name == "intrinsics" and value is not None:
-            value = tuple(value)
-        values[field.name] = value
-    return PerceptionChoice(**values)
-
-
 def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str, progress: bool) -> None:
-    if mode not in RECORD_MODES:
-        raise InputError(f"--record must be one of {', '.join(RECORD_MODES)}; got {mode!r}")
+    record = record_mode(mode)
     run = rec.properties.run
     spec, flags = run.get("sequence_spec"), run.get("perception_flags")
     if spec is None or flags is None:
@@ -257,22 +240,23 @@ def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str
             f"{rec.path}: the recording does not say how to rebuild its inputs (written by an "
             "older grasp-viewer); run `grasp-viewer run` again instead"
         )
-    sequences = open_sequences(spec["spec"], seed=spec.get("seed"), frames=spec.get("frames"))
-    choice = dataclasses.replace(perception_from_flags(flags), recompute=False, no_cache=False)
-    outcomes = [
-        track_one(
-            sequence,
-            tracker,
-            choice,
-            out=out,
-            mode=mode,
-            last_frame=spec.get("frames"),  # type: ignore[arg-type]
-            benchmark=None,
-            progress=progress,
-        )
-        for sequence in sequences
-    ]
-    report_metrics(outcomes, title=f"{tracker.run_name} on {spec['spec']} (re-run of {rec.path.name})")
+    sequence_spec = SequenceSpec.from_json(spec)
+    # The cache as the recorded run left it: read it, whatever that run was told about recomputing.
+    choice = dataclasses.replace(PerceptionChoice.from_json(flags), recompute=False, no_cache=False)
+    outcome = track_with_outputs(
+        sequence_spec.open(),
+        tracker,
+        choice,
+        out=out,
+        mode=record,
+        last_frame=sequence_spec.frames,
+        benchmark=None,
+        progress=progress,
+    )
+    print_outcome(outcome)
+    print_metrics(
+        [outcome], title=f"{tracker.run_name} on {sequence_spec.source} (re-run of {rec.path.name})"
+    )
 
 
 def register(app: typer.Typer) -> None:

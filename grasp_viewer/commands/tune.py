@@ -19,8 +19,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.commands.ablate import (
-    SCORES,
+from grasp_viewer.options import (
     Address,
     BackendName,
     BenchmarkRules,
@@ -29,22 +28,24 @@ from grasp_viewer.commands.ablate import (
     Seed,
     Sequences,
     ShowProgress,
+    TrackerChoice,
     Workers,
-    percent,
-    sequences_with_gt,
-    write_text,
+    expand_options,
 )
-from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.sweep import (
     OBJECTIVE,
+    SCORES,
     SearchParam,
     Summary,
     check_backend,
     parse_param,
+    percent,
     prepare_perception,
     run_search,
     search_trials,
+    sequences_with_gt,
 )
 from tracker.config import TrackerConfig, preset
 from tracker.errors import InputError

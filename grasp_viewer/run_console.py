@@ -1,0 +1,40 @@
+"""What `run` and `replay --rerun-tracker` print about their runs: a line per sequence, the metrics table."""
+
+from __future__ import annotations
+
+from rich.console import Console
+
+from grasp_viewer.runs import RunOutcome
+
+console = Console()
+
+# Prompts are counted per box (the tracker prompts several boxes a frame), the rest per frame.
+_CACHED_UNITS = {"prompts": "boxes"}
+
+
+def print_outcome(outcome: RunOutcome) -> None:
+    cached = {k: v for k, v in outcome.perception_cached.items() if v}
+    computed = {k: s for k, s in outcome.perception_seconds.items() if s > 0}
+    perception = ", ".join(f"{k} {s:.1f} s" for k, s in computed.items()) or "nothing computed"
+    if cached:
+        counts = ", ".join(f"{k} {n} {_CACHED_UNITS.get(k, 'frames')}" for k, n in cached.items())
+        perception += f" (cached: {counts})"
+    state = "interrupted after" if outcome.interrupted else "tracked"
+    name, seconds = outcome.sequence.info.name, outcome.total_seconds
+    console.print(
+        f"{name}: {state} {outcome.frames_done} frames in {seconds:.1f} s "
+        f"(tracker {outcome.tracker_fps:.0f} frames/s); perception: {perception}"
+    )
+    if outcome.results_path is not None:
+        console.print(f"  results   {outcome.results_path}")
+    if outcome.recording_path is not None:
+        console.print(f"  recording {outcome.recording_path}")
+
+
+def print_metrics(outcomes: list[RunOutcome], title: str) -> None:
+    """The metrics table of the runs that were evaluated (nothing when none was)."""
+    from tracker.metrics import metrics_table
+
+    per_sequence = {o.sequence.info.name: o.metrics for o in outcomes if o.metrics is not None}
+    if per_sequence:
+        console.print(metrics_table(per_sequence, title=title))

@@ -1,0 +1,355 @@
+"""A run: one sequence through perception, the tracker and its sinks, evaluated against ground truth.
+
+The application service behind `run`, `replay --rerun-tracker`, `diff SEQ`, `ablate` and `tune`:
+`track()` builds the perception (or takes the caller's), runs the tracker over the frames
+(`run_sequence`), hands every frame's trace to the sinks (the recording, a diff's digest), writes the
+MOT results file and evaluates the run when the sequence has ground truth. The results file is written
+atomically at the end, also after Ctrl-C (with the frames done), and the recording is closed whatever
+happens (RecordingWriter is a context manager), so an interrupted run leaves outputs that open.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from grasp_viewer.options import TrackerChoice
+from grasp_viewer.progress import progress_bar, stderr
+from grasp_viewer.providers import PerceptionChoice, build_perception
+from tracker.config import TrackerConfig
+from tracker.errors import InputError
+from tracker.grasptrack import GraspTracker
+from tracker.io.mot import TrackResults, format_results, write_atomic
+from tracker.io.sequence import Sequence
+from tracker.io.sources import open_sequences
+from tracker.io.synthetic.sequence import SyntheticSequence
+from tracker.perception.pipeline import PerceivedFrame, Perception
+from tracker.trace import FrameTrace
+
+if TYPE_CHECKING:
+    from grasp_viewer.recording import RecordingWriter
+    from tracker.metrics import SequenceMetrics
+
+FrameSink = Callable[[PerceivedFrame, FrameTrace], None]
+"""Called with every tracked frame and its trace (a run with sinks is traced)."""
+
+RecordMode = Literal["full", "light"]
+RECORD_MODES = ("full", "light", "off")
+DEFAULT_OUT = Path("recordings")
+
+
+def record_mode(text: str) -> RecordMode | None:
+    """The --record flag: full or light, None for off; InputError for anything else."""
+    if text not in RECORD_MODES:
+        raise InputError(f"--record must be one of {', '.join(RECORD_MODES)}; got {text!r}")
+    return None if text == "off" else "full" if text == "full" else "light"
+
+
+@dataclass(frozen=True)
+class SequenceSpec:
+    """What re-opens exactly one sequence in any process or later run: open_sequences(source, seed,
+    frames). Recordings keep it (as JSON) so that `replay --rerun-tracker` rebuilds their inputs."""
+
+    source: str
+    seed: int | None = None
+    frames: int | None = None
+    """Frames 1..frames were tracked (None: all); a scenario is rendered that long."""
+
+    @classmethod
+    def of(cls, sequence: Sequence, frames: int | None) -> SequenceSpec:
+        seed = sequence.seed if isinstance(sequence, SyntheticSequence) else None
+        return cls(sequence.source, seed, frames)
+
+    def open(self) -> Sequence:
+        (sequence,) = open_sequences(self.source, seed=self.seed, frames=self.frames)
+        return sequence
+
+    def to_json(self) -> dict[str, Any]:
+        return {"spec": self.source, "seed": self.seed, "frames": self.frames}
+
+    @classmethod
+    def from_json(cls, values: Mapping[str, Any]) -> SequenceSpec:
+        return cls(values["spec"], values.get("seed"), values.get("frames"))
+
+
+@dataclass
+class RunOutcome:
+    sequence: Sequence
+    config: TrackerConfig
+    results: TrackResults
+    frames_done: int
+    interrupted: bool
+    tracker_seconds: float
+    total_seconds: float
+    results_path: Path | None
+    perception_seconds: dict[str, float] = field(default_factory=dict)
+    perception_cached: dict[str, int] = field(default_factory=dict)
+    metrics: SequenceMetrics | None = None
+    """TrackEval-identical metrics when the sequence has ground truth and the run was evaluated."""
+    recording_path: Path | None = None
+
+    @property
+    def tracker_fps(self) -> float:
+        return self.frames_done / self.tracker_seconds if self.tracker_seconds > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class RecordingTarget:
+    """Where and how a run is recorded, and the names its properties give the run."""
+
+    path: Path
+    mode: RecordMode
+    preset: str
+    variant: str
+    run: str
+    recording_id: str | None = None
+    """Rerun's recording id (default: the file stem)."""
+
+    @classmethod
+    def of(
+        cls,
+        tracker: TrackerChoice,
+        path: Path,
+        mode: RecordMode,
+        run: str | None = None,
+        recording_id: str | None = None,
+    ) -> RecordingTarget:
+        """run: the run's name (default: the tracker's, <preset>[__<variant>])."""
+        return cls(path, mode, tracker.preset_name, tracker.variant, run or tracker.run_name, recording_id)
+
+
+def output_paths(sequence: Sequence, run_name: str, out: Path | None) -> tuple[Path, Path]:
+    """(results file, recording): with --out, DIR/<seq>.txt (TrackEval's layout) and DIR/<seq>__<run>.rrd;
+    without, both in recordings/ named <seq>__<run> so that runs do not overwrite each other."""
+    name = sequence.info.name
+    folder = DEFAULT_OUT if out is None else out
+    results = folder / (f"{name}.txt" if out is not None else f"{name}__{run_name}.txt")
+    return results, folder / f"{name}__{run_name}.rrd"
+
+
+def track(
+    sequence: Sequence,
+    config: TrackerConfig,
+    choice: PerceptionChoice,
+    *,
+    last_frame: int | None = None,
+    benchmark: str | None = None,
+    results_path: Path | None = None,
+    recording: RecordingTarget | None = None,
+    sinks: tuple[FrameSink, ...] = (),
+    perception: Perception | None = None,
+    label: str = "",
+    progress: bool = True,
+) -> RunOutcome:
+    """One run of `config` over frames 1..last_frame, recorded and evaluated; see the module docstring.
+
+    perception: the providers to use (default: built from `choice` for this config; diff shares one
+    between its two runs).
+    """
+    perception = perception if perception is not None else build_perception(sequence, choice, config)
+
+    def tracked(frame_sinks: tuple[FrameSink, ...]) -> RunOutcome:
+        outcome = run_sequence(
+            sequence,
+            config,
+            perception,
+            results_path=results_path,
+            sinks=frame_sinks,
+            label=label,
+            show_progress=progress,
+            last_frame=last_frame,
+        )
+        outcome.metrics = evaluate(outcome, benchmark)
+        return outcome
+
+    if recording is None:
+        return tracked(sinks)
+    with _open_writer(recording, sequence, config, choice, perception, last_frame) as writer:
+        outcome = tracked((*sinks, _recording_sink(writer, recording.mode)))
+        if outcome.metrics is not None:
+            writer.log_id_switches(outcome.metrics.id_switches)
+            writer.log_property("metrics", dict(outcome.metrics))
+        if outcome.interrupted:
+            # run_sequence caught the Ctrl-C and kept the frames done, so the block ends normally.
+            writer.close(status="interrupted")
+    outcome.recording_path = recording.path
+    return outcome
+
+
+def track_with_outputs(
+    sequence: Sequence,
+    tracker: TrackerChoice,
+    choice: PerceptionChoice,
+    *,
+    out: Path | None,
+    mode: RecordMode | None,
+    last_frame: int | None,
+    benchmark: str | None,
+    progress: bool,
+) -> RunOutcome:
+    """A run with `grasp-viewer run`'s outputs (output_paths): the results file, and the recording
+    unless mode is None."""
+    results_path, recording_path = output_paths(sequence, tracker.run_name, out)
+    recording = None if mode is None else RecordingTarget.of(tracker, recording_path, mode)
+    return track(
+        sequence,
+        tracker.config,
+        choice,
+        last_frame=last_frame,
+        benchmark=benchmark,
+        results_path=results_path,
+        recording=recording,
+        label=sequence.info.name,
+        progress=progress,
+    )
+
+
+def _open_writer(
+    target: RecordingTarget,
+    sequence: Sequence,
+    config: TrackerConfig,
+    choice: PerceptionChoice,
+    perception: Perception,
+    last_frame: int | None,
+) -> RecordingWriter:
+    # Imported here: only runs that record need the Rerun SDK (sweep workers never load it).
+    from grasp_viewer.recording import RecordingWriter
+
+    return RecordingWriter(
+        target.path,
+        sequence=sequence.info,
+        config=config.to_dict(),
+        camera=perception.camera_for(sequence),
+        mode=target.mode,
+        source=sequence.source,
+        depth_unit=perception.depth.unit if perception.depth is not None else "m",
+        recording_id=target.recording_id,
+        properties={
+            "preset": target.preset,
+            "variant": target.variant,
+            "run": target.run,
+            "perception": perception.describe(),
+            # What `replay --rerun-tracker` needs to rebuild this run's inputs from the cache.
+            "perception_flags": choice.to_json(),
+            "sequence_spec": SequenceSpec.of(sequence, last_frame).to_json(),
+        },
+    )
+
+
+def _recording_sink(writer: RecordingWriter, mode: RecordMode) -> FrameSink:
+    full = mode == "full"
+
+    def record(frame: PerceivedFrame, trace: FrameTrace) -> None:
+        writer.log_frame(
+            frame.index,
+            trace,
+            image=frame.context.image if full else None,
+            depth=frame.depth if full else None,
+            masks=frame.masks if full else None,
+        )
+
+    return record
+
+
+def run_sequence(
+    sequence: Sequence,
+    config: TrackerConfig,
+    perception: Perception,
+    *,
+    results_path: Path | None,
+    sinks: tuple[FrameSink, ...] = (),
+    label: str = "",
+    show_progress: bool = True,
+    last_frame: int | None = None,
+) -> RunOutcome:
+    """Track every frame of a sequence (1..length, frames without detections included); traced when
+    there are sinks, which get each frame's trace."""
+    tracker = GraspTracker(config, trace=bool(sinks))
+    rows: list[tuple[int, int, np.ndarray, float]] = []
+    frames_done = 0
+    tracker_seconds = 0.0
+    interrupted = False
+    started = time.perf_counter()
+    length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
+    try:
+        frames = perception.frames(sequence, last=length)
+        # closing(): on Ctrl-C the generator's cleanup runs now, saving the perception computed so far.
+        with (
+            progress_bar(label or sequence.info.name, length, show_progress) as advance,
+            contextlib.closing(frames),
+        ):
+            for frame in frames:
+                inputs = frame.inputs()
+                prompts = perception.stats["prompts"].seconds
+                tick = time.perf_counter()
+                try:
+                    result = tracker.update(inputs)
+                except ValueError as error:
+                    if isinstance(error, InputError):
+                        raise
+                    raise InputError(f"{sequence.source}: frame {frame.index}: {error}") from None
+                # The segmenter answering the tracker's prompts is perception, not tracking.
+                tracker_seconds += (
+                    time.perf_counter() - tick - (perception.stats["prompts"].seconds - prompts)
+                )
+                # A frame counts as done once tracked, before the sinks: Ctrl-C while it is being recorded
+                # still leaves results and frame count in agreement.
+                frames_done += 1
+                rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
+                if result.trace is not None:
+                    for sink in sinks:
+                        sink(frame, result.trace)
+                advance()
+    except KeyboardInterrupt:
+        interrupted = True
+        stderr.print(f"[yellow]interrupted after {frames_done} frames; keeping what was done[/yellow]")
+    results = _as_results(rows)
+    if results_path is not None:
+        write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
+    return RunOutcome(
+        sequence=sequence,
+        config=config,
+        results=results,
+        frames_done=frames_done,
+        interrupted=interrupted,
+        tracker_seconds=tracker_seconds,
+        total_seconds=time.perf_counter() - started,
+        results_path=results_path,
+        perception_seconds={k: v.seconds for k, v in perception.stats.items()},
+        perception_cached={k: v.cached for k, v in perception.stats.items()},
+    )
+
+
+def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | None:
+    """TrackEval-identical metrics of a run when its sequence has ground truth (None otherwise); a run
+    that stopped early is evaluated on the frames it tracked."""
+    from tracker.metrics import evaluate_sequence
+
+    gt = outcome.sequence.ground_truth
+    if gt is None or outcome.frames_done == 0:
+        return None
+    info = outcome.sequence.info
+    # Ctrl-C can land between counting a frame and keeping its rows; the rows decide the length then.
+    done = max(outcome.frames_done, int(outcome.results.frames.max(initial=0)))
+    if done < info.length:
+        info = dataclasses.replace(info, length=done)
+        gt = gt.until(done)
+    return evaluate_sequence(gt, outcome.results, info, benchmark)
+
+
+def _as_results(rows: list[tuple[int, int, np.ndarray, float]]) -> TrackResults:
+    boxes = np.array([box for _, _, box, _ in rows], dtype=np.float64).reshape(-1, 4)
+    xywh = np.concatenate([boxes[:, :2], boxes[:, 2:] - boxes[:, :2]], axis=1)
+    return TrackResults(
+        frames=np.array([f for f, _, _, _ in rows], dtype=np.int64),
+        ids=np.array([i for _, i, _, _ in rows], dtype=np.int64),
+        boxes=xywh,
+        scores=np.array([s for _, _, _, s in rows], dtype=np.float64),
+    )
