@@ -33,11 +33,12 @@ from typing import Any, Literal
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from grasp_viewer.decisions import Decisions, decisions
 from tracker.cues import iou2d
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
-from tracker.trace import FrameTrace
+from tracker.trace import FrameTrace, StageTrace, TrackTrace
 
 GT_MATCH_IOU = 0.5
 """IoU a GT box and a detection need to be the same object (CLEAR's threshold)."""
@@ -52,30 +53,15 @@ CUE_LABELS = {
 }
 """Display names of the cues, in display order (the direction cue is OCM in 2D, DOCM with depth)."""
 
-BIRTH = "birth"
-"""The 'stage' of a detection that no stage matched and that started a track."""
-
 DivergenceBasis = Literal["ground truth", "tracks"]
 
 
 # --- what is kept of each frame of a run ---------------------------------------------------------------
 @dataclass(frozen=True)
-class StageDigest:
-    """One association stage at one frame: its cue matrices and decisions (see trace.StageTrace)."""
-
-    name: str
-    det_rows: np.ndarray
-    track_ids: np.ndarray
-    cues: Mapping[str, np.ndarray]
-    gate: np.ndarray
-    matches: np.ndarray
-    """(K, 2) [det_row, track_id]."""
-
-
-@dataclass(frozen=True)
-class TrackDigest:
+class TrackFacts:
     """A live track as the stages saw it (after this frame's prediction)."""
 
+    track_id: int
     depth: float
     """Predicted depth (the KF state's d; NaN without the depth state)."""
     noise_scale: float
@@ -92,58 +78,26 @@ class FrameDigest:
     depth: np.ndarray
     occlusion: np.ndarray
     occluder: np.ndarray
-    stages: tuple[StageDigest, ...]
-    tracks: Mapping[int, TrackDigest]
-    assigned: np.ndarray
-    """(N,) the track each detection was matched to or started, -1 for none."""
-    decided_by: tuple[str, ...]
-    """Per detection: the stage that matched it, BIRTH, or "" (left unassigned)."""
-
-    @classmethod
-    def build(
-        cls,
-        frame: int,
-        boxes: np.ndarray,
-        depth: np.ndarray,
-        occlusion: np.ndarray,
-        occluder: np.ndarray,
-        stages: Sequence[StageDigest],
-        births: Mapping[int, int],
-        tracks: Mapping[int, TrackDigest],
-    ) -> FrameDigest:
-        """births: detection row -> the track it started."""
-        assigned = np.full(boxes.shape[0], -1, np.int64)
-        decided = [""] * boxes.shape[0]
-        for stage in stages:
-            for row, track_id in stage.matches.tolist():
-                assigned[row], decided[row] = track_id, stage.name
-        for row, track_id in births.items():
-            assigned[row], decided[row] = track_id, BIRTH
-        return cls(
-            frame, boxes, depth, occlusion, occluder, tuple(stages), dict(tracks), assigned, tuple(decided)
-        )
+    stages: tuple[StageTrace, ...]
+    tracks: Mapping[int, TrackFacts]
+    taken: Decisions
+    """Which track took each detection, and what decided it."""
 
     @classmethod
     def from_trace(cls, frame: int, trace: FrameTrace) -> FrameDigest:
-        """frame: the sequence's frame number (the trace counts tracker steps)."""
+        """frame: the sequence's frame number (the trace counts tracker steps). The trace may come from
+        the tracker or from a recording (Recording.trace): the digest is the same."""
         dets = trace.detections
-        stages = [
-            StageDigest(s.name, s.det_rows, s.track_ids, dict(s.cues), s.gate, s.matches.reshape(-1, 2))
-            for s in trace.stages
-        ]
-        births = {e.det_index: e.track_id for e in trace.events if e.kind == "birth" and e.det_index >= 0}
-        tracks = {
-            t.track_id: TrackDigest(
-                float(t.state[4]) if t.state.shape[0] == 9 else math.nan, t.noise_scale, t.occlusion
-            )
-            for t in trace.tracks
-        }
-        return cls.build(frame, dets.boxes, dets.depth, dets.occlusion, dets.occluder, stages, births, tracks)
+        tracks = {t.track_id: _track_facts(t) for t in trace.tracks}
+        stages = tuple(trace.stages)
+        return cls(
+            frame, dets.boxes, dets.depth, dets.occlusion, dets.occluder, stages, tracks, decisions(trace)
+        )
 
-    def row_of_track(self, track_id: int) -> int:
-        """The detection the track took at this frame, -1 for none."""
-        rows = np.flatnonzero(self.assigned == track_id)
-        return int(rows[0]) if rows.size else -1
+
+def _track_facts(track: TrackTrace) -> TrackFacts:
+    depth = float(track.state[4]) if track.state.shape[0] == 9 else math.nan
+    return TrackFacts(track.track_id, depth, track.noise_scale, track.occlusion)
 
 
 @dataclass
@@ -198,14 +152,6 @@ class DetectionFacts:
     """The nearer detection behind the occlusion score, -1 for none."""
     track_ids: dict[str, int]
     """Run name -> the track the detection went to (-1 for none)."""
-
-
-@dataclass(frozen=True)
-class TrackFacts:
-    track_id: int
-    depth: float
-    noise_scale: float
-    occlusion: float
 
 
 @dataclass(frozen=True)
@@ -393,7 +339,7 @@ def _agreement(first: RunDigest, second: RunDigest, frames: Sequence[int]) -> _A
     agrees: dict[int, np.ndarray] = {}
     disagreements: list[tuple[int, int, int]] = []
     for frame in frames:
-        a_ids, b_ids = first.frames[frame].assigned, second.frames[frame].assigned
+        a_ids, b_ids = first.frames[frame].taken.track_ids, second.frames[frame].taken.track_ids
         agree = np.ones(a_ids.shape[0], bool)
         for row, (a, b) in enumerate(zip(a_ids.tolist(), b_ids.tolist(), strict=True)):
             if a >= 0 and b >= 0 and a not in pairs_first and b not in pairs_second:
@@ -423,7 +369,7 @@ def _divergences(agreement: _Agreement, frames: Sequence[int], names: tuple[str,
     return sorted(out, key=lambda d: (d.first_frame, d.last_frame, tuple(d.track_ids.values())))
 
 
-def _cue_pair(row: int, track_id: int, stages: Iterable[StageDigest]) -> CuePair | None:
+def _cue_pair(row: int, track_id: int, stages: Iterable[StageTrace]) -> CuePair | None:
     """The pair's cue values in the first of `stages` that holds both."""
     for stage in stages:
         rows = np.flatnonzero(stage.det_rows == row)
@@ -444,8 +390,8 @@ def _ordered(cues: Mapping[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
 
 def _decision_pair(digest: FrameDigest, row: int) -> CuePair | None:
     """The detection with the track it went to, in the stage that decided (None: birth or unassigned)."""
-    stage = next((s for s in digest.stages if s.name == digest.decided_by[row]), None)
-    return None if stage is None else _cue_pair(row, int(digest.assigned[row]), [stage])
+    stage = next((s for s in digest.stages if s.name == digest.taken.decided_by[row]), None)
+    return None if stage is None else _cue_pair(row, int(digest.taken.track_ids[row]), [stage])
 
 
 def _cue_rows(run: str, digest: FrameDigest, row: int) -> list[CueRow]:
@@ -480,15 +426,8 @@ def _detection(row: int, digests: Mapping[str, FrameDigest]) -> DetectionFacts:
         depth=float(digest.depth[row]),
         occlusion=float(digest.occlusion[row]),
         occluder_row=int(digest.occluder[row]),
-        track_ids={name: int(d.assigned[row]) for name, d in digests.items()},
+        track_ids={name: int(d.taken.track_ids[row]) for name, d in digests.items()},
     )
-
-
-def _track(digest: FrameDigest, track_id: int) -> TrackFacts | None:
-    track = digest.tracks.get(track_id)
-    if track is None:
-        return None
-    return TrackFacts(track_id, track.depth, track.noise_scale, track.occlusion)
 
 
 def _object_rows(
@@ -496,14 +435,14 @@ def _object_rows(
 ) -> Iterator[tuple[int, int]]:
     """(frame, detection row) of the switch's GT object at each frame up to the switch where it has a
     detection, latest first (lazily: the search stops where the streak does)."""
-    new_row = run.frames[switch.frame].row_of_track(switch.new_tracker_id)
+    new_row = run.frames[switch.frame].taken.row_of_track(switch.new_tracker_id)
     if new_row >= 0:
         yield switch.frame, new_row
     for frame in reversed(frames[: bisect.bisect_left(frames, switch.frame)]):
         if objects is not None:
             row = objects.get(frame, {}).get(switch.gt_id, -1)
         else:
-            row = run.frames[frame].row_of_track(switch.prev_tracker_id)
+            row = run.frames[frame].taken.row_of_track(switch.prev_tracker_id)
         if row >= 0:
             yield frame, row
 
@@ -529,7 +468,7 @@ def _event(
     objects: ObjectDetections | None,
 ) -> SwitchEvent:
     digest, other_digest = run.frames[switch.frame], other.frames[switch.frame]
-    row = digest.row_of_track(switch.new_tracker_id)
+    row = digest.taken.row_of_track(switch.new_tracker_id)
     prev = switch.prev_tracker_id
     known = row >= 0
     both = {run.name: digest, other.name: other_digest}
@@ -545,18 +484,18 @@ def _event(
         prev_match_frame=switch.prev_match_frame,
         only_in_run=only,
         det_row=row,
-        stage=digest.decided_by[row] if known else "",
+        stage=digest.taken.decided_by[row] if known else "",
         detection=detection,
         occluder=occluder,
         chosen=_decision_pair(digest, row) if known else None,
         previous=_cue_pair(row, prev, digest.stages) if known else None,
         prev_track_alive=prev in digest.tracks,
-        prev_track_took=digest.row_of_track(prev),
-        new_track=_track(digest, switch.new_tracker_id),
-        prev_track=_track(digest, prev),
+        prev_track_took=digest.taken.row_of_track(prev),
+        new_track=digest.tracks.get(switch.new_tracker_id),
+        prev_track=digest.tracks.get(prev),
         other_run=other.name,
-        other_track_id=int(other_digest.assigned[row]) if known else -1,
-        other_stage=other_digest.decided_by[row] if known else "",
+        other_track_id=int(other_digest.taken.track_ids[row]) if known else -1,
+        other_stage=other_digest.taken.decided_by[row] if known else "",
         other_chosen=_decision_pair(other_digest, row) if known else None,
         other_switches=tuple(
             (s.frame, s.prev_tracker_id, s.new_tracker_id)

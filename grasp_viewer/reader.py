@@ -8,8 +8,11 @@ a file without a footer (the writer was killed) is read by a linear scan per que
 which is slower but recovers every frame the writer completed. Every query filters by entity and
 component before any data is decoded, never collecting the whole store.
 
-A query for something the recording does not hold at that frame (light mode has no images or
-clouds; a stage that did not run) returns None.
+Per frame it answers in the tracker's own types (tracker.trace): DetectionTrace, StageTrace, TrackTrace,
+TrackEvent, and `trace(frame)` puts them together as the FrameTrace the tracker produced, less the
+clouds and voxels (points() and voxels() read those, full mode only). So whatever digests a run's traces
+digests a recording the same way. A query for something the recording does not hold at that frame
+(light mode has no images or clouds; a stage that did not run) returns None.
 
 A side-by-side recording (grasp-viewer diff) holds several runs, each under /runs/<name>; a Recording
 reads one of them (`open_recording(path, run=name)`, the first by default) exactly as it reads a
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import io
 import json
+import typing
 import warnings
 from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
@@ -53,6 +57,16 @@ from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
 from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
+from tracker.metrics import IdSwitchEvent
+from tracker.trace import (
+    DetectionTrace,
+    EventKind,
+    FrameTrace,
+    StageName,
+    StageTrace,
+    TrackEvent,
+    TrackTrace,
+)
 
 _CHANNEL_DTYPES = {
     6: np.uint8,
@@ -65,12 +79,9 @@ _CHANNEL_DTYPES = {
 }
 """rr.ChannelDatatype codes of image buffers -> numpy dtypes."""
 
-
-class CostMatrix(NamedTuple):
-    values: np.ndarray
-    """(R, C) float64 cue values, rows = det_rows, columns = track_ids."""
-    det_rows: np.ndarray
-    track_ids: np.ndarray
+STAGE_NAMES: dict[str, StageName] = {name: name for name in typing.get_args(StageName)}
+TRACKER_EVENT_KINDS: dict[str, EventKind] = {kind: kind for kind in typing.get_args(EventKind)}
+"""The events the tracker traces (the recording adds id_switch, against ground truth), by their names."""
 
 
 class ResultRow(NamedTuple):
@@ -102,62 +113,9 @@ class RecordedEvent:
     """Ground-truth id of an id_switch, else -1."""
     prev_track_id: int
     """Track id before an id_switch, else -1."""
+    prev_match_frame: int
+    """The frame where an id_switch's GT object was last matched (to prev_track_id), else -1."""
     detail: str
-
-
-@dataclass(frozen=True)
-class StageDecisions:
-    """What one association stage decided at one frame."""
-
-    det_rows: np.ndarray
-    track_ids: np.ndarray
-    matches: np.ndarray
-    """(K, 2) int64 [det_row, track_id] kept."""
-    rejected: np.ndarray
-    """(J, 2) int64 [det_row, track_id] assigned by the solver but below the gate."""
-    gate: np.ndarray
-    """(R, C) bool: the geometric cue passes the threshold."""
-    shortcut: bool
-    geometric_cue: str
-    cues: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class DetectionRecord:
-    """A frame's detections (arrays indexed by input row)."""
-
-    boxes: np.ndarray
-    """(N, 5) x1, y1, x2, y2, score."""
-    tier: np.ndarray
-    depth: np.ndarray
-    occlusion: np.ndarray
-    occluder: np.ndarray
-    track_ids: np.ndarray
-    """The track each detection was matched to or started, -1 for none."""
-
-
-@dataclass(frozen=True)
-class TrackState:
-    """One track at one frame, as the stages saw it (predicted) and after the update (posterior)."""
-
-    frame: int
-    track_id: int
-    state: np.ndarray
-    covariance: np.ndarray
-    posterior_state: np.ndarray | None
-    """None when the track was deleted at this frame."""
-    posterior_covariance: np.ndarray | None
-    predicted_box: np.ndarray
-    last_observation: np.ndarray
-    noise_scale: float
-    occlusion: float
-    age: int
-    hit_streak: int
-    time_since_update: int
-
-    @property
-    def covariance_diagonal(self) -> np.ndarray:
-        return np.diag(self.covariance)
 
 
 @dataclass(frozen=True)
@@ -181,26 +139,28 @@ class TrackSeries:
     hit_streak: np.ndarray
     time_since_update: np.ndarray
 
-    def at(self, frame: int) -> TrackState | None:
+    def at(self, frame: int) -> TrackTrace | None:
+        """The track at one frame as the tracker traced it, without its cloud (see points())."""
         hits = np.flatnonzero(self.frames == frame)
         if hits.size == 0:
             return None
         i = int(hits[-1])
         deleted = bool(np.isnan(self.posterior_state[i]).all())
-        return TrackState(
-            frame=frame,
+        return TrackTrace(
             track_id=self.track_id,
+            predicted_box=self.predicted_box[i],
             state=self.state[i],
             covariance=self.covariance[i],
-            posterior_state=None if deleted else self.posterior_state[i],
-            posterior_covariance=None if deleted else self.posterior_covariance[i],
-            predicted_box=self.predicted_box[i],
-            last_observation=self.last_observation[i],
             noise_scale=float(self.noise_scale[i]),
             occlusion=float(self.occlusion[i]),
             age=int(self.age[i]),
             hit_streak=int(self.hit_streak[i]),
             time_since_update=int(self.time_since_update[i]),
+            last_observation=self.last_observation[i],
+            cloud=np.empty((0, 3), np.float32),
+            voxels=np.empty((0, 3), np.int32),
+            posterior_state=None if deleted else self.posterior_state[i],
+            posterior_covariance=None if deleted else self.posterior_covariance[i],
         )
 
 
@@ -417,27 +377,43 @@ class Recording:
 
     def events(self, kinds: Collection[str] | None = None) -> list[RecordedEvent]:
         """Structured events in frame order (optionally only the given kinds)."""
-        table = self._table(EVENTS, ["kind", "track_id", "det_index", "gt_id", "prev_track_id", "detail"])
+        return [e for e in self._events if kinds is None or e.kind in kinds]
+
+    @cached_property
+    def _events(self) -> list[RecordedEvent]:
+        names = ["kind", "track_id", "det_index", "gt_id", "prev_track_id", "prev_match_frame", "detail"]
+        table = self._table(EVENTS, names)
         events = []
         for row, frame in enumerate(table.frames):
             columns = zip(
                 table.strings("kind", row),
-                table.values("track_id", row, np.int64),
-                table.values("det_index", row, np.int64),
-                table.values("gt_id", row, np.int64),
-                table.values("prev_track_id", row, np.int64),
+                *(table.values(name, row, np.int64) for name in names[1:-1]),
                 table.strings("detail", row),
                 strict=True,
             )
             events += [
-                RecordedEvent(int(frame), k, int(t), int(d), int(g), int(p), s)
-                for k, t, d, g, p, s in columns
+                RecordedEvent(int(frame), k, int(t), int(d), int(g), int(p), int(m), s)
+                for k, t, d, g, p, m, s in columns
             ]
-        return [e for e in events if kinds is None or e.kind in kinds]
+        return events
+
+    def id_switches(self) -> list[IdSwitchEvent] | None:
+        """The run's identity switches against ground truth, as the evaluation gave them; None when the run
+        was not evaluated (its sequence has no ground truth)."""
+        if self.logged_property("metrics") is None:
+            return None
+        return [
+            IdSwitchEvent(e.frame, e.gt_id, e.prev_track_id, e.track_id, e.prev_match_frame)
+            for e in self.events(["id_switch"])
+        ]
+
+    @property
+    def _outputs(self) -> _Table:
+        return self._table(TRACK_BOXES, ["track_id", "box", "score", "det_index", "count"])
 
     def results(self) -> list[ResultRow]:
         """The reported tracks, frame by frame in the tracker's row order (the MOT results file)."""
-        table = self._table(TRACK_BOXES, ["track_id", "box", "score", "count"])
+        table = self._outputs
         ids, lengths = table.flat("track_id", np.int64)
         boxes, _ = table.flat("box", np.float64)
         scores, _ = table.flat("score", np.float64)
@@ -449,29 +425,19 @@ class Recording:
         ]
 
     # --- per frame ----------------------------------------------------------------------------------
-    def stages(self, frame: int) -> list[str]:
+    def stage_names(self, frame: int) -> list[str]:
         """The association stages that ran at a frame, in order."""
         row = self._summary.row(frame)
         return [] if row is None else self._summary.strings("stages", row)
 
-    def cost_matrix(self, frame: int, stage: str, cue: str) -> CostMatrix | None:
-        table = self._table(association_path(stage, cue), ["Tensor:data", "det_rows", "track_ids"])
-        row = table.row(frame)
-        if row is None or "Tensor:data" not in table.table.column_names:
+    def stage(self, frame: int, name: str) -> StageTrace | None:
+        """One stage at a frame: its candidate pairs, every cue matrix, the gate and the decisions."""
+        stage_name = STAGE_NAMES.get(name)
+        if stage_name is None:
             return None
-        tensor = table.table.column("Tensor:data")[row].values[0]
-        shape = tensor["shape"].as_py()
-        values = tensor["buffer"].value.values.to_numpy(zero_copy_only=False).reshape(shape)
-        return CostMatrix(
-            values.astype(np.float64, copy=False),
-            table.values("det_rows", row, np.int64),
-            table.values("track_ids", row, np.int64),
-        )
-
-    def matches(self, frame: int, stage: str) -> StageDecisions | None:
         names = ["det_rows", "track_ids", "match_det_rows", "match_track_ids", "rejected_det_rows"]
         names += ["rejected_track_ids", "gate", "shortcut", "geometric_cue", "cues"]
-        table = self._table(association_path(stage, "matches"), names)
+        table = self._table(association_path(name, "matches"), names)
         row = table.row(frame)
         if row is None:
             return None
@@ -482,32 +448,86 @@ class Recording:
             det_rows = table.values(f"{prefix}_det_rows", row, np.int64)
             return np.stack([det_rows, table.values(f"{prefix}_track_ids", row, np.int64)], axis=1)
 
-        return StageDecisions(
+        cues = {cue: self._cue_matrix(frame, name, cue) for cue in table.strings("cues", row)}
+        return StageTrace(
+            name=stage_name,
             det_rows=rows,
             track_ids=ids,
-            matches=pairs("match"),
-            rejected=pairs("rejected"),
+            cues={cue: values for cue, values in cues.items() if values is not None},
+            geometric_cue=str(table.scalar("geometric_cue", row)),
             gate=table.values("gate", row, bool).reshape(rows.size, ids.size),
             shortcut=bool(table.scalar("shortcut", row)),
-            geometric_cue=str(table.scalar("geometric_cue", row)),
-            cues=tuple(table.strings("cues", row)),
+            matches=pairs("match"),
+            rejected=pairs("rejected"),
         )
 
-    def detections(self, frame: int) -> DetectionRecord | None:
-        table = self._table(
-            DETECTIONS, ["boxes", "tier", "depth", "occlusion", "occluder", "track_id", "count"]
-        )
+    def _cue_matrix(self, frame: int, stage: str, cue: str) -> np.ndarray | None:
+        """(R, C) float64: rows and columns are the stage's det_rows and track_ids."""
+        table = self._table(association_path(stage, cue), ["Tensor:data"])
+        row = table.row(frame)
+        if row is None or "Tensor:data" not in table.table.column_names:
+            return None
+        tensor = table.table.column("Tensor:data")[row].values[0]
+        shape = tensor["shape"].as_py()
+        values = tensor["buffer"].value.values.to_numpy(zero_copy_only=False).reshape(shape)
+        return values.astype(np.float64, copy=False)
+
+    def detections(self, frame: int) -> DetectionTrace | None:
+        """A frame's detections (no clouds or voxels: the recording keeps the tracks' clouds only)."""
+        table = self._table(DETECTIONS, ["boxes", "tier", "depth", "occlusion", "occluder", "count"])
         row = table.row(frame)
         if row is None:
             return None
-        return DetectionRecord(
+        return DetectionTrace(
             boxes=table.values("boxes", row, np.float64).reshape(-1, 5),
-            tier=table.values("tier", row, np.int64),
+            tier=table.values("tier", row, np.int8),
             depth=table.values("depth", row, np.float64),
             occlusion=table.values("occlusion", row, np.float64),
             occluder=table.values("occluder", row, np.int64),
-            track_ids=table.values("track_id", row, np.int64),
         )
+
+    def outputs(self, frame: int) -> np.ndarray | None:
+        """(M, 7) the tracks reported at a frame: x1, y1, x2, y2, track_id, score, det_index."""
+        table = self._outputs
+        row = table.row(frame)
+        if row is None:
+            return None
+        boxes = table.values("box", row, np.float64).reshape(-1, 4)
+        columns = [table.values(name, row, np.float64) for name in ("track_id", "score", "det_index")]
+        return np.column_stack([boxes, columns[0], columns[1], columns[2]]).reshape(-1, 7)
+
+    def trace(self, frame: int) -> FrameTrace | None:
+        """The frame's FrameTrace as the tracker produced it, without clouds and voxels (module docstring);
+        None for a frame the recording does not hold."""
+        summary = self._summary.row(frame)
+        detections = self.detections(frame)
+        outputs = self.outputs(frame)
+        if summary is None or detections is None or outputs is None:
+            return None
+        live = self._summary.values("track_ids", summary, np.int64).tolist()
+        tracks = [self.track(frame, track_id) for track_id in live]
+        stages = [self.stage(frame, name) for name in self.stage_names(frame)]
+        events = [
+            TrackEvent(TRACKER_EVENT_KINDS[e.kind], e.track_id, e.det_index, e.detail)
+            for e in self._events_by_frame.get(frame, [])
+            if e.kind in TRACKER_EVENT_KINDS
+        ]
+        return FrameTrace(
+            frame_index=int(self._summary.scalar("tracker_frame", summary)),
+            voxel_size=float(self.properties.config["voxel_size"]),
+            detections=detections,
+            tracks=[t for t in tracks if t is not None],
+            stages=[s for s in stages if s is not None],
+            events=events,
+            outputs=outputs,
+        )
+
+    @cached_property
+    def _events_by_frame(self) -> dict[int, list[RecordedEvent]]:
+        by_frame: dict[int, list[RecordedEvent]] = {}
+        for event in self._events:
+            by_frame.setdefault(event.frame, []).append(event)
+        return by_frame
 
     def track_series(self, track_id: int) -> TrackSeries | None:
         """A track's filter over its life, or None for a track the recording never held."""
@@ -548,7 +568,8 @@ class Recording:
             time_since_update=column("time_since_update", np.int64).ravel(),
         )
 
-    def track_state(self, frame: int, track_id: int) -> TrackState | None:
+    def track(self, frame: int, track_id: int) -> TrackTrace | None:
+        """A track at a frame as the stages saw it (see TrackSeries.at), or None where it did not live."""
         series = self.track_series(track_id)
         return None if series is None else series.at(frame)
 

@@ -88,6 +88,7 @@ from grasp_viewer.blueprint import (
     kf_path,
     track_path,
 )
+from grasp_viewer.decisions import decisions
 from grasp_viewer.scene_geometry import (
     COVARIANCE_SIGMAS,
     camera_ellipsoids,
@@ -107,8 +108,9 @@ CloseStatus = Literal["complete", "interrupted", "failed"]
 
 APPLICATION_ID = "grasptrack"
 TOOL = "grasp-viewer"
-LAYOUT_VERSION = 1
-"""Bumped whenever entity paths or their components change meaning; the reader refuses newer layouts."""
+LAYOUT_VERSION = 2
+"""Bumped whenever entity paths or their components change; the reader refuses other layouts.
+2: events carry prev_match_frame (an ID switch's last match), which 1 only wrote into the text."""
 
 UNMATCHED_DETECTION_ID = 65535
 """Mask and box class id of a detection that no track took (uint16 max; track ids stay below it)."""
@@ -139,17 +141,6 @@ class DepthStorage:
 
     def stride(self, width: int) -> int:
         return max(1, math.ceil(width / self.max_width))
-
-
-def detection_track_ids(trace: FrameTrace) -> np.ndarray:
-    """(N,) the track id each detection row was matched to or started, -1 for none."""
-    ids = np.full(trace.detections.boxes.shape[0], -1, np.int64)
-    for stage in trace.stages:
-        ids[stage.matches[:, 0]] = stage.matches[:, 1]
-    for event in trace.events:
-        if event.kind == "birth" and event.det_index >= 0:
-            ids[event.det_index] = event.track_id
-    return ids
 
 
 def encode_depth(
@@ -477,7 +468,7 @@ class RecordingWriter:
             if track_id not in self._seen_tracks:
                 self._seen_tracks.add(track_id)
                 self._first_sight(track_id, trace.voxel_size)
-        det_ids = detection_track_ids(trace)
+        det_ids = decisions(trace).track_ids
         if self._with_images:
             self._log_images(trace, det_ids, image, depth, masks)
             for track in trace.tracks:
@@ -703,12 +694,13 @@ class RecordingWriter:
                 det_index=np.int64(event.det_index),
                 gt_id=np.int64(-1),
                 prev_track_id=np.int64(-1),
+                prev_match_frame=np.int64(-1),
                 detail=np.array([event.detail], dtype=str),
             )
 
     def log_id_switches(self, switches: Sequence[IdSwitchEvent]) -> None:
         """Add identity switches against ground truth (known once the run is evaluated) as events at
-        their frames: kind id_switch, track_id = the new track, prev_track_id, gt_id."""
+        their frames: kind id_switch, track_id = the new track, prev_track_id, gt_id, prev_match_frame."""
         if self._closed:
             raise RuntimeError(f"{self.path}: recording already closed")
         for switch in switches:
@@ -721,6 +713,7 @@ class RecordingWriter:
                 det_index=np.int64(-1),
                 gt_id=np.int64(switch.gt_id),
                 prev_track_id=np.int64(switch.prev_tracker_id),
+                prev_match_frame=np.int64(switch.prev_match_frame),
                 detail=np.array(
                     [f"last matched to {switch.prev_tracker_id} at frame {switch.prev_match_frame}"]
                 ),

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.diff import BIRTH, DiffReport, FrameDigest, RunDigest, compare_runs, gt_detections
+from grasp_viewer.decisions import BIRTH, Decisions
+from grasp_viewer.diff import DiffReport, FrameDigest, RunDigest, compare_runs, gt_detections
 from tests.helpers.turnback import RUNS, SceneRun, scene_comparison, traced_scene
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
@@ -117,11 +118,9 @@ def _digest(name: str, assigned: list[list[int]], switches: list[IdSwitchEvent] 
     for index, ids in enumerate(assigned, start=1):
         count = len(ids)
         boxes = np.array([[50.0 * r, 0.0, 50.0 * r + 40, 80.0, 0.9] for r in range(count)]).reshape(-1, 5)
-        births = {r: t for r, t in enumerate(ids) if t >= 0}
+        taken = Decisions(np.array(ids, np.int64), tuple(BIRTH if t >= 0 else "" for t in ids))
         nan = np.full(count, np.nan)
-        run.frames[index] = FrameDigest.build(
-            index, boxes, nan, np.zeros(count), np.full(count, -1), (), births, {}
-        )
+        run.frames[index] = FrameDigest(index, boxes, nan, np.zeros(count), np.full(count, -1), (), {}, taken)
     return run
 
 

@@ -113,9 +113,7 @@ def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path
         rec = open_recording(recording, run=name)
         assert rec.properties.config["association"] == name and len(rec.frames) == DEMO_FRAMES
         assert rec.properties.run["run"] == name and rec.logged_property("metrics") is not None
-        assert (
-            rec.rgb(DEMO_FRAMES) is not None and rec.cost_matrix(DEMO_FRAMES, "high", "voxel_iou") is not None
-        )
+        assert rec.rgb(DEMO_FRAMES) is not None and "voxel_iou" in rec.stage(DEMO_FRAMES, "high").cues
     assert not [p for p in out_dir.iterdir() if p.name.startswith(".")], "scratch recordings left behind"
 
 

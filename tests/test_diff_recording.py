@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.commands.diff import diff_recordings
+from grasp_viewer.diff_runs import diff_recordings
 from grasp_viewer.reader import open_recording
 from grasp_viewer.side_by_side import DiffNote, write_side_by_side
 from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
@@ -48,10 +48,10 @@ def test_the_side_by_side_recording_verifies_and_each_run_reads_back(side_by_sid
         assert rec.frames.tolist() == [f.index for f in run.frames]
         frame = run.frames[29]
         for stage in frame.trace.stages:
+            recorded = rec.stage(frame.index, stage.name)
+            assert recorded is not None and list(recorded.cues) == list(stage.cues)
             for cue, matrix in stage.cues.items():
-                recorded = rec.cost_matrix(frame.index, stage.name, cue)
-                assert recorded is not None
-                np.testing.assert_array_equal(recorded.values, matrix)
+                np.testing.assert_array_equal(recorded.cues[cue], matrix)
         switches = [(e.frame, e.gt_id, e.prev_track_id, e.track_id) for e in rec.events(["id_switch"])]
         assert switches == [(s.frame, s.gt_id, s.prev_tracker_id, s.new_tracker_id) for s in run.switches]
         image = rec.rgb(frame.index)
@@ -71,7 +71,8 @@ def test_a_single_run_recording_has_no_runs_to_choose(recordings: dict[str, Path
 def test_the_diff_of_two_recordings_finds_what_the_diff_of_the_traces_found(
     recordings: dict[str, Path],
 ) -> None:
-    diff, frames = diff_recordings(recordings["iou2d"], recordings["voxel"])
+    compared = diff_recordings(recordings["iou2d"], recordings["voxel"])
+    diff, frames = compared.report, compared.frames
     traced = scene_comparison()
     assert list(diff.runs) == list(RUNS)
     for name in RUNS:

@@ -70,7 +70,7 @@ def test_ctrl_c_inside_the_writer_leaves_a_recording_that_opens(run: TracedRun, 
     assert "interrupted after 5 frames" in opened.notice
     # KF series are flushed on close, so the last frame's state is there.
     track = run.frames[4].result.trace.tracks[0]
-    np.testing.assert_array_equal(opened.track_state(5, track.track_id).state, track.state)
+    np.testing.assert_array_equal(opened.track(5, track.track_id).state, track.state)
 
 
 def test_an_exception_leaves_only_the_closed_partial_file(run: TracedRun, tmp_path: Path) -> None:
@@ -122,13 +122,11 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     assert frames and frames == list(range(1, len(frames) + 1))
     last = run.frames[frames[-1] - 1].result.trace
     stage = last.stage("high")
-    np.testing.assert_array_equal(
-        opened.cost_matrix(frames[-1], "high", "voxel_iou").values, stage.cues["voxel_iou"]
-    )
+    np.testing.assert_array_equal(opened.stage(frames[-1], "high").cues["voxel_iou"], stage.cues["voxel_iou"])
     track = last.tracks[0]
     np.testing.assert_array_equal(opened.points(frames[-1], track.track_id), track.cloud)
     assert opened.depth(frames[-1]) is not None
-    np.testing.assert_array_equal(opened.track_state(frames[-1], track.track_id).state, track.state)
+    np.testing.assert_array_equal(opened.track(frames[-1], track.track_id).state, track.state)
     # Frames after the last flush are lost (at most FLUSH_SECONDS of a run), never half-listed.
     assert len(frames) < len(run.frames)
 

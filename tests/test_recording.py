@@ -13,13 +13,15 @@ import rerun as rr
 from scipy.spatial.transform import Rotation
 
 from grasp_viewer.arrow_tensor import tensor_column
+from grasp_viewer.decisions import decisions
 from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.recording import UNMATCHED_DETECTION_ID, DepthStorage, RecordingWriter, detection_track_ids
+from grasp_viewer.recording import UNMATCHED_DETECTION_ID, DepthStorage, RecordingWriter
 from grasp_viewer.scene_geometry import COVARIANCE_SIGMAS, strided_camera
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.config import TrackerConfig
 from tracker.io.mot import format_results
 from tracker.metrics import IdSwitchEvent
+from tracker.trace import StageTrace
 
 RERUN = Path(sys.executable).with_name("rerun")
 METRICS = {"HOTA": 0.61, "IDSW": 3, "per_alpha": [0.5, 0.7], "note": None}
@@ -38,7 +40,7 @@ def run() -> TracedRun:
     return traced_run(frames=30)
 
 
-def write(run: TracedRun, path: Path, mode: str = "full", **options) -> Path:
+def write(run: TracedRun, path: Path, mode: str = "full", evaluated: bool = True, **options) -> Path:
     with RecordingWriter(
         path,
         sequence=run.sequence,
@@ -57,8 +59,9 @@ def write(run: TracedRun, path: Path, mode: str = "full", **options) -> Path:
                 depth=frame.inputs.depth,
                 masks=frame.inputs.masks,
             )
-        writer.log_id_switches([SWITCH])
-        writer.log_property("metrics", METRICS)
+        if evaluated:
+            writer.log_id_switches([SWITCH])
+            writer.log_property("metrics", METRICS)
     return path
 
 
@@ -114,50 +117,70 @@ def test_every_frame_has_images_clouds_covariances_and_cost_matrices(run: Traced
             assert full.points(frame.index, track.track_id) is not None
             assert full.voxels(frame.index, track.track_id) is not None
             assert full.covariance(frame.index, track.track_id) is not None
-        assert full.stages(frame.index) == [s.name for s in trace.stages]
+        assert full.stage_names(frame.index) == [s.name for s in trace.stages]
         for stage in trace.stages:
-            assert {c for c in stage.cues if full.cost_matrix(frame.index, stage.name, c) is not None} == set(
-                stage.cues
-            )
+            assert set(full.stage(frame.index, stage.name).cues) == set(stage.cues)
 
 
-def test_cost_matrices_and_decisions_equal_the_trace(run: TracedRun, full: Recording) -> None:
+def assert_stages_equal(read: StageTrace, traced: StageTrace) -> None:
+    assert read.name == traced.name and list(read.cues) == list(traced.cues)
+    for cue, values in traced.cues.items():
+        np.testing.assert_array_equal(read.cues[cue], values)
+        assert read.cues[cue].dtype == np.float64
+    for name in ("det_rows", "track_ids", "gate", "matches", "rejected"):
+        np.testing.assert_array_equal(getattr(read, name), getattr(traced, name))
+    assert read.shortcut == traced.shortcut and read.geometric_cue == traced.geometric_cue
+
+
+def test_stages_equal_the_trace(run: TracedRun, full: Recording) -> None:
     voxel_frames = 0
     for frame in run.frames:
         for stage in frame.result.trace.stages:
-            for cue, values in stage.cues.items():
-                matrix, det_rows, track_ids = full.cost_matrix(frame.index, stage.name, cue)
-                np.testing.assert_array_equal(matrix, values)
-                np.testing.assert_array_equal(det_rows, stage.det_rows)
-                np.testing.assert_array_equal(track_ids, stage.track_ids)
-                voxel_frames += cue == "voxel_iou" and values.size > 0
-            decisions = full.matches(frame.index, stage.name)
-            np.testing.assert_array_equal(decisions.matches, stage.matches)
-            np.testing.assert_array_equal(decisions.rejected, stage.rejected)
-            np.testing.assert_array_equal(decisions.gate, stage.gate)
-            assert decisions.shortcut == stage.shortcut
-            assert decisions.geometric_cue == stage.geometric_cue
-            assert decisions.cues == tuple(stage.cues)
+            assert_stages_equal(full.stage(frame.index, stage.name), stage)
+            voxel_frames += stage.cues["voxel_iou"].size > 0
     assert voxel_frames >= len(run.frames) - 1
-    # A stage that did not run at a frame has no matrix there (the BYTE stage runs at frames 12-15 only).
-    assert full.cost_matrix(20, "low", "voxel_iou") is None and full.matches(20, "low") is None
+    # A stage that did not run at a frame is not there (the BYTE stage runs at frames 12-15 only).
+    assert full.stage(20, "low") is None
 
 
 def test_voxel_iou_matrix_at_one_frame(run: TracedRun, full: Recording) -> None:
     stage = run.frames[19].result.trace.stage("high")
-    matrix, det_rows, track_ids = full.cost_matrix(20, "high", "voxel_iou")
+    read = full.stage(20, "high")
+    matrix = read.cues["voxel_iou"]
     assert matrix.shape == (3, 3) and (matrix > 0.3).sum() == 3
     np.testing.assert_array_equal(matrix, stage.cues["voxel_iou"])
-    assert det_rows.tolist() == stage.det_rows.tolist() and track_ids.tolist() == stage.track_ids.tolist()
+    assert read.det_rows.tolist() == stage.det_rows.tolist()
+    assert read.track_ids.tolist() == stage.track_ids.tolist()
+
+
+def test_a_frame_reads_back_as_its_trace_without_clouds(
+    run: TracedRun, full: Recording, light: Recording
+) -> None:
+    for recording in (full, light):
+        for frame in run.frames:
+            traced, read = frame.result.trace, recording.trace(frame.index)
+            assert read.frame_index == traced.frame_index and read.voxel_size == traced.voxel_size
+            for name in ("boxes", "tier", "depth", "occlusion", "occluder"):
+                np.testing.assert_array_equal(
+                    getattr(read.detections, name), getattr(traced.detections, name)
+                )
+            assert read.detections.tier.dtype == traced.detections.tier.dtype
+            assert [t.track_id for t in read.tracks] == [t.track_id for t in traced.tracks]
+            for read_stage, stage in zip(read.stages, traced.stages, strict=True):
+                assert_stages_equal(read_stage, stage)
+            assert read.events == traced.events
+            np.testing.assert_array_equal(read.outputs, traced.outputs)
+            np.testing.assert_array_equal(decisions(read).track_ids, decisions(traced).track_ids)
+            assert decisions(read).decided_by == decisions(traced).decided_by
+    assert full.trace(999) is None
 
 
 def test_track_states_equal_the_trace(run: TracedRun, full: Recording) -> None:
     for frame in run.frames:
         for track in frame.result.trace.tracks:
-            state = full.track_state(frame.index, track.track_id)
+            state = full.track(frame.index, track.track_id)
             np.testing.assert_array_equal(state.state, track.state)
             np.testing.assert_array_equal(state.covariance, track.covariance)
-            np.testing.assert_array_equal(state.covariance_diagonal, np.diag(track.covariance))
             np.testing.assert_array_equal(state.predicted_box, track.predicted_box)
             np.testing.assert_array_equal(state.last_observation, track.last_observation)
             assert state.noise_scale == track.noise_scale and state.occlusion == track.occlusion
@@ -172,7 +195,7 @@ def test_track_states_equal_the_trace(run: TracedRun, full: Recording) -> None:
                 np.testing.assert_array_equal(state.posterior_state, track.posterior_state)
                 np.testing.assert_array_equal(state.posterior_covariance, track.posterior_covariance)
     series = full.track_series(1)
-    assert full.track_series(999) is None and full.track_state(5, 999) is None
+    assert full.track_series(999) is None and full.track(5, 999) is None
     assert series.frames.tolist() == list(range(2, 31))
     assert series.state.shape == (29, 9) and series.covariance.shape == (29, 9, 9)
 
@@ -218,7 +241,7 @@ def test_depth_masks_and_image_round_trip(run: TracedRun, full: Recording) -> No
         shape = (run.sequence.height, run.sequence.width)
         stack = np.array([m.to_full(shape) for m in frame.inputs.masks])
         nearest = np.argmin(np.where(stack, trace.detections.depth[:, None, None], np.inf), axis=0)
-        ids = detection_track_ids(trace)
+        ids = decisions(trace).track_ids
         expected = np.where(stack.any(axis=0), np.where(ids >= 0, ids, UNMATCHED_DETECTION_ID)[nearest], 0)
         np.testing.assert_array_equal(full.masks(frame.index), expected)
 
@@ -232,7 +255,7 @@ def test_results_equal_the_tracker_outputs(run: TracedRun, full: Recording, ligh
         assert all(np.array_equal(r.box, box) for r, (_, _, box) in zip(rows, expected, strict=True))
 
 
-def test_events_equal_the_trace_plus_id_switches(run: TracedRun, full: Recording) -> None:
+def test_events_equal_the_trace_plus_id_switches(run: TracedRun, full: Recording, light: Recording) -> None:
     expected = [
         (f.index, e.kind, e.track_id, e.det_index, e.detail)
         for f in run.frames
@@ -245,6 +268,12 @@ def test_events_equal_the_trace_plus_id_switches(run: TracedRun, full: Recording
     assert {e[1] for e in expected} == {"birth", "lost", "death", "recovered", "reupdated"}
     [switch] = full.events(kinds={"id_switch"})
     assert (switch.frame, switch.gt_id, switch.prev_track_id, switch.track_id) == (12, 3, 2, 5)
+    assert switch.prev_match_frame == 11 and switch.detail == "last matched to 2 at frame 11"
+    assert full.id_switches() == [SWITCH]
+    unevaluated = open_recording(
+        write(run, light.path.with_name("unevaluated.rrd"), "light", evaluated=False)
+    )
+    assert unevaluated.id_switches() is None
 
 
 def test_tracks_and_detections(run: TracedRun, full: Recording) -> None:
@@ -257,7 +286,7 @@ def test_tracks_and_detections(run: TracedRun, full: Recording) -> None:
         np.testing.assert_array_equal(record.tier, dets.tier)
         np.testing.assert_array_equal(record.depth, dets.depth)
         np.testing.assert_array_equal(record.occlusion, dets.occlusion)
-        np.testing.assert_array_equal(record.track_ids, detection_track_ids(frame.result.trace))
+        assert record.clouds == [] and record.voxels == []
 
 
 def test_a_dead_track_is_cleared_in_the_3d_view(full: Recording) -> None:
@@ -279,10 +308,9 @@ def test_light_mode_has_no_images_or_clouds_but_everything_else(run: TracedRun, 
             assert light.points(frame.index, track.track_id) is None
             assert light.voxels(frame.index, track.track_id) is None
             assert light.covariance(frame.index, track.track_id) is not None
-            np.testing.assert_array_equal(light.track_state(frame.index, track.track_id).state, track.state)
+            np.testing.assert_array_equal(light.track(frame.index, track.track_id).state, track.state)
         for stage in frame.result.trace.stages:
-            for cue, values in stage.cues.items():
-                np.testing.assert_array_equal(light.cost_matrix(frame.index, stage.name, cue).values, values)
+            assert_stages_equal(light.stage(frame.index, stage.name), stage)
     assert len(light.events()) == sum(len(f.result.trace.events) for f in run.frames) + 1
 
 

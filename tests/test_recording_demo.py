@@ -52,22 +52,20 @@ def test_every_frame_has_depth_masks_clouds_voxels_covariances_and_matrices(demo
                 assert recording.points(frame, track.track_id) is not None
                 assert recording.voxels(frame, track.track_id) is not None
         for stage in trace.stages:
-            for cue in stage.cues:
-                assert recording.cost_matrix(frame, stage.name, cue) is not None, (frame, stage.name, cue)
+            assert set(recording.stage(frame, stage.name).cues) == set(stage.cues), (frame, stage.name)
 
 
 def test_frame_37_equals_the_trace(demo) -> None:
     recording, traces = demo
     trace = traces[37]
     stage = trace.stage("high")
-    voxel = recording.cost_matrix(37, "high", "voxel_iou")
-    np.testing.assert_array_equal(voxel.values, stage.cues["voxel_iou"])
-    np.testing.assert_array_equal(voxel.det_rows, stage.det_rows)
-    np.testing.assert_array_equal(voxel.track_ids, stage.track_ids)
-    decisions = recording.matches(37, "high")
-    np.testing.assert_array_equal(decisions.matches, stage.matches)
+    read = recording.stage(37, "high")
+    np.testing.assert_array_equal(read.cues["voxel_iou"], stage.cues["voxel_iou"])
+    np.testing.assert_array_equal(read.det_rows, stage.det_rows)
+    np.testing.assert_array_equal(read.track_ids, stage.track_ids)
+    np.testing.assert_array_equal(read.matches, stage.matches)
     for track in trace.tracks:
-        state = recording.track_state(37, track.track_id)
+        state = recording.track(37, track.track_id)
         np.testing.assert_array_equal(state.state, track.state)
         np.testing.assert_array_equal(state.covariance, track.covariance)
         assert state.noise_scale == track.noise_scale

@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from grasp_viewer.commands.diff import RecordedFrames, diff_recordings
-from grasp_viewer.diff import DiffReport
+from grasp_viewer.diff_runs import ComparedRuns, diff_recordings
 from grasp_viewer.report import CROP_HEIGHT, FrameView, crop_region, render_crop, render_report, write_report
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, traced_scene
@@ -25,21 +24,21 @@ IMAGES_PER_CARD = 2 * len(RUNS) + 1
 
 
 @pytest.fixture(scope="module")
-def compared(tmp_path_factory: pytest.TempPathFactory) -> tuple[DiffReport, RecordedFrames]:
+def compared(tmp_path_factory: pytest.TempPathFactory) -> ComparedRuns:
     folder = tmp_path_factory.mktemp("report-recordings")
     paths = [record_scene(traced_scene()[name], folder / f"turnback__{name}.rrd") for name in RUNS]
     return diff_recordings(*paths)
 
 
 @pytest.fixture(scope="module")
-def report(compared: tuple[DiffReport, RecordedFrames], tmp_path_factory: pytest.TempPathFactory) -> Path:
+def report(compared: ComparedRuns, tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("report") / "turnback__diff.html"
-    write_report(path, *compared)
+    write_report(path, compared.report, compared.frames)
     return path
 
 
-def test_the_report_agrees_with_the_diff(compared: tuple[DiffReport, RecordedFrames], report: Path) -> None:
-    diff, _ = compared
+def test_the_report_agrees_with_the_diff(compared: ComparedRuns, report: Path) -> None:
+    diff = compared.report
     parsed = parse(report.read_text())
     rows = [
         (r["data-run"], int(r["data-frame"]), int(r["data-gt"]), int(r["data-prev"]), int(r["data-new"]))
@@ -96,8 +95,8 @@ def test_headless_chromium_loads_every_image(report: Path, tmp_path: Path) -> No
     assert (int(found.group(1)), int(found.group(2))) == (len(parse(report.read_text()).images), 0)
 
 
-def test_without_images_the_report_says_why(compared: tuple[DiffReport, RecordedFrames]) -> None:
-    diff, _ = compared
+def test_without_images_the_report_says_why(compared: ComparedRuns) -> None:
+    diff = compared.report
     text = render_report(diff, None, "no images: --record off")
     parsed = parse(text)
     assert not parsed.images and len(parsed.cards) == sum(len(v) for v in diff.only_in.values())
@@ -107,9 +106,12 @@ def test_without_images_the_report_says_why(compared: tuple[DiffReport, Recorded
 
 def test_light_recordings_have_no_images_and_say_so(tmp_path: Path) -> None:
     paths = [record_scene(traced_scene()[name], tmp_path / f"{name}.rrd", mode="light") for name in RUNS]
-    diff, frames = diff_recordings(*paths)
-    text = render_report(diff, frames, "no images: the recordings are light")
-    assert not parse(text).images and "no images: the recordings are light" in text
+    compared = diff_recordings(*paths)
+    assert (
+        compared.no_images == "no images: the recording of iou2d, voxel is light (no images, depth or masks)"
+    )
+    text = render_report(compared.report, compared.frames, compared.no_images)
+    assert not parse(text).images and compared.no_images in text
 
 
 def test_crops_are_scaled_to_a_fixed_height_around_the_boxes() -> None:

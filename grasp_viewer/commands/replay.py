@@ -7,12 +7,12 @@ from collections import Counter
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from grasp_viewer.decisions import decisions
 from grasp_viewer.options import TrackerChoice, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
@@ -21,10 +21,18 @@ from grasp_viewer.run_console import print_metrics, print_outcome
 from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
 from tracker.errors import InputError
 from tracker.io.mot import format_results
+from tracker.trace import (
+    DETECTION_TIER_DROPPED,
+    DETECTION_TIER_HIGH,
+    DETECTION_TIER_LOW,
+    FrameTrace,
+    StageTrace,
+)
 
 console = Console()
 PERCENT_FIELDS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1")
 STAGE_TITLES = {"high": "stage 1 (high scores)", "low": "stage 2 (BYTE, low scores)", "ocr": "stage 3 (OCR)"}
+TIER_NAMES = {DETECTION_TIER_HIGH: "high", DETECTION_TIER_LOW: "low", DETECTION_TIER_DROPPED: "dropped"}
 
 
 def replay(
@@ -146,56 +154,11 @@ def print_frame(rec: Recording, frame: int) -> None:
     if frame not in frames:
         span = f"{frames[0]}..{frames[-1]}" if frames.size else "none"
         raise InputError(f"{rec.path}: frame {frame} is not in the recording (frames {span})")
-    detections = rec.detections(frame)
-    if detections is not None:
-        table = Table(title=f"frame {frame}: detections", title_justify="left")
-        for column in (
-            "row",
-            "x1",
-            "y1",
-            "x2",
-            "y2",
-            "score",
-            "tier",
-            "depth",
-            "occlusion",
-            "occluder",
-            "track",
-        ):
-            table.add_column(column, justify="right")
-        tiers = {2: "high", 1: "low", 0: "dropped"}
-        for row, box in enumerate(detections.boxes):
-            table.add_row(
-                str(row),
-                *[f"{v:.1f}" for v in box[:4]],
-                f"{box[4]:.3f}",
-                tiers.get(int(detections.tier[row]), "?"),
-                f"{detections.depth[row]:.2f}",
-                f"{detections.occlusion[row]:.2f}",
-                str(int(detections.occluder[row])) if detections.occluder[row] >= 0 else "-",
-                str(int(detections.track_ids[row])) if detections.track_ids[row] >= 0 else "-",
-            )
-        console.print(table)
-    for stage in rec.stages(frame):
-        decisions = rec.matches(frame, stage)
-        if decisions is None:
-            continue
-        matched = {(int(d), int(t)) for d, t in decisions.matches}
-        rejected = {(int(d), int(t)) for d, t in decisions.rejected}
-        how = "one-hit shortcut" if decisions.shortcut else "solver"
-        console.print(
-            Text(
-                f"{STAGE_TITLES.get(stage, stage)}: {len(matched)} matched, {len(rejected)} gated "
-                f"({how}; gate on {decisions.geometric_cue})",
-                style="bold",
-            )
-        )
-        for cue in decisions.cues:
-            matrix = rec.cost_matrix(frame, stage, cue)
-            if matrix is not None and matrix.values.size:
-                console.print(
-                    cue_table(stage, cue, matrix.values, matrix.det_rows, matrix.track_ids, matched, rejected)
-                )
+    trace = rec.trace(frame)
+    if trace is not None:
+        print_detections(frame, trace)
+        for stage in trace.stages:
+            print_stage(stage)
     events = [e for e in rec.events() if e.frame == frame]
     for event in events:
         what = (
@@ -207,23 +170,54 @@ def print_frame(rec: Recording, frame: int) -> None:
         console.print(f"  event {event.kind}: {what}" + (f" - {event.detail}" if event.detail else ""))
 
 
+def print_detections(frame: int, trace: FrameTrace) -> None:
+    detections, taken = trace.detections, decisions(trace).track_ids
+    table = Table(title=f"frame {frame}: detections", title_justify="left")
+    for column in ("row", "x1", "y1", "x2", "y2", "score", "tier", "depth", "occlusion", "occluder", "track"):
+        table.add_column(column, justify="right")
+    for row, box in enumerate(detections.boxes):
+        table.add_row(
+            str(row),
+            *[f"{v:.1f}" for v in box[:4]],
+            f"{box[4]:.3f}",
+            TIER_NAMES.get(int(detections.tier[row]), "?"),
+            f"{detections.depth[row]:.2f}",
+            f"{detections.occlusion[row]:.2f}",
+            str(int(detections.occluder[row])) if detections.occluder[row] >= 0 else "-",
+            str(int(taken[row])) if taken[row] >= 0 else "-",
+        )
+    console.print(table)
+
+
+def print_stage(stage: StageTrace) -> None:
+    """The stage's decisions in a line, then each cue matrix with the matched and gated pairs marked."""
+    matched = {(int(d), int(t)) for d, t in stage.matches}
+    rejected = {(int(d), int(t)) for d, t in stage.rejected}
+    how = "one-hit shortcut" if stage.shortcut else "solver"
+    console.print(
+        Text(
+            f"{STAGE_TITLES.get(stage.name, stage.name)}: {len(matched)} matched, {len(rejected)} gated "
+            f"({how}; gate on {stage.geometric_cue})",
+            style="bold",
+        )
+    )
+    for cue, values in stage.cues.items():
+        if values.size:
+            console.print(cue_table(stage, cue, matched, rejected))
+
+
 def cue_table(
-    stage: str,
-    cue: str,
-    values: np.ndarray,
-    det_rows: np.ndarray,
-    track_ids: np.ndarray,
-    matched: set[tuple[int, int]],
-    rejected: set[tuple[int, int]],
+    stage: StageTrace, cue: str, matched: set[tuple[int, int]], rejected: set[tuple[int, int]]
 ) -> Table:
     """Rows = detections, columns = tracks; matched pairs bold green, gated pairs red."""
-    table = Table(title=f"{stage} / {cue}  (rows: detection, columns: track)", title_justify="left")
+    values = stage.cues[cue]
+    table = Table(title=f"{stage.name} / {cue}  (rows: detection, columns: track)", title_justify="left")
     table.add_column("det", justify="right")
-    for track_id in track_ids:
+    for track_id in stage.track_ids:
         table.add_column(f"t{track_id}", justify="right")
-    for r, det in enumerate(det_rows):
+    for r, det in enumerate(stage.det_rows):
         cells = []
-        for c, track_id in enumerate(track_ids):
+        for c, track_id in enumerate(stage.track_ids):
             pair = (int(det), int(track_id))
             style = "bold green" if pair in matched else ("red" if pair in rejected else "")
             cells.append(Text(f"{values[r, c]:.3f}", style=style))

@@ -1,0 +1,119 @@
+"""What `grasp-viewer diff` prints: the ID switches per run, those only one run makes with the cue values
+behind each, and where the runs' assignments diverge. Tables are cut at MAX_TABLE_ROWS rows; the JSON and
+the report hold everything."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+from grasp_viewer.diff import CUE_LABELS, DiffReport, SwitchEvent
+
+MAX_TABLE_ROWS = 100
+"""Rows per terminal table."""
+
+
+def _depth(value: float | None) -> str:
+    return "–" if value is None or value != value else f"{value:.2f}"
+
+
+def print_diff(diff: DiffReport, console: Console) -> None:
+    names = list(diff.runs)
+    summary = Table(title=f"ID switches on {diff.sequence}: {' vs '.join(names)}", title_justify="left")
+    for column in ("run", "IDSW", "only in this run", "frames"):
+        summary.add_column(column, justify="left" if column == "run" else "right")
+    for name, run in diff.runs.items():
+        idsw = "no GT" if run.idsw is None else str(run.idsw)
+        summary.add_row(name, idsw, str(len(diff.only_in[name])), str(run.frames))
+    console.print(summary)
+    differing = ", ".join(
+        f"{k} ({' / '.join(str(v) for v in vs.values())})" for k, vs in diff.config_differences().items()
+    )
+    console.print(f"  the runs differ in: {differing or 'nothing'}", markup=False)
+    if diff.has_gt:
+        for run in diff.runs.values():
+            _print_events(console, run.name, run.events)
+        _print_only_in(console, diff)
+    divergence = (
+        f"assignments diverge on {len(diff.divergence_frames)} of {diff.frames_compared} frames, first at "
+        f"frame {diff.first_divergence}"
+        if diff.divergence_frames
+        else "assignments never diverge"
+    )
+    console.print(f"  {divergence}")
+    if not diff.has_gt and diff.divergences:
+        table = Table(title="where the assignments diverge (no ground truth)", title_justify="left")
+        for column in ("first frame", "last frame", "frames", *(f"{n} track" for n in names)):
+            table.add_column(column, justify="right")
+        for d in diff.divergences[:MAX_TABLE_ROWS]:
+            tracks = [str(d.track_ids[n]) if d.track_ids[n] >= 0 else "none" for n in names]
+            table.add_row(str(d.first_frame), str(d.last_frame), str(d.frames), *tracks)
+        console.print(table)
+        _more(console, len(diff.divergences))
+
+
+def _print_events(console: Console, name: str, events: tuple[SwitchEvent, ...]) -> None:
+    if not events:
+        console.print(f"  {name}: no ID switches")
+        return
+    table = Table(title=f"ID switches of {name}", title_justify="left")
+    for column in ("frame", "GT id", "previous track", "new track", "stage", "diverged from", "only here"):
+        table.add_column(column, justify="right")
+    for e in events[:MAX_TABLE_ROWS]:
+        diverged = "–" if e.divergence_frame is None else str(e.divergence_frame)
+        only = "yes" if e.only_in_run else ""
+        table.add_row(
+            str(e.frame), str(e.gt_id), str(e.prev_track_id), str(e.new_track_id), e.stage, diverged, only
+        )
+    console.print(table)
+    _more(console, len(events))
+
+
+def _print_only_in(console: Console, diff: DiffReport) -> None:
+    """One block per event: what happened, then the cues of the pairs that decided it, cue per row, so
+    it reads in an 80-column terminal."""
+    events = [e for name in diff.runs for e in diff.only_in[name]]
+    if not events:
+        console.print("  both runs make the same ID switches")
+        return
+    console.print(f"ID switches only one run makes ({len(events)})", style="bold")
+    for e in events[:MAX_TABLE_ROWS]:
+        det, occluder = e.detection, e.occluder
+        diverged = (
+            "never diverged" if e.divergence_frame is None else f"diverged from frame {e.divergence_frame}"
+        )
+        console.print(
+            f"  {e.run}, frame {e.frame}: GT {e.gt_id} went from track {e.prev_track_id} to track "
+            f"{e.new_track_id} ({e.stage}); {diverged}",
+            markup=False,
+        )
+        facts = []
+        if det is not None:
+            facts.append(f"detection {det.row}: depth {_depth(det.depth)}, occlusion {_depth(det.occlusion)}")
+        if occluder is not None:
+            facts.append(f"occluded by detection {occluder.row} at depth {_depth(occluder.depth)}")
+        other = f"track {e.other_track_id} ({e.other_stage})" if e.other_track_id >= 0 else "no track"
+        facts.append(f"{e.other_run} gave it {other}")
+        console.print("    " + "; ".join(facts), markup=False)
+        pairs = [
+            (f"new t{e.new_track_id}", e.chosen),
+            (f"previous t{e.prev_track_id}", e.previous),
+            (f"{e.other_run} t{e.other_track_id}", e.other_chosen),
+        ]
+        shown = [(label, pair) for label, pair in pairs if pair is not None]
+        if not shown:
+            continue
+        table = Table(box=None, padding=(0, 2), show_edge=False)
+        table.add_column("cue", justify="left")
+        for label, pair in shown:
+            table.add_column(f"{label} ({pair.stage})", justify="right")
+        for cue in ("iou2d", "voxel_iou", "direction", "appearance", "total"):
+            values = [pair.cues.get(cue) for _, pair in shown]
+            table.add_row(CUE_LABELS[cue], *("–" if v is None or v != v else f"{v:.3f}" for v in values))
+        console.print(table)
+    _more(console, len(events))
+
+
+def _more(console: Console, count: int) -> None:
+    if count > MAX_TABLE_ROWS:
+        console.print(f"  ... and {count - MAX_TABLE_ROWS} more (see --json or the report)")

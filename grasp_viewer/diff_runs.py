@@ -1,0 +1,258 @@
+"""The two runs `grasp-viewer diff` compares, and what their report shows of them.
+
+`diff SEQ`: the tracker (grasptrack unless the tracker flags say otherwise) runs twice on the same cached
+perception (runs.track), with association iou2d and with voxel, nothing else changed. Each run's trace is
+digested per frame (grasp_viewer.diff), evaluated against GT when the sequence has it, recorded, and the
+two recordings are joined into one side-by-side recording (<out>/<SEQ>__diff.rrd), which the HTML report
+takes its images from.
+
+`diff A.rrd B.rrd`: two recordings written by `grasp-viewer run`, digested from the traces the reader
+gives back (the same digest as for a run's own traces), with their recorded ID switches; the report takes
+its images from the recordings (light ones have none).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from grasp_viewer.decisions import decisions
+from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.options import TrackerChoice
+from grasp_viewer.providers import PerceptionChoice, build_perception
+from grasp_viewer.reader import Recording, open_recording
+from grasp_viewer.report import FrameView
+from grasp_viewer.runs import RecordingTarget, RecordMode, track
+from grasp_viewer.side_by_side import DiffNote, write_side_by_side
+from tracker.errors import InputError
+from tracker.io.sequence import Sequence
+from tracker.io.sources import open_sequences
+from tracker.perception.pipeline import Perception
+
+RUN_NAMES = ("iou2d", "voxel")
+"""The two runs of `diff SEQ`, named by their association."""
+
+
+# --- images for the report, from recordings ------------------------------------------------------------
+class RecordedFrames:
+    """The report's FrameSource: each run's frames as its recording holds them."""
+
+    def __init__(self, recordings: dict[str, Recording]) -> None:
+        self.recordings = recordings
+        self._views: dict[tuple[str, int], FrameView | None] = {}
+
+    def view(self, run: str, frame: int) -> FrameView | None:
+        key = (run, frame)
+        if key not in self._views:
+            self._views[key] = self._read(self.recordings[run], frame)
+        return self._views[key]
+
+    @staticmethod
+    def _read(recording: Recording, frame: int) -> FrameView | None:
+        trace = recording.trace(frame)
+        if trace is None:
+            return None
+        rgb = recording.rgb(frame)
+        return FrameView(
+            rgb=rgb,
+            depth=None if rgb is None else recording.depth(frame),
+            masks=None if rgb is None else recording.masks(frame),
+            boxes=trace.detections.boxes[:, :4],
+            track_ids=decisions(trace).track_ids,
+            depth_unit=recording.properties.depth_unit,
+        )
+
+
+@dataclass(frozen=True)
+class ComparedRuns:
+    """A diff, with where its report takes images from and the side-by-side recording it wrote."""
+
+    report: DiffReport
+    frames: RecordedFrames | None
+    """The runs' recordings (None when nothing was recorded)."""
+    recording: Path | None = None
+    """The side-by-side recording of `diff SEQ` (None for two recordings, or with --record off)."""
+
+    @property
+    def no_images(self) -> str | None:
+        """Why the report has no images, or None."""
+        if self.frames is None:
+            return "no images: --record off writes no recording to take them from"
+        light = [name for name, rec in self.frames.recordings.items() if rec.properties.mode != "full"]
+        if light:
+            return f"no images: the recording of {', '.join(light)} is light (no images, depth or masks)"
+        return None
+
+
+# --- digests of recordings --------------------------------------------------------------------------
+def digest_recording(recording: Recording, name: str) -> RunDigest:
+    """A recording as the diff sees a run: the digest of each frame's trace as the recording holds it, and
+    its recorded ID switches (None when the run was not evaluated against GT)."""
+    digest = RunDigest(name, recording.properties.config, switches=recording.id_switches())
+    for frame in recording.frames.tolist():
+        trace = recording.trace(frame)
+        if trace is not None:
+            digest.add(frame, trace)
+    return digest
+
+
+# --- diff SEQ -----------------------------------------------------------------------------------------
+def _run_once(
+    sequence: Sequence,
+    name: str,
+    tracker: TrackerChoice,
+    perception: Perception,
+    choice: PerceptionChoice,
+    *,
+    mode: RecordMode | None,
+    path: Path,
+    last_frame: int | None,
+    benchmark: str | None,
+    progress: bool,
+) -> tuple[RunDigest, bool]:
+    """One traced run: its digest (with GT switches when the sequence has GT) and whether it was
+    interrupted; recorded to `path` unless mode is None."""
+    digest = RunDigest(name, tracker.config.to_dict())
+    recording = (
+        None
+        if mode is None
+        else RecordingTarget.of(tracker, path, mode, run=name, recording_id=f"{sequence.info.name}-{name}")
+    )
+    outcome = track(
+        sequence,
+        tracker.config,
+        choice,
+        last_frame=last_frame,
+        benchmark=benchmark,
+        recording=recording,
+        sinks=(lambda frame, trace: digest.add(frame.index, trace),),
+        perception=perception,
+        label=f"{sequence.info.name} {name}",
+        progress=progress,
+    )
+    if outcome.metrics is not None:
+        digest.switches = list(outcome.metrics.id_switches)
+    return digest, outcome.interrupted
+
+
+def diff_sequence(
+    spec: str,
+    tracker: TrackerChoice,
+    choice: PerceptionChoice,
+    *,
+    folder: Path,
+    mode: RecordMode | None,
+    frames: int | None,
+    seed: int | None,
+    benchmark: str | None,
+    progress: bool,
+) -> ComparedRuns | None:
+    """Both runs, compared, recorded side by side unless mode is None; None when Ctrl-C stopped a run
+    (then nothing is compared or written)."""
+    if "association" in tracker.changes:
+        raise InputError("diff runs both associations itself; leave out --association")
+    sequences = open_sequences(spec, seed=seed, frames=frames)
+    if len(sequences) != 1:
+        raise InputError(f"{spec}: holds {len(sequences)} sequences; diff compares runs on one, name it")
+    sequence = sequences[0]
+    runs = {name: tracker.with_changes(association=name) for name in RUN_NAMES}
+    # Perception for the voxel run is a superset (depth and masks); both runs read the same cache.
+    perception = build_perception(sequence, choice, runs["voxel"].config)
+    stem = output_stem(sequence.info.name, tracker)
+    folder.mkdir(parents=True, exist_ok=True)
+    recording_path = folder / f"{stem}.rrd"
+    digests: list[RunDigest] = []
+    with tempfile.TemporaryDirectory(dir=folder, prefix=f".{stem}.") as scratch:
+        paths = {name: Path(scratch) / f"{name}.rrd" for name in RUN_NAMES}
+        for name, run in runs.items():
+            digest, interrupted = _run_once(
+                sequence,
+                name,
+                run,
+                perception,
+                choice,
+                mode=mode,
+                path=paths[name],
+                last_frame=frames,
+                benchmark=benchmark,
+                progress=progress,
+            )
+            if interrupted:
+                return None
+            digests.append(digest)
+        objects = None
+        if sequence.ground_truth is not None:
+            gt = sequence.ground_truth.until(max(digests[0].frames, default=0))
+            objects = gt_detections(gt, digests[0].frames, benchmark, sequence.info.name)
+        diff = compare_runs(*digests, sequence=sequence.info.name, objects=objects)
+        if mode is None:
+            return ComparedRuns(diff, None)
+        write_side_by_side(
+            recording_path,
+            paths,
+            configs={name: run.config.to_dict() for name, run in runs.items()},
+            with_images=mode == "full",
+            notes=diff_notes(diff),
+            title=f"{sequence.info.name}: {' | '.join(RUN_NAMES)}",
+        )
+    recordings = {name: open_recording(recording_path, run=name) for name in RUN_NAMES}
+    return ComparedRuns(diff, RecordedFrames(recordings), recording_path)
+
+
+def output_stem(sequence_name: str, tracker: TrackerChoice) -> str:
+    """<seq>__diff for the grasptrack preset as it is, else <seq>__<preset>[__<variant>]__diff."""
+    run = "" if tracker.run_name == "grasptrack" else f"__{tracker.run_name}"
+    return f"{sequence_name}{run}__diff"
+
+
+def diff_notes(diff: DiffReport) -> list[DiffNote]:
+    """The side-by-side recording's difference log: switches only one run makes, divergence streaks."""
+    notes = []
+    for name, events in diff.only_in.items():
+        for e in events:
+            other = "no track" if e.other_track_id < 0 else f"track {e.other_track_id}"
+            text = (
+                f"only in {name}: GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} "
+                f"({e.stage or '?'}); {e.other_run} gives the detection to {other}"
+            )
+            notes.append(DiffNote(e.frame, text, "WARN"))
+    for d in diff.divergences:
+        tracks = ", ".join(f"{n} track {t}" if t >= 0 else f"{n} none" for n, t in d.track_ids.items())
+        notes.append(
+            DiffNote(d.first_frame, f"assignments diverge: {tracks} (frames {d.first_frame}-{d.last_frame})")
+        )
+    return sorted(notes, key=lambda n: n.frame)
+
+
+# --- diff A.rrd B.rrd ---------------------------------------------------------------------------------
+def diff_recordings(first: Path, second: Path) -> ComparedRuns:
+    recordings = [open_recording(first), open_recording(second)]
+    a, b = (r.properties for r in recordings)
+    same = (a.sequence.name, a.sequence.width, a.sequence.height, a.source) == (
+        b.sequence.name,
+        b.sequence.width,
+        b.sequence.height,
+        b.source,
+    )
+    if not same:
+        raise InputError(
+            f"{first} and {second} record different sequences ({a.sequence.name} from {a.source or '?'}, "
+            f"{b.sequence.name} from {b.source or '?'})"
+        )
+    names = _recording_names(recordings)
+    digests = [digest_recording(r, n) for r, n in zip(recordings, names, strict=True)]
+    try:
+        diff = compare_runs(*digests, sequence=a.sequence.name)
+    except ValueError as error:
+        raise InputError(f"{first} and {second}: {error}") from None
+    return ComparedRuns(diff, RecordedFrames(dict(zip(names, recordings, strict=True))))
+
+
+def _recording_names(recordings: list[Recording]) -> list[str]:
+    """The runs' associations where they differ, else the file names (made distinct)."""
+    associations = [str(r.properties.config.get("association")) for r in recordings]
+    if associations[0] != associations[1]:
+        return associations
+    stems = [r.path.stem for r in recordings]
+    return stems if stems[0] != stems[1] else [f"{stems[0]} (A)", f"{stems[1]} (B)"]
