@@ -19,12 +19,12 @@ from pathlib import Path
 
 from grasp_viewer.decisions import decisions
 from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
-from grasp_viewer.options import TrackerChoice
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
 from grasp_viewer.report import FrameView
 from grasp_viewer.runs import RecordingTarget, RecordMode, track
 from grasp_viewer.side_by_side import DiffNote, write_side_by_side
+from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences

@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from grasp_viewer.options import TrackerChoice
 from grasp_viewer.progress import progress_bar, stderr
 from grasp_viewer.providers import PerceptionChoice, build_perception
+from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.grasptrack import GraspTracker

@@ -39,6 +39,7 @@ import numpy as np
 from grasp_viewer.progress import progress_bar
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.runs import SequenceSpec, track
+from grasp_viewer.tracker_flags import config_field, config_fields, parse_value
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.sequence import Sequence
@@ -168,9 +169,10 @@ def prepare_perception(
 
 
 # --- backends -------------------------------------------------------------------------------------------
-def check_backend(backend: str, address: str | None) -> None:
-    """Fail before any work when the backend cannot run (unknown, or Ray not installed)."""
-    if backend not in BACKENDS:
+def check_backend(backend: str, address: str | None) -> Backend:
+    """The backend named, failing before any work when it cannot run (unknown, or Ray not installed)."""
+    named = next((b for b in BACKENDS if b == backend), None)
+    if named is None:
         raise InputError(f"--backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
     if address is not None and backend != "ray":
         raise InputError("--address is the Ray cluster's address: use it with --backend ray")
@@ -178,6 +180,7 @@ def check_backend(backend: str, address: str | None) -> None:
         _import_ray()
         if address is not None:
             _check_reachable(address)
+    return named
 
 
 def _check_reachable(address: str) -> None:
@@ -262,7 +265,7 @@ def _run_on_pool(jobs: list[Job], workers: int, advance: Callable[[], None]) -> 
     # that has imported the tracker once for all of them.
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload([__name__])
-    results: list[JobResult | None] = [None] * len(jobs)
+    results: dict[int, JobResult] = {}
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
         pending: dict[Future[JobResult], int] = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
         try:
@@ -274,7 +277,7 @@ def _run_on_pool(jobs: list[Job], workers: int, advance: Callable[[], None]) -> 
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
             raise
-    return results  # type: ignore[return-value]
+    return [results[i] for i in range(len(jobs))]
 
 
 def _run_on_ray(
@@ -283,7 +286,7 @@ def _run_on_ray(
     with ray_session(address, workers) as ray:
         task = ray.remote(num_cpus=1, max_retries=0)(run_job)
         pending = {task.remote(job): i for i, job in enumerate(jobs)}
-        results: list[JobResult | None] = [None] * len(jobs)
+        results: dict[int, JobResult] = {}
         try:
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
@@ -294,7 +297,7 @@ def _run_on_ray(
             for ref in pending:
                 ray.cancel(ref)
             raise
-    return results  # type: ignore[return-value]
+    return [results[i] for i in range(len(jobs))]
 
 
 def _ray_result(ray: Any, ref: Any) -> Any:
@@ -380,51 +383,38 @@ class SearchParam:
 
         if self.choices:
             return tune.choice(list(self.choices))
+        assert self.low is not None and self.high is not None
         if self.integer:
-            return tune.randint(int(self.low), int(self.high) + 1)  # type: ignore[arg-type]
+            return tune.randint(int(self.low), int(self.high) + 1)
         return tune.uniform(self.low, self.high)
 
 
 def parse_param(text: str, base: TrackerConfig) -> SearchParam:
-    """`FIELD=LOW:HIGH` (a number range) or `FIELD=A,B,...` (choices), typed by the field's current value;
-    InputError naming the flag for anything else, or for values the config rejects."""
-    fields = base.to_dict()
+    """`FIELD=LOW:HIGH` (a number range) or `FIELD=A,B,...` (choices), each value parsed as the field's
+    (tracker_flags.parse_value); InputError naming the flag for anything else, or for values the config
+    rejects."""
     name, sep, spec = text.partition("=")
-    name = name.strip().replace("-", "_")
-    if not sep or name not in fields:
-        raise InputError(
-            f"--param {text!r}: expected FIELD=LOW:HIGH or FIELD=A,B with FIELD one of {', '.join(fields)}"
-        )
-    current = fields[name]
-    kind: type = int if current is None else type(current)  # max_cloud_points: int or None
+    target = config_field(name)
+    if not sep or target is None:
+        known = ", ".join(f.name for f in config_fields())
+        raise InputError(f"--param {text!r}: expected FIELD=LOW:HIGH or FIELD=A,B with FIELD one of {known}")
     try:
         if ":" in spec:
-            if kind not in (int, float):
-                raise ValueError(f"{name} is a {kind.__name__} field: list choices, A,B")
-            low_text, high_text = spec.split(":", 1)
-            low, high = kind(low_text), kind(high_text)
-            if not low < high:
+            if target.kind not in (int, float):
+                raise ValueError(f"{target.name} is a {target.kind.__name__} field: list choices, A,B")
+            low, high = (parse_value(target, end) for end in spec.split(":", 1))
+            if low is None or high is None or not low < high:
                 raise ValueError(f"LOW {low} must be below HIGH {high}")
-            param = SearchParam(name, low=low, high=high, integer=kind is int)
+            param = SearchParam(target.name, low=low, high=high, integer=target.kind is int)
             values: tuple[Any, ...] = (low, high)
         else:
-            values = tuple(_typed(item.strip(), kind) for item in spec.split(","))
-            param = SearchParam(name, choices=values)
+            values = tuple(parse_value(target, item) for item in spec.split(","))
+            param = SearchParam(target.name, choices=values)
         for value in values:
-            base.replace(**{name: value})  # the config's own validation of every end point or choice
+            base.replace(**{target.name: value})  # the config's own validation of every end point or choice
     except (ValueError, TypeError) as error:
         raise InputError(f"--param {text!r}: {error}") from None
     return param
-
-
-def _typed(text: str, kind: type) -> Any:
-    if kind is bool:
-        if text.lower() not in ("true", "false", "on", "off", "1", "0"):
-            raise ValueError(f"{text!r} is not a bool (true/false)")
-        return text.lower() in ("true", "on", "1")
-    if kind is int and text.lower() == "none":
-        return None
-    return kind(text)
 
 
 def search_trials(

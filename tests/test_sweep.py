@@ -103,10 +103,10 @@ def test_parse_param_types_ranges_and_choices() -> None:
         ("speed=1:2", "expected FIELD=LOW:HIGH"),
         ("iou_threshold=0.5:0.2", "must be below HIGH"),
         ("iou_threshold=0.2:1.5", "iou_threshold must be in [0, 1]"),
-        ("iou_threshold=a:b", "could not convert"),
+        ("iou_threshold=a:b", "'a' is not a valid float"),
         ("association=iou2d:voxel", "is a str field"),
         ("association=iou2d,cuboid", "association must be one of"),
-        ("danc=maybe", "is not a bool"),
+        ("danc=maybe", "'maybe' is not a valid bool"),
     ],
 )
 def test_parse_param_rejects_bad_params(text: str, message: str) -> None:

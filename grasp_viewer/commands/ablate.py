@@ -43,7 +43,9 @@ from grasp_viewer.sweep import (
     sequences_with_gt,
     summarise,
 )
+from grasp_viewer.tracker_flags import DEFAULT_PRESET, TrackerChoice
 from tracker.ablation import STUDIES, Study, study
+from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file
 from tracker.metrics import COMBINED
@@ -77,6 +79,7 @@ def ablate(
     workers: Workers = None,
     address: Address = None,
     progress: ShowProgress = True,
+    tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:
     """Re-run the tracker on cached perception for each row of an ablation study and print its table."""
@@ -84,33 +87,47 @@ def ablate(
         chosen = study(study_name)
     except ValueError as error:
         raise InputError(f"--study: {error}") from None
-    check_backend(backend, address)
+    configs = row_configs(chosen, tracker)
+    runs_on = check_backend(backend, address)
     sequences = sequences_with_gt(seqs, seed, frames)
-    choice = prepare_perception(sequences, perception, [row.config for row in chosen.rows], progress=progress)
-    rules = None if benchmark is None else benchmark.value
+    choice = prepare_perception(sequences, perception, list(configs.values()), progress=progress)
     jobs = [
-        Job(row.name, spec, row.config.to_dict(), choice, rules)
-        for row in chosen.rows
+        Job(name, spec, config.to_dict(), choice, benchmark)
+        for name, config in configs.items()
         for spec, _ in sequences
     ]
     results = run_jobs(
         jobs,
-        backend=backend,  # type: ignore[arg-type]
+        backend=runs_on,
         workers=workers,
         address=address,
         progress=progress,
         description=chosen.name,
     )
-    rows = [summarise(row.name, results) for row in chosen.rows]
+    rows = [summarise(name, results) for name in configs]
     names = [sequence.info.name for _, sequence in sequences]
+    if tracker.run_name != DEFAULT_PRESET:
+        names.append(f"from {tracker.run_name}")  # the titles say which base the rows changed
     console.print(ablation_table(chosen, rows, names))
     csv_path, png_path = out / f"{chosen.name}.csv", out / f"{chosen.name}.png"
     write_text(csv_path, ablation_csv(chosen, rows, names))
     plot_study(chosen, rows, names, png_path)
     console.print(f"  table {csv_path}\n  plot  {png_path}")
     if json_path is not None:
-        write_text(json_path, ablation_json(chosen, rows, names))
+        write_text(json_path, ablation_json(chosen, configs, rows, names))
         console.print(f"  json  {json_path}")
+
+
+def row_configs(chosen: Study, tracker: TrackerChoice) -> dict[str, TrackerConfig]:
+    """Each row's config: the row's changes to the tracker flags' config (GRASPTrack when no flag is
+    given). A flag that sets a field the study itself varies is refused rather than overridden."""
+    varied = {name for row in chosen.rows for name in row.changes}
+    clash = sorted(varied & set(tracker.changes))
+    if clash:
+        raise InputError(
+            f"--study {chosen.name} varies {', '.join(clash)} itself; leave out the flags that set them"
+        )
+    return {row.name: tracker.config.replace(**row.changes) for row in chosen.rows}
 
 
 def _display_name(chosen: Study, name: str) -> str:
@@ -166,7 +183,9 @@ def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) 
     return text.getvalue()
 
 
-def ablation_json(chosen: Study, rows: list[Summary], sequence_names: list[str]) -> str:
+def ablation_json(
+    chosen: Study, configs: dict[str, TrackerConfig], rows: list[Summary], sequence_names: list[str]
+) -> str:
     payload = {
         "study": chosen.name,
         "title": chosen.title,
@@ -175,7 +194,7 @@ def ablation_json(chosen: Study, rows: list[Summary], sequence_names: list[str])
             {
                 "name": row.label,
                 "changes": dict(chosen.row(row.label).changes),
-                "config": chosen.row(row.label).config.to_dict(),
+                "config": configs[row.label].to_dict(),
                 "frames": row.frames,
                 "tracker_seconds": row.tracker_seconds,
                 "tracker_fps": row.tracker_fps,

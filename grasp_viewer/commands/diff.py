@@ -13,11 +13,12 @@ from rich.console import Console
 
 from grasp_viewer.diff_console import print_diff
 from grasp_viewer.diff_runs import diff_recordings, diff_sequence, output_stem
-from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.options import BenchmarkRules, Frames, Seed, ShowProgress, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.report import write_report
 from grasp_viewer.runs import DEFAULT_OUT, record_mode
+from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 
 INTERRUPTED = 130
@@ -64,26 +65,10 @@ def diff_command(
             show_default=False,
         ),
     ] = None,
-    frames: Annotated[
-        int | None,
-        typer.Option(
-            "--frames", min=1, help="Track only frames 1..N (scenarios are rendered N frames long)."
-        ),
-    ] = None,
-    seed: Annotated[
-        int | None,
-        typer.Option("--seed", help="Seed of a synthetic scenario. Default: 0.", show_default=False),
-    ] = None,
-    benchmark: Annotated[
-        str | None,
-        typer.Option(
-            "--benchmark",
-            help="Evaluation rules when GT exists: MOT15, MOT16, MOT17, MOT20 or DanceTrack. Default: "
-            "inferred from the sequence.",
-            show_default=False,
-        ),
-    ] = None,
-    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")] = True,
+    frames: Frames = None,
+    seed: Seed = None,
+    benchmark: BenchmarkRules = None,
+    progress: ShowProgress = True,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:

@@ -13,12 +13,13 @@ from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.decisions import decisions
-from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.options import ShowProgress, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.reader import Recording, open_recording
 from grasp_viewer.run_console import print_metrics, print_outcome
 from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
+from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.mot import format_results
 from tracker.trace import (
@@ -65,7 +66,7 @@ def replay(
             help="Recording mode of --rerun-tracker: full, light or off. Default: the recording's own mode.",
         ),
     ] = None,
-    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")] = True,
+    progress: ShowProgress = True,
     tracker: TrackerChoice,
 ) -> None:
     """Summarise a recording; with options, one frame's decisions, the results, or a re-run."""

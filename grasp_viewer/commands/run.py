@@ -7,10 +7,11 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.options import TrackerChoice, expand_options
+from grasp_viewer.options import BenchmarkRules, Frames, Seed, ShowProgress, expand_options
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.run_console import print_metrics, print_outcome
 from grasp_viewer.runs import record_mode, track_with_outputs
+from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.io.sources import open_sequences
 
 
@@ -40,24 +41,10 @@ def run(
         ),
     ] = "full",
     no_record: Annotated[bool, typer.Option("--no-record", help="Same as --record off.")] = False,
-    frames: Annotated[
-        int | None,
-        typer.Option(
-            "--frames", min=1, help="Track only frames 1..N (scenarios are rendered N frames long)."
-        ),
-    ] = None,
-    seed: Annotated[
-        int | None, typer.Option("--seed", help="Seed of a synthetic scenario. (default: 0)")
-    ] = None,
-    benchmark: Annotated[
-        str | None,
-        typer.Option(
-            "--benchmark",
-            help="Evaluation rules when GT exists: MOT15, MOT16, MOT17, MOT20 or "
-            "DanceTrack. (default: inferred from the sequence)",
-        ),
-    ] = None,
-    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars.")] = True,
+    frames: Frames = None,
+    seed: Seed = None,
+    benchmark: BenchmarkRules = None,
+    progress: ShowProgress = True,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:

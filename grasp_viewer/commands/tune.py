@@ -28,7 +28,6 @@ from grasp_viewer.options import (
     Seed,
     Sequences,
     ShowProgress,
-    TrackerChoice,
     Workers,
     expand_options,
 )
@@ -37,6 +36,7 @@ from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.sweep import (
     OBJECTIVE,
     SCORES,
+    SearchKind,
     SearchParam,
     Summary,
     check_backend,
@@ -47,11 +47,12 @@ from grasp_viewer.sweep import (
     search_trials,
     sequences_with_gt,
 )
-from tracker.config import TrackerConfig, preset
+from grasp_viewer.tracker_flags import TrackerChoice
+from tracker.config import TrackerConfig
 from tracker.errors import InputError
 
 DEFAULT_OUT = Path("recordings") / "tune"
-SEARCHES = ("random", "grid")
+SEARCHES: tuple[SearchKind, ...] = ("random", "grid")
 console = Console()
 
 
@@ -97,18 +98,19 @@ def tune(
     perception: PerceptionChoice,
 ) -> None:
     """Search tracker parameters on sequences with ground truth; print the trials and the best config."""
-    if search not in SEARCHES:
+    kind = next((k for k in SEARCHES if k == search), None)
+    if kind is None:
         raise InputError(f"--search must be one of {', '.join(SEARCHES)}; got {search!r}")
     base = tracker.config
     params = [parse_param(text, base) for text in param]
     trials = search_trials(
         params,
-        search=search,  # type: ignore[arg-type]
+        search=kind,
         samples=samples,
         seed=search_seed,
         grid_points=grid_points,
     )
-    check_backend(backend, address)
+    runs_on = check_backend(backend, address)
     sequences = sequences_with_gt(seqs, seed, frames)
     configs = [base.replace(**values) for values in trials]
     choice = prepare_perception(sequences, perception, configs, progress=progress)
@@ -118,8 +120,8 @@ def tune(
         base,
         [spec for spec, _ in sequences],
         choice,
-        benchmark=None if benchmark is None else benchmark.value,
-        backend=backend,  # type: ignore[arg-type]
+        benchmark=benchmark,
+        backend=runs_on,
         workers=workers,
         address=address,
         progress=progress,
@@ -159,9 +161,8 @@ def _values(values: dict[str, Any]) -> str:
 
 def run_flags(preset_name: str, config: TrackerConfig) -> str:
     """`--preset P --set FIELD=VALUE ...` for every field where config differs from the preset."""
-    reference = preset(preset_name).to_dict()
-    changed = [(k, v) for k, v in config.to_dict().items() if reference[k] != v]
-    return " ".join([f"--preset {preset_name}", *(f"--set {k}={str(v).lower()}" for k, v in changed)])
+    changed = TrackerChoice(preset_name, config).changes
+    return " ".join([f"--preset {preset_name}", *(f"--set {k}={str(v).lower()}" for k, v in changed.items())])
 
 
 def trials_table(
