@@ -19,6 +19,7 @@ from pathlib import Path
 
 from grasp_viewer.decisions import decisions
 from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.options import RunOptions
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
 from grasp_viewer.report import FrameView
@@ -143,16 +144,14 @@ def diff_sequence(
     *,
     folder: Path,
     mode: RecordMode | None,
-    frames: int | None,
-    seed: int | None,
-    benchmark: str | None,
-    progress: bool,
+    options: RunOptions,
 ) -> ComparedRuns | None:
     """Both runs, compared, recorded side by side unless mode is None; None when Ctrl-C stopped a run
     (then nothing is compared or written)."""
     if "association" in tracker.changes:
         raise InputError("diff runs both associations itself; leave out --association")
-    sequences = open_sequences(spec, seed=seed, frames=frames)
+    frames, benchmark = options.frames, options.benchmark
+    sequences = open_sequences(spec, seed=options.seed, frames=frames)
     if len(sequences) != 1:
         raise InputError(f"{spec}: holds {len(sequences)} sequences; diff compares runs on one, name it")
     sequence = sequences[0]
@@ -176,7 +175,7 @@ def diff_sequence(
                 path=paths[name],
                 last_frame=frames,
                 benchmark=benchmark,
-                progress=progress,
+                progress=options.progress,
             )
             if interrupted:
                 return None

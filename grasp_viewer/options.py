@@ -1,10 +1,9 @@
 """Flags shared by several commands: the tracker and perception flag groups, and single options.
 
-A command declares a parameter typed TrackerChoice or PerceptionChoice; `expand_options` replaces it in
-the signature Typer sees by the group's flags (tracker_flags.py, perception_flags.py) and hands the
-command the built object. So a flag means the same thing in `run`, `diff`, `replay`, `ablate` and
-`tune`, and is documented once. The single options below (`--frames`, `--seed`, `--benchmark`, ...)
-are declared once here for the same reason.
+A command declares a parameter typed by a group (TrackerChoice, PerceptionChoice, RunOptions,
+SweepOptions); `expand_options` replaces it in the signature Typer sees by the group's flags
+(tracker_flags.py, perception_flags.py, below) and hands the command the built object. So a flag means
+the same thing in `run`, `diff`, `replay`, `ablate` and `tune`, and is declared and documented once.
 """
 
 from __future__ import annotations
@@ -12,6 +11,7 @@ from __future__ import annotations
 import functools
 import inspect
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -22,12 +22,6 @@ from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.tracker_flags import TrackerChoice, resolve_tracker, tracker_flags
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark
-
-GROUPS: dict[type, tuple[Callable[[], dict[str, tuple[Any, Any]]], Callable[..., Any]]] = {
-    TrackerChoice: (tracker_flags, resolve_tracker),
-    PerceptionChoice: (lambda: PERCEPTION_FLAGS, perception_choice),
-}
-"""Group type -> (its flags: parameter name -> (annotation, default), what builds it from their values)."""
 
 
 def expand_options(command: Callable[..., Any]) -> Callable[..., Any]:
@@ -146,3 +140,45 @@ JsonPath = Annotated[
         show_default=False,
     ),
 ]
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """The flags of every command that tracks sequences, besides the tracker's and perception's."""
+
+    frames: int | None = None
+    seed: int | None = None
+    benchmark: Benchmark | None = None
+    progress: bool = True
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """The flags of the commands that fan many runs out (ablate, tune)."""
+
+    json_path: Path | None = None
+    backend: str = "process"
+    workers: int | None = None
+    address: str | None = None
+
+
+RUN_FLAGS: dict[str, tuple[Any, Any]] = {
+    "frames": (Frames, None),
+    "seed": (Seed, None),
+    "benchmark": (BenchmarkRules, None),
+    "progress": (ShowProgress, True),
+}
+SWEEP_FLAGS: dict[str, tuple[Any, Any]] = {
+    "json_path": (JsonPath, None),
+    "backend": (BackendName, "process"),
+    "workers": (Workers, None),
+    "address": (Address, None),
+}
+
+GROUPS: dict[type, tuple[Callable[[], dict[str, tuple[Any, Any]]], Callable[..., Any]]] = {
+    TrackerChoice: (tracker_flags, resolve_tracker),
+    PerceptionChoice: (lambda: PERCEPTION_FLAGS, perception_choice),
+    RunOptions: (lambda: RUN_FLAGS, RunOptions),
+    SweepOptions: (lambda: SWEEP_FLAGS, SweepOptions),
+}
+"""Group type -> (its flags: parameter name -> (annotation, default), what builds it from their values)."""

@@ -89,6 +89,11 @@ def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:
     return value
 
 
+def _first_of(*rules: tuple[bool, str]) -> str | None:
+    """`auto` where several inputs could serve: the kind of the first rule that holds, in order."""
+    return next((kind for holds, kind in rules if holds), None)
+
+
 def _resolve_auto(kind: str, synthetic: object, needed: bool, missing: str) -> str:
     """`auto`: the synthetic provider on a scenario, `none` where the tracker does not need the input,
     else InputError(missing) naming the choices; any other kind as given."""
@@ -130,17 +135,18 @@ def _detector(
 ) -> Detector:
     kind = _check(choice.detector, DETECTORS, "--detector")
     if kind == "auto":
-        if choice.detections is not None:
-            kind = "file"
-        elif synthetic is not None:
-            kind = "synthetic"
-        elif (public := _public_detections(sequence)) is not None and public.is_file():
-            kind = "public"
-        else:
+        public = _public_detections(sequence)
+        found = _first_of(
+            (choice.detections is not None, "file"),
+            (synthetic is not None, "synthetic"),
+            (public is not None and public.is_file(), "public"),
+        )
+        if found is None:
             raise InputError(
                 f"{sequence.source}: no detections: pass --detections FILE, "
                 "or --detector yolox --detector-model PATH"
             )
+        kind = found
     if kind == "synthetic":
         if synthetic is None:
             raise InputError(f"--detector synthetic works on synthetic scenarios only, not {sequence.source}")
@@ -168,14 +174,14 @@ def _camera(
 
     kind = _check(choice.camera, CAMERAS, "--camera")
     if kind == "auto":
-        if choice.camera_file is not None:
-            kind = "ucmc"
-        elif choice.intrinsics is not None:
-            kind = "explicit"
-        elif synthetic is not None or sequence.camera is not None:
-            kind = "sequence"
-        else:
-            kind = "fov"
+        kind = (
+            _first_of(
+                (choice.camera_file is not None, "ucmc"),
+                (choice.intrinsics is not None, "explicit"),
+                (synthetic is not None or sequence.camera is not None, "sequence"),
+            )
+            or "fov"
+        )
     if kind == "sequence":
         return synthetic.camera if synthetic is not None else intrinsics.SequenceCamera(sequence)
     if kind == "ucmc":

@@ -18,18 +18,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.options import (
-    Address,
-    BackendName,
-    BenchmarkRules,
-    Frames,
-    JsonPath,
-    Seed,
-    Sequences,
-    ShowProgress,
-    Workers,
-    expand_options,
-)
+from grasp_viewer.options import RunOptions, Sequences, SweepOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.sweep import (
@@ -71,14 +60,8 @@ def ablate(
     out: Annotated[
         Path, typer.Option("--out", help="Folder for <study>.csv and <study>.png (written atomically).")
     ] = DEFAULT_OUT,
-    json_path: JsonPath = None,
-    frames: Frames = None,
-    seed: Seed = None,
-    benchmark: BenchmarkRules = None,
-    backend: BackendName = "process",
-    workers: Workers = None,
-    address: Address = None,
-    progress: ShowProgress = True,
+    options: RunOptions,
+    sweep: SweepOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:
@@ -88,20 +71,20 @@ def ablate(
     except ValueError as error:
         raise InputError(f"--study: {error}") from None
     configs = row_configs(chosen, tracker)
-    runs_on = check_backend(backend, address)
-    sequences = sequences_with_gt(seqs, seed, frames)
-    choice = prepare_perception(sequences, perception, list(configs.values()), progress=progress)
+    runs_on = check_backend(sweep.backend, sweep.address)
+    sequences = sequences_with_gt(seqs, options.seed, options.frames)
+    choice = prepare_perception(sequences, perception, list(configs.values()), progress=options.progress)
     jobs = [
-        Job(name, spec, config.to_dict(), choice, benchmark)
+        Job(name, spec, config.to_dict(), choice, options.benchmark)
         for name, config in configs.items()
         for spec, _ in sequences
     ]
     results = run_jobs(
         jobs,
         backend=runs_on,
-        workers=workers,
-        address=address,
-        progress=progress,
+        workers=sweep.workers,
+        address=sweep.address,
+        progress=options.progress,
         description=chosen.name,
     )
     rows = [summarise(name, results) for name in configs]
@@ -113,9 +96,9 @@ def ablate(
     write_text(csv_path, ablation_csv(chosen, rows, names))
     plot_study(chosen, rows, names, png_path)
     console.print(f"  table {csv_path}\n  plot  {png_path}")
-    if json_path is not None:
-        write_text(json_path, ablation_json(chosen, configs, rows, names))
-        console.print(f"  json  {json_path}")
+    if sweep.json_path is not None:
+        write_text(sweep.json_path, ablation_json(chosen, configs, rows, names))
+        console.print(f"  json  {sweep.json_path}")
 
 
 def row_configs(chosen: Study, tracker: TrackerChoice) -> dict[str, TrackerConfig]:

@@ -13,7 +13,7 @@ from rich.console import Console
 
 from grasp_viewer.diff_console import print_diff
 from grasp_viewer.diff_runs import diff_recordings, diff_sequence, output_stem
-from grasp_viewer.options import BenchmarkRules, Frames, Seed, ShowProgress, expand_options
+from grasp_viewer.options import RunOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.report import write_report
@@ -65,10 +65,7 @@ def diff_command(
             show_default=False,
         ),
     ] = None,
-    frames: Frames = None,
-    seed: Seed = None,
-    benchmark: BenchmarkRules = None,
-    progress: ShowProgress = True,
+    options: RunOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:
@@ -96,10 +93,7 @@ def diff_command(
             perception,
             folder=folder,
             mode=mode,
-            frames=frames,
-            seed=seed,
-            benchmark=benchmark,
-            progress=progress,
+            options=options,
         )
         if found is None:
             Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")

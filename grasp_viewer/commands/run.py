@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.options import BenchmarkRules, Frames, Seed, ShowProgress, expand_options
+from grasp_viewer.options import RunOptions, expand_options
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.run_console import print_metrics, print_outcome
 from grasp_viewer.runs import record_mode, track_with_outputs
@@ -41,26 +41,23 @@ def run(
         ),
     ] = "full",
     no_record: Annotated[bool, typer.Option("--no-record", help="Same as --record off.")] = False,
-    frames: Frames = None,
-    seed: Seed = None,
-    benchmark: BenchmarkRules = None,
-    progress: ShowProgress = True,
+    options: RunOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:
     """Track a sequence, write MOT results and a Rerun recording, print metrics when GT exists."""
     mode = record_mode("off" if no_record else record)
     outcomes = []
-    for sequence in open_sequences(seq, seed=seed, frames=frames):
+    for sequence in open_sequences(seq, seed=options.seed, frames=options.frames):
         outcome = track_with_outputs(
             sequence,
             tracker,
             perception,
             out=out,
             mode=mode,
-            last_frame=frames,
-            benchmark=benchmark,
-            progress=progress,
+            last_frame=options.frames,
+            benchmark=options.benchmark,
+            progress=options.progress,
         )
         print_outcome(outcome)
         outcomes.append(outcome)

@@ -19,18 +19,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.options import (
-    Address,
-    BackendName,
-    BenchmarkRules,
-    Frames,
-    JsonPath,
-    Seed,
-    Sequences,
-    ShowProgress,
-    Workers,
-    expand_options,
-)
+from grasp_viewer.options import RunOptions, Sequences, SweepOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.sweep import (
@@ -86,14 +75,8 @@ def tune(
     out: Annotated[
         Path, typer.Option("--out", help="Folder for tune.csv (every trial; written atomically).")
     ] = DEFAULT_OUT,
-    json_path: JsonPath = None,
-    frames: Frames = None,
-    seed: Seed = None,
-    benchmark: BenchmarkRules = None,
-    backend: BackendName = "process",
-    workers: Workers = None,
-    address: Address = None,
-    progress: ShowProgress = True,
+    options: RunOptions,
+    sweep: SweepOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:
@@ -110,21 +93,21 @@ def tune(
         seed=search_seed,
         grid_points=grid_points,
     )
-    runs_on = check_backend(backend, address)
-    sequences = sequences_with_gt(seqs, seed, frames)
+    runs_on = check_backend(sweep.backend, sweep.address)
+    sequences = sequences_with_gt(seqs, options.seed, options.frames)
     configs = [base.replace(**values) for values in trials]
-    choice = prepare_perception(sequences, perception, configs, progress=progress)
+    choice = prepare_perception(sequences, perception, configs, progress=options.progress)
     rows = run_search(
         trials,
         params,
         base,
         [spec for spec, _ in sequences],
         choice,
-        benchmark=benchmark,
+        benchmark=options.benchmark,
         backend=runs_on,
-        workers=workers,
-        address=address,
-        progress=progress,
+        workers=sweep.workers,
+        address=sweep.address,
+        progress=options.progress,
     )
     names = [sequence.info.name for _, sequence in sequences]
     ranking = ranked(rows)
@@ -135,7 +118,9 @@ def tune(
     best_index, best = ranking[0]
     flags = run_flags(tracker.preset_name, configs[best_index])
     flags += "".join(
-        f" {flag} {value}" for flag, value in (("--frames", frames), ("--seed", seed)) if value is not None
+        f" {flag} {value}"
+        for flag, value in (("--frames", options.frames), ("--seed", options.seed))
+        if value is not None
     )
     console.print(
         f"best: {best.label} (HOTA {percent(best.metrics[OBJECTIVE])}): {_values(trials[best_index])}"
@@ -145,9 +130,9 @@ def tune(
     csv_path = out / "tune.csv"
     write_text(csv_path, trials_csv(rows, trials, params))
     console.print(f"  trials {csv_path}")
-    if json_path is not None:
-        write_text(json_path, trials_json(ranking, trials, configs, names))
-        console.print(f"  json   {json_path}")
+    if sweep.json_path is not None:
+        write_text(sweep.json_path, trials_json(ranking, trials, configs, names))
+        console.print(f"  json   {sweep.json_path}")
 
 
 def ranked(rows: list[Summary]) -> list[tuple[int, Summary]]:
