@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 
 from tests.helpers.cli import run_cli
+from tracker.config import TrackerConfig
 
 FRAMES = "24"
 
@@ -83,3 +85,9 @@ def test_bad_recordings_exit_2_with_one_line(capsys, tmp_path: Path) -> None:
     assert code == 2 and str(corrupt) in err and err.count("\n") == 1
     code, _, err = run_cli(capsys, "replay", tmp_path / "missing.rrd")
     assert code == 2 and err.count("\n") == 1
+
+
+def test_the_summary_names_fields_the_config_has() -> None:
+    from grasp_viewer.commands.replay import SUMMARY_FIELDS
+
+    assert set(SUMMARY_FIELDS) <= {f.name for f in dataclasses.fields(TrackerConfig)}

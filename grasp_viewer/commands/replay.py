@@ -33,6 +33,20 @@ from tracker.trace import (
 console = Console()
 PERCENT_FIELDS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1")
 STAGE_TITLES = {"high": "stage 1 (high scores)", "low": "stage 2 (BYTE, low scores)", "ocr": "stage 3 (OCR)"}
+SUMMARY_FIELDS = (
+    "association",
+    "appearance",
+    "danc",
+    "docm",
+    "use_byte",
+    "projection",
+    "voxel_size",
+    "occlusion_alpha",
+    "det_thresh",
+    "iou_threshold",
+)
+"""The config fields the summary names: the paper's switches and the two thresholds (the recording
+holds all of them; test_cli_replay checks these are TrackerConfig fields)."""
 TIER_NAMES = {DETECTION_TIER_HIGH: "high", DETECTION_TIER_LOW: "low", DETECTION_TIER_DROPPED: "dropped"}
 
 
@@ -106,19 +120,7 @@ def print_summary(rec: Recording) -> None:
     counts = Counter(e.kind for e in events)
     console.print("  events    " + (", ".join(f"{n} {kind}" for kind, n in sorted(counts.items())) or "none"))
     config = props.config
-    switches = (
-        "association",
-        "appearance",
-        "danc",
-        "docm",
-        "use_byte",
-        "projection",
-        "voxel_size",
-        "occlusion_alpha",
-        "det_thresh",
-        "iou_threshold",
-    )
-    console.print("  config    " + ", ".join(f"{k}={config[k]}" for k in switches if k in config))
+    console.print("  config    " + ", ".join(f"{k}={config[k]}" for k in SUMMARY_FIELDS if k in config))
     if tracks:
         table = Table(title="tracks", title_justify="left")
         for column in ("track", "first frame", "last frame", "frames alive"):
