@@ -395,8 +395,8 @@ def parse_param(text: str, base: TrackerConfig) -> SearchParam:
     rejects."""
     name, sep, spec = text.partition("=")
     target = config_field(name)
-    if not sep or target is None:
-        known = ", ".join(f.name for f in config_fields())
+    if not sep or target is None or not target.has_flag:
+        known = ", ".join(f.name for f in config_fields() if f.has_flag)
         raise InputError(f"--param {text!r}: expected FIELD=LOW:HIGH or FIELD=A,B with FIELD one of {known}")
     try:
         if ":" in spec:

@@ -5,7 +5,8 @@ replay --rerun-tracker, ablate, tune), so a new field with a docstring is a flag
 
 - name: the field's with dashes (`voxel_size` -> --voxel-size); a switch is a --x/--no-x pair, its `use_`
   prefix dropped (`use_byte` -> --byte/--no-byte);
-- type: the annotation's: a number, a Literal's values, `none` as well for an optional field;
+- type: the annotation's: a number, a Literal's values, `none` as well for an optional field (a field of
+  any other type has no flag);
 - help: "<the field's attribute docstring> (default: <value>)", the unit written in the docstring, the
   value the default preset's with any preset that differs named beside it, a Literal's values listed;
   the flags are grouped into panels by the `# --- section ---` comments of config.py.
@@ -56,6 +57,11 @@ class ConfigField:
     """Its attribute docstring, on one line."""
     section: str
     """The `# --- ... ---` comment above it in config.py ("" for none)."""
+
+    @property
+    def has_flag(self) -> bool:
+        """Whether the command line can write its values (a number, a switch, a word)."""
+        return self.kind in (bool, int, float, str)
 
     @property
     def flag(self) -> str:
@@ -161,8 +167,8 @@ def parse_settings(settings: list[str]) -> dict[str, Any]:
     for item in settings:
         name, sep, text = item.partition("=")
         target = config_field(name)
-        if not sep or target is None:
-            known = ", ".join(sorted(f.name for f in config_fields()))
+        if not sep or target is None or not target.has_flag:
+            known = ", ".join(sorted(f.name for f in config_fields() if f.has_flag))
             raise InputError(f"--set {item!r}: expected FIELD=VALUE with FIELD one of {known}")
         try:
             parsed[target.name] = parse_value(target, text)
@@ -227,7 +233,7 @@ def tracker_flags() -> dict[str, tuple[Any, Any]]:
             None,
         ),
     }
-    for target in config_fields():
+    for target in (f for f in config_fields() if f.has_flag):
         kind = str if (target.choices or target.optional) else target.kind
         option = typer.Option(
             target.flag,

@@ -43,6 +43,7 @@ def test_every_config_field_is_a_documented_flag() -> None:
     assert [f.name for f in config_fields()] == names
     for target in config_fields():
         assert target.doc, f"TrackerConfig.{target.name} has no docstring: its flag would have no help"
+        assert target.has_flag, f"TrackerConfig.{target.name}: a {target.kind} cannot be written as a flag"
         assert "(default: " in target.help()
     assert config_field("use_byte").flag == "--byte/--no-byte"
     assert config_field("voxel-size").flag == "--voxel-size"
