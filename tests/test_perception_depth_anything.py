@@ -142,6 +142,52 @@ def test_metric_checkpoint_gives_metres_below_max_depth(checkpoints: dict[str, P
     assert described["max_depth_m"] == 20.0 and described["conversion"] == "none-metres"
 
 
+def _with_max_depth(folder: Path, target: Path, value: object) -> Path:
+    """A copy of a checkpoint folder whose config.json says max_depth: value."""
+    target.mkdir()
+    for item in folder.iterdir():
+        (target / item.name).write_bytes(item.read_bytes())
+    config = json.loads((folder / "config.json").read_text())
+    config["max_depth"] = value
+    (target / "config.json").write_text(json.dumps(config))
+    return target
+
+
+def test_max_depth_as_float_or_null_is_normalised(checkpoints: dict[str, Path], tmp_path: Path) -> None:
+    # Released config.json files write max_depth as 20, 20.0 or null; transformers accepts only int/null,
+    # and a relative head multiplies by it. Each loads and gives the map its integer twin gives.
+    image = frame_of(np.random.default_rng(3).integers(0, 255, (40, 60, 3), dtype=np.uint8))
+    metric = da.DepthAnythingV2(checkpoints["metric"], input_size=FAST_INPUT).estimate(
+        image, np.empty((0, 5))
+    )
+    as_float = _with_max_depth(checkpoints["metric"], tmp_path / "metric-float", 20.0)
+    np.testing.assert_array_equal(
+        da.DepthAnythingV2(as_float, input_size=FAST_INPUT).estimate(image, np.empty((0, 5))), metric
+    )
+    relative = da.DepthAnythingV2(checkpoints["relative"], input_size=FAST_INPUT).estimate(
+        image, np.empty((0, 5))
+    )
+    as_null = _with_max_depth(checkpoints["relative"], tmp_path / "relative-null", None)
+    np.testing.assert_array_equal(
+        da.DepthAnythingV2(as_null, input_size=FAST_INPUT).estimate(image, np.empty((0, 5))), relative
+    )
+
+
+@pytest.mark.parametrize("value", [None, 0, "20", -1.0])
+def test_metric_checkpoint_without_a_usable_max_depth_is_one_line(
+    checkpoints: dict[str, Path], tmp_path: Path, value: object
+) -> None:
+    folder = _with_max_depth(checkpoints["metric"], tmp_path / "metric", value)
+    with pytest.raises(InputError, match=r"config.json: a metric checkpoint needs max_depth") as error:
+        da.DepthAnythingV2(folder, input_size=FAST_INPUT)
+    assert "\n" not in str(error.value)
+
+
+def test_the_default_checkpoint_is_the_papers_vit_b() -> None:
+    assert da.DEFAULT_CHECKPOINT == "Depth-Anything-V2-Base-hf"
+    assert "Depth-Anything-V2-Small-hf" in da.RELATIVE_CHECKPOINTS
+
+
 def test_describe_names_the_checkpoint_its_hashes_and_the_conversion(checkpoints: dict[str, Path]) -> None:
     described = da.DepthAnythingV2(checkpoints["relative"]).describe()
     assert described["checkpoint"] == str(checkpoints["relative"])

@@ -54,8 +54,9 @@ METRIC_CHECKPOINTS = tuple(
     for size in ("Small", "Base", "Large")
 )
 CHECKPOINTS = RELATIVE_CHECKPOINTS + METRIC_CHECKPOINTS
-DEFAULT_CHECKPOINT = "Depth-Anything-V2-Small-hf"
-"""ViT-S relative depth, the model GRASPTrack uses."""
+DEFAULT_CHECKPOINT = "Depth-Anything-V2-Base-hf"
+"""ViT-B relative depth, the model the paper uses ("the pretrained ViT-B Depth Anything v2"); ViT-S
+(`Depth-Anything-V2-Small-hf`) and ViT-L stay selectable by name or folder."""
 
 INPUT_SIZE = 518
 """The shorter model-input side the checkpoints were trained at, in pixels."""
@@ -162,6 +163,26 @@ def _read_config(folder: Path) -> dict[str, Any]:
     return config
 
 
+def _max_depth_m(config: dict[str, Any], config_path: Path, metric: bool) -> float | None:
+    """A metric checkpoint's max_depth in metres (its head's sigmoid is scaled by it); None for relative.
+
+    Released config.json files write it as an integer, a float (20.0) or null (relative checkpoints);
+    transformers accepts only an integer or null, and a relative head multiplies by it too, so the
+    model is always loaded with max_depth 1 and metric outputs are scaled here: the same arithmetic.
+    """
+    if not metric:
+        return None
+    value = config.get("max_depth")
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise InputError(f"{config_path}: a metric checkpoint needs max_depth in metres (> 0), got {value!r}")
+    return float(value)
+
+
 def _weights_file(folder: Path) -> Path:
     found = next((folder / name for name in WEIGHT_FILES if (folder / name).is_file()), None)
     if found is None:
@@ -171,13 +192,13 @@ def _weights_file(folder: Path) -> Path:
     return found
 
 
-def _load_model(folder: Path, device: Any) -> Any:
+def _load_model(folder: Path, config: dict[str, Any], device: Any) -> Any:
     """DepthAnythingForDepthEstimation from the folder, float32, in eval mode; every tensor of the model must
     come from the weights file with its shape (transformers would otherwise initialise the rest randomly)."""
     torch = import_torch()
     try:
         import transformers
-        from transformers import DepthAnythingForDepthEstimation
+        from transformers import DepthAnythingConfig, DepthAnythingForDepthEstimation
     except ImportError:
         raise InputError("Depth Anything needs transformers: pip install transformers safetensors") from None
     logging = transformers.utils.logging
@@ -185,8 +206,11 @@ def _load_model(folder: Path, device: Any) -> Any:
     logging.set_verbosity_error()  # its load report and progress bars are noise; problems are raised below
     logging.disable_progress_bar()
     try:
+        # max_depth 1: see _max_depth_m, the checkpoint's own value is applied to the output.
+        model_config = DepthAnythingConfig.from_dict({**config, "max_depth": 1})
         model, info = DepthAnythingForDepthEstimation.from_pretrained(
             folder,
+            config=model_config,
             local_files_only=True,
             output_loading_info=True,
             ignore_mismatched_sizes=True,
@@ -239,12 +263,12 @@ class DepthAnythingV2:
         self._config = _read_config(self.folder)
         self.weights = _weights_file(self.folder)
         self.metric = self._config.get("depth_estimation_type", "relative") == "metric"
-        self.max_depth_m = float(self._config["max_depth"]) if self.metric else None
+        self.max_depth_m = _max_depth_m(self._config, self.folder / "config.json", self.metric)
         self.unit: DepthUnit = "m" if self.metric else "relative255"
         self.input_size = input_size
         self.patch_size = int(self._config.get("patch_size", 14))
         self.device = torch_device(device, threads)
-        self.model = _load_model(self.folder, self.device)
+        self.model = _load_model(self.folder, self._config, self.device)
 
     @cached_property
     def _hashes(self) -> tuple[str, str]:
@@ -280,7 +304,8 @@ class DepthAnythingV2:
             full = torch.nn.functional.interpolate(
                 predicted[:, None], (height, width), mode="bilinear", align_corners=True
             )
-        return full[0, 0].float().cpu().numpy()
+        raw = full[0, 0].float().cpu().numpy()
+        return raw * np.float32(self.max_depth_m) if self.max_depth_m is not None else raw
 
     def estimate(self, frame: FrameContext, detections: np.ndarray) -> np.ndarray:
         raw = self.predict_raw(_rgb_image(frame))
