@@ -223,3 +223,18 @@ def test_importing_the_adapter_imports_no_torch() -> None:
     code = f"import sys, tracker.perception.efficienttam; print(sorted({heavy} & set(sys.modules)))"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == "[]"
+
+
+def test_a_missing_runtime_module_is_named() -> None:
+    """The package's sam2.utils imports pytest at run time; without it the error names the module and
+    says how to install what the models extra brings."""
+    code = (
+        "import sys; sys.modules['pytest'] = None\n"
+        "from tracker.perception.efficienttam import import_package\n"
+        "try:\n    import_package()\nexcept Exception as error:\n    print(type(error).__name__, error)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.startswith("InputError EfficientTAM's package cannot be imported: module 'pytest'")
+    assert "grasp-viewer[models]" in out.stdout and out.stdout.count("\n") == 1

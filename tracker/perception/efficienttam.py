@@ -57,7 +57,9 @@ from tracker.perception.torch_runtime import (
 HF_REPO = "yunyangx/efficient-track-anything"
 CHECKPOINT_DIR = "efficient-track-anything"
 """Folder, inside each model directory, that holds the .pt files (the HF repository's name)."""
-INSTALL = "pip install --no-deps efficient-track-anything==1.0 && pip install hydra-core tqdm"
+INSTALL = "pip install 'grasp-viewer[models]' && pip install --no-deps efficient-track-anything==1.0"
+"""The models extra brings what the package imports at run time (hydra-core, tqdm and pytest, which its
+`sam2.utils` imports for a download helper); --no-deps keeps its torchvision requirement out."""
 
 _IMAGENET_MEAN = (0.485, 0.456, 0.406)
 _IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -138,7 +140,10 @@ def import_package() -> None:
     try:
         import sam2.modeling.backbones.vitdet  # noqa: F401
     except ImportError as error:
-        raise InputError(f"EfficientTAM needs its package ({error}); install it with: {INSTALL}") from None
+        missing = f"module {error.name!r}" if error.name else str(error)
+        raise InputError(
+            f"EfficientTAM's package cannot be imported: {missing} is missing; {INSTALL}"
+        ) from None
 
 
 def build_model(arch: EfficientTAMArch) -> Any:
