@@ -1,8 +1,8 @@
 """Recording overhead and size per frame (printed, not asserted), at 960x540 and 1920x1080.
 
 Content: the walkers scene of tests/test_recording_scene.py with 12 people-like objects, an image with
-texture and noise (sigma 6 grey levels), a ground-plane depth map with 2 mm noise, ~2k-point clouds
-(max_cloud_points 2048). For each size, in one process:
+texture and noise (sigma 6 grey levels), a ground-plane depth map with 2 mm noise, clouds on
+every 3rd pixel row and column (cloud_stride 3). For each size, in one process:
 
 - the tracker alone with trace off and with trace on (the baselines);
 - RecordingWriter in light and full mode: CPU ms per frame of log_frame (encoding included; all
@@ -38,7 +38,7 @@ from grasp_viewer.recording import JPEG_QUALITY, DepthStorage, RecordingWriter
 from tracker.grasptrack import GraspTracker
 
 MIB = 1024 * 1024
-CONFIG = SCENE_CONFIG.replace(max_cloud_points=2048, max_age=30)
+CONFIG = SCENE_CONFIG.replace(cloud_stride=3, max_age=30)
 DEFAULT_DEPTH = DepthStorage()
 
 

@@ -139,7 +139,7 @@ def main() -> None:
         ("2D IoU association", GRASPTRACK.replace(association="iou2d")),
         ("track clouds = last observed", GRASPTRACK.replace(track_cloud="last_observed")),
         ("global voxel grid", GRASPTRACK.replace(voxel_grid="global")),
-        ("clouds of at most 256 points", GRASPTRACK.replace(max_cloud_points=256)),
+        ("clouds on every 4th row and column", GRASPTRACK.replace(cloud_stride=4)),
     ):
         fps = best_fps(config, frames, max(1, args.repeats // 2))
         print(f"  {label:30s} {fps:7.0f} frames/s  ({fps / ocsort_fps['TUD-Stadtmitte']:.2f}x ocsort)")

@@ -346,8 +346,10 @@ def _parse_settings(base: TrackerConfig, settings: list[str]) -> dict[str, Any]:
                 if text.lower() not in ("true", "false", "on", "off", "1", "0"):
                     raise ValueError(text)
                 value: Any = text.lower() in ("true", "on", "1")
-            elif isinstance(current, int) or (current is None and name == "max_cloud_points"):
-                value = None if text.lower() == "none" else int(text)
+            elif isinstance(current, int):
+                value = int(text)
+            elif current is None:  # voxel_size: float, or None for the depth unit's default
+                value = None if text.lower() == "none" else float(text)
             elif isinstance(current, float):
                 value = float(text)
             else:

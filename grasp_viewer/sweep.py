@@ -398,7 +398,7 @@ def parse_param(text: str, base: TrackerConfig) -> SearchParam:
             f"--param {text!r}: expected FIELD=LOW:HIGH or FIELD=A,B with FIELD one of {', '.join(fields)}"
         )
     current = fields[name]
-    kind: type = int if current is None else type(current)  # max_cloud_points: int or None
+    kind: type = float if current is None else type(current)  # voxel_size: float or None
     try:
         if ":" in spec:
             if kind not in (int, float):

@@ -38,23 +38,26 @@ def differences(a: TrackerConfig, b: TrackerConfig) -> dict[str, object]:
 
 def test_components_rows_switch_what_is_documented() -> None:
     components = study("components")
+    # The paper's component table, in its order, after the baseline it starts from: appearance is on in
+    # every row but the baseline.
     assert [row.name for row in components.rows] == [
         "baseline",
         "+appearance",
-        "+voxel IoU",
-        "+DANC",
-        "+voxel IoU+DANC",
+        "+appearance+voxel IoU",
+        "+appearance+DANC",
+        "+appearance+voxel IoU+DANC",
         "all",
     ]
     baseline = components.row("baseline").config
     assert differences(GRASPTRACK, baseline) == BASELINE_CHANGES
     assert baseline.use_byte  # OC-SORT with BYTE: the two stages stay in every row
+    danc = {"danc": True, "depth_state": True}
     expected = {
         "+appearance": {"appearance": True},
-        "+voxel IoU": {"association": "voxel"},
-        "+DANC": {"danc": True},
-        "+voxel IoU+DANC": {"association": "voxel", "danc": True},
-        "all": {"association": "voxel", "appearance": True, "danc": True, "docm": True, "depth_state": True},
+        "+appearance+voxel IoU": {"appearance": True, "association": "voxel"},
+        "+appearance+DANC": {"appearance": True, **danc},
+        "+appearance+voxel IoU+DANC": {"appearance": True, "association": "voxel", **danc},
+        "all": {"association": "voxel", "appearance": True, "docm": True, **danc},
     }
     for name, changes in expected.items():
         assert differences(baseline, components.row(name).config) == changes, name
@@ -65,7 +68,7 @@ def test_components_rows_switch_what_is_documented() -> None:
 @pytest.mark.parametrize(
     ("name", "field", "values"),
     [
-        ("voxel-size", "voxel_size", [0.2, 0.4, 0.6, 0.8, 1.0]),
+        ("voxel-size", "voxel_size", [0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0]),
         ("occlusion-alpha", "occlusion_alpha", [1.0, 2.0, 3.0, 4.0, 5.0]),
         ("projection", "projection", ["mask", "box"]),
     ],
@@ -76,8 +79,12 @@ def test_one_field_studies_vary_only_their_field(name: str, field: str, values: 
     assert [getattr(row.config, field) for row in chosen.rows] == values
     for row in chosen.rows:
         assert set(differences(GRASPTRACK, row.config)) <= {field}
-    # The marked row is GRASPTrack's own value.
-    assert chosen.row(chosen.reference).config == GRASPTRACK
+    # The marked row is GRASPTrack's own value; for the voxel size, whose default depends on the depth
+    # unit, it is the paper's 0.4 (the default of relative depth).
+    if field == "voxel_size":
+        assert chosen.row(chosen.reference).config.voxel_size_for("relative255") == 0.4
+    else:
+        assert chosen.row(chosen.reference).config == GRASPTRACK
 
 
 def test_unknown_study_names_the_known_ones() -> None:

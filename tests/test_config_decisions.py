@@ -31,8 +31,10 @@ def test_principal_point_box_centre_moves_the_cloud_by_the_offset() -> None:
     depth = np.full((HEIGHT, WIDTH), 5.0, np.float32)
     box = np.array([[40.0, 20.0, 80.0, 100.0]])
     masks = [InstanceMask.from_box(box[0], (HEIGHT, WIDTH))]
-    _, camera_pp = measure_objects(depth, CAMERA, box, masks, build_clouds=True)
-    _, box_pp = measure_objects(depth, CAMERA, box, masks, build_clouds=True, box_centre_principal_point=True)
+    _, camera_pp = measure_objects(depth, "m", CAMERA, box, masks, build_clouds=True)
+    _, box_pp = measure_objects(
+        depth, "m", CAMERA, box, masks, build_clouds=True, box_centre_principal_point=True
+    )
     shift_x = (60.0 - CAMERA.cx) * 5.0 / CAMERA.fx
     shift_y = (60.0 - CAMERA.cy) * 5.0 / CAMERA.fy
     np.testing.assert_allclose(camera_pp.points[:, 0] - box_pp.points[:, 0], shift_x, atol=1e-5)
@@ -117,8 +119,10 @@ def test_docm_depth_scale_zero_is_planar_ocm() -> None:
 
 
 def test_appearance_needs_geometric_overlap() -> None:
-    strict = track(GRASPTRACK)[20].trace.stage("high")
-    loose = track(GRASPTRACK.replace(appearance_needs_overlap=False))[20].trace.stage("high")
+    # Off by default, as in Deep OC-SORT and DiffMOT; the switch zeroes appearance without overlap.
+    assert GRASPTRACK.appearance_needs_overlap is False
+    strict = track(GRASPTRACK.replace(appearance_needs_overlap=True))[20].trace.stage("high")
+    loose = track(GRASPTRACK)[20].trace.stage("high")
     no_overlap = strict.cues["voxel_iou"] <= 0
     assert no_overlap.any()
     assert (strict.cues["appearance"][no_overlap] == 0).all()

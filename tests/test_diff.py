@@ -31,8 +31,9 @@ from tracker.metrics import IdSwitchEvent, id_switch_events
 from tracker.trace import FrameTrace
 
 SCENE_FRAMES = 50
-SCENE_CONFIG = GRASPTRACK.replace(appearance=False)
-"""The paper preset without ReID, whose synthetic embeddings would make identities trivial here."""
+SCENE_CONFIG = GRASPTRACK.replace(appearance=False, voxel_size=0.4)
+"""The paper preset without ReID, whose synthetic embeddings would make identities trivial here, with
+0.4 m voxels: coarse enough (4x the metric default) that the voxel run makes a switch of its own."""
 MIN_VISIBLE = 0.3
 """A person shows less than this fraction of their box: the detector misses them."""
 INFO = SequenceInfo(name="turnback", length=SCENE_FRAMES, width=WIDTH, height=HEIGHT, frame_rate=30.0)

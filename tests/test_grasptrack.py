@@ -9,6 +9,7 @@ import pytest
 
 from tests.conftest import MOT15, REFERENCE, needs_shared
 from tests.helpers.scenes import Walker, frame_inputs
+from tracker.ablation import study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.frame import FrameInputs
 from tracker.grasptrack import GraspTracker
@@ -267,3 +268,54 @@ def test_a_frame_without_detections_keeps_voxel_tracking_going(trace: bool) -> N
     tracker.update(frame_inputs(WALKERS, 4))
     # Matched again (not reported yet: the hit streak restarts, OC-SORT's min_hits rule).
     assert len(tracker.tracks) == 3 and all(t.time_since_update == 0 for t in tracker.tracks)
+
+
+def _without(inputs: FrameInputs, missing: frozenset[str]) -> FrameInputs:
+    return FrameInputs(
+        inputs.detections,
+        None if "depth" in missing else inputs.depth,
+        "m",
+        None if "masks" in missing else inputs.masks,
+        None if "embeddings" in missing else inputs.embeddings,
+        None if "camera" in missing else inputs.camera,
+        None if "segmenter" in missing else inputs.segment_boxes,
+    )
+
+
+def _outcome(config: TrackerConfig, trace: bool, missing: frozenset[str]) -> list[np.ndarray] | str:
+    """Every frame's reported tracks, or the error the tracker refused the inputs with."""
+    tracker = GraspTracker(config, trace=trace)
+    try:
+        return [tracker.update(_without(frame_inputs(WALKERS, f), missing)).tracks for f in range(8)]
+    except ValueError as error:
+        return f"ValueError: {error}"
+
+
+PRESET_ROWS = {
+    "ocsort": OCSORT,
+    "ocsort+byte": OCSORT.replace(use_byte=True),
+    "grasptrack": GRASPTRACK,
+    "grasptrack iou2d": GRASPTRACK.replace(association="iou2d"),
+    "grasptrack box": GRASPTRACK.replace(projection="box"),
+    "grasptrack last-observed": GRASPTRACK.replace(track_cloud="last_observed"),
+    "grasptrack voxel occlusion": GRASPTRACK.replace(occlusion_test="voxel", association="iou2d"),
+    **{f"ablation {row.name}": row.config for row in study("components").rows},
+}
+MISSING = [
+    frozenset(s)
+    for s in ((), ("masks",), ("camera",), ("segmenter",), ("embeddings",), ("depth",), ("masks", "camera"))
+]
+
+
+@pytest.mark.parametrize("missing", MISSING, ids=lambda m: "+".join(sorted(m)) or "all-inputs")
+@pytest.mark.parametrize("name", list(PRESET_ROWS))
+def test_tracing_never_changes_behaviour(name: str, missing: frozenset[str]) -> None:
+    """trace=True and trace=False accept and refuse the same inputs and report the same tracks, for every
+    preset and ablation row and every combination of missing inputs (the ocsort preset with a depth map
+    and no masks used to raise only when tracing)."""
+    config = PRESET_ROWS[name]
+    plain, traced = _outcome(config, False, missing), _outcome(config, True, missing)
+    if isinstance(plain, str) or isinstance(traced, str):
+        assert plain == traced
+    else:
+        assert all(np.array_equal(a, b) for a, b in zip(plain, traced, strict=True))

@@ -15,10 +15,11 @@ import pytest
 from tests.conftest import MOT15, SHARED_DATA, needs_shared
 from tracker.errors import InputError
 from tracker.frame import InstanceMask
-from tracker.geometry import Camera, box_pixels
+from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
-from tracker.perception.box_masks import BoxMaskSegmenter, box_bounds
+from tracker.masks import box_pixel_bounds, box_pixels
+from tracker.perception.box_masks import BoxMaskSegmenter
 from tracker.perception.depth_priors import (
     BoxHeightDepth,
     GroundPlaneDepth,
@@ -132,11 +133,11 @@ def test_public_tud_detections() -> None:
 def test_box_bounds_follow_pixel_centres() -> None:
     # Centres 0.5 .. 3.5 in x (an edge through a centre includes it), 1.5 and 2.5 in y.
     box = np.array([0.4, 0.6, 3.5, 2.5])
-    assert box_bounds(box, (10, 10)) == (1, 3, 0, 4)
+    assert box_pixel_bounds(box, (10, 10)) == (1, 3, 0, 4)
     rows, cols = box_pixels(box, (10, 10))
     assert (rows.min(), rows.max() + 1, cols.min(), cols.max() + 1) == (1, 3, 0, 4)
-    assert box_bounds(np.array([-5, -5, 20, 20]), (10, 8)) == (0, 10, 0, 8)
-    _, _, col0, col1 = box_bounds(np.array([12, 0, 20, 5]), (10, 10))
+    assert box_pixel_bounds(np.array([-5, -5, 20, 20]), (10, 8)) == (0, 10, 0, 8)
+    _, _, col0, col1 = box_pixel_bounds(np.array([12, 0, 20, 5]), (10, 10))
     assert col1 <= col0
 
 

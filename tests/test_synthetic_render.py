@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from tracker.errors import InputError
-from tracker.geometry import backproject, mask_pixels
+from tracker.geometry import backproject
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.body import pose_figure
-from tracker.io.synthetic.render import cast_ellipsoid, pixel_window
+from tracker.io.synthetic.render import cast_ellipsoid
 from tracker.io.synthetic.sequence import SyntheticSequence
+from tracker.masks import box_pixel_bounds, mask_pixels
 
 FRAME = 25
 """A demo frame where walkers 2 and 4 are partly hidden behind walkers 1 and 3."""
@@ -96,7 +97,7 @@ def test_masks_follow_the_z_buffer(demo: SyntheticSequence) -> None:
     annotations = rendered.annotations
     occluded_somewhere = False
     for person_id, box in zip(annotations.ids, annotations.boxes, strict=True):
-        r0, r1, c0, c1 = pixel_window(box)
+        r0, r1, c0, c1 = box_pixel_bounds(box)
         r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, 540), min(c1, 960)
         rows, cols = np.arange(r0, r1, dtype=np.float64), np.arange(c0, c1, dtype=np.float64)
         centres, inverses = camera_ellipsoids(demo, int(person_id), FRAME)

@@ -2,16 +2,18 @@
 
 Every row is `GRASPTRACK.replace(**row.changes)`, so what a row switches is exactly its `changes`:
 
-components (the paper's component table; BYTE's two stages stay on in every row):
-  baseline          association iou2d, appearance off, DANC off, DOCM off, depth_state off: OC-SORT with BYTE,
-                    no depth cue and no appearance.
-  +appearance       baseline + appearance on (ReID cosine in stage 1).
-  +voxel IoU        baseline + association voxel (voxel 3D IoU replaces 2D IoU in every stage).
-  +DANC             baseline + DANC on (occlusion-scaled process noise; needs depth, not a depth state).
-  +voxel IoU+DANC   baseline + association voxel + DANC on.
-  all               GRASPTrack: no changes (the above plus DOCM and the 9-d depth Kalman state, which have no
-                    row of their own in the paper's table).
-voxel-size         voxel_size 0.2, 0.4, 0.6, 0.8, 1.0 (GRASPTrack's default: 0.4).
+components (the paper's component table, rows in its order, plus the baseline it starts from; BYTE's two
+stages stay on in every row):
+  baseline                    association iou2d, appearance, DANC, DOCM and the depth state off: OC-SORT
+                              with BYTE, no depth cue and no appearance.
+  +appearance                 baseline + appearance (ReID cosine in stage 1).
+  +appearance+voxel IoU       + association voxel (voxel 3D IoU replaces 2D IoU in every stage).
+  +appearance+DANC            + DANC with the 9-d depth state (the paper introduces the extended state as
+                              part of DANC).
+  +appearance+voxel IoU+DANC  both.
+  all                         GRASPTrack: no changes (the above plus DOCM).
+voxel-size         voxel_size 0.02 .. 1.0 in the depth's unit (the paper's 0.4 is marked; metric depth's
+                   default is 0.1 m, tracker.depth_units).
 occlusion-alpha    occlusion_alpha 1, 2, 3, 4, 5 (default: 3).
 projection         projection mask (default) vs box.
 """
@@ -68,29 +70,46 @@ _BASELINE: dict[str, Any] = {
 
 
 def _components() -> Study:
+    appearance = {**_BASELINE, "appearance": True}
+    danc = {"danc": True, "depth_state": True}
     rows = (
         AblationRow("baseline", _BASELINE),
-        AblationRow("+appearance", {**_BASELINE, "appearance": True}),
-        AblationRow("+voxel IoU", {**_BASELINE, "association": "voxel"}),
-        AblationRow("+DANC", {**_BASELINE, "danc": True}),
-        AblationRow("+voxel IoU+DANC", {**_BASELINE, "association": "voxel", "danc": True}),
+        AblationRow("+appearance", appearance),
+        AblationRow("+appearance+voxel IoU", {**appearance, "association": "voxel"}),
+        AblationRow("+appearance+DANC", {**appearance, **danc}),
+        AblationRow("+appearance+voxel IoU+DANC", {**appearance, "association": "voxel", **danc}),
         AblationRow("all", {}),
     )
     return Study("components", "GRASPTrack components", rows, reference="baseline", plot="bars")
 
 
-def _one_field(name: str, title: str, field_name: str, values: tuple[Any, ...], plot: PlotKind) -> Study:
-    """Rows that vary one field of GRASPTrack; the row holding GRASPTrack's own value is the reference."""
+def _one_field(
+    name: str,
+    title: str,
+    field_name: str,
+    values: tuple[Any, ...],
+    plot: PlotKind,
+    reference: Any = None,
+) -> Study:
+    """Rows that vary one field of GRASPTrack; the reference row holds GRASPTrack's own value (or the
+    given one, for a field whose default depends on the input)."""
     rows = tuple(AblationRow(str(value), {field_name: value}) for value in values)
-    default = str(getattr(GRASPTRACK, field_name))
-    return Study(name, title, rows, reference=default, plot=plot, varied=field_name)
+    marked = str(getattr(GRASPTRACK, field_name) if reference is None else reference)
+    return Study(name, title, rows, reference=marked, plot=plot, varied=field_name)
 
 
 STUDIES: dict[str, Study] = {
     study.name: study
     for study in (
         _components(),
-        _one_field("voxel-size", "Voxel size", "voxel_size", (0.2, 0.4, 0.6, 0.8, 1.0), "lines"),
+        _one_field(
+            "voxel-size",
+            "Voxel size (in the depth's unit)",
+            "voxel_size",
+            (0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0),
+            "lines",
+            reference=0.4,
+        ),
         _one_field(
             "occlusion-alpha", "DANC occlusion alpha", "occlusion_alpha", (1.0, 2.0, 3.0, 4.0, 5.0), "lines"
         ),

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracker.frame import InstanceMask
-from tracker.geometry import Camera, box_pixels, mask_pixels, pixels_to_points
+from tracker.depth_units import DepthUnit, valid_depth
+from tracker.geometry import Camera, pixels_to_points
+from tracker.masks import InstanceMask, box_pixels, mask_pixels
 
 
 @dataclass(frozen=True)
@@ -90,17 +91,18 @@ def object_pixel_sets(
     boxes: np.ndarray,
     masks: Sequence[InstanceMask | None],
     image_shape: tuple[int, int],
-    max_points: int | None = None,
+    stride: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Every object's pixels (its mask, or its box when the mask is None) as flat raster indices, each
-    object's in raster order and sampled on a regular grid to about max_points; and the owner of each."""
+    """Every object's pixels (its mask, or its box when the mask is None) on the frame lattice (rows and
+    columns divisible by stride) as flat raster indices, each object's in raster order; and the owner of
+    each pixel. One lattice for all objects, so a pixel two masks share is in both objects' sets."""
     width = image_shape[1]
     flats = []
     for box, mask in zip(boxes, masks, strict=True):
         if mask is None:
-            rows, cols = box_pixels(box, image_shape, max_points)
+            rows, cols = box_pixels(box, image_shape, stride)
         else:
-            rows, cols = mask_pixels(mask, image_shape, max_points)
+            rows, cols = mask_pixels(mask, image_shape, stride)
         flats.append(rows * width + cols)
     sizes = np.array([f.size for f in flats], dtype=np.int64)
     flat = np.concatenate(flats).astype(np.int64) if flats else np.empty(0, np.int64)
@@ -109,29 +111,30 @@ def object_pixel_sets(
 
 def measure_objects(
     depth: np.ndarray,
+    depth_unit: DepthUnit,
     camera: Camera | None,
     boxes: np.ndarray,
     masks: Sequence[InstanceMask | None],
     *,
     build_clouds: bool,
     box_centre_principal_point: bool = False,
-    max_points: int | None = None,
+    stride: int = 1,
 ) -> tuple[np.ndarray, CloudSet | None]:
     """Mean depth (N,) of each object and, if asked, all their camera-frame clouds as one CloudSet.
 
-    An object's pixels are its mask (or its box when the mask is None); pixels with non-finite or
-    non-positive depth are skipped. An object with more than max_points pixels is sampled on a regular
-    grid, every k-th row and column with k = ceil(sqrt(pixels / max_points)); the mean depth and the
-    cloud use the same sample, so the same inputs always give the same values (max_points=None: every
-    pixel). Pixels are back-projected at their centres (u + 0.5, v + 0.5).
+    An object's pixels are its mask (or its box when the mask is None) on the frame lattice of the given
+    stride (1: every pixel, the paper); pixels whose depth is not valid in depth_unit are skipped. The
+    mean depth and the cloud use the same pixels, so the same inputs always give the same values, and a
+    pixel shared by two objects becomes the same point in both clouds. Pixels are back-projected at
+    their centres (u + 0.5, v + 0.5).
     """
     if build_clouds and camera is None:
         raise ValueError("point clouds need a camera (intrinsics); none was given")
     count = len(boxes)
     image_shape = (int(depth.shape[0]), int(depth.shape[1]))
-    flat, owner = object_pixel_sets(boxes, masks, image_shape, max_points)
+    flat, owner = object_pixel_sets(boxes, masks, image_shape, stride)
     z = depth.ravel()[flat]
-    valid = np.isfinite(z) & (z > 0)
+    valid = valid_depth(z, depth_unit)
     flat, owner, z = flat[valid], owner[valid], z[valid]
     valid_counts = np.bincount(owner, minlength=count)
     sums = np.bincount(owner, weights=z, minlength=count)

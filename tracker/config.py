@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, fields
 from typing import Any, Literal
+
+from tracker.depth_units import DEFAULT_VOXEL_SIZE, DepthUnit
 
 Association = Literal["iou2d", "voxel"]
 Projection = Literal["mask", "box"]
@@ -19,6 +22,10 @@ PrincipalPoint = Literal["camera", "box_center"]
 TrackCloudSource = Literal["predicted_box_mask", "last_observed"]
 OcrCloudSource = Literal["last_observed", "last_box_mask"]
 OcclusionTest = Literal["iou2d", "voxel"]
+EmptyCloud = Literal["iou2d", "zero", "skip"]
+
+MIN_VOXEL_SIZE = 1e-4
+"""Below a tenth of a millimetre (or 1/2550 of the relative range) voxels only split single points."""
 
 
 @dataclass(frozen=True)
@@ -47,7 +54,12 @@ class TrackerConfig:
     association: Association = "iou2d"
     """Geometric cue of every stage: 2D box IoU, or voxel 3D IoU of the objects' point clouds."""
     depth_state: bool = False
-    """9-d Kalman state [x, y, s, r, d, vx, vy, vs, vd] with the object's mean mask depth d."""
+    """9-d Kalman state [x, y, s, r, d, vx, vy, vs, vd] with the object's mean mask depth d. The filtered
+    depth is the track's depth wherever one is needed: DOCM measures a track's own motion direction and
+    its look-back point with it (smoothed, so a target approaching or receding keeps a steady 3D
+    direction), and a track without a detection this frame is tested for occlusion at its predicted box
+    and depth (an occluded track gets DANC's noise scale for the gap). Off: raw mask depths in DOCM, and
+    only detections are tested for occlusion."""
     docm: bool = False
     """Direction consistency from 3D displacements (u, v, d) instead of OC-SORT's 2D (u, v)."""
     danc: bool = False
@@ -66,14 +78,19 @@ class TrackerConfig:
     """Deep OC-SORT's fixed EMA factor; a low-confidence detection moves the track embedding less."""
     projection: Projection = "mask"
     """Pixels back-projected into a detection's cloud: the instance mask, or the whole box (ablation)."""
-    voxel_size: float = 0.4
-    """Voxel edge length, in the cloud's unit (metres for metric depth)."""
+    voxel_size: float | None = None
+    """Voxel edge length in the depth's unit; None: the unit's default, 0.4 for relative [0, 255] depth
+    (the paper) and 0.2 for metres (measured, tracker.depth_units.DEFAULT_VOXEL_SIZE)."""
     voxel_grid: VoxelGrid = "pair"
     """Voxel grid anchor: per pair at the min corner of both clouds (paper), or one global grid (faster)."""
-    max_cloud_points: int | None = 1024
-    """Objects with more pixels are sampled on a regular pixel grid (every k-th row and column, k =
-    ceil(sqrt(pixels / max_cloud_points))) for their mean depth and cloud; None uses every pixel. At 0.4 m
-    voxels a person keeps tens of points per voxel."""
+    cloud_stride: int = 1
+    """Pixels of a cloud (and of its mean depth): every cloud_stride-th image row and column, on one lattice
+    from pixel (0, 0) shared by all objects of all frames; 1 = every valid mask pixel (the paper)."""
+    empty_cloud: EmptyCloud = "iou2d"
+    """A pair whose detection or track cloud is empty (empty mask, or no valid depth under it): `iou2d`
+    takes the pair's 2D box IoU as its geometric cue (the box is the only geometry known); `zero` keeps
+    voxel IoU 0 (the formula read literally: the detection cannot match and starts a new track); `skip`
+    leaves such a detection out of association and birth for the frame. Voxel association only."""
 
     # --- choices the paper leaves open (DESIGN.md table) ---------------------------------------------
     principal_point: PrincipalPoint = "camera"
@@ -86,8 +103,9 @@ class TrackerConfig:
     """DANC occlusion overlap: 2D box IoU (default) or voxel IoU between detections."""
     docm_depth_scale: float = 1.0
     """DOCM: depth displacement is multiplied by this before the cosine (1.0 = raw (u, v, d), the paper)."""
-    appearance_needs_overlap: bool = True
-    """Zero the appearance term where the geometric cue is 0 (Deep OC-SORT does this for IoU)."""
+    appearance_needs_overlap: bool = False
+    """Zero the appearance term where the geometric cue is 0. Off, as in Deep OC-SORT (where that line is
+    commented out) and DiffMOT; the gate on the geometric cue still rejects such pairs after assignment."""
 
     # --- Kalman noise of the depth channel (in the depth unit) -------------------------------------
     kf_depth_p0: float = 10.0
@@ -102,6 +120,10 @@ class TrackerConfig:
     """Measurement variance of d."""
 
     def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"{item.name} must be finite, got {value}")
         for name in (
             "det_thresh",
             "low_score_thresh",
@@ -114,24 +136,31 @@ class TrackerConfig:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
         if self.low_score_thresh > self.det_thresh:
             raise ValueError(f"low_score_thresh {self.low_score_thresh} exceeds det_thresh {self.det_thresh}")
-        for name in ("max_age", "min_hits", "delta_t"):
-            if getattr(self, name) < (1 if name == "delta_t" else 0):
+        for name in ("max_age", "min_hits", "delta_t", "cloud_stride"):
+            if getattr(self, name) < (0 if name in ("max_age", "min_hits") else 1):
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
-        if self.voxel_size <= 0:
-            raise ValueError(f"voxel_size must be positive, got {self.voxel_size}")
-        if self.max_cloud_points is not None and self.max_cloud_points < 1:
-            raise ValueError(f"max_cloud_points must be positive or None, got {self.max_cloud_points}")
-        if self.occlusion_alpha < 0:
-            raise ValueError(f"occlusion_alpha must be non-negative, got {self.occlusion_alpha}")
         for name in (
+            "occlusion_alpha",
+            "inertia",
+            "appearance_weight",
+            "appearance_aw_param",
+            "docm_depth_scale",
+        ):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be non-negative, got {getattr(self, name)}")
+        for name in (
+            "voxel_size",
             "kf_depth_p0",
             "kf_depth_velocity_p0",
             "kf_depth_q",
             "kf_depth_velocity_q",
             "kf_depth_r",
         ):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+            value = getattr(self, name)
+            if value is not None and value <= 0:
+                raise ValueError(f"{name} must be positive, got {value}")
+        if self.voxel_size is not None and self.voxel_size < MIN_VOXEL_SIZE:
+            raise ValueError(f"voxel_size must be at least {MIN_VOXEL_SIZE}, got {self.voxel_size}")
         for name, allowed in _CHOICES.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {sorted(allowed)}, got {getattr(self, name)!r}")
@@ -145,6 +174,10 @@ class TrackerConfig:
     def needs_clouds(self) -> bool:
         """Whether per-object point clouds are built (voxel association or voxel occlusion test)."""
         return self.association == "voxel" or (self.danc and self.occlusion_test == "voxel")
+
+    def voxel_size_for(self, unit: DepthUnit) -> float:
+        """The voxel edge used for depth in `unit`: voxel_size if set, else the unit's default."""
+        return DEFAULT_VOXEL_SIZE[unit] if self.voxel_size is None else self.voxel_size
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -172,6 +205,7 @@ _CHOICES: dict[str, set[str]] = {
     "track_cloud": {"predicted_box_mask", "last_observed"},
     "ocr_track_cloud": {"last_observed", "last_box_mask"},
     "occlusion_test": {"iou2d", "voxel"},
+    "empty_cloud": {"iou2d", "zero", "skip"},
 }
 
 OCSORT = TrackerConfig()

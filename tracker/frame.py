@@ -1,4 +1,4 @@
-"""What goes into one tracker step and what comes out: FrameInputs, InstanceMask, FrameResult.
+"""What goes into one tracker step and what comes out: FrameInputs and FrameResult.
 
 These are the tracker's input/output contract. Validation happens here, once, so the stages can trust
 shapes and finiteness; errors say what is wrong in one line (callers prefix file and frame).
@@ -8,70 +8,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from tracker.depth_units import DEPTH_UNITS, DepthUnit
+from tracker.masks import InstanceMask
 
 if TYPE_CHECKING:
     from tracker.geometry import Camera
     from tracker.trace import FrameTrace
-
-DepthUnit = Literal["m", "relative255"]
-"""Unit of a depth map: metres (metric depth), or relative depth rescaled to [0, 255] as the paper does."""
-
-
-@dataclass(frozen=True)
-class InstanceMask:
-    """A binary instance mask stored as a crop: bitmap[r, c] covers image pixel (y0 + r, x0 + c)."""
-
-    x0: int
-    y0: int
-    bitmap: np.ndarray
-
-    def __post_init__(self) -> None:
-        if self.bitmap.ndim != 2:
-            raise ValueError(f"mask bitmap must be 2-D, got shape {self.bitmap.shape}")
-        if self.bitmap.dtype != np.bool_:
-            object.__setattr__(self, "bitmap", self.bitmap.astype(bool))
-
-    @classmethod
-    def from_full(cls, mask: np.ndarray) -> InstanceMask:
-        """Crop a full-frame boolean mask to the bounding box of its pixels (an empty mask stays 0x0)."""
-        mask = np.asarray(mask, dtype=bool)
-        if mask.ndim != 2:
-            raise ValueError(f"full-frame mask must be 2-D, got shape {mask.shape}")
-        rows = np.flatnonzero(mask.any(axis=1))
-        cols = np.flatnonzero(mask.any(axis=0))
-        if rows.size == 0:
-            return cls(0, 0, np.zeros((0, 0), bool))
-        return cls(int(cols[0]), int(rows[0]), mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1].copy())
-
-    @classmethod
-    def from_box(cls, box: np.ndarray, image_shape: tuple[int, int]) -> InstanceMask:
-        """The box itself as a mask (pixels whose centres lie inside it), clipped to the image."""
-        from tracker.geometry import box_pixels
-
-        rows, cols = box_pixels(np.asarray(box, dtype=np.float64), image_shape)
-        if rows.size == 0:
-            return cls(0, 0, np.zeros((0, 0), bool))
-        y0, x0 = int(rows[0]), int(cols[0])
-        return cls(x0, y0, np.ones((int(rows[-1]) - y0 + 1, int(cols[-1]) - x0 + 1), bool))
-
-    @property
-    def area(self) -> int:
-        return int(np.count_nonzero(self.bitmap))
-
-    def to_full(self, image_shape: tuple[int, int]) -> np.ndarray:
-        """Paste the crop into a full-frame boolean mask (parts outside the image are dropped)."""
-        height, width = image_shape
-        full = np.zeros((height, width), bool)
-        h, w = self.bitmap.shape
-        r0, c0 = max(self.y0, 0), max(self.x0, 0)
-        r1, c1 = min(self.y0 + h, height), min(self.x0 + w, width)
-        if r1 > r0 and c1 > c0:
-            full[r0:r1, c0:c1] = self.bitmap[r0 - self.y0 : r1 - self.y0, c0 - self.x0 : c1 - self.x0]
-        return full
-
 
 BoxSegmenter = Callable[[np.ndarray], Sequence[InstanceMask]]
 """Box-prompted segmenter for the current frame: boxes (K, 4) x1, y1, x2, y2 -> one mask per box."""
@@ -82,7 +28,8 @@ class FrameInputs:
     """Everything the tracker needs for one frame.
 
     detections: (N, 5) x1, y1, x2, y2, score in pixels, in any order; every output keeps the row index.
-    depth: (H, W) float32 in depth_unit; non-finite or non-positive pixels are invalid and skipped.
+    depth: (H, W) float32 in depth_unit; pixels that are not valid depth in that unit (tracker.depth_units)
+        are skipped.
     masks: one InstanceMask per detection row (mask-guided projection), or None.
     embeddings: (N, D) appearance embeddings (L2-normalised here), or None to switch appearance off.
     camera: intrinsics for back-projection (needed whenever clouds are built).
@@ -111,6 +58,8 @@ class FrameInputs:
             raise ValueError(f"detection row {row} has non-positive width or height: {dets[row].tolist()}")
         object.__setattr__(self, "detections", dets)
         count = dets.shape[0]
+        if self.depth_unit not in DEPTH_UNITS:
+            raise ValueError(f"depth_unit must be one of {', '.join(DEPTH_UNITS)}, got {self.depth_unit!r}")
         if self.depth is not None:
             depth = np.asarray(self.depth)
             if depth.ndim != 2:
@@ -138,6 +87,17 @@ class FrameInputs:
 
 
 @dataclass(frozen=True)
+class CloudCounts:
+    """Clouds the association used on one frame and how many were empty (empty mask, or no valid depth)."""
+
+    detections: int
+    empty_detections: int
+    tracks: int
+    """Track clouds of stages 1-2 (built only on frames with detections)."""
+    empty_tracks: int
+
+
+@dataclass(frozen=True)
 class FrameResult:
     """The tracks reported for one frame.
 
@@ -149,6 +109,8 @@ class FrameResult:
     tracks: np.ndarray
     trace: FrameTrace | None = None
     """Every intermediate of this step, when the tracker was created with trace=True."""
+    clouds: CloudCounts | None = None
+    """Empty-cloud counts when the decisions used clouds (voxel association), traced or not."""
 
     @property
     def track_ids(self) -> np.ndarray:
@@ -157,7 +119,3 @@ class FrameResult:
     @property
     def boxes(self) -> np.ndarray:
         return self.tracks[:, :4]
-
-    @property
-    def det_indices(self) -> np.ndarray:
-        return self.tracks[:, 6].astype(np.int64)

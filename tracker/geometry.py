@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracker.frame import InstanceMask
+from tracker.depth_units import DepthUnit, valid_depth
 
 
 @dataclass(frozen=True)
@@ -49,52 +49,6 @@ class Camera:
         return np.stack([self.fx * points[:, 0] / z + self.cx, self.fy * points[:, 1] / z + self.cy], axis=1)
 
 
-def valid_depth(depth: np.ndarray) -> np.ndarray:
-    """Pixels whose depth can be back-projected: finite and strictly positive."""
-    return np.isfinite(depth) & (depth > 0)
-
-
-def sampling_step(pixels: int, max_points: int | None) -> int:
-    """Row and column step of the regular grid that samples about max_points of `pixels` (1 keeps all)."""
-    if max_points is None or pixels <= max_points:
-        return 1
-    return math.ceil(math.sqrt(pixels / max_points))
-
-
-def mask_pixels(
-    mask: InstanceMask, image_shape: tuple[int, int], max_points: int | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the mask's pixels inside the image, in raster order.
-
-    With max_points, a large mask is sampled on a regular grid (every k-th row and column of its crop),
-    so the work is proportional to the sample, not to the mask.
-    """
-    step = sampling_step(mask.area, max_points)
-    rows, cols = np.nonzero(mask.bitmap[::step, ::step])
-    rows = rows * step + mask.y0
-    cols = cols * step + mask.x0
-    height, width = image_shape
-    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    return rows[inside], cols[inside]
-
-
-def box_pixels(
-    box: np.ndarray, image_shape: tuple[int, int], max_points: int | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the pixels whose centres fall inside an x1, y1, x2, y2 box (sampled on
-    a regular grid when max_points is given and the box is larger)."""
-    height, width = image_shape
-    col0 = max(0, math.ceil(box[0] - 0.5))
-    row0 = max(0, math.ceil(box[1] - 0.5))
-    col1 = min(width, math.floor(box[2] - 0.5) + 1)
-    row1 = min(height, math.floor(box[3] - 0.5) + 1)
-    if col1 <= col0 or row1 <= row0:
-        return np.empty(0, np.intp), np.empty(0, np.intp)
-    step = sampling_step((row1 - row0) * (col1 - col0), max_points)
-    rows, cols = np.mgrid[row0:row1:step, col0:col1:step]
-    return rows.ravel(), cols.ravel()
-
-
 def pixels_to_points(
     rows: np.ndarray,
     cols: np.ndarray,
@@ -118,19 +72,13 @@ def backproject(
     cols: np.ndarray,
     camera: Camera,
     principal_point: tuple[float, float] | None = None,
+    unit: DepthUnit = "m",
 ) -> np.ndarray:
-    """Back-project the given pixels with valid depth into camera-frame points (M, 3), float32.
+    """Back-project the given pixels with valid depth (in `unit`) into camera-frame points (M, 3), float32.
 
     principal_point overrides the camera's (cx, cy); the paper's formula literally uses the box centre.
     """
     z = depth[rows, cols]
-    keep = np.isfinite(z) & (z > 0)
+    keep = valid_depth(z, unit)
     cx, cy = (camera.cx, camera.cy) if principal_point is None else principal_point
     return pixels_to_points(rows[keep], cols[keep], z[keep], camera, cx, cy)
-
-
-def mean_depth(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> float:
-    """Mean of the valid depth values at the given pixels; NaN when none is valid."""
-    z = depth[rows, cols]
-    z = z[np.isfinite(z) & (z > 0)]
-    return float(z.mean(dtype=np.float64)) if z.size else math.nan

@@ -31,8 +31,9 @@ from tracker.cues import (
     motion_points,
     occlusion_scores,
 )
-from tracker.frame import FrameInputs, FrameResult, InstanceMask
+from tracker.frame import CloudCounts, FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
+from tracker.masks import InstanceMask
 from tracker.trace import (
     DETECTION_TIER_HIGH,
     DETECTION_TIER_LOW,
@@ -82,6 +83,7 @@ class GraspTracker:
         self.reset()
 
     def reset(self) -> None:
+        self._voxel_size = self.config.voxel_size_for("m")
         self.tracks: list[Track] = []
         self.frame_count = 0
         self._next_id = 1
@@ -94,7 +96,12 @@ class GraspTracker:
         scores = boxes[:, 4]
         high_rows = np.flatnonzero(scores > cfg.det_thresh)
         low_rows = np.flatnonzero((scores > cfg.low_score_thresh) & (scores < cfg.det_thresh))
+        self._voxel_size = cfg.voxel_size_for(inputs.depth_unit)
         dets = self._measure(inputs, np.union1d(high_rows, low_rows))
+        if cfg.association == "voxel" and cfg.empty_cloud == "skip" and dets.clouds is not None:
+            # A detection without a cloud takes no part in this frame: no match, no birth.
+            has_cloud = dets.clouds.sizes > 0
+            high_rows, low_rows = high_rows[has_cloud[high_rows]], low_rows[has_cloud[low_rows]]
         tracing = self.trace_enabled
         events: list[TrackEvent] = []
         stages: list[StageTrace] = []
@@ -182,6 +189,13 @@ class GraspTracker:
                 unmatched_dets = np.setdiff1d(unmatched_dets, unmatched_dets[kept[:, 0]])
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
 
+        if cfg.danc and cfg.depth_state and unmatched_trks.size:
+            self._occlude_missed_tracks(
+                [tracks[i] for i in unmatched_trks],
+                predicted[unmatched_trks],
+                dets,
+                np.union1d(high_rows, low_rows),
+            )
         for col in unmatched_trks:
             track = tracks[col]
             if tracing and track.time_since_update == 1:
@@ -197,18 +211,26 @@ class GraspTracker:
             self._finish_track_traces(track_traces, track_clouds)
             trace = FrameTrace(
                 frame_index=self.frame_count,
-                voxel_size=cfg.voxel_size,
+                voxel_size=self._voxel_size,
+                depth_unit=inputs.depth_unit,
                 detections=self._trace_detections(dets, high_rows, low_rows, scores),
                 tracks=track_traces,
                 stages=stages,
                 events=events,
                 outputs=outputs,
             )
-        return FrameResult(self.frame_count, outputs, trace)
+        return FrameResult(
+            self.frame_count, outputs, trace, self._cloud_counts(dets, high_rows, low_rows, track_clouds)
+        )
 
     # --- measurement --------------------------------------------------------------------------------
     def _measure(self, inputs: FrameInputs, rows: np.ndarray) -> _Detections:
-        """Depth, cloud and occlusion score of the detections that take part (score > low threshold)."""
+        """Depth, cloud and occlusion score of the detections that take part (score > low threshold).
+
+        What the configuration needs is measured or the frame is refused; what only the trace would show
+        is measured when the frame carries its inputs and skipped otherwise, so tracing never changes
+        which frames are accepted or what is decided.
+        """
         cfg = self.config
         boxes = inputs.detections
         count = boxes.shape[0]
@@ -217,21 +239,26 @@ class GraspTracker:
         occlusion = np.zeros(count)
         occluder = np.full(count, -1, np.int64)
         embeddings = inputs.embeddings if cfg.appearance else None
-        wants_depth = cfg.needs_depth or (self.trace_enabled and inputs.depth is not None)
-        if not wants_depth:
+        if cfg.needs_depth:
+            if inputs.depth is None:
+                raise ValueError("this configuration needs a depth map for every frame; the frame has none")
+            masks = self._detection_masks(inputs, rows)
+            build_clouds = cfg.needs_clouds or (self.trace_enabled and self._can_build_clouds(inputs))
+        elif self.trace_enabled and inputs.depth is not None and self._has_masks(inputs):
+            masks = self._detection_masks(inputs, rows)
+            build_clouds = self._can_build_clouds(inputs)
+        else:
             return _Detections(boxes, depths, None, occlusion, occluder, embeddings)
-        if inputs.depth is None:
-            raise ValueError("this configuration needs a depth map for every frame; the frame has none")
-        build_clouds = cfg.needs_clouds or (self.trace_enabled and self._can_build_clouds(inputs))
-        masks = self._detection_masks(inputs, rows)
+        assert inputs.depth is not None
         row_depths, row_clouds = measure_objects(
             inputs.depth,
+            inputs.depth_unit,
             inputs.camera,
             boxes[rows, :4],
             masks,
             build_clouds=build_clouds,
             box_centre_principal_point=cfg.principal_point == "box_center",
-            max_points=cfg.max_cloud_points,
+            stride=cfg.cloud_stride,
         )
         depths[rows] = row_depths
         if row_clouds is not None:
@@ -244,7 +271,7 @@ class GraspTracker:
             if cfg.occlusion_test == "voxel":
                 assert clouds is not None
                 overlap = voxel_iou_matrix(
-                    clouds.subset(rows), clouds.subset(rows), cfg.voxel_size, cfg.voxel_grid
+                    clouds.subset(rows), clouds.subset(rows), self._voxel_size, cfg.voxel_grid
                 )
             else:
                 overlap = iou2d(boxes[rows, :4], boxes[rows, :4])
@@ -252,6 +279,9 @@ class GraspTracker:
             occlusion[rows] = row_scores
             occluder[rows] = np.where(row_occluder >= 0, rows[np.maximum(row_occluder, 0)], -1)
         return _Detections(boxes, depths, clouds, occlusion, occluder, embeddings)
+
+    def _has_masks(self, inputs: FrameInputs) -> bool:
+        return self.config.projection == "box" or inputs.masks is not None
 
     def _detection_masks(self, inputs: FrameInputs, rows: np.ndarray) -> list[InstanceMask | None]:
         if self.config.projection == "box":
@@ -279,20 +309,20 @@ class GraspTracker:
                 raise ValueError(f"segmenter returned {len(masks)} masks for {boxes.shape[0]} boxes")
         _, clouds = measure_objects(
             inputs.depth,
+            inputs.depth_unit,
             inputs.camera,
             boxes[:, :4],
             masks,
             build_clouds=True,
             box_centre_principal_point=cfg.principal_point == "box_center",
-            max_points=cfg.max_cloud_points,
+            stride=cfg.cloud_stride,
         )
         assert clouds is not None
         return clouds
 
     def _can_build_clouds(self, inputs: FrameInputs) -> bool:
         """Whether this frame carries what clouds need (depth, camera, masks unless box projection)."""
-        has_masks = self.config.projection == "box" or inputs.masks is not None
-        return inputs.depth is not None and inputs.camera is not None and has_masks
+        return inputs.depth is not None and inputs.camera is not None and self._has_masks(inputs)
 
     def _track_clouds(self, inputs: FrameInputs, predicted: np.ndarray, has_dets: bool) -> CloudSet | None:
         """Each track's cloud for stages 1-2 (None when neither the stages nor the trace use clouds)."""
@@ -321,10 +351,14 @@ class GraspTracker:
             and cfg.association != "voxel"
         ):
             return None
-        if cfg.ocr_track_cloud == "last_observed":
-            return CloudSet.from_list([t.last_cloud for t in tracks])
-        clouds = [EMPTY_CLOUD] * len(tracks)
         observed = np.flatnonzero(last_boxes.sum(axis=1) >= 0)
+        clouds = [EMPTY_CLOUD] * len(tracks)
+        if cfg.ocr_track_cloud == "last_observed":
+            # OC-SORT's placeholder rule: a track never matched has no last observation, so its birth
+            # cloud does not stand in for one (its 2D placeholder box has IoU 0 too).
+            for i in observed:
+                clouds[i] = tracks[i].last_cloud
+            return CloudSet.from_list(clouds)
         prompted = self._clouds_for_boxes(inputs, last_boxes[observed], segment=True)
         for k, i in enumerate(observed):
             clouds[i] = prompted.cloud(k)
@@ -349,21 +383,23 @@ class GraspTracker:
         The other cue is computed only for the trace (so that a 2D-IoU run can be compared with a
         voxel run pair by pair) and only where its inputs exist; it never enters the decision.
         """
-        voxel = self.config.association == "voxel"
+        cfg = self.config
+        voxel = cfg.association == "voxel"
         cues: dict[str, np.ndarray] = {}
-        if not voxel or self.trace_enabled:
+        if not voxel or self.trace_enabled or cfg.empty_cloud == "iou2d":
             cues["iou2d"] = iou2d(det_boxes, track_boxes)
         if det_rows.size == 0 or track_cols.size == 0:
             # Nothing to compare (e.g. a frame without detections): no clouds were built, none needed.
             if voxel or (dets.clouds is not None and track_clouds is not None):
                 cues["voxel_iou"] = np.zeros((det_rows.size, track_cols.size))
         elif dets.clouds is not None and track_clouds is not None:
-            cues["voxel_iou"] = voxel_iou_matrix(
-                dets.clouds.subset(det_rows),
-                track_clouds.subset(track_cols),
-                self.config.voxel_size,
-                self.config.voxel_grid,
-            )
+            det_clouds, trk_clouds = dets.clouds.subset(det_rows), track_clouds.subset(track_cols)
+            overlap = voxel_iou_matrix(det_clouds, trk_clouds, self._voxel_size, cfg.voxel_grid)
+            if voxel and cfg.empty_cloud == "iou2d":
+                # Without a cloud on either side the box is the only geometry known: take its 2D IoU.
+                empty = (det_clouds.sizes == 0)[:, None] | (trk_clouds.sizes == 0)[None, :]
+                overlap = np.where(empty, cues["iou2d"], overlap)
+            cues["voxel_iou"] = overlap
         elif voxel:
             raise ValueError("voxel association needs point clouds for detections and tracks")
         return cues
@@ -476,10 +512,54 @@ class GraspTracker:
             cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
             docm_depth_scale=cfg.docm_depth_scale if cfg.docm else None,
         )
+        if cfg.danc:
+            # Born occluded: the first predictions are as uncertain as those after an occluded match.
+            track.occlusion = float(dets.occlusion[row])
+            track.kf.noise_scale = 1.0 + cfg.occlusion_alpha * track.occlusion
         self._next_id += 1
         self.tracks.append(track)
         if events is not None:
             events.append(TrackEvent("birth", track.id, row))
+
+    def _occlude_missed_tracks(
+        self, tracks: Sequence[Track], predicted: np.ndarray, dets: _Detections, rows: np.ndarray
+    ) -> None:
+        """DANC for tracks without a detection this frame, by their predicted box and filtered depth.
+
+        A track is occluded when a nearer detection overlaps its predicted box by 2D IoU > occlusion_iou
+        (an undetected track has no cloud of its own, so the box test is used whatever occlusion_test
+        says); its process noise is scaled for the gap, and the ORU snapshot taken at the first miss keeps
+        that scale for the virtual trajectory. A track that is not occluded keeps its scale.
+        """
+        cfg = self.config
+        if not rows.size:
+            return
+        overlap = iou2d(predicted[:, :4], dets.boxes[rows, :4])
+        track_depths = np.array([t.depth for t in tracks])
+        with np.errstate(invalid="ignore"):
+            nearer = dets.depths[rows][None, :] < track_depths[:, None]
+        candidate = (overlap > cfg.occlusion_iou) & nearer
+        scores = np.where(candidate, overlap, 0.0).max(axis=1)
+        for track, score in zip(tracks, scores, strict=True):
+            if score > 0.0:
+                track.occlusion = float(score)
+                track.kf.noise_scale = 1.0 + cfg.occlusion_alpha * float(score)
+
+    def _cloud_counts(
+        self, dets: _Detections, high_rows: np.ndarray, low_rows: np.ndarray, track_clouds: CloudSet | None
+    ) -> CloudCounts | None:
+        """How many of the clouds the decisions used were empty (None when voxel association is off)."""
+        if not self.config.needs_clouds or dets.clouds is None:
+            return None
+        rows = np.union1d(high_rows, low_rows)
+        det_sizes = dets.clouds.sizes[rows]
+        track_sizes = np.zeros(0, np.int64) if track_clouds is None else track_clouds.sizes
+        return CloudCounts(
+            detections=int(det_sizes.size),
+            empty_detections=int(np.count_nonzero(det_sizes == 0)),
+            tracks=int(track_sizes.size),
+            empty_tracks=int(np.count_nonzero(track_sizes == 0)),
+        )
 
     def _report_and_prune(self, events: list[TrackEvent] | None) -> np.ndarray:
         """OC-SORT's output rule (reverse track order) and deletion after max_age missed frames."""
@@ -524,7 +604,7 @@ class GraspTracker:
         for i, trace in enumerate(traces):
             if clouds is not None:
                 trace.cloud = clouds.cloud(i)
-                trace.voxels = voxel_indices(trace.cloud, self.config.voxel_size)
+                trace.voxels = voxel_indices(trace.cloud, self._voxel_size)
             track = alive.get(trace.track_id)
             if track is not None:
                 trace.posterior_state = track.kf.x.copy()
@@ -544,7 +624,7 @@ class GraspTracker:
             occlusion=dets.occlusion.copy(),
             occluder=dets.occluder.copy(),
             clouds=list(clouds),
-            voxels=[voxel_indices(c, self.config.voxel_size) for c in clouds],
+            voxels=[voxel_indices(c, self._voxel_size) for c in clouds],
         )
 
     def _stage_trace(

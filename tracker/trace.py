@@ -1,7 +1,7 @@
 """FrameTrace: every intermediate of one tracker step, as plain data. The contract with the viewer.
 
-The tracker fills a FrameTrace only when asked (`update(inputs, trace=True)`); with tracing off none of
-this is built. Indices: `det_rows` and `det_index` are rows of the frame's input detections; track
+The tracker fills a FrameTrace only when asked (`GraspTracker(config, trace=True)`); with tracing off
+none of this is built. Indices: `det_rows` and `det_index` are rows of the frame's input detections; track
 columns are named by track id (the id the tracker reports, from 1).
 """
 
@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+
+from tracker.depth_units import DepthUnit
 
 StageName = Literal["high", "low", "ocr"]
 EventKind = Literal["birth", "death", "lost", "reupdated", "recovered"]
@@ -109,12 +111,15 @@ class TrackEvent:
 class FrameTrace:
     frame_index: int
     voxel_size: float
+    """Voxel edge used on this frame, in depth_unit (the configured value or the unit's default)."""
     detections: DetectionTrace
     tracks: list[TrackTrace]
     stages: list[StageTrace]
     events: list[TrackEvent]
     outputs: np.ndarray
     """(M, 7) the FrameResult rows: x1, y1, x2, y2, track_id, score, det_index."""
+    depth_unit: DepthUnit = "m"
+    """Unit of the frame's depth, and so of clouds and voxel_size."""
 
     def stage(self, name: StageName) -> StageTrace | None:
         return next((s for s in self.stages if s.name == name), None)

@@ -80,7 +80,14 @@ class Track:
         embedding_alpha: float = 1.0,
         cloud: np.ndarray | None = None,
     ) -> None:
-        """Fuse a matched detection (5,) x1, y1, x2, y2, score with its depth, embedding and cloud."""
+        """Fuse a matched detection (5,) x1, y1, x2, y2, score with its depth, embedding and cloud.
+
+        With a depth state the observation history keeps the filtered depth after this update, not the
+        raw mask mean, so DOCM's track directions come from the smoothed depth trajectory.
+        """
+        z = box_to_z(detection[:4])
+        self.kf.update(np.append(z, depth) if self.with_depth else z)
+        motion_depth = float(self.kf.x[4]) if self.with_depth else depth
         if self.last_observation.sum() >= 0:
             previous = self.last_observation
             previous_depth = self.last_depth
@@ -88,16 +95,14 @@ class Track:
                 if self.age - lag in self.observations:
                     previous, previous_depth = self.observations[self.age - lag]
                     break
-            self.velocity = self._direction(previous, previous_depth, detection, depth)
+            self.velocity = self._direction(previous, previous_depth, detection, motion_depth)
         self.last_observation = detection
-        self.last_depth = depth
-        self.observations[self.age] = (detection, depth)
+        self.last_depth = motion_depth
+        self.observations[self.age] = (detection, motion_depth)
         self.time_since_update = 0
         self.hits += 1
         self.hit_streak += 1
         self.det_index = det_index
-        z = box_to_z(detection[:4])
-        self.kf.update(np.append(z, depth) if self.with_depth else z)
         # DANC: the scale set here applies to the next prediction (after ORU restored its own).
         self.kf.noise_scale = noise_scale
         self.occlusion = occlusion

@@ -8,7 +8,8 @@ settings is never used) and `chunk-<first frame>.npz` files written through a te
 rename; an interrupted run keeps the chunks it completed and resumes from there.
 
 Encodings are compact and lossy only where stated: depth as uint16 (metres in millimetres, relative
-depth in 1/256 units; 0 = invalid), masks as bit-packed crops, embeddings as float32. Every consumer
+depth in 1/256 units counted from code 1, so that relative depth 0, the nearest pixel, stays valid;
+code 0 = invalid), masks as bit-packed crops, embeddings as float32. Every consumer
 sees the decoded values, so a run on freshly computed perception equals a run on cached perception.
 """
 
@@ -27,11 +28,13 @@ import numpy as np
 from tracker.frame import DepthUnit, InstanceMask
 from tracker.io.atomic import atomic_file
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 """Bumped whenever an encoding changes, so old caches are recomputed rather than misread."""
 
 DEPTH_STEPS_PER_UNIT: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
 """uint16 steps per depth unit: millimetres for metric depth, 1/256 for [0, 255] relative depth."""
+DEPTH_CODE_OFFSET: dict[str, int] = {"m": 0, "relative255": 1}
+"""Code of depth 0: metric depth 0 is invalid (code 0), relative depth 0 is the nearest pixel (code 1)."""
 DEPTH_INVALID = 0
 DEPTH_MAX_CODE = 65534
 """Codes 1..65534 are depths; values beyond the range (e.g. > 65.5 m) are stored as invalid (0)."""
@@ -58,13 +61,14 @@ def settings_key(description: dict[str, Any]) -> str:
 def encode_depth(depth: np.ndarray, unit: DepthUnit) -> np.ndarray:
     steps = DEPTH_STEPS_PER_UNIT[unit]
     with np.errstate(invalid="ignore"):
-        code = np.rint(depth.astype(np.float64) * steps)
+        code = np.rint(depth.astype(np.float64) * steps) + DEPTH_CODE_OFFSET[unit]
         valid = np.isfinite(code) & (code >= 1) & (code <= DEPTH_MAX_CODE)
     return np.where(valid, code, DEPTH_INVALID).astype(np.uint16)
 
 
 def decode_depth(code: np.ndarray, unit: DepthUnit) -> np.ndarray:
-    depth = code.astype(np.float32) / np.float32(DEPTH_STEPS_PER_UNIT[unit])
+    offset = np.float32(DEPTH_CODE_OFFSET[unit])
+    depth = (code.astype(np.float32) - offset) / np.float32(DEPTH_STEPS_PER_UNIT[unit])
     depth[code == DEPTH_INVALID] = np.nan
     return depth
 

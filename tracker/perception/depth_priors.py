@@ -24,8 +24,9 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.frame import DepthUnit
 from tracker.io.sequence import FrameContext
+from tracker.masks import box_pixel_bounds
 from tracker.perception.base import CameraSource
-from tracker.perception.box_masks import as_boxes, box_bounds
+from tracker.perception.box_masks import as_boxes
 from tracker.perception.intrinsics import UcmcCamera, read_ucmc_camera
 
 DEFAULT_PERSON_HEIGHT_M = 1.7
@@ -38,7 +39,7 @@ def paint_boxes(image_shape: tuple[int, int], boxes: np.ndarray, depths_m: np.nd
     paintable = np.flatnonzero(np.isfinite(depths_m) & (depths_m > 0))
     # Far to near, so each nearer box overwrites the farther ones where they overlap.
     for index in paintable[np.argsort(-depths_m[paintable], kind="stable")]:
-        row0, row1, col0, col1 = box_bounds(boxes[index], image_shape)
+        row0, row1, col0, col1 = box_pixel_bounds(boxes[index], image_shape)
         depth[row0:row1, col0:col1] = depths_m[index]
     return depth
 

@@ -28,7 +28,8 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
-from tracker.perception.box_masks import as_boxes, box_bounds
+from tracker.masks import box_pixel_bounds
+from tracker.perception.box_masks import as_boxes
 
 # GrabCut fits 5-component colour GMMs; with fewer background samples than this the fit is meaningless.
 MIN_BACKGROUND_PX = 64
@@ -88,7 +89,7 @@ class GrabCutSegmenter:
 
     def _segment_box(self, image: np.ndarray, box: np.ndarray) -> InstanceMask:
         shape = (int(image.shape[0]), int(image.shape[1]))
-        row0, row1, col0, col1 = box_bounds(box, shape)
+        row0, row1, col0, col1 = box_pixel_bounds(box, shape)
         if row1 <= row0 or col1 <= col0:
             return InstanceMask(0, 0, np.zeros((0, 0), bool))
         box_mask = InstanceMask(col0, row0, np.ones((row1 - row0, col1 - col0), bool))

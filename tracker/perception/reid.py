@@ -23,8 +23,9 @@ import numpy as np
 
 from tracker.errors import InputError
 from tracker.io.sequence import FrameContext
+from tracker.masks import box_pixel_bounds
 from tracker.perception.base import ModelStatus
-from tracker.perception.box_masks import as_boxes, box_bounds
+from tracker.perception.box_masks import as_boxes
 from tracker.perception.onnx_models import (
     KnownWeights,
     OnnxModel,
@@ -55,7 +56,7 @@ def crop_batch(
     batch = np.zeros((len(boxes), height, width, 3), np.float32)
     visible = np.zeros(len(boxes), bool)
     for index, box in enumerate(boxes):
-        row0, row1, col0, col1 = box_bounds(box, image_rgb.shape[:2])
+        row0, row1, col0, col1 = box_pixel_bounds(box, image_rgb.shape[:2])
         if row1 <= row0 or col1 <= col0:
             continue
         crop = image_rgb[row0:row1, col0:col1]

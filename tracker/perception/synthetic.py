@@ -25,13 +25,14 @@ import numpy as np
 
 from tracker.cues import iou2d
 from tracker.errors import InputError
-from tracker.frame import DepthUnit, InstanceMask
+from tracker.frame import DepthUnit
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
-from tracker.io.synthetic.render import RenderedFrame, pixel_window
+from tracker.io.synthetic.render import RenderedFrame
 from tracker.io.synthetic.scene import FigureLook
 from tracker.io.synthetic.sequence import SyntheticSequence
+from tracker.masks import InstanceMask, box_pixel_bounds
 
 EMBEDDING_BASE_STREAM = 4
 EMBEDDING_NOISE_STREAM = 5
@@ -39,10 +40,7 @@ EMBEDDING_NOISE_STREAM = 5
 
 def _image_window(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[slice, slice, int, int]:
     """Row and column slices of the in-image pixels whose centres fall inside a box, and its origin."""
-    height, width = image_shape
-    r0, r1, c0, c1 = pixel_window(box)
-    r0, c0 = min(max(r0, 0), height), min(max(c0, 0), width)
-    r1, c1 = max(min(r1, height), r0), max(min(c1, width), c0)
+    r0, r1, c0, c1 = box_pixel_bounds(box, image_shape)
     return slice(r0, r1), slice(c0, c1), r0, c0
 
 

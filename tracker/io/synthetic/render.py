@@ -11,12 +11,10 @@ into the frame by a z-test. The static backdrop (ground, wall, sky) is ray-cast 
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from tracker.frame import InstanceMask
 from tracker.geometry import Camera
 from tracker.io.synthetic.body import Part, pose_figure
 from tracker.io.synthetic.scene import Backdrop, CameraRig, Scene, Walker
@@ -29,6 +27,7 @@ from tracker.io.synthetic.shading import (
     sky_colour,
     wall_colour,
 )
+from tracker.masks import InstanceMask, box_pixel_bounds
 
 NEAR_M = 0.05
 """Hits closer to the camera than this are ignored (a figure walking through the camera)."""
@@ -69,7 +68,7 @@ class RenderedFrame:
         if where.size == 0:
             return InstanceMask(0, 0, np.zeros((0, 0), bool))
         height, width = self.instance_ids.shape
-        r0, r1, c0, c1 = pixel_window(self.annotations.boxes[where[0]])
+        r0, r1, c0, c1 = box_pixel_bounds(self.annotations.boxes[where[0]])
         r0, c0 = max(r0, 0), max(c0, 0)
         crop = InstanceMask.from_full(
             self.instance_ids[r0 : min(r1, height), c0 : min(c1, width)] == person_id
@@ -83,13 +82,6 @@ class _BackdropLayer:
     colour: np.ndarray
     ground_xy: np.ndarray
     """(H, W, 2) world X, Y where a pixel sees the ground, NaN elsewhere (for contact shadows)."""
-
-
-def pixel_window(box: np.ndarray) -> tuple[int, int, int, int]:
-    """Rows r0:r1 and columns c0:c1 of the pixels whose centres lie inside an x1, y1, x2, y2 box."""
-    c0, r0 = math.ceil(box[0] - 0.5), math.ceil(box[1] - 0.5)
-    c1, r1 = math.floor(box[2] - 0.5) + 1, math.floor(box[3] - 0.5) + 1
-    return r0, max(r0, r1), c0, max(c0, c1)
 
 
 def ellipsoid_bounds(
@@ -254,12 +246,12 @@ class Renderer:
         box = np.array([*bounds[:, :2].min(axis=0), *bounds[:, 2:].max(axis=0)])
         if box[2] <= 0 or box[3] <= 0 or box[0] >= rig.width or box[1] >= rig.height:
             return None
-        r0, r1, c0, c1 = pixel_window(box)
+        r0, r1, c0, c1 = box_pixel_bounds(box)
         layer_depth = np.full((r1 - r0, c1 - c0), np.inf)
         layer_colour = np.zeros((r1 - r0, c1 - c0, 3), np.float32) if shade else None
         inverses = np.linalg.inv(axes)
         for k in range(body.parts.size):
-            pr0, pr1, pc0, pc1 = pixel_window(bounds[k])
+            pr0, pr1, pc0, pc1 = box_pixel_bounds(bounds[k])
             pr0, pc0 = max(pr0, r0), max(pc0, c0)
             pr1, pc1 = min(pr1, r1), min(pc1, c1)
             if pr1 <= pr0 or pc1 <= pc0:
@@ -304,7 +296,7 @@ class Renderer:
         if (corners_camera[:, 2] <= NEAR_M).any():
             return
         pixels = self._camera.project(corners_camera)
-        r0, r1, c0, c1 = pixel_window(np.array([*pixels.min(axis=0), *pixels.max(axis=0)]))
+        r0, r1, c0, c1 = box_pixel_bounds(np.array([*pixels.min(axis=0), *pixels.max(axis=0)]))
         r0, c0 = max(r0, 0), max(c0, 0)
         r1, c1 = min(r1, rig.height), min(c1, rig.width)
         if r1 <= r0 or c1 <= c0:

@@ -1,0 +1,81 @@
+"""Depth in the paper's units: relative depth in [0, 255] keeps its nearest pixel, the voxel size follows
+the depth's unit, and the cache stores both units without losing the nearest pixel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
+from tracker.clouds import measure_objects
+from tracker.config import GRASPTRACK
+from tracker.depth_units import DEFAULT_VOXEL_SIZE, valid_depth
+from tracker.frame import FrameInputs
+from tracker.grasptrack import GraspTracker
+from tracker.masks import InstanceMask
+from tracker.perception.cache import decode_depth, encode_depth
+from tracker.perception.depth_anything import inverted_minmax
+
+
+def test_valid_depth_per_unit() -> None:
+    z = np.array([-1.0, 0.0, 0.5, np.nan, np.inf], np.float32)
+    assert valid_depth(z, "m").tolist() == [False, False, True, False, False]
+    assert valid_depth(z, "relative255").tolist() == [False, True, True, False, False]
+
+
+def test_the_nearest_object_of_a_relative_map_keeps_its_cloud() -> None:
+    """Inverted min-max makes the nearest pixel exactly 0; it is depth, not a hole."""
+    disparity = np.full((HEIGHT, WIDTH), 0.1, np.float32)
+    disparity[100:200, 40:80] = 1.0  # the nearest person: the frame's largest disparity
+    disparity[60:140, 200:230] = 0.5
+    relative = inverted_minmax(disparity)
+    assert relative[150, 60] == 0.0
+    masks = [InstanceMask.from_full(relative == 0.0), InstanceMask.from_full(disparity == 0.5)]
+    boxes = np.array([[40.0, 100.0, 80.0, 200.0], [200.0, 60.0, 230.0, 140.0]])
+    depths, clouds = measure_objects(relative, "relative255", CAMERA, boxes, masks, build_clouds=True)
+    assert clouds is not None and clouds.sizes.tolist() == [40 * 100, 30 * 80]
+    assert depths[0] == 0.0 and depths[1] == pytest.approx(255 * 0.5 / 0.9, rel=1e-5)
+    # In metres a zero would be invalid: the same map read as metres loses the first object.
+    _, metric = measure_objects(relative, "m", CAMERA, boxes, masks, build_clouds=True)
+    assert metric is not None and metric.sizes[0] == 0
+
+
+def test_cache_keeps_relative_zero_and_drops_metric_zero() -> None:
+    relative = np.array([[0.0, 0.001, 127.3, 255.0, np.nan]], np.float32)
+    decoded = decode_depth(encode_depth(relative, "relative255"), "relative255")
+    np.testing.assert_allclose(decoded[0, :4], np.rint(relative[0, :4] * 256) / 256, atol=1e-6)
+    assert decoded[0, 0] == 0.0 and np.isnan(decoded[0, 4])
+    metric = decode_depth(encode_depth(np.array([[0.0, 1.234, 70.0]], np.float32), "m"), "m")
+    assert np.isnan(metric[0, 0]) and metric[0, 1] == pytest.approx(1.234) and np.isnan(metric[0, 2])
+
+
+def test_voxel_size_follows_the_depth_unit() -> None:
+    assert DEFAULT_VOXEL_SIZE == {"relative255": 0.4, "m": 0.2}
+    assert GRASPTRACK.voxel_size is None
+    assert GRASPTRACK.voxel_size_for("relative255") == 0.4 and GRASPTRACK.voxel_size_for("m") == 0.2
+    assert GRASPTRACK.replace(voxel_size=0.05).voxel_size_for("relative255") == 0.05
+    walkers = [Walker(40, 60, 40, 100, 5.0, 2.0), Walker(200, 50, 50, 120, 8.0, -2.0)]
+    metric = frame_inputs(walkers, 0)
+    relative = FrameInputs(
+        metric.detections,
+        metric.depth * np.float32(10.0),
+        "relative255",
+        metric.masks,
+        metric.embeddings,
+        metric.camera,
+        metric.segment_boxes,
+    )
+    for inputs, size in ((metric, 0.2), (relative, 0.4)):
+        trace = GraspTracker(GRASPTRACK, trace=True).update(inputs).trace
+        assert trace.voxel_size == size and trace.depth_unit == inputs.depth_unit
+
+
+def test_unknown_depth_unit_is_refused() -> None:
+    with pytest.raises(ValueError, match="depth_unit must be one of m, relative255"):
+        FrameInputs(np.empty((0, 5)), np.ones((4, 4), np.float32), "mm")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 0.0, -0.4, 1e-300])
+def test_voxel_size_must_be_a_real_length(bad: float) -> None:
+    with pytest.raises(ValueError, match="voxel_size"):
+        GRASPTRACK.replace(voxel_size=bad)
