@@ -2,14 +2,22 @@
 
 For each box, OpenCV's GrabCut runs on a crop around it (the box plus a margin on every side, clipped to
 the image): pixels outside the box are background by construction, pixels inside are "probably
-foreground", and a few iterations of colour-model fitting and graph cuts separate the person from the
-background inside the box. The mask never leaves the box.
+foreground", a torso strip at the box's centre (columns 40-60 %, rows 15-60 % of the box) is foreground
+by construction, and a few iterations of colour-model fitting and graph cuts separate the person from
+the background inside the box. The mask never leaves the box.
+
+- The torso seed is what makes GrabCut usable on pedestrians: started from the rectangle alone, on
+  TUD-Campus and TUD-Stadtmitte (FRCNN boxes, every 10th frame) it returned a nearly empty mask or no
+  foreground at all (then the box) for most boxes: median fill 0.01 / 0.03 of the box, and the masks of
+  a box and the same box moved by ~3 px overlapped by a median IoU of 0.0. Seeded, the median fill is
+  0.28 / 0.48 and that overlap 0.71 / 0.78, so a detection's mask and a track's mask of the same person
+  agree, which is what voxel IoU compares.
 
 - Speed: crops whose longer side exceeds `max_side_px` (128) are downscaled (area interpolation) before
-  GrabCut and the mask is scaled back (nearest). GrabCut's cost grows faster than the pixel count: on a
-  TUD person (crop about 310x85 px) one box took 162 ms at full size, 37 ms at 160 px, 18 ms at 120 px,
-  while a synthetic figure's mask IoU with the truth stayed about 0.95 from 160 down to 120 px (1.0 at
-  full size: the loss is the blurred boundary of the downscaled crop).
+  GrabCut and the mask is scaled back (nearest). GrabCut's cost grows faster than the pixel count: on
+  the TUD boxes above, seeded, 15-24 ms per box at 128 px and 57-115 ms at 256 px, for a shifted-box
+  IoU 0.78 -> 0.84; a synthetic figure's mask IoU with the truth stays about 0.95 from 160 down to 120 px
+  (1.0 at full size: the loss is the blurred boundary of the downscaled crop).
 - Robustness: a box narrower or shorter than `min_box_side_px`, a crop with too few background pixels
   (a box filling the whole image) or a GrabCut result with no foreground gives the box itself as the mask
   (what `--masks box` would give), never an error. A box with no pixel inside the image gives an empty mask.
@@ -33,6 +41,9 @@ from tracker.perception.box_masks import as_boxes
 
 # GrabCut fits 5-component colour GMMs; with fewer background samples than this the fit is meaningless.
 MIN_BACKGROUND_PX = 64
+TORSO_COLUMNS = (0.4, 0.6)
+TORSO_ROWS = (0.15, 0.6)
+"""The certain-foreground seed, as fractions of the box: a standing person's torso is there."""
 
 
 class GrabCutSegmenter:
@@ -45,6 +56,8 @@ class GrabCutSegmenter:
     max_side_px: crops longer than this are downscaled to it before GrabCut (128; None: never).
     min_box_side_px: boxes with a side shorter than this get the box as their mask (8).
     seed: OpenCV RNG seed set before each box (0).
+    torso_seed: mark the torso strip (TORSO_COLUMNS x TORSO_ROWS of the box) as certain foreground (True;
+        False starts from the rectangle alone, OpenCV's plain GC_INIT_WITH_RECT).
     """
 
     def __init__(
@@ -56,6 +69,7 @@ class GrabCutSegmenter:
         max_side_px: int | None = 128,
         min_box_side_px: int = 8,
         seed: int = 0,
+        torso_seed: bool = True,
     ) -> None:
         if iterations < 1 or margin_fraction < 0 or min_margin_px < 1 or min_box_side_px < 1:
             raise InputError("GrabCut needs iterations >= 1, margins >= 0 / >= 1 px, min box side >= 1 px")
@@ -67,6 +81,7 @@ class GrabCutSegmenter:
         self.max_side_px = max_side_px
         self.min_box_side_px = min_box_side_px
         self.seed = seed
+        self.torso_seed = torso_seed
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -77,6 +92,9 @@ class GrabCutSegmenter:
             "max_side_px": self.max_side_px,
             "min_box_side_px": self.min_box_side_px,
             "seed": self.seed,
+            "torso_seed": (
+                {"columns": list(TORSO_COLUMNS), "rows": list(TORSO_ROWS)} if self.torso_seed else None
+            ),
             "fallback": "the box itself (tiny box, no background around it, or empty result)",
         }
 
@@ -119,15 +137,17 @@ class GrabCutSegmenter:
         background_model = np.zeros((1, 65), np.float64)
         foreground_model = np.zeros((1, 65), np.float64)
         cv2.setRNGSeed(self.seed)
-        cv2.grabCut(
-            crop,
-            labels,
-            (x0, y0, x1 - x0, y1 - y0),
-            background_model,
-            foreground_model,
-            self.iterations,
-            cv2.GC_INIT_WITH_RECT,
-        )
+        if self.torso_seed:
+            labels[:] = cv2.GC_BGD
+            labels[y0:y1, x0:x1] = cv2.GC_PR_FGD
+            width, height = x1 - x0, y1 - y0
+            left, right = (x0 + int(f * width) for f in TORSO_COLUMNS)
+            top, bottom = (y0 + int(f * height) for f in TORSO_ROWS)
+            labels[top : max(bottom, top + 1), left : max(right, left + 1)] = cv2.GC_FGD
+            rect, mode = None, cv2.GC_INIT_WITH_MASK
+        else:
+            rect, mode = (x0, y0, x1 - x0, y1 - y0), cv2.GC_INIT_WITH_RECT
+        cv2.grabCut(crop, labels, rect, background_model, foreground_model, self.iterations, mode)
         foreground = ((labels == cv2.GC_FGD) | (labels == cv2.GC_PR_FGD)).astype(np.uint8)
         if scale != 1.0:
             foreground = cv2.resize(foreground, (crop_width, crop_height), interpolation=cv2.INTER_NEAREST)
