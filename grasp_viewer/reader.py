@@ -183,6 +183,8 @@ class RecordingProperties:
     mode: str
     """full or light."""
     depth_unit: str
+    voxel_size: float
+    """The voxel edge the tracker used, in depth_unit (the configured value or the unit's default)."""
     versions: dict[str, str]
     run: dict[str, Any]
     """The writer's extra properties (preset, variant, ...)."""
@@ -340,6 +342,7 @@ class Recording:
             camera=None if camera is None else Camera(**camera),
             mode=own["mode"],
             depth_unit=own["depth_unit"],
+            voxel_size=float(own["voxel_size"]),
             versions=self._raw_properties.get("versions", {}),
             run=self.logged_property("run") or {},
             status=end.get("status", "complete" if self.complete else "killed"),
@@ -514,7 +517,8 @@ class Recording:
         ]
         return FrameTrace(
             frame_index=int(self._summary.scalar("tracker_frame", summary)),
-            voxel_size=float(self.properties.config["voxel_size"]),
+            voxel_size=self.properties.voxel_size,
+            depth_unit=self.properties.depth_unit,
             detections=detections,
             tracks=[t for t in tracks if t is not None],
             stages=[s for s in stages if s is not None],

@@ -96,6 +96,7 @@ from grasp_viewer.scene_geometry import (
     strided_camera,
     track_colors,
 )
+from tracker.config import TrackerConfig
 from tracker.frame import DepthUnit, InstanceMask
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
@@ -339,6 +340,8 @@ class RecordingWriter:
                 layout_version=LAYOUT_VERSION,
                 mode=self.mode,
                 depth_unit=self.depth_unit,
+                # The voxel edge the tracker used, in the depth's unit (config None = the unit's default).
+                voxel_size=TrackerConfig.from_dict(dict(config)).voxel_size_for(self.depth_unit),
                 depth_units_per_unit=DEPTH_UNITS[self.depth_unit],
                 depth_stride=stride,
                 depth_encoding=self.depth_storage.encoding,

@@ -225,7 +225,7 @@ def tracker_flags() -> dict[str, tuple[Any, Any]]:
                 typer.Option(
                     "--set",
                     help="Any TrackerConfig field, FIELD=VALUE, repeatable (e.g. --set principal_point="
-                    "box_center --set max_cloud_points=none); it wins over the field's own flag.",
+                    "box_center --set voxel_size=0.1); it wins over the field's own flag.",
                     rich_help_panel=PANEL,
                     show_default=False,
                 ),

@@ -48,7 +48,8 @@ def test_every_config_field_is_a_documented_flag() -> None:
     assert config_field("use_byte").flag == "--byte/--no-byte"
     assert config_field("voxel-size").flag == "--voxel-size"
     assert config_field("association").choices == ("iou2d", "voxel")
-    assert config_field("max_cloud_points").optional and config_field("max_cloud_points").kind is int
+    assert config_field("voxel_size").optional and config_field("voxel_size").kind is float
+    assert not config_field("cloud_stride").optional and config_field("cloud_stride").kind is int
 
 
 def test_help_gives_each_presets_value_where_they_differ() -> None:
@@ -57,9 +58,11 @@ def test_help_gives_each_presets_value_where_they_differ() -> None:
         .help()
         .endswith("One of: `iou2d`, `voxel`. (default: voxel, ocsort: iou2d)")
     )
-    assert config_field("voxel_size").help().endswith("(default: 0.4)")
-    assert "metres for metric depth" in config_field("voxel_size").help()  # the unit, from the docstring
-    assert config_field("max_cloud_points").help().endswith("A number, or `none`. (default: 1024)")
+    # The unit and the per-unit defaults, from the docstring.
+    voxel_help = config_field("voxel_size").help()
+    assert "in the depth's unit" in voxel_help and "0.4 for relative [0, 255] depth" in voxel_help
+    assert "0.2 for metres" in voxel_help and voxel_help.endswith("A number, or `none`. (default: none)")
+    assert config_field("cloud_stride").help().endswith("(default: 1)")
 
 
 def test_the_papers_named_flags_work_as_before() -> None:
@@ -92,10 +95,11 @@ def test_the_papers_named_flags_work_as_before() -> None:
 
 
 def test_set_reaches_every_field_and_wins_over_its_flag() -> None:
-    choice = resolve("--voxel-size", "0.5", "--set", "voxel_size=0.6", "--set", "max-cloud-points=none")
-    assert choice.config.voxel_size == 0.6 and choice.config.max_cloud_points is None
-    assert resolve("--max-cloud-points", "none").config.max_cloud_points is None
-    assert resolve("--max-cloud-points", "256").config.max_cloud_points == 256
+    choice = resolve("--voxel-size", "0.5", "--set", "voxel_size=0.6", "--set", "cloud-stride=2")
+    assert choice.config.voxel_size == 0.6 and choice.config.cloud_stride == 2
+    assert resolve("--voxel-size", "0.5", "--set", "voxel_size=none").config.voxel_size is None
+    assert resolve("--voxel-size", "none").config.voxel_size is None
+    assert resolve("--cloud-stride", "4").config.cloud_stride == 4
     assert resolve("--set", "principal_point=box_center").config.principal_point == "box_center"
     assert resolve("--set", "use_byte=off").config.use_byte is False
 
@@ -106,7 +110,7 @@ def test_set_reaches_every_field_and_wins_over_its_flag() -> None:
         (["--set", "nope=1"], "--set 'nope=1': expected FIELD=VALUE with FIELD one of appearance, "),
         (["--set", "voxel_size=abc"], "--set 'voxel_size=abc': 'abc' is not a valid float"),
         (["--set", "danc=maybe"], "--set 'danc=maybe': 'maybe' is not a valid bool"),
-        (["--max-cloud-points", "many"], "--max-cloud-points 'many': 'many' is not a valid int"),
+        (["--voxel-size", "many"], "--voxel-size 'many': 'many' is not a valid float"),
         (["--association", "chamfer"], "tracker settings: association must be one of ['iou2d', 'voxel']"),
         (["--preset", "sort"], "unknown preset 'sort'; known: ocsort, grasptrack"),
     ],
