@@ -192,7 +192,7 @@ def _camera(
         if choice.intrinsics is None:
             raise InputError("--camera explicit needs --intrinsics FX,FY,CX,CY")
         return intrinsics.ExplicitCamera(*choice.intrinsics)
-    return intrinsics.FovCamera(choice.fov_deg)
+    return intrinsics.FovCamera(choice.fov_deg, assumed=choice.camera == "auto")
 
 
 def _depth(

@@ -21,6 +21,7 @@ single-run file: every query is prefixed with the run's root.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import typing
@@ -39,6 +40,7 @@ import rerun as rr
 from PIL import Image
 
 from grasp_viewer.blueprint import (
+    CLOUD_COUNTS,
     DEPTH,
     DETECTIONS,
     EVENTS,
@@ -55,6 +57,7 @@ from grasp_viewer.blueprint import (
 )
 from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
 from tracker.errors import InputError
+from tracker.frame import CloudCounts
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
@@ -353,6 +356,13 @@ class Recording:
         fields = self._raw_properties.get(name)
         return None if fields is None or "json" not in fields else json.loads(fields["json"])
 
+    def cloud_counts(self, frame: int) -> CloudCounts | None:
+        """The frame's empty-cloud counts (None for a frame, or a run, whose association used no clouds)."""
+        names = [f.name for f in dataclasses.fields(CloudCounts)]
+        table = self._table(CLOUD_COUNTS, names)
+        row = table.row(frame)
+        return None if row is None else CloudCounts(*(int(table.scalar(name, row)) for name in names))
+
     @cached_property
     def _summary(self) -> _Table:
         return self._table(SUMMARY, ["track_ids", "stages", "tracker_frame"])
@@ -519,6 +529,7 @@ class Recording:
             frame_index=int(self._summary.scalar("tracker_frame", summary)),
             voxel_size=self.properties.voxel_size,
             depth_unit=self.properties.depth_unit,
+            clouds=self.cloud_counts(frame),
             detections=detections,
             tracks=[t for t in tracks if t is not None],
             stages=[s for s in stages if s is not None],

@@ -48,6 +48,7 @@ arrow_tensor.py.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import math
@@ -69,6 +70,7 @@ from PIL import Image
 from grasp_viewer.arrow_tensor import tensor_column
 from grasp_viewer.blueprint import (
     CAMERA,
+    CLOUD_COUNTS,
     DEPTH,
     DEPTH_CAMERA,
     DETECTIONS,
@@ -482,6 +484,11 @@ class RecordingWriter:
             self._add_stage(frame_index, stage)
         self._clear_absent_stages(trace)
         self._add_events(frame_index, trace)
+        if trace.clouds is not None:
+            counts = dataclasses.asdict(trace.clouds)
+            self._buffer.add(
+                CLOUD_COUNTS, frame_index, _values(**{k: np.int64(v) for k, v in counts.items()})
+            )
         self._buffer.add(
             SUMMARY,
             frame_index,

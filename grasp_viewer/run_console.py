@@ -25,6 +25,13 @@ def print_outcome(outcome: RunOutcome) -> None:
         f"{name}: {state} {outcome.frames_done} frames in {seconds:.1f} s "
         f"(tracker {outcome.tracker_fps:.0f} frames/s); perception: {perception}"
     )
+    if outcome.camera_note:
+        console.print(f"  [yellow]{outcome.camera_note}[/yellow]")
+    if outcome.voxel_size is not None:
+        unit = "m" if outcome.depth_unit == "m" else "relative [0, 255] depth units"
+        default = " (the unit's default)" if outcome.config.voxel_size is None else ""
+        clouds = f"; {outcome.clouds.describe()}" if outcome.clouds is not None else ""
+        console.print(f"  voxels    {outcome.voxel_size:g} {unit}{default}{clouds}")
     if outcome.results_path is not None:
         console.print(f"  results   {outcome.results_path}")
     if outcome.recording_path is not None:

@@ -24,12 +24,15 @@ from grasp_viewer.progress import progress_bar, stderr
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.config import TrackerConfig
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
+from tracker.frame import CloudCounts
 from tracker.grasptrack import GraspTracker
 from tracker.io.mot import TrackResults, format_results, write_atomic
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
+from tracker.perception.intrinsics import FovCamera
 from tracker.perception.pipeline import PerceivedFrame, Perception
 from tracker.trace import FrameTrace
 
@@ -94,6 +97,13 @@ class RunOutcome:
     metrics: SequenceMetrics | None = None
     """TrackEval-identical metrics when the sequence has ground truth and the run was evaluated."""
     recording_path: Path | None = None
+    clouds: CloudCounts | None = None
+    """Empty-cloud counts summed over the frames (None when the decisions used no clouds)."""
+    voxel_size: float | None = None
+    """The voxel edge the tracker used, in depth_unit (None without clouds)."""
+    depth_unit: DepthUnit | None = None
+    camera_note: str = ""
+    """One line about an assumed camera (a field of view nobody gave), empty when it was given."""
 
     @property
     def tracker_fps(self) -> float:
@@ -154,6 +164,7 @@ def track(
     between its two runs).
     """
     perception = perception if perception is not None else build_perception(sequence, choice, config)
+    note = camera_note(sequence, perception)
 
     def tracked(frame_sinks: tuple[FrameSink, ...]) -> RunOutcome:
         outcome = run_sequence(
@@ -167,6 +178,7 @@ def track(
             last_frame=last_frame,
         )
         outcome.metrics = evaluate(outcome, benchmark)
+        outcome.camera_note = note
         return outcome
 
     if recording is None:
@@ -176,6 +188,8 @@ def track(
         if outcome.metrics is not None:
             writer.log_id_switches(outcome.metrics.id_switches)
             writer.log_property("metrics", dict(outcome.metrics))
+        if outcome.clouds is not None:
+            writer.log_property("clouds", dataclasses.asdict(outcome.clouds))
         if outcome.interrupted:
             # run_sequence caught the Ctrl-C and kept the frames done, so the block ends normally.
             writer.close(status="interrupted")
@@ -239,6 +253,7 @@ def _open_writer(
             # What `replay --rerun-tracker` needs to rebuild this run's inputs from the cache.
             "perception_flags": choice.to_json(),
             "sequence_spec": SequenceSpec.of(sequence, last_frame).to_json(),
+            "camera_note": camera_note(sequence, perception),
         },
     )
 
@@ -273,11 +288,13 @@ def run_sequence(
     there are sinks, which get each frame's trace."""
     tracker = GraspTracker(config, trace=bool(sinks))
     rows: list[tuple[int, int, np.ndarray, float]] = []
+    clouds: CloudCounts | None = None
     frames_done = 0
     tracker_seconds = 0.0
     interrupted = False
     started = time.perf_counter()
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
+    unit: DepthUnit | None = perception.depth.unit if perception.depth is not None else None
     try:
         frames = perception.frames(sequence, last=length)
         # closing(): on Ctrl-C the generator's cleanup runs now, saving the perception computed so far.
@@ -303,6 +320,8 @@ def run_sequence(
                 # still leaves results and frame count in agreement.
                 frames_done += 1
                 rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
+                if result.clouds is not None:
+                    clouds = result.clouds if clouds is None else clouds + result.clouds
                 if result.trace is not None:
                     for sink in sinks:
                         sink(frame, result.trace)
@@ -324,6 +343,23 @@ def run_sequence(
         results_path=results_path,
         perception_seconds={k: v.seconds for k, v in perception.stats.items()},
         perception_cached={k: v.cached for k, v in perception.stats.items()},
+        clouds=clouds,
+        voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
+        depth_unit=unit,
+    )
+
+
+def camera_note(sequence: Sequence, perception: Perception) -> str:
+    """One line when the camera is a field of view nobody gave (`--camera auto` found no intrinsics)
+    and something uses it (clouds, or a depth prior's focal length); empty otherwise."""
+    camera = perception.camera_source
+    if not isinstance(camera, FovCamera) or not camera.assumed or perception.depth is None:
+        return ""
+    k = camera.camera(sequence.info)
+    return (
+        f"{sequence.info.name}: no camera intrinsics known; assuming a {camera.horizontal_fov_deg:g} degree "
+        f"horizontal field of view (fx = fy = {k.fx:.1f} px, principal point at the image centre); "
+        "set --fov, --intrinsics FX,FY,CX,CY or --camera-file"
     )
 
 

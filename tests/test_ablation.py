@@ -191,3 +191,12 @@ def test_ray_backend_without_ray_says_how_to_install(capsys, monkeypatch, tmp_pa
     code, _, err = run_cli(capsys, "ablate", "demo", "--backend", "ray", "--out", tmp_path, "--no-progress")
     assert code == 2
     assert err.count("\n") == 1 and 'pip install "grasp-viewer[ray]"' in err
+
+
+def test_voxel_size_rows_name_each_units_default() -> None:
+    from grasp_viewer.commands.ablate import _display_name
+
+    chosen = study("voxel-size")
+    assert chosen.notes == {"0.4": "the paper; default for relative depth", "0.2": "default for metres"}
+    assert _display_name(chosen, "0.2") == "0.2 (default for metres)"
+    assert _display_name(chosen, "0.02") == "0.02"

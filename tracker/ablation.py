@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from tracker.config import GRASPTRACK, TrackerConfig
+from tracker.depth_units import DEFAULT_VOXEL_SIZE
 
 PlotKind = Literal["bars", "lines"]
 
@@ -52,6 +53,8 @@ class Study:
     plot: PlotKind
     varied: str | None = None
     """The one TrackerConfig field the rows vary (line plots put it on the x axis); None for components."""
+    notes: Mapping[str, str] = field(default_factory=dict)
+    """Row name -> what the row is besides its value (e.g. which depth unit's default it is)."""
 
     def row(self, name: str) -> AblationRow:
         for row in self.rows:
@@ -90,12 +93,13 @@ def _one_field(
     values: tuple[Any, ...],
     plot: PlotKind,
     reference: Any = None,
+    notes: Mapping[str, str] | None = None,
 ) -> Study:
     """Rows that vary one field of GRASPTrack; the reference row holds GRASPTrack's own value (or the
     given one, for a field whose default depends on the input)."""
     rows = tuple(AblationRow(str(value), {field_name: value}) for value in values)
     marked = str(getattr(GRASPTRACK, field_name) if reference is None else reference)
-    return Study(name, title, rows, reference=marked, plot=plot, varied=field_name)
+    return Study(name, title, rows, reference=marked, plot=plot, varied=field_name, notes=dict(notes or {}))
 
 
 STUDIES: dict[str, Study] = {
@@ -108,7 +112,11 @@ STUDIES: dict[str, Study] = {
             "voxel_size",
             (0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0),
             "lines",
-            reference=0.4,
+            reference=DEFAULT_VOXEL_SIZE["relative255"],
+            notes={
+                str(DEFAULT_VOXEL_SIZE["relative255"]): "the paper; default for relative depth",
+                str(DEFAULT_VOXEL_SIZE["m"]): "default for metres",
+            },
         ),
         _one_field(
             "occlusion-alpha", "DANC occlusion alpha", "occlusion_alpha", (1.0, 2.0, 3.0, 4.0, 5.0), "lines"

@@ -96,6 +96,21 @@ class CloudCounts:
     """Track clouds of stages 1-2 (built only on frames with detections)."""
     empty_tracks: int
 
+    def __add__(self, other: CloudCounts) -> CloudCounts:
+        return CloudCounts(
+            self.detections + other.detections,
+            self.empty_detections + other.empty_detections,
+            self.tracks + other.tracks,
+            self.empty_tracks + other.empty_tracks,
+        )
+
+    def describe(self) -> str:
+        """'empty clouds: 3 of 120 detections, 0 of 97 tracks'."""
+        return (
+            f"empty clouds: {self.empty_detections} of {self.detections} detections, "
+            f"{self.empty_tracks} of {self.tracks} tracks"
+        )
+
 
 @dataclass(frozen=True)
 class FrameResult:

@@ -206,6 +206,7 @@ class GraspTracker:
             self._start_track(dets, int(high_rows[row]), inputs, events if tracing else None)
 
         outputs = self._report_and_prune(events if tracing else None)
+        clouds = self._cloud_counts(dets, high_rows, low_rows, track_clouds)
         trace = None
         if tracing:
             self._finish_track_traces(track_traces, track_clouds)
@@ -213,15 +214,14 @@ class GraspTracker:
                 frame_index=self.frame_count,
                 voxel_size=self._voxel_size,
                 depth_unit=inputs.depth_unit,
+                clouds=clouds,
                 detections=self._trace_detections(dets, high_rows, low_rows, scores),
                 tracks=track_traces,
                 stages=stages,
                 events=events,
                 outputs=outputs,
             )
-        return FrameResult(
-            self.frame_count, outputs, trace, self._cloud_counts(dets, high_rows, low_rows, track_clouds)
-        )
+        return FrameResult(self.frame_count, outputs, trace, clouds)
 
     # --- measurement --------------------------------------------------------------------------------
     def _measure(self, inputs: FrameInputs, rows: np.ndarray) -> _Detections:

@@ -51,10 +51,12 @@ def ablate(
         str,
         typer.Option(
             "--study",
-            help=f"Which table: {', '.join(STUDIES)}. components: baseline (GRASPTrack with association "
-            "iou2d, no appearance, DANC, DOCM or depth state), +appearance, +voxel IoU, +DANC, "
-            "+voxel IoU+DANC, all (= GRASPTrack); the others vary one field of GRASPTrack: voxel size "
-            "0.2..1.0 (depth units), DANC alpha 1..5, mask vs box projection.",
+            help=f"Which table: {', '.join(STUDIES)}. components, the paper's rows: baseline (GRASPTrack "
+            "with association iou2d, no appearance, DANC, DOCM or depth state), +appearance, "
+            "+appearance+voxel IoU, +appearance+DANC (DANC with the depth state), "
+            "+appearance+voxel IoU+DANC, all (= GRASPTrack, adding DOCM); the others vary one field of "
+            "GRASPTrack: voxel size 0.02..1.0 (in the depth's unit: metres, or relative [0, 255] units), "
+            "DANC alpha 1..5, mask vs box projection.",
         ),
     ] = "components",
     out: Annotated[
@@ -114,6 +116,8 @@ def row_configs(chosen: Study, tracker: TrackerChoice) -> dict[str, TrackerConfi
 
 
 def _display_name(chosen: Study, name: str) -> str:
+    if name in chosen.notes:
+        return f"{name} ({chosen.notes[name]})"
     if chosen.varied is not None and name == chosen.reference:
         return f"{name} (default)"
     return name

@@ -159,14 +159,21 @@ class ExplicitCamera:
 
 
 class FovCamera:
-    """An assumed camera: horizontal field of view in degrees, square pixels, centred principal point."""
+    """An assumed camera: horizontal field of view in degrees, square pixels, centred principal point.
 
-    def __init__(self, horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> None:
+    assumed: True when nobody chose it (no camera file, intrinsics or sequence camera was there to use),
+        so that the run can say which field of view it assumed.
+    """
+
+    def __init__(
+        self, horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG, *, assumed: bool = False
+    ) -> None:
         if not 1.0 < horizontal_fov_deg < 179.0:
             raise InputError(
                 f"horizontal field of view must be in (1, 179) degrees, got {horizontal_fov_deg}"
             )
         self.horizontal_fov_deg = float(horizontal_fov_deg)
+        self.assumed = assumed
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "fov", "horizontal_fov_deg": self.horizontal_fov_deg}

@@ -1,0 +1,92 @@
+"""What `grasp-viewer run` says about the geometry it used: the voxel size and its unit, the empty clouds,
+and an assumed camera; and that the recording keeps the same facts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from grasp_viewer.reader import open_recording
+from tests.helpers.cli import run_cli
+
+
+@pytest.fixture
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def summary(out: str) -> str:
+    """The run's summary lines with rich's wrapping undone."""
+    return " ".join(out.split())
+
+
+def test_voxel_size_unit_and_empty_clouds_are_printed(capsys, tmp_path: Path, cache: Path) -> None:
+    base = ("run", "demo", "--frames", "8", "--no-record", "--no-progress", "--out", tmp_path)
+    code, out, err = run_cli(capsys, *base)
+    assert code == 0, err
+    assert "voxels 0.2 m (the unit's default); empty clouds: " in summary(out)
+    code, out, _ = run_cli(capsys, *base, "--voxel-size", "0.1")
+    assert "voxels 0.1 m; empty clouds: " in summary(out)
+    code, out, _ = run_cli(capsys, *base, "--association", "iou2d")
+    assert "voxels" not in out
+
+
+def tiny_sequence(tmp_path: Path) -> tuple[Path, Path]:
+    """A 3-frame sequence without images or intrinsics, and a detections file for it."""
+    sequence = tmp_path / "seq"
+    sequence.mkdir()
+    (sequence / "seqinfo.ini").write_text(
+        "[Sequence]\nname=seq\nimDir=img1\nframeRate=25\nseqLength=3\nimWidth=64\nimHeight=48\nimExt=.jpg\n"
+    )
+    dets = tmp_path / "det.txt"
+    dets.write_text(
+        "".join(f"{f},-1,10,5,12,30,0.9,-1,-1,-1\n{f},-1,30,8,10,25,0.8,-1,-1,-1\n" for f in (1, 2, 3))
+    )
+    return sequence, dets
+
+
+@pytest.mark.parametrize(
+    ("flags", "note"),
+    [
+        ((), "assuming a 60 degree horizontal field of view (fx = fy = 55.4 px"),
+        (("--fov", "70"), "assuming a 70 degree horizontal field of view (fx = fy = 45.7 px"),
+        (("--camera", "fov", "--fov", "70"), None),
+        (("--intrinsics", "50,50,32,24"), None),
+    ],
+)
+def test_an_assumed_camera_is_said_and_recorded(
+    capsys, tmp_path: Path, cache: Path, flags: tuple[str, ...], note: str | None
+) -> None:
+    sequence, dets = tiny_sequence(tmp_path)
+    code, out, err = run_cli(capsys, "run", sequence, "--detections", dets, "--depth", "box-height",
+                             "--masks", "box", "--no-appearance", "--record", "light", "--out",
+                             tmp_path / "out", "--no-progress", *flags)  # fmt: skip
+    assert code == 0, err
+    recorded = open_recording(tmp_path / "out" / "seq__grasptrack__appearance-off.rrd").properties.run
+    if note is None:
+        assert "assuming" not in out and recorded["camera_note"] == ""
+    else:
+        assert f"seq: no camera intrinsics known; {note}" in summary(out)
+        assert note in recorded["camera_note"]
+
+
+def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path, cache: Path) -> None:
+    code, _, err = run_cli(capsys, "run", "demo", "--frames", "8", "--record", "light", "--out", tmp_path,
+                           "--no-progress")  # fmt: skip
+    assert code == 0, err
+    recording = open_recording(tmp_path / "demo__grasptrack.rrd")
+    assert recording.properties.voxel_size == 0.2 and recording.properties.depth_unit == "m"
+    per_frame = [recording.cloud_counts(int(f)) for f in recording.frames]
+    assert all(c is not None for c in per_frame)
+    total = per_frame[0]
+    for counts in per_frame[1:]:
+        total = total + counts
+    assert recording.logged_property("clouds") == {
+        "detections": total.detections,
+        "empty_detections": total.empty_detections,
+        "tracks": total.tracks,
+        "empty_tracks": total.empty_tracks,
+    }
+    assert total.detections > 0 and recording.trace(5).clouds == per_frame[4]
