@@ -1,20 +1,49 @@
-"""Atomic file writes: a temporary file in the target's folder, renamed over the target when complete.
+"""Atomic file writes, and the temporary names behind them.
 
-Readers never see a half-written file, and an interrupted write leaves the previous version (or
-nothing). The file gets the permissions a plain open() would give (mkstemp's are owner-only).
+A temporary is created beside its target under a name that holds the writer's pid and a random token
+(`.<name>.<pid>-<token>.tmp`), exclusively (O_CREAT | O_EXCL | O_NOFOLLOW: never an existing file, never
+through a planted symlink), and renamed over the target only when complete. Readers never see a
+half-written file; two processes writing one target each publish a complete file of their own (the last
+rename wins, and neither renames the other's temporary); an interrupted write leaves the previous
+version, or nothing. A killed process cannot clean up: the pid in the name lets
+remove_stale_temporaries() tell its leftovers from a live writer's (on this machine).
+
+Files get the permissions a plain open() would give (the umask applies), not mkstemp's owner-only ones.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import re
+import secrets
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+_EXCLUSIVE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+_STALE_NAME = re.compile(r"^\..+\.(?P<pid>\d+)-[0-9a-f]{8}\.(tmp|staging)$")
+"""Hidden temporaries of this module: files ending .tmp, folders ending .staging."""
+
+
+def _temporary_name(path: Path, suffix: str, hidden: bool) -> Path:
+    token = f"{os.getpid()}-{secrets.token_hex(4)}"
+    return path.with_name(f"{'.' if hidden else ''}{path.name}.{token}{suffix}")
+
+
+def create_temporary(path: Path, *, suffix: str = ".tmp", hidden: bool = True) -> tuple[Path, int]:
+    """Create a new empty file beside `path` with a process-unique name; (its path, an open write fd).
+
+    hidden=False gives `<name>.<pid>-<token><suffix>` (for a partial file meant to be found, such as a
+    recording that a killed run leaves behind); the default a hidden `.tmp` file."""
+    path = Path(path)
+    while True:
+        candidate = _temporary_name(path, suffix, hidden)
+        try:
+            return candidate, os.open(candidate, _EXCLUSIVE, 0o666)
+        except FileExistsError:
+            continue  # a 32-bit token collided (or something was planted there): draw again
 
 
 @contextlib.contextmanager
@@ -22,12 +51,78 @@ def atomic_file(path: Path, *, text: bool = False) -> Iterator[IO]:
     """Yield a file to write; it replaces `path` only if the block completes."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    temporary, handle = create_temporary(path)
     try:
         with os.fdopen(handle, "w" if text else "wb", **({"encoding": "utf-8"} if text else {})) as out:
             yield out
-        Path(temporary).chmod(0o666 & ~_UMASK)
-        Path(temporary).replace(path)
+        temporary.replace(path)
     except BaseException:
-        Path(temporary).unlink(missing_ok=True)
+        temporary.unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def staging_folder(target: Path) -> Iterator[Path]:
+    """Yield a new hidden folder beside `target` to fill; it replaces `target` only if the block completes.
+
+    An existing `target` is swapped out before the new folder moves in and removed afterwards, so the
+    name always holds a complete folder (briefly none at all, between the two renames)."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = _new_folder(target)
+    try:
+        yield staging
+        if target.exists():
+            retired = _new_folder(target)
+            target.replace(retired / target.name)
+            staging.replace(target)
+            shutil.rmtree(retired)
+        else:
+            staging.replace(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
+def _new_folder(target: Path) -> Path:
+    while True:
+        candidate = _temporary_name(target, ".staging", hidden=True)
+        try:
+            candidate.mkdir()
+            return candidate
+        except FileExistsError:
+            continue
+
+
+def remove_stale_temporaries(folder: Path) -> list[Path]:
+    """Remove the temporaries (files and staging folders) in `folder` whose writer is no longer running.
+
+    Returns what was removed. Only names this module makes are touched; a live writer's, and one whose
+    pid another process has since taken, stay (the pid is that of a process on this machine)."""
+    removed = []
+    try:
+        entries = list(Path(folder).iterdir())
+    except (FileNotFoundError, NotADirectoryError):
+        return removed
+    for entry in entries:
+        match = _STALE_NAME.match(entry.name)
+        if match is None or _is_running(int(match["pid"])):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+        removed.append(entry)
+    return removed
+
+
+def _is_running(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, OverflowError):
+        return False
+    except PermissionError:
+        return True  # another user's process
+    return True

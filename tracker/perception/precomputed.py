@@ -26,8 +26,6 @@ A frame with no boxes needs no file. Rows are L2-normalised on reading.
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
@@ -39,6 +37,7 @@ from scipy import ndimage
 
 from tracker.errors import InputError
 from tracker.frame import DepthUnit, InstanceMask
+from tracker.io.atomic import atomic_file
 from tracker.io.sequence import FrameContext
 from tracker.perception.box_masks import as_boxes
 from tracker.perception.reid import l2_normalise
@@ -168,23 +167,15 @@ def write_mask_npz(
     if len(masks) != boxes.shape[0]:
         raise ValueError(f"got {len(masks)} masks for {boxes.shape[0]} boxes")
     bits = [m.bitmap.ravel() for m in masks]
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".npz")
-    os.close(handle)
-    try:
+    with atomic_file(Path(path)) as out:
         np.savez_compressed(
-            temporary,
+            out,
             image_shape=np.array(image_shape, np.int64),
             boxes=boxes,
             origins=np.array([[m.x0, m.y0] for m in masks], np.int64).reshape(-1, 2),
             shapes=np.array([m.bitmap.shape for m in masks], np.int64).reshape(-1, 2),
             bits=np.packbits(np.concatenate(bits)) if bits else np.zeros(0, np.uint8),
         )
-        Path(temporary).replace(path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def read_mask_npz(path: Path) -> tuple[tuple[int, int], np.ndarray, list[InstanceMask]]:

@@ -1,14 +1,12 @@
 """Export a synthetic sequence as a MOTChallenge folder, with depth maps, instance masks and the camera.
 
 The layout is documented in README (below), which is written into every exported folder. Everything is
-written into a temporary folder beside DIR/NAME and renamed into place at the end, so an interrupted
-export leaves nothing half-written.
+written into a staging folder beside DIR/NAME and renamed into place at the end, so an interrupted
+export leaves nothing half-written (and the next export removes a killed one's staging folder).
 """
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -16,6 +14,7 @@ import cv2
 import numpy as np
 
 from tracker.errors import InputError
+from tracker.io.atomic import remove_stale_temporaries, staging_folder
 from tracker.io.synthetic.sequence import SyntheticSequence
 
 README = """\
@@ -89,21 +88,9 @@ def export_mot_folder(
     target = directory / info.name
     if target.exists() and not overwrite:
         raise InputError(f"{target} already exists (pass --overwrite to replace it)")
-    directory.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{info.name}.", suffix=".partial", dir=directory))
-    try:
+    remove_stale_temporaries(directory)  # staging folders of an export that was killed
+    with staging_folder(target) as staging:
         _write_folder(sequence, staging, on_frame)
-        if target.exists():
-            # Swap the old folder out before moving the new one in, then drop the old one.
-            retired = Path(tempfile.mkdtemp(prefix=f".{info.name}.", suffix=".old", dir=directory))
-            target.replace(retired / info.name)
-            staging.replace(target)
-            shutil.rmtree(retired)
-        else:
-            staging.replace(target)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
     return target
 
 

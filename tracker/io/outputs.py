@@ -1,0 +1,117 @@
+"""An output a run is about to write: check that it can be written, and claim it against other runs.
+
+check_output() fails early, in one line, where a write at the end would fail with a traceback: the
+folder is a file, the target is a folder, the folder cannot be written. claim_output() holds an
+exclusive lock on `.<name>.lock` beside the target for as long as the run writes it, so that a second
+run with the same output stops at once with one line instead of racing the first; the lock is the
+kernel's (flock), so a killed run holds nothing and its lock file is reused.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+from tracker.errors import InputError
+from tracker.io.atomic import create_temporary
+
+_OPEN_LOCK = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+
+
+class OutputBusyError(InputError):
+    """Another running process has claimed this output."""
+
+
+def check_output(path: Path) -> None:
+    """InputError in one line unless a file can be written at `path` (its folder is created if missing).
+
+    The test is a real one: a temporary file is created and removed there (permission bits say nothing
+    for root, and nothing about a read-only mount)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder; the output file cannot be written there")
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        temporary, handle = create_temporary(path)
+    except FileExistsError:
+        raise InputError(f"{folder}: is a file, not a folder for outputs") from None
+    except OSError as error:
+        raise InputError(f"{folder}: cannot write outputs here ({error.strerror})") from None
+    os.close(handle)
+    temporary.unlink()
+
+
+def lock_path(path: Path) -> Path:
+    """The lock file that claims `path`: `.<name>.lock` beside it."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.lock")
+
+
+@contextlib.contextmanager
+def claim_output(path: Path) -> Iterator[None]:
+    """Hold `path` for this process; OutputBusyError (one line, with the other run's pid) if another holds it.
+
+    The lock file is removed on release. The identity check after locking keeps that safe: a process
+    that locked a file a releasing run had just removed sees that the name now means another file (or
+    none), and locks again."""
+    path = Path(path)
+    target = lock_path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        try:
+            handle = os.open(target, _OPEN_LOCK, 0o666)
+        except OSError as error:
+            raise InputError(f"{target}: cannot create the lock for {path.name} ({error.strerror})") from None
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            os.close(handle)
+            if error.errno not in (errno.EWOULDBLOCK, errno.EAGAIN):
+                raise
+            raise OutputBusyError(
+                f"{path}: another run{_owner(target)} is writing this output; wait for it or choose another "
+                "output folder"
+            ) from None
+        if _same_file(handle, target):
+            break
+        os.close(handle)
+    try:
+        os.ftruncate(handle, 0)
+        os.write(handle, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        target.unlink(missing_ok=True)
+        os.close(handle)
+
+
+@contextlib.contextmanager
+def claim_outputs(*paths: Path) -> Iterator[None]:
+    """claim_output() for each of `paths` (None entries skipped), all or none."""
+    with contextlib.ExitStack() as stack:
+        for path in paths:
+            if path is not None:
+                stack.enter_context(claim_output(path))
+        yield
+
+
+def _same_file(handle: int, path: Path) -> bool:
+    try:
+        named = path.lstat()
+    except FileNotFoundError:
+        return False
+    held = os.fstat(handle)
+    return (named.st_dev, named.st_ino) == (held.st_dev, held.st_ino)
+
+
+def _owner(lock: Path) -> str:
+    """` (pid N)` from the lock file, or nothing when it cannot be read yet."""
+    try:
+        pid = lock.read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        return ""
+    return f" (pid {pid})" if pid.isdigit() else ""
