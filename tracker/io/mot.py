@@ -1,8 +1,10 @@
 """MOTChallenge text formats: det.txt, gt.txt, results files and seqinfo.ini.
 
 Every reader validates as it parses and raises MotFormatError naming the file and the 1-based line,
-so a CLI can print one line and exit 2. Writers write to a temporary file and rename it into place, so
-a results file is never left half-written.
+so a CLI can print one line and exit 2: text must be UTF-8 (a byte-order mark is accepted), numbers
+finite, frames and ids integers within MAX_INTEGER, boxes within box_limits.MAX_COORDINATE, sequence
+names plain file names (tracker.io.names). Writers write to a temporary file and rename it into place,
+so a results file is never left half-written, and never write a non-finite box.
 """
 
 from __future__ import annotations
@@ -18,6 +20,13 @@ import numpy as np
 
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file
+from tracker.io.box_limits import MAX_COORDINATE, image_limit, outside_image
+from tracker.io.names import check_sequence_name
+
+MAX_INTEGER = 2**31 - 1
+"""The largest frame number, id and seqLength read (int32, as evaluators store them)."""
+MAX_IMAGE_SIDE = 65535
+"""Pixels: the largest imWidth / imHeight read (JPEG's limit)."""
 
 
 class MotFormatError(InputError):
@@ -37,47 +46,70 @@ class SequenceInfo:
     image_ext: str = ".jpg"
 
 
-def read_seqinfo(path: Path) -> SequenceInfo:
-    """Parse seqinfo.ini; missing or non-numeric required keys raise MotFormatError."""
-    parser = configparser.ConfigParser()
+def read_text(path: Path, what: str) -> str:
+    """A text file's content; UTF-8 with or without a byte-order mark, else MotFormatError in one line."""
     try:
-        with Path(path).open(encoding="utf-8") as handle:
-            parser.read_file(handle)
-    except (OSError, configparser.Error) as error:
-        raise MotFormatError(f"{path}: cannot read seqinfo.ini ({error})") from None
+        data = Path(path).read_bytes()
+    except OSError as error:
+        raise MotFormatError(f"{path}: cannot read {what} ({error.strerror or error})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        # error.object is the text after any byte-order mark; offsets count within it.
+        body, start = error.object, error.start
+        line = body[:start].count(b"\n") + 1
+        raise MotFormatError(
+            f"{path}:{line}: {what} is not UTF-8 text (byte 0x{body[start]:02x} at offset {start})"
+        ) from None
+
+
+def read_seqinfo(path: Path) -> SequenceInfo:
+    """Parse seqinfo.ini; missing, non-numeric, non-finite or out-of-range keys and a name that cannot
+    name files raise MotFormatError."""
+    text = read_text(path, "seqinfo.ini")
+    # No interpolation: a '%' in a value is a character, as in the files MOTChallenge ships.
+    parser = configparser.ConfigParser(interpolation=None)
+    try:
+        parser.read_string(text, source=str(path))
+    except configparser.Error as error:
+        raise MotFormatError(f"{path}: cannot read seqinfo.ini ({_one_line(error)})") from None
     if "Sequence" not in parser:
         raise MotFormatError(f"{path}: no [Sequence] section")
     section = parser["Sequence"]
 
-    def number(key: str, kind: type) -> int | float:
+    def number(key: str, kind: type, limit: float) -> int | float:
         if key not in section:
             raise MotFormatError(f"{path}: [Sequence] has no {key}")
         try:
             value = kind(section[key])
         except ValueError:
             raise MotFormatError(f"{path}: {key}={section[key]!r} is not a number") from None
-        if value <= 0:
-            raise MotFormatError(f"{path}: {key}={section[key]!r} must be positive")
+        if not math.isfinite(value) or value <= 0:
+            raise MotFormatError(f"{path}: {key}={section[key]!r} must be a positive finite number")
+        if value > limit:
+            raise MotFormatError(f"{path}: {key}={section[key]!r} is beyond {limit:g}")
         return value
 
+    name = section.get("name", Path(path).resolve().parent.name)
     return SequenceInfo(
-        name=section.get("name", Path(path).parent.name),
-        length=int(number("seqLength", int)),
-        width=int(number("imWidth", int)),
-        height=int(number("imHeight", int)),
-        frame_rate=float(number("frameRate", float)),
+        name=check_sequence_name(name, str(path)),
+        length=int(number("seqLength", int, MAX_INTEGER)),
+        width=int(number("imWidth", int, MAX_IMAGE_SIDE)),
+        height=int(number("imHeight", int, MAX_IMAGE_SIDE)),
+        frame_rate=float(number("frameRate", float, math.inf)),
         image_dir=section.get("imDir", "img1"),
         image_ext=section.get("imExt", ".jpg"),
     )
 
 
+def _one_line(error: Exception) -> str:
+    return " ".join(str(error).split())
+
+
 def _parse_rows(path: Path, min_columns: int, what: str) -> list[tuple[int, list[float]]]:
     """(line number, values) of every non-blank line; comma or whitespace separated."""
     rows = []
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise MotFormatError(f"{path}: cannot read {what} ({error})") from None
+    text = read_text(path, f"{what} file")
     for number, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
         if not stripped:
@@ -109,7 +141,26 @@ def _is_float(text: str) -> bool:
 def _frame_number(path: Path, number: int, value: float) -> int:
     if value != int(value) or value < 1:
         raise MotFormatError(f"{path}:{number}: frame {value:g} must be a positive integer")
+    if value > MAX_INTEGER:
+        raise MotFormatError(f"{path}:{number}: frame {value:g} is beyond {MAX_INTEGER}")
     return int(value)
+
+
+def _identity(path: Path, number: int, value: float, what: str) -> int:
+    if value != int(value):
+        raise MotFormatError(f"{path}:{number}: {what} {value:g} is not an integer")
+    if abs(value) > MAX_INTEGER:
+        raise MotFormatError(f"{path}:{number}: {what} {value:g} is beyond ±{MAX_INTEGER}")
+    return int(value)
+
+
+def _check_box(path: Path, number: int, box: list[float]) -> None:
+    if max(abs(v) for v in box) > MAX_COORDINATE:
+        x, y, w, h = box
+        raise MotFormatError(
+            f"{path}:{number}: box x={x:g} y={y:g} w={w:g} h={h:g} cannot be real: a value is beyond "
+            f"±{MAX_COORDINATE:g} px"
+        )
 
 
 @dataclass(frozen=True)
@@ -118,6 +169,8 @@ class Detections:
 
     by_frame: dict[int, np.ndarray]
     source: Path
+    lines: dict[int, np.ndarray] | None = None
+    """Per frame the 1-based file line of each row, for error messages."""
 
     def frame(self, index: int) -> np.ndarray:
         return self.by_frame.get(index, np.empty((0, 5)))
@@ -130,6 +183,31 @@ class Detections:
     def count(self) -> int:
         return sum(a.shape[0] for a in self.by_frame.values())
 
+    def check_in_image(self, width: int, height: int) -> None:
+        """MotFormatError naming the first file line whose box cannot be real in a width x height image
+        (see tracker.io.box_limits)."""
+        for frame in sorted(self.by_frame):
+            outside = np.flatnonzero(outside_image(self.by_frame[frame][:, :4], width, height))
+            if outside.size:
+                row = int(outside[0])
+                line = f":{int(self.lines[frame][row])}" if self.lines is not None else ""
+                x1, y1, x2, y2 = self.by_frame[frame][row, :4].tolist()
+                raise MotFormatError(
+                    f"{self.source}{line}: box x={x1:g} y={y1:g} w={x2 - x1:g} h={y2 - y1:g} in frame "
+                    f"{frame} cannot be real: {image_limit(width, height)}"
+                )
+
+    def beyond(self, length: int) -> str | None:
+        """A one-line note on the detections in frames after `length` (which a run never reaches), or None."""
+        frames = [f for f in self.by_frame if f > length]
+        if not frames:
+            return None
+        count = sum(self.by_frame[f].shape[0] for f in frames)
+        return (
+            f"{self.source}: {count} detections in frames {min(frames)}..{max(frames)} are beyond the "
+            f"sequence's {length} frames and are not used"
+        )
+
 
 def read_detections(path: Path) -> Detections:
     """Read a MOT det file: 7 columns (frame, id, x, y, w, h, score), 10 (MOT15/16), or 5 (no id).
@@ -139,6 +217,7 @@ def read_detections(path: Path) -> Detections:
     path = Path(path)
     rows = _parse_rows(path, 5, "detection")
     frames: dict[int, list[list[float]]] = {}
+    lines: dict[int, list[int]] = {}
     for number, values in rows:
         if len(values) == 5:
             frame_value, x, y, w, h = values
@@ -151,9 +230,15 @@ def read_detections(path: Path) -> Detections:
             raise MotFormatError(f"{path}:{number}: score is NaN or infinite")
         if w <= 0 or h <= 0:
             raise MotFormatError(f"{path}:{number}: box width {w:g} and height {h:g} must be positive")
+        _check_box(path, number, [x, y, w, h])
         frame = _frame_number(path, number, frame_value)
         frames.setdefault(frame, []).append([x, y, x + w, y + h, score])
-    return Detections({f: np.array(v, dtype=np.float64) for f, v in frames.items()}, path)
+        lines.setdefault(frame, []).append(number)
+    return Detections(
+        {f: np.array(v, dtype=np.float64) for f, v in frames.items()},
+        path,
+        {f: np.array(v, dtype=np.int64) for f, v in lines.items()},
+    )
 
 
 @dataclass(frozen=True)
@@ -203,9 +288,8 @@ def read_ground_truth(path: Path) -> GroundTruth:
     frames, ids, boxes, consider, classes, visibility = [], [], [], [], [], []
     for number, values in rows:
         frames.append(_frame_number(path, number, values[0]))
-        if values[1] != int(values[1]):
-            raise MotFormatError(f"{path}:{number}: id {values[1]:g} is not an integer")
-        ids.append(int(values[1]))
+        ids.append(_identity(path, number, values[1], "id"))
+        _check_box(path, number, values[2:6])
         boxes.append(values[2:6])
         consider.append(values[6] if len(values) > 6 else 1.0)
         classes.append(values[7] if len(values) > 7 else -1.0)
@@ -248,9 +332,8 @@ def read_results(path: Path) -> TrackResults:
     frames, ids, boxes, scores, classes = [], [], [], [], []
     for number, values in rows:
         frames.append(_frame_number(path, number, values[0]))
-        if values[1] != int(values[1]):
-            raise MotFormatError(f"{path}:{number}: track id {values[1]:g} is not an integer")
-        ids.append(int(values[1]))
+        ids.append(_identity(path, number, values[1], "track id"))
+        _check_box(path, number, values[2:6])
         boxes.append(values[2:6])
         scores.append(values[6] if len(values) > 6 else 1.0)
         classes.append(values[7] if len(values) > 7 else 1.0)
@@ -266,11 +349,20 @@ def read_results(path: Path) -> TrackResults:
 
 
 def format_results(rows: Iterable[tuple[int, int, np.ndarray]]) -> str:
-    """MOT results text: `frame,id,x,y,w,h,1,-1,-1,-1` per (frame, track id, x1 y1 x2 y2) row, 6 decimals."""
+    """MOT results text: `frame,id,x,y,w,h,1,-1,-1,-1` per (frame, track id, x1 y1 x2 y2) row, 6 decimals.
+
+    A non-finite box raises InputError naming frame and track: such a row would poison every evaluation
+    of the file, and it only comes from an input value out of range."""
     lines = []
     for frame, track_id, box in rows:
         x1, y1, x2, y2 = (float(v) for v in box[:4])
-        lines.append(f"{frame},{track_id},{x1:.6f},{y1:.6f},{x2 - x1:.6f},{y2 - y1:.6f},1,-1,-1,-1\n")
+        w, h = x2 - x1, y2 - y1
+        if not all(math.isfinite(v) for v in (x1, y1, w, h)):
+            raise InputError(
+                f"frame {frame}, track {track_id}: the tracker's box ({x1:g}, {y1:g}, {w:g}, {h:g}) is not "
+                "finite (an input value is out of range); no results file written"
+            )
+        lines.append(f"{frame},{track_id},{x1:.6f},{y1:.6f},{w:.6f},{h:.6f},1,-1,-1,-1\n")
     return "".join(lines)
 
 

@@ -1,7 +1,8 @@
 """A MOTChallenge sequence folder (MOT15/16/17/20, DanceTrack) and benchmark split folders.
 
 Layout: `seqinfo.ini`, `img1/000001.jpg...`, optionally `det/det.txt` and `gt/gt.txt`. Images are read
-on demand and checked against seqinfo.ini's size.
+on demand and checked: against seqinfo.ini's size, and a JPEG for its end marker (libjpeg decodes a
+truncated file with only a warning). A split folder's sequences must have distinct names.
 """
 
 from __future__ import annotations
@@ -50,7 +51,13 @@ class MotSequence:
         path = self.image_path(frame)
         if not path.is_file():
             raise InputError(f"{path}: image of frame {frame} is missing")
-        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        try:
+            data = path.read_bytes()
+        except OSError as error:
+            raise InputError(f"{path}: cannot read the image of frame {frame} ({error.strerror})") from None
+        if is_truncated_jpeg(data):
+            raise InputError(f"{path}: the JPEG of frame {frame} is truncated (no end marker)")
+        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
         if bgr is None:
             raise InputError(f"{path}: cannot decode the image of frame {frame}")
         height, width = bgr.shape[:2]
@@ -75,23 +82,56 @@ class MotSequence:
     @cached_property
     def public_detections(self) -> Detections | None:
         path = self.folder / "det" / "det.txt"
-        return read_detections(path) if path.is_file() else None
+        if not path.is_file():
+            return None
+        detections = read_detections(path)
+        detections.check_in_image(self.info.width, self.info.height)
+        return detections
 
     @property
     def camera(self) -> Camera | None:
         return None
 
 
+def is_truncated_jpeg(data: bytes) -> bool:
+    """Whether `data` is a JPEG whose last scan has no end-of-image marker after it (checked before
+    decoding, which libjpeg would do with only a warning on stderr).
+
+    Marker bytes cannot occur inside entropy-coded data, so the end marker must follow the last
+    start-of-scan; an embedded thumbnail's markers come before the main image's scan. A file without
+    any scan is not called truncated here: decoding rejects it."""
+    if not data.startswith(b"\xff\xd8"):
+        return False
+    last_scan = data.rfind(b"\xff\xda")
+    return last_scan >= 0 and data.find(b"\xff\xd9", last_scan) < 0
+
+
 def is_mot_sequence(path: Path) -> bool:
     return (Path(path) / "seqinfo.ini").is_file()
 
 
-def split_sequences(folder: Path) -> list[Path]:
-    """The sequence folders of a benchmark split (children with a seqinfo.ini), sorted by name."""
+def open_split(folder: Path) -> list[MotSequence]:
+    """The sequences of a benchmark split folder (children with a seqinfo.ini), sorted by folder name.
+
+    Hidden folders are skipped (a killed export or copy leaves them); two sequences with one name are
+    refused, since their outputs would overwrite each other."""
     folder = Path(folder)
     children = (
-        sorted(p for p in folder.iterdir() if p.is_dir() and is_mot_sequence(p)) if folder.is_dir() else []
+        sorted(
+            p for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".") and is_mot_sequence(p)
+        )
+        if folder.is_dir()
+        else []
     )
     if not children:
         raise InputError(f"{folder}: neither a sequence (seqinfo.ini) nor a split folder of sequences")
-    return children
+    sequences = [MotSequence(child) for child in children]
+    first_with: dict[str, MotSequence] = {}
+    for sequence in sequences:
+        other = first_with.setdefault(sequence.info.name, sequence)
+        if other is not sequence:
+            raise InputError(
+                f"{folder}: {other.folder.name}/ and {sequence.folder.name}/ both have name="
+                f"{sequence.info.name} in seqinfo.ini; sequence names must differ (they name the outputs)"
+            )
+    return sequences

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tracker.errors import InputError
-from tracker.io.mot_sequence import MotSequence, is_mot_sequence, split_sequences
+from tracker.io.mot_sequence import MotSequence, is_mot_sequence, open_split
 from tracker.io.sequence import Sequence
 from tracker.io.video import VIDEO_SUFFIXES, VideoSequence
 
@@ -29,7 +29,7 @@ def open_sequences(spec: str, seed: int | None = None, frames: int | None = None
     if path.is_dir():
         if is_mot_sequence(path):
             return [MotSequence(path)]
-        return [MotSequence(folder) for folder in split_sequences(path)]
+        return open_split(path)
     if path.is_file():
         if path.suffix.lower() in VIDEO_SUFFIXES:
             return [VideoSequence(path)]

@@ -6,6 +6,7 @@ and the most recent ones kept; asking for an earlier frame than the cache holds 
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+from tracker.io.names import check_sequence_name
 
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}
 FRAMES_KEPT = 8
@@ -32,14 +34,19 @@ class VideoSequence:
         width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
         height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
         length = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
-        rate = float(capture.get(cv2.CAP_PROP_FPS)) or 25.0
+        rate = float(capture.get(cv2.CAP_PROP_FPS))
+        rate = rate if math.isfinite(rate) and rate > 0 else 25.0  # containers without a rate say 0
         capture.release()
         if width <= 0 or height <= 0 or length <= 0:
             raise InputError(
                 f"{self.path}: video reports no frames or no size ({width}x{height}, {length} frames)"
             )
         self.info = SequenceInfo(
-            name=self.path.stem, length=length, width=width, height=height, frame_rate=rate
+            name=check_sequence_name(self.path.stem, str(self.path)),
+            length=length,
+            width=width,
+            height=height,
+            frame_rate=rate,
         )
         self.source = str(self.path)
         self._capture: cv2.VideoCapture | None = None

@@ -1,17 +1,21 @@
 """Detections read from a MOTChallenge det file (`--detector file`): public or precomputed detections.
 
 Any column variant `read_detections` accepts (5, 7 or 10 columns); a malformed line is an InputError
-naming the file and line, raised when the provider is built, before any frame runs.
+naming the file and line, raised when the provider is built, before any frame runs. Against the
+sequence (check_sequence, before its first frame): a box that cannot be real in its image is an
+InputError naming the line, and detections beyond its last frame are said once (InputWarning).
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from tracker.io.mot import Detections, read_detections
+from tracker.errors import InputWarning
+from tracker.io.mot import Detections, SequenceInfo, read_detections
 from tracker.io.sequence import FrameContext
 from tracker.perception.onnx_models import file_sha256
 
@@ -32,6 +36,15 @@ class DetectionFileDetector:
         self.detections: Detections = read_detections(self.path)
         self.sha256 = file_sha256(self.path)
         self.min_score = None if min_score is None else float(min_score)
+        self._noted_beyond = False
+
+    def check_sequence(self, info: SequenceInfo) -> None:
+        """InputError for a box that cannot be real in info's image; a warning, once, for rows beyond it."""
+        self.detections.check_in_image(info.width, info.height)
+        note = self.detections.beyond(info.length)
+        if note is not None and not self._noted_beyond:
+            self._noted_beyond = True
+            warnings.warn(note, InputWarning, stacklevel=3)
 
     def describe(self) -> dict[str, Any]:
         return {

@@ -3,11 +3,13 @@
 Per frame it yields a PerceivedFrame (detections, depth, masks for the detections, embeddings, camera)
 that turns into the tracker's FrameInputs; the box-prompted segmenter stays bound to the frame so the
 tracker can prompt it with its predicted boxes. Everything a provider returns is checked here, so a
-broken map or model says which frame it broke on.
+broken map or model says which frame it broke on; a detector with a `check_sequence(info)` method (a
+detections file) checks the whole sequence before the first frame.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -18,6 +20,7 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.frame import DepthUnit, FrameInputs, InstanceMask
 from tracker.geometry import Camera
+from tracker.io.box_limits import image_limit, outside_image
 from tracker.io.sequence import FrameContext, Sequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.cache import ComponentCache, PerceptionCache, settings_key
@@ -161,6 +164,9 @@ class Perception:
     def frames(self, sequence: Sequence, first: int = 1, last: int | None = None) -> Iterator[PerceivedFrame]:
         """Frames first..last (default: the whole sequence) in order, perceived or read from the cache."""
         last = sequence.info.length if last is None else last
+        check = getattr(self.detector, "check_sequence", None)
+        if callable(check):
+            check(sequence.info)
         camera = self.camera_for(sequence)
         caches = self._open_caches(sequence)
         try:
@@ -182,28 +188,25 @@ class Perception:
         if self.cache is None:
             return caches
         identity = sequence_identity(sequence)
+        component = functools.partial(self.cache.component, identity)
         detector_description = {"detector": self.detector.describe()}
         detector_key = settings_key(detector_description)
         if not getattr(self.detector, "cheap", False):
-            caches["detections"] = self.cache.component(identity, "detections", detector_description)
+            caches["detections"] = component("detections", detector_description)
         # Depth priors read the boxes, so depth depends on the detector; image models do not.
         if self.depth is not None:
             depth_description = {"depth": self.depth.describe()}
             if getattr(self.depth, "uses_detections", False):
                 depth_description["detections"] = detector_key
-            caches["depth"] = self.cache.component(
-                identity, "depth", depth_description, depth_unit=self.depth.unit
-            )
+            caches["depth"] = component("depth", depth_description, depth_unit=self.depth.unit)
         if self.segmenter is not None:
-            caches["masks"] = self.cache.component(
-                identity, "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
+            caches["masks"] = component(
+                "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
             )
-            caches["prompts"] = self.cache.component(
-                identity, "prompts", {"masks": self.segmenter.describe()}
-            )
+            caches["prompts"] = component("prompts", {"masks": self.segmenter.describe()})
         if self.embedder is not None:
-            caches["embeddings"] = self.cache.component(
-                identity, "embeddings", {"reid": self.embedder.describe(), "detections": detector_key}
+            caches["embeddings"] = component(
+                "embeddings", {"reid": self.embedder.describe(), "detections": detector_key}
             )
         return caches
 
@@ -242,7 +245,7 @@ class Perception:
             caches,
             context.index,
             last,
-            lambda: _checked_detections(self.detector.detect(context), where),
+            lambda: _checked_detections(self.detector.detect(context), where, width, height),
         )
         depth = None
         unit: DepthUnit = "m"
@@ -285,7 +288,7 @@ class Perception:
         return PerceivedFrame(context, detections, depth, unit, masks, embeddings, camera, prompts)
 
 
-def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:
+def _checked_detections(detections: np.ndarray, where: str, width: int, height: int) -> np.ndarray:
     dets = np.asarray(detections, dtype=np.float64)
     if dets.size == 0:
         return np.empty((0, 5))
@@ -293,4 +296,11 @@ def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:
         raise InputError(f"{where}: detector returned shape {dets.shape}, expected (N, 5)")
     if not np.isfinite(dets).all():
         raise InputError(f"{where}: detector returned NaN or infinite values")
+    outside = np.flatnonzero(outside_image(dets[:, :4], width, height))
+    if outside.size:
+        x1, y1, x2, y2 = dets[outside[0], :4].tolist()
+        raise InputError(
+            f"{where}: detector returned the box ({x1:g}, {y1:g}, {x2:g}, {y2:g}), which cannot be real: "
+            f"{image_limit(width, height)}"
+        )
     return dets
