@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.frame import InstanceMask
 from tracker.io.mot import SequenceInfo
 from tracker.perception.cache import PerceptionCache, decode_depth, encode_depth
@@ -167,7 +167,8 @@ def test_recompute_and_corrupt_chunks(tmp_path: Path) -> None:
     for chunk in tmp_path.rglob("depth-*/chunk-000001.npz"):
         chunk.write_bytes(b"not an npz")
     again, providers = perception(tmp_path)
-    collect(again, sequence)
+    with pytest.warns(InputWarning, match="damaged cache chunk"):
+        collect(again, sequence)
     assert providers[1].calls == 8  # the unreadable chunk is recomputed, the others are read
 
 

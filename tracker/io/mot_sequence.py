@@ -2,11 +2,13 @@
 
 Layout: `seqinfo.ini`, `img1/000001.jpg...`, optionally `det/det.txt` and `gt/gt.txt`. Images are read
 on demand and checked: against seqinfo.ini's size, and a JPEG for its end marker (libjpeg decodes a
-truncated file with only a warning). A split folder's sequences must have distinct names.
+truncated file with only a warning). image_fingerprints() says cheaply, by size and modification time,
+whether frames changed since a cache was written. A split folder's sequences must have distinct names.
 """
 
 from __future__ import annotations
 
+import os
 from functools import cached_property
 from pathlib import Path
 
@@ -73,6 +75,24 @@ class MotSequence:
             raise InputError(f"{self.folder}: image folder {self.info.image_dir}/ is missing")
         if not any(self.image_dir.iterdir()):
             raise InputError(f"{self.image_dir}: image folder is empty")
+
+    def image_fingerprints(self) -> list[str]:
+        """Per frame 1..length, `size:mtime_ns` of its image file ("missing" when absent).
+
+        A stat per frame (a few microseconds), not a hash of the pixels: it notices a file replaced or
+        rewritten in place, and costs nothing next to decoding one image. Same-size content written
+        with its old modification time restored (`touch -r`) is not noticed."""
+        # os.stat on one string per frame: Path joins cost three times the stat itself.
+        base, ext = os.fspath(self.image_dir), self.info.image_ext
+        fingerprints = []
+        for frame in range(1, self.info.length + 1):
+            try:
+                status = os.stat(f"{base}/{frame:06d}{ext}")  # noqa: PTH116
+            except OSError:
+                fingerprints.append("missing")
+                continue
+            fingerprints.append(f"{status.st_size}:{status.st_mtime_ns}")
+        return fingerprints
 
     @cached_property
     def ground_truth(self) -> GroundTruth | None:

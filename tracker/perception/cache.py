@@ -7,6 +7,13 @@ holds `manifest.json` (the unhashed description, checked on every open so that a
 settings is never used) and `chunk-<first frame>.npz` files written through a temporary file and a
 rename; an interrupted run keeps the chunks it completed and resumes from there.
 
+The folder names are made from the sequence's name but never trusted to it: only letters, digits,
+`.`, `_` and `-` are kept, so nothing is written outside the cache root. The manifest also keeps each
+frame's image fingerprint (size and modification time, see MotSequence.image_fingerprints): frames
+whose images changed since they were cached have their chunks dropped and recomputed, and
+`changed_frames` says which. A chunk that cannot be read (truncated, bad CRC, not a zip) is removed
+and recomputed with an InputWarning saying so.
+
 Encodings are compact and lossy only where stated: depth as uint16 (metres in millimetres, relative
 depth in 1/256 units; 0 = invalid), masks as bit-packed crops, embeddings as float32. Every consumer
 sees the decoded values, so a run on freshly computed perception equals a run on cached perception.
@@ -17,6 +24,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,17 +33,22 @@ from typing import Any
 
 import numpy as np
 
+from tracker.errors import InputError, InputWarning
 from tracker.frame import DepthUnit, InstanceMask
-from tracker.io.atomic import atomic_file
+from tracker.io.atomic import atomic_file, remove_stale_temporaries
 
-CACHE_VERSION = 1
-"""Bumped whenever an encoding changes, so old caches are recomputed rather than misread."""
+CACHE_VERSION = 2
+"""Bumped whenever an encoding or the manifest changes, so old caches are recomputed rather than misread
+(2: the manifest keeps image fingerprints)."""
 
 DEPTH_STEPS_PER_UNIT: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
 """uint16 steps per depth unit: millimetres for metric depth, 1/256 for [0, 255] relative depth."""
 DEPTH_INVALID = 0
 DEPTH_MAX_CODE = 65534
 """Codes 1..65534 are depths; values beyond the range (e.g. > 65.5 m) are stored as invalid (0)."""
+
+_ZIP_MAGIC = b"PK\x03\x04"
+"""How every .npz chunk starts."""
 
 CHUNK_FRAMES = {"detections": 256, "masks": 32, "embeddings": 128, "depth": 8, "prompts": 32}
 """Frames per chunk: small for depth maps (memory), large for small arrays (fewer files)."""
@@ -161,7 +175,9 @@ class ComponentCache:
         *,
         recompute: bool = False,
         depth_unit: DepthUnit | None = None,
+        fingerprints: list[str] | None = None,
     ) -> None:
+        """fingerprints: per frame 1..length, what identifies its image now (None: not known)."""
         self.folder = folder
         self.component = component
         self.chunk_frames = CHUNK_FRAMES[component]
@@ -170,20 +186,28 @@ class ComponentCache:
         self._unsaved: set[int] = set()
         self.hits = 0
         self.misses = 0
+        self.changed_frames: list[int] = []
+        """Frames whose images changed since they were cached (their chunks are recomputed)."""
         manifest = folder / "manifest.json"
         expected = {"cache_version": CACHE_VERSION, "component": component, "description": description}
-        stale = (
-            recompute
-            or not manifest.is_file()
-            or _read_json(manifest) != json.loads(json.dumps(expected, default=str))
-        )
-        if stale and folder.exists():
-            for old in folder.glob("chunk-*.npz"):
-                old.unlink()
-        folder.mkdir(parents=True, exist_ok=True)
-        if stale:
-            with atomic_file(manifest, text=True) as out:
-                out.write(json.dumps(expected, sort_keys=True, indent=1, default=str))
+        expected = json.loads(json.dumps(expected, default=str))
+        found = None if recompute else _read_json(manifest)
+        stale = not isinstance(found, dict) or {k: found.get(k) for k in expected} != expected
+        try:
+            if stale and folder.exists():
+                for old in folder.glob("chunk-*.npz"):
+                    old.unlink()
+            elif not stale and fingerprints is not None:
+                self.changed_frames = _changed_frames(found.get("frames"), fingerprints)
+                for start in sorted({self._chunk_start(f) for f in self.changed_frames}):
+                    self._chunk_path(start).unlink(missing_ok=True)
+            folder.mkdir(parents=True, exist_ok=True)
+            remove_stale_temporaries(folder)
+            if stale or found.get("frames") != fingerprints:
+                with atomic_file(manifest, text=True) as out:
+                    out.write(json.dumps({**expected, "frames": fingerprints}, sort_keys=True, indent=1))
+        except OSError as error:
+            raise _unwritable(folder, error) from None
 
     def _chunk_start(self, frame: int) -> int:
         return (frame - 1) // self.chunk_frames * self.chunk_frames + 1
@@ -237,23 +261,61 @@ class ComponentCache:
         if not path.is_file():
             return {}
         try:
-            with np.load(path) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError):
-            return {}  # unreadable chunk: recompute it
-        frames = arrays.pop("frames").tolist()
-        return dict(zip(frames, self.codec.unpack(arrays), strict=True))
+            # Our handle, not np.load(path): numpy leaks its own when the zip is truncated.
+            with path.open("rb") as handle:
+                if handle.read(len(_ZIP_MAGIC)) != _ZIP_MAGIC:
+                    raise ValueError("not a zip archive")  # np.load would try it as a pickle
+                handle.seek(0)
+                with np.load(handle) as data:
+                    arrays = {k: data[k] for k in data.files}
+            frames = arrays.pop("frames").tolist()
+            return dict(zip(frames, self.codec.unpack(arrays), strict=True))
+        except KeyboardInterrupt:
+            raise
+        except Exception as error:  # any way a file can be damaged: zip, CRC, npy header, arrays
+            last = start + self.chunk_frames - 1
+            warnings.warn(
+                f"{path}: damaged cache chunk ({_one_line(error)}); recomputing {self.component} of frames "
+                f"{start}..{last}",
+                InputWarning,
+                stacklevel=2,
+            )
+            path.unlink(missing_ok=True)
+            return {}
 
     def _write_chunk(self, start: int, chunk: dict[int, Any]) -> None:
         frames = sorted(chunk)
         arrays = self.codec.pack([chunk[f] for f in frames])
         arrays["frames"] = np.array(frames, dtype=np.int64)
-        with atomic_file(self._chunk_path(start)) as out:
-            np.savez_compressed(out, **arrays)
+        try:
+            with atomic_file(self._chunk_path(start)) as out:
+                np.savez_compressed(out, **arrays)
+        except OSError as error:
+            raise _unwritable(self.folder, error) from None
         self._unsaved.discard(start)
         # Saved chunks behind the reader are not needed in memory any more.
         for old in [s for s in self._loaded if s < start and s not in self._unsaved]:
             del self._loaded[old]
+
+
+def _changed_frames(cached: Any, current: list[str]) -> list[int]:
+    """1-based frames whose fingerprint differs from the cached one (all of them if none was cached)."""
+    if not isinstance(cached, list):
+        return list(range(1, len(current) + 1))
+    return [
+        frame for frame, now in enumerate(current, start=1) if frame > len(cached) or cached[frame - 1] != now
+    ]
+
+
+def _unwritable(folder: Path, error: OSError) -> InputError:
+    return InputError(
+        f"{folder}: cannot write the perception cache ({error.strerror or error}); set GRASP_CACHE_DIR to a "
+        "writable folder or run without the cache"
+    )
+
+
+def _one_line(error: Exception) -> str:
+    return " ".join(f"{type(error).__name__}: {error}".split())
 
 
 def _read_json(path: Path) -> Any:
@@ -261,6 +323,17 @@ def _read_json(path: Path) -> Any:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
+
+
+_UNSAFE_IN_FOLDER_NAME = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+def folder_name(name: str) -> str:
+    """A sequence name as a cache folder name: only letters, digits, `.`, `_`, `-`; no leading dot.
+
+    Lossy on purpose: the identity hash beside it tells sequences apart, this part is for people."""
+    safe = _UNSAFE_IN_FOLDER_NAME.sub("_", name).lstrip(".")[:64]
+    return safe or "sequence"
 
 
 class PerceptionCache:
@@ -276,12 +349,17 @@ class PerceptionCache:
         component: str,
         description: dict[str, Any],
         depth_unit: DepthUnit | None = None,
+        fingerprints: list[str] | None = None,
     ) -> ComponentCache:
-        name = str(sequence_identity.get("name", "sequence"))
-        folder = (
-            self.root
-            / f"{name}-{settings_key(sequence_identity)}"
-            / f"{component}-{settings_key(description)}"
-        )
+        name = folder_name(str(sequence_identity.get("name", "sequence")))
+        sequence_folder = self.root / f"{name}-{settings_key(sequence_identity)}"
+        folder = sequence_folder / f"{component}-{settings_key(description)}"
         full = {"sequence": sequence_identity, **description}
-        return ComponentCache(folder, full, component, recompute=self.recompute, depth_unit=depth_unit)
+        return ComponentCache(
+            folder,
+            full,
+            component,
+            recompute=self.recompute,
+            depth_unit=depth_unit,
+            fingerprints=fingerprints,
+        )

@@ -5,19 +5,23 @@ that turns into the tracker's FrameInputs; the box-prompted segmenter stays boun
 tracker can prompt it with its predicted boxes. Everything a provider returns is checked here, so a
 broken map or model says which frame it broke on; a detector with a `check_sequence(info)` method (a
 detections file) checks the whole sequence before the first frame.
+
+A sequence with image_fingerprints() (MotSequence) has them compared with the cache's: the frames whose
+images changed are recomputed, with one InputWarning naming them and the components recomputed.
 """
 
 from __future__ import annotations
 
 import functools
 import time
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.frame import DepthUnit, FrameInputs, InstanceMask
 from tracker.geometry import Camera
 from tracker.io.box_limits import image_limit, outside_image
@@ -188,7 +192,10 @@ class Perception:
         if self.cache is None:
             return caches
         identity = sequence_identity(sequence)
-        component = functools.partial(self.cache.component, identity)
+        fingerprints = getattr(sequence, "image_fingerprints", None)
+        component = functools.partial(
+            self.cache.component, identity, fingerprints=fingerprints() if callable(fingerprints) else None
+        )
         detector_description = {"detector": self.detector.describe()}
         detector_key = settings_key(detector_description)
         if not getattr(self.detector, "cheap", False):
@@ -208,6 +215,7 @@ class Perception:
             caches["embeddings"] = component(
                 "embeddings", {"reid": self.embedder.describe(), "detections": detector_key}
             )
+        _warn_changed_images(sequence, caches)
         return caches
 
     def _cached(
@@ -286,6 +294,21 @@ class Perception:
         if self.segmenter is not None:
             prompts = PromptAnswers(self.segmenter, context, caches["prompts"], self.stats["prompts"])
         return PerceivedFrame(context, detections, depth, unit, masks, embeddings, camera, prompts)
+
+
+def _warn_changed_images(sequence: Sequence, caches: dict[str, ComponentCache | None]) -> None:
+    """One line naming the frames whose images changed since they were cached and what is recomputed."""
+    changed = {name: c.changed_frames for name, c in caches.items() if c is not None and c.changed_frames}
+    if not changed:
+        return
+    frames = sorted({f for listed in changed.values() for f in listed})
+    shown = ", ".join(map(str, frames[:5])) + (f" and {len(frames) - 5} more" if len(frames) > 5 else "")
+    warnings.warn(
+        f"{sequence.source}: images changed since they were cached (frames {shown}); recomputing "
+        f"{', '.join(changed)} for them",
+        InputWarning,
+        stacklevel=3,
+    )
 
 
 def _checked_detections(detections: np.ndarray, where: str, width: int, height: int) -> np.ndarray:
