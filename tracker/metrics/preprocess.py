@@ -11,7 +11,8 @@ TrackEval (DanceTrack's gt has only class-1, flag-1 rows, so nothing is removed 
 
 Bad input that TrackEval rejects raises InputError naming the file and line: frames beyond the
 sequence length, an id twice in one frame, tracker column 8 (class) above 1, and outside MOT15 gt classes
-outside 1..13.
+outside 1..13. check_ground_truth() makes the ground truth's share of these checks on its own, so that a
+run can refuse bad ground truth before it tracks rather than after.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from tracker.errors import InputError
-from tracker.io.mot import GroundTruth, TrackResults
+from tracker.io.mot import GroundTruth, SequenceInfo, TrackResults
 from tracker.metrics.similarity import EPS, box_iou
 
 
@@ -122,6 +123,16 @@ def parse_benchmark(value: Benchmark | str) -> Benchmark:
     except ValueError:
         names = ", ".join(b.value for b in Benchmark)
         raise InputError(f"unknown benchmark {value!r}; expected one of {names}") from None
+
+
+def check_ground_truth(gt: GroundTruth, info: SequenceInfo, benchmark: Benchmark | str | None = None) -> None:
+    """InputError naming file and line for ground truth that evaluating it would refuse: a frame beyond
+    seqLength, an id twice in one frame, a class outside 1..13 (benchmarks with classes; None infers)."""
+    chosen = infer_benchmark(info.name, gt) if benchmark is None else parse_benchmark(benchmark)
+    _check_frames(gt, info.length)
+    _check_unique_ids(gt, "gt id")
+    if chosen is not Benchmark.MOT15:
+        _check_gt_classes(gt, np.trunc(gt.classes))
 
 
 def preprocess(
