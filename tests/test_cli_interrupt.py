@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -18,58 +17,70 @@ from tracker.io.mot import read_results
 pytestmark = pytest.mark.slow
 
 
+PAUSE_AT = 7
+PAUSING_RUN = f"""
+import sys
+import grasp_viewer.recording as recording
+from grasp_viewer.cli import main
+
+# The signal must land mid-run whatever the machine's load: the run pauses, its frames on disk, after
+# recording frame {PAUSE_AT} until the test has sent it (frames 1..5 go out by count, never by time).
+recording.FLUSH_FRAMES, recording.FLUSH_SECONDS = 5, float("inf")
+log_frame = recording.RecordingWriter.log_frame
+
+def pausing_log_frame(self, frame_index, *args, **kwargs):
+    log_frame(self, frame_index, *args, **kwargs)
+    if frame_index == {PAUSE_AT}:
+        self._rec.flush()
+        print("paused", flush=True)
+        sys.stdin.readline()
+
+recording.RecordingWriter.log_frame = pausing_log_frame
+main(sys.argv[1:])
+"""
+
+
 def start_run(tmp_path: Path) -> subprocess.Popen[bytes]:
     env = {**os.environ, "GRASP_CACHE_DIR": str(tmp_path / "cache"), "RERUN_ANALYTICS": "0"}
-    command = [
-        sys.executable,
-        "-m",
-        "grasp_viewer.cli",
-        "run",
-        "demo",
-        "--out",
-        str(tmp_path),
-        "--no-progress",
-    ]
-    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    command = [sys.executable, "-c", PAUSING_RUN, "run", "demo", "--out", str(tmp_path), "--no-progress"]
+    return subprocess.Popen(
+        command, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
 
 
-def wait_for_frames(partial: Path, process: subprocess.Popen[bytes], timeout_s: float = 90.0) -> None:
-    """Until the recording holds a few frames (the writer flushes about once a second)."""
-    started = time.monotonic()
-    while time.monotonic() - started < timeout_s:
-        if process.poll() is not None:
-            pytest.fail(f"run ended early: {process.stderr.read().decode()}")
-        if partial.is_file() and partial.stat().st_size > 2_000_000:
-            return
-        time.sleep(0.2)
-    pytest.fail("the recording did not grow")
+def wait_until_paused(process: subprocess.Popen[bytes]) -> None:
+    """Until the run has recorded frame PAUSE_AT and waits (no deadline: it tells when it is there)."""
+    assert process.stdout is not None
+    line = process.stdout.readline()
+    if line.strip() != b"paused":
+        process.kill()
+        pytest.fail(f"run did not pause: {line!r} {process.communicate(timeout=60)[1].decode()}")
 
 
 def test_ctrl_c_keeps_a_recording_that_opens_and_the_results_done(tmp_path: Path) -> None:
     process = start_run(tmp_path)
-    wait_for_frames(tmp_path / "demo__grasptrack.rrd.partial", process)
+    wait_until_paused(process)
     process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
+    _, err = process.communicate(timeout=120)
     assert process.returncode == 0, err.decode()
-    assert b"interrupted after" in err
+    assert f"interrupted after {PAUSE_AT} frames".encode() in err
     recording = open_recording(tmp_path / "demo__grasptrack.rrd")
     assert recording.properties.status == "interrupted"
-    frames = recording.frames
     results = read_results(tmp_path / "demo.txt")
-    # Every tracked frame is in the results; Ctrl-C while a frame was being recorded leaves that one
-    # frame out of the recording.
-    assert 0 < frames.size < 120 and frames.max() <= results.frames.max() <= frames.max() + 1
+    # Every tracked frame is in the results and in the recording.
+    assert recording.frames.tolist() == list(range(1, PAUSE_AT + 1))
+    assert results.frames.max() == PAUSE_AT
     assert not (tmp_path / "demo__grasptrack.rrd.partial").exists()
 
 
 def test_a_killed_run_leaves_readable_frames(tmp_path: Path) -> None:
     process = start_run(tmp_path)
     partial = tmp_path / "demo__grasptrack.rrd.partial"
-    wait_for_frames(partial, process)
+    wait_until_paused(process)
     process.kill()
     process.communicate(timeout=30)
     recording = open_recording(partial)
     assert not recording.complete and recording.notice
-    assert recording.frames.size > 0
+    assert recording.frames.tolist() == [1, 2, 3, 4, 5]  # 6 and 7 were still buffered
     first = int(recording.frames[0])
     assert recording.detections(first) is not None and recording.rgb(first) is not None

@@ -88,14 +88,18 @@ CHILD = """
 import sys, time
 sys.path.insert(0, {tests!r})
 from test_recording_scene import traced_run
-from grasp_viewer.recording import RecordingWriter
+import grasp_viewer.recording as recording
+# Buffers go out every 5 frames and never by time, so what a kill loses does not depend on the
+# machine's speed: frames 11 and 12 are buffered, unsent, when the process dies.
+recording.FLUSH_FRAMES, recording.FLUSH_SECONDS = 5, float("inf")
 run = traced_run(frames={frames})
-writer = RecordingWriter({path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera)
+writer = recording.RecordingWriter(
+    {path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera
+)
 for frame in run.frames:
     writer.log_frame(frame.index, frame.result.trace, image=frame.image, depth=frame.inputs.depth,
                      masks=frame.inputs.masks)
-    time.sleep(0.2)  # a slow run: the writer's buffers go out by time (FLUSH_SECONDS), not by count
-time.sleep(1.5)  # let Rerun's batcher (200 ms tick) hand the sent rows to the file sink
+writer._rec.flush()  # what was sent is in the file (no waiting on Rerun's batcher)
 print("logged", flush=True)
 time.sleep(60)
 """
@@ -119,7 +123,7 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     assert not opened.complete and opened.properties.status == "killed"
     assert "no footer" in opened.notice
     frames = opened.frames.tolist()
-    assert frames and frames == list(range(1, len(frames) + 1))
+    assert frames == list(range(1, 11))
     last = run.frames[frames[-1] - 1].result.trace
     stage = last.stage("high")
     np.testing.assert_array_equal(
@@ -129,7 +133,8 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     np.testing.assert_array_equal(opened.points(frames[-1], track.track_id), track.cloud)
     assert opened.depth(frames[-1]) is not None
     np.testing.assert_array_equal(opened.track_state(frames[-1], track.track_id).state, track.state)
-    # Frames after the last flush are lost (at most FLUSH_SECONDS of a run), never half-listed.
+    # Frames after the last flush are lost (at most FLUSH_FRAMES or FLUSH_SECONDS of a run), never
+    # half-listed.
     assert len(frames) < len(run.frames)
 
 
