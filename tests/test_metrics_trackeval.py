@@ -30,8 +30,8 @@ with contextlib.redirect_stdout(io.StringIO()):  # it prints a note about an opt
 
 TOLERANCE = 1e-12
 INTEGER_FIELDS = {
-    *trackeval.metrics.CLEAR().integer_fields,
-    *trackeval.metrics.Identity().integer_fields,
+    *trackeval.metrics.CLEAR({"PRINT_CONFIG": False}).integer_fields,
+    *trackeval.metrics.Identity({"PRINT_CONFIG": False}).integer_fields,
     *trackeval.metrics.Count().integer_fields,
     "Frames",
 }
@@ -42,24 +42,47 @@ MOT17_CLASSES = [1, 1, 1, 1, 2, 7, 8, 12, 3, 6, 13]
 
 @st.composite
 def sequence_case(draw: st.DrawFn, benchmark: str) -> dict[str, Any]:
-    length = draw(st.integers(1, 6))
-    ids = st.integers(1, 5)
-    box = st.tuples(st.integers(0, 14), st.integers(0, 14), st.integers(1, 9), st.integers(1, 9))
-    frame_ids = st.lists(st.tuples(st.integers(1, length), ids), max_size=18, unique=True)
-    gt = [
-        (frame, track, *draw(box), draw(st.sampled_from([1, 1, 1, 0])), draw(st.sampled_from(MOT17_CLASSES)))
-        for frame, track in draw(frame_ids)
-    ]
-    tracker = []
-    for frame, track in draw(frame_ids):
-        near = [row for row in gt if row[0] == frame]
-        if near and draw(st.booleans()):  # a tracker box near a gt box, so that matches happen
-            x, y, w, h = draw(st.sampled_from(near))[2:6]
-            dx, dy = draw(st.integers(-2, 2)), draw(st.integers(-2, 2))
-            tracker.append((frame, track, x + dx, y + dy, w, h))
-        else:
-            tracker.append((frame, track, *draw(box)))
-    return {"length": length, "gt": gt, "tracker": tracker, "benchmark": benchmark}
+    """Moving gt objects followed by tracker ids that miss frames, jitter, switch and collide, plus
+    false positives: enough structure for matches, ID switches, fragmentations and distractors."""
+    length = draw(st.integers(1, 8))
+    gt, tracker = [], {}
+    tracker_ids = st.integers(1, 6)
+    for gt_id in range(1, draw(st.integers(0, 4)) + 1):
+        first = draw(st.integers(1, length))
+        last = draw(st.integers(first, length))
+        x, y, w, h = (
+            draw(st.integers(0, 30)),
+            draw(st.integers(0, 30)),
+            draw(st.integers(2, 10)),
+            draw(st.integers(4, 16)),
+        )
+        vx, vy = draw(st.integers(-3, 3)), draw(st.integers(-2, 2))
+        flag, cls = draw(st.sampled_from([1, 1, 1, 0])), draw(st.sampled_from(MOT17_CLASSES))
+        follower, switch_to, switch_at = (
+            draw(tracker_ids),
+            draw(tracker_ids),
+            draw(st.integers(first, last + 1)),
+        )
+        for frame in range(first, last + 1):
+            bx, by = x + vx * (frame - first), y + vy * (frame - first)
+            gt.append((frame, gt_id, bx, by, w, h, flag, cls))
+            if draw(st.integers(0, 3)) == 0:
+                continue  # missed in this frame
+            track = follower if frame < switch_at else switch_to
+            jitter = (draw(st.integers(-2, 2)), draw(st.integers(-2, 2)), draw(st.integers(-1, 1)))
+            # One row per (frame, id), as TrackEval requires: a colliding id keeps its first box.
+            tracker.setdefault((frame, track), (bx + jitter[0], by + jitter[1], w + jitter[2], h))
+    for _ in range(draw(st.integers(0, 4))):
+        frame, track = draw(st.integers(1, length)), draw(st.integers(1, 8))
+        box = (
+            draw(st.integers(0, 40)),
+            draw(st.integers(0, 40)),
+            draw(st.integers(1, 9)),
+            draw(st.integers(1, 9)),
+        )
+        tracker.setdefault((frame, track), box)
+    rows = [(frame, track, *box) for (frame, track), box in tracker.items()]
+    return {"length": length, "gt": gt, "tracker": rows, "benchmark": benchmark}
 
 
 @st.composite
