@@ -198,9 +198,11 @@ class ComponentCache:
                 for old in folder.glob("chunk-*.npz"):
                     old.unlink()
             elif not stale and fingerprints is not None:
-                self.changed_frames = _changed_frames(found.get("frames"), fingerprints)
-                for start in sorted({self._chunk_start(f) for f in self.changed_frames}):
-                    self._chunk_path(start).unlink(missing_ok=True)
+                changed = _changed_frames(found.get("frames"), fingerprints)
+                cached = {s for s in map(self._chunk_start, changed) if self._chunk_path(s).is_file()}
+                self.changed_frames = [f for f in changed if self._chunk_start(f) in cached]
+                for start in sorted(cached):
+                    self._chunk_path(start).unlink()
             folder.mkdir(parents=True, exist_ok=True)
             remove_stale_temporaries(folder)
             if stale or found.get("frames") != fingerprints:
