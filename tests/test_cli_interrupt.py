@@ -19,7 +19,13 @@ pytestmark = pytest.mark.slow
 
 PAUSE_AT = 7
 PAUSING_RUN = f"""
+import signal
 import sys
+
+# Ctrl-C as in a terminal: a test runner started in the background (`cmd &` in a script, as CI or a
+# load test may do) passes SIGINT on ignored, and Python then installs no KeyboardInterrupt handler.
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
 import grasp_viewer.recording as recording
 from grasp_viewer.cli import main
 
