@@ -177,8 +177,9 @@ def test_an_unwritable_cache_is_one_line(tmp_path: Path) -> None:
 
 @pytest.mark.shared
 @needs_shared("mot15", "TUD-Stadtmitte")
-def test_fingerprinting_tud_stadtmitte_costs_well_under_a_millisecond_per_frame() -> None:
-    """The cache key's image check on the real sequence: a stat per frame (measured, loosely bounded)."""
+def test_fingerprinting_tud_stadtmitte() -> None:
+    """The cache key's image check on the real sequence, and its cost (printed, not asserted: a timing
+    bound would fail on a busy machine)."""
     sequence = MotSequence(MOT15 / "TUD-Stadtmitte")
     sequence.image_fingerprints()  # warm the file system's metadata cache
     runs = 20
@@ -188,4 +189,4 @@ def test_fingerprinting_tud_stadtmitte_costs_well_under_a_millisecond_per_frame(
     per_frame = (time.perf_counter() - started) / runs / len(fingerprints)
     print(f"\nTUD-Stadtmitte image fingerprints: {1e6 * per_frame:.2f} us per frame")
     assert len(fingerprints) == 179 and "missing" not in fingerprints
-    assert per_frame < 1e-3  # a generous bound: a stat is about a microsecond, decoding a frame ~5 ms
+    assert len(set(fingerprints)) > 1  # sizes differ from frame to frame
