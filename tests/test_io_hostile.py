@@ -91,7 +91,7 @@ def test_a_percent_sign_in_seqinfo_is_a_character(tmp_path: Path) -> None:
         ("frameRate", "nan", "frameRate='nan' must be a positive finite number"),
         ("frameRate", "inf", "frameRate='inf' must be a positive finite number"),
         ("seqLength", "1e20", "seqLength='1e20' is not a number"),
-        ("seqLength", "99999999999", "seqLength='99999999999' is beyond 2.14748e+09"),
+        ("seqLength", "99999999999", "seqLength='99999999999' is beyond 2147483647"),
         ("imWidth", "100000", "imWidth='100000' is beyond 65535"),
     ],
 )

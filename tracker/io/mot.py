@@ -87,7 +87,7 @@ def read_seqinfo(path: Path) -> SequenceInfo:
         if not math.isfinite(value) or value <= 0:
             raise MotFormatError(f"{path}: {key}={section[key]!r} must be a positive finite number")
         if value > limit:
-            raise MotFormatError(f"{path}: {key}={section[key]!r} is beyond {limit:g}")
+            raise MotFormatError(f"{path}: {key}={section[key]!r} is beyond {limit}")
         return value
 
     name = section.get("name", Path(path).resolve().parent.name)
