@@ -291,7 +291,10 @@ def _run_on_ray(
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
                 for ref in done:
-                    results[pending.pop(ref)] = _ray_result(ray, ref)
+                    # Out of `pending` before ray.get: a job that raised is finished, and cancelling a
+                    # finished task below crashes Ray's core worker.
+                    index = pending.pop(ref)
+                    results[index] = _ray_result(ray, ref)
                     advance()
         except BaseException:
             for ref in pending:

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.frame import InstanceMask
 from tracker.io.mot import SequenceInfo
 from tracker.perception.cache import PerceptionCache, decode_depth, encode_depth
@@ -38,6 +38,12 @@ class CountingSequence:
     def image(self, frame: int) -> np.ndarray:
         raise AssertionError("no provider here reads images")
 
+    def describe(self) -> dict[str, Any]:
+        return {}
+
+    def image_fingerprints(self) -> None:
+        return None
+
 
 class CountingDetector:
     cheap = False
@@ -47,6 +53,9 @@ class CountingDetector:
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "counting"}
+
+    def check_sequence(self, info: object) -> None:
+        """Any sequence."""
 
     def detect(self, frame) -> np.ndarray:
         self.calls += 1
@@ -170,7 +179,8 @@ def test_recompute_and_corrupt_chunks(tmp_path: Path) -> None:
     for chunk in tmp_path.rglob("depth-*/chunk-000001.npz"):
         chunk.write_bytes(b"not an npz")
     again, providers = perception(tmp_path)
-    collect(again, sequence)
+    with pytest.warns(InputWarning, match="damaged cache chunk"):
+        collect(again, sequence)
     assert providers[1].calls == 8  # the unreadable chunk is recomputed, the others are read
 
 

@@ -63,6 +63,12 @@ class StillSequence:
     def image(self, frame: int) -> np.ndarray:
         return self.still
 
+    def describe(self) -> dict[str, object]:
+        return {}
+
+    def image_fingerprints(self) -> None:
+        return None
+
 
 def frame_of(image: np.ndarray, index: int = 1, camera: Camera | None = None) -> FrameContext:
     return FrameContext(StillSequence(image, camera), index)

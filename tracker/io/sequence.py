@@ -8,7 +8,7 @@ recording off never touches them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -27,6 +27,16 @@ class Sequence(Protocol):
 
     def image(self, frame: int) -> np.ndarray:
         """The RGB uint8 (H, W, 3) image of a frame; raises InputError naming the file and frame."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """What identifies the sequence's content beyond its source, name and size (a scenario's seed
+        and scene); perception caches key on it. Empty where the source says it all."""
+        ...
+
+    def image_fingerprints(self) -> list[str] | None:
+        """One cheap fingerprint per frame 1..length of the file it is read from (size and modification
+        time), so that caches notice images changed in place; None where frames are not files."""
         ...
 
     @property

@@ -6,8 +6,10 @@ and the most recent ones kept; asking for an earlier frame than the cache holds 
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -15,6 +17,7 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+from tracker.io.names import check_sequence_name
 
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}
 FRAMES_KEPT = 8
@@ -32,19 +35,33 @@ class VideoSequence:
         width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
         height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
         length = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
-        rate = float(capture.get(cv2.CAP_PROP_FPS)) or 25.0
+        rate = float(capture.get(cv2.CAP_PROP_FPS))
+        rate = rate if math.isfinite(rate) and rate > 0 else 25.0  # containers without a rate say 0
         capture.release()
         if width <= 0 or height <= 0 or length <= 0:
             raise InputError(
                 f"{self.path}: video reports no frames or no size ({width}x{height}, {length} frames)"
             )
         self.info = SequenceInfo(
-            name=self.path.stem, length=length, width=width, height=height, frame_rate=rate
+            name=check_sequence_name(self.path.stem, str(self.path)),
+            length=length,
+            width=width,
+            height=height,
+            frame_rate=rate,
         )
         self.source = str(self.path)
         self._capture: cv2.VideoCapture | None = None
         self._next_frame = 1
         self._recent: OrderedDict[int, np.ndarray] = OrderedDict()
+
+    def describe(self) -> dict[str, Any]:
+        return {}
+
+    def image_fingerprints(self) -> list[str]:
+        """The video file's size and modification time for every frame: a video replaced in place
+        invalidates all of its cached frames."""
+        status = self.path.stat()
+        return [f"{status.st_size}:{status.st_mtime_ns}"] * self.info.length
 
     def image(self, frame: int) -> np.ndarray:
         if not 1 <= frame <= self.info.length:

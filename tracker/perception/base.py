@@ -33,6 +33,11 @@ class Detector(Provider, Protocol):
         """(N, 5) float64 x1, y1, x2, y2, score of the people in the frame."""
         ...
 
+    def check_sequence(self, info: SequenceInfo) -> None:
+        """Before the first frame: InputError when its boxes cannot belong to this sequence (a file's
+        boxes far outside the image); detectors that look at the frames accept every sequence."""
+        ...
+
 
 @runtime_checkable
 class DepthEstimator(Provider, Protocol):

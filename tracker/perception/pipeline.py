@@ -3,21 +3,28 @@
 Per frame it yields a PerceivedFrame (detections, depth, masks for the detections, embeddings, camera)
 that turns into the tracker's FrameInputs; the box-prompted segmenter stays bound to the frame so the
 tracker can prompt it with its predicted boxes. Everything a provider returns is checked here, so a
-broken map or model says which frame it broke on.
+broken map or model says which frame it broke on; a detector with a `check_sequence(info)` method (a
+detections file) checks the whole sequence before the first frame.
+
+A sequence with image_fingerprints() (MotSequence) has them compared with the cache's: the frames whose
+images changed are recomputed, with one InputWarning naming them and the components recomputed.
 """
 
 from __future__ import annotations
 
+import functools
 import time
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.frame import DepthUnit, FrameInputs, InstanceMask
 from tracker.geometry import Camera
+from tracker.io.box_limits import image_limit, outside_image
 from tracker.io.sequence import FrameContext, Sequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.cache import ComponentCache, PerceptionCache, settings_key
@@ -40,9 +47,7 @@ def sequence_identity(sequence: Sequence) -> dict[str, Any]:
         "width": info.width,
         "height": info.height,
     }
-    extra = getattr(sequence, "describe", None)
-    if callable(extra):
-        identity.update(extra())
+    identity.update(sequence.describe())
     return identity
 
 
@@ -161,6 +166,7 @@ class Perception:
     def frames(self, sequence: Sequence, first: int = 1, last: int | None = None) -> Iterator[PerceivedFrame]:
         """Frames first..last (default: the whole sequence) in order, perceived or read from the cache."""
         last = sequence.info.length if last is None else last
+        self.detector.check_sequence(sequence.info)
         camera = self.camera_for(sequence)
         caches = self._open_caches(sequence)
         try:
@@ -182,28 +188,29 @@ class Perception:
         if self.cache is None:
             return caches
         identity = sequence_identity(sequence)
+        component = functools.partial(
+            self.cache.component, identity, fingerprints=sequence.image_fingerprints()
+        )
         detector_description = {"detector": self.detector.describe()}
         detector_key = settings_key(detector_description)
         if not self.detector.cheap:
-            caches["detections"] = self.cache.component(identity, "detections", detector_description)
+            caches["detections"] = component("detections", detector_description)
+        # Depth priors read the boxes, so depth depends on the detector; image models do not.
         if self.depth is not None:
             depth_description = {"depth": self.depth.describe()}
             if self.depth.uses_detections:
                 depth_description["detections"] = detector_key
-            caches["depth"] = self.cache.component(
-                identity, "depth", depth_description, depth_unit=self.depth.unit
-            )
+            caches["depth"] = component("depth", depth_description, depth_unit=self.depth.unit)
         if self.segmenter is not None:
-            caches["masks"] = self.cache.component(
-                identity, "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
+            caches["masks"] = component(
+                "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
             )
-            caches["prompts"] = self.cache.component(
-                identity, "prompts", {"masks": self.segmenter.describe()}
-            )
+            caches["prompts"] = component("prompts", {"masks": self.segmenter.describe()})
         if self.embedder is not None:
-            caches["embeddings"] = self.cache.component(
-                identity, "embeddings", {"reid": self.embedder.describe(), "detections": detector_key}
+            caches["embeddings"] = component(
+                "embeddings", {"reid": self.embedder.describe(), "detections": detector_key}
             )
+        _warn_changed_images(sequence, caches)
         return caches
 
     def _cached(
@@ -241,7 +248,7 @@ class Perception:
             caches,
             context.index,
             last,
-            lambda: _checked_detections(self.detector.detect(context), where),
+            lambda: _checked_detections(self.detector.detect(context), where, width, height),
         )
         depth = None
         unit: DepthUnit = "m"
@@ -281,7 +288,22 @@ class Perception:
         return PerceivedFrame(context, detections, depth, unit, masks, embeddings, camera, prompts)
 
 
-def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:
+def _warn_changed_images(sequence: Sequence, caches: dict[str, ComponentCache | None]) -> None:
+    """One line naming the frames whose images changed since they were cached and what is recomputed."""
+    changed = {name: c.changed_frames for name, c in caches.items() if c is not None and c.changed_frames}
+    if not changed:
+        return
+    frames = sorted({f for listed in changed.values() for f in listed})
+    shown = ", ".join(map(str, frames[:5])) + (f" and {len(frames) - 5} more" if len(frames) > 5 else "")
+    warnings.warn(
+        f"{sequence.source}: images changed since they were cached (frames {shown}); recomputing "
+        f"{', '.join(changed)} for them",
+        InputWarning,
+        stacklevel=3,
+    )
+
+
+def _checked_detections(detections: np.ndarray, where: str, width: int, height: int) -> np.ndarray:
     dets = np.asarray(detections, dtype=np.float64)
     if dets.size == 0:
         return np.empty((0, 5))
@@ -289,4 +311,11 @@ def _checked_detections(detections: np.ndarray, where: str) -> np.ndarray:
         raise InputError(f"{where}: detector returned shape {dets.shape}, expected (N, 5)")
     if not np.isfinite(dets).all():
         raise InputError(f"{where}: detector returned NaN or infinite values")
+    outside = np.flatnonzero(outside_image(dets[:, :4], width, height))
+    if outside.size:
+        x1, y1, x2, y2 = dets[outside[0], :4].tolist()
+        raise InputError(
+            f"{where}: detector returned the box ({x1:g}, {y1:g}, {x2:g}, {y2:g}), which cannot be real: "
+            f"{image_limit(width, height)}"
+        )
     return dets

@@ -77,6 +77,9 @@ class SyntheticDetector(_SyntheticProvider):
     role = "detector"
     cheap = False
 
+    def check_sequence(self, info: SequenceInfo) -> None:
+        """Boxes come from the sequence's own frames: nothing to check."""
+
     def detect(self, frame: FrameContext) -> np.ndarray:
         self._check(frame)  # detections need only the frame's ground truth, not a full render
         return self.sequence.detections(frame.index).copy()

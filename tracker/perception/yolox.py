@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from tracker.errors import InputError
+from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.onnx_models import (
@@ -291,6 +292,9 @@ class YoloxDetector:
             "score_threshold": self.score_threshold,
             "nms_iou_threshold": self.nms_iou_threshold,
         }
+
+    def check_sequence(self, info: SequenceInfo) -> None:
+        """Boxes come from the sequence's own frames: nothing to check."""
 
     def detect(self, frame: FrameContext) -> np.ndarray:
         image = frame.image

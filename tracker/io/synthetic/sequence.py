@@ -67,6 +67,10 @@ class SyntheticSequence:
             "model_version": MODEL_VERSION,
         }
 
+    def image_fingerprints(self) -> None:
+        """Rendered, not read from files: describe() identifies the content."""
+        return None
+
     def _check(self, frame: int) -> int:
         if isinstance(frame, bool) or not isinstance(frame, int | np.integer):
             raise InputError(f"{self.source}: frame {frame!r} is not an integer")
