@@ -22,6 +22,7 @@ from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
 from grasp_viewer.options import RunOptions
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
+from grasp_viewer.recording import recording_file
 from grasp_viewer.report import FrameView
 from grasp_viewer.runs import RecordingTarget, RecordMode, track
 from grasp_viewer.side_by_side import DiffNote, write_side_by_side
@@ -253,5 +254,5 @@ def _recording_names(recordings: list[Recording]) -> list[str]:
     associations = [str(r.properties.config.get("association")) for r in recordings]
     if associations[0] != associations[1]:
         return associations
-    stems = [r.path.stem for r in recordings]
+    stems = [recording_file(r.path).stem for r in recordings]
     return stems if stems[0] != stems[1] else [f"{stems[0]} (A)", f"{stems[1]} (B)"]

@@ -38,8 +38,11 @@ Buffers are flushed every FLUSH_FRAMES frames or FLUSH_SECONDS seconds and on cl
 a frame the reader lists had all its rows sent. A killed process therefore loses up to that many
 frames (their images, logged at once, stay in the file but the frames are not listed).
 
-The file is written to `<path>.partial` and renamed on close. Normal end and Ctrl-C (KeyboardInterrupt
-in the `with` block) publish it at `path`; another exception leaves the closed `<path>.partial`.
+The file is written to `<path>.<pid>-<token>.partial`, a name of this process alone, created exclusively
+(tracker.io.atomic), and renamed on close; so a concurrent writer of the same path never renames a file
+this one is writing. Normal end and Ctrl-C (KeyboardInterrupt in the `with` block) publish it at `path`;
+another exception leaves the closed partial file; a killed process leaves the partial file, footer-less.
+recording_file() tells which recording a partial file was to become.
 
 The side-by-side recording of `grasp-viewer diff` is put together from such files (side_by_side.py);
 the geometry and colours drawn here come from scene_geometry.py, the cue-matrix columns from
@@ -52,6 +55,7 @@ import dataclasses
 import io
 import json
 import math
+import os
 import platform
 import time
 from collections.abc import Mapping, Sequence
@@ -101,6 +105,7 @@ from grasp_viewer.scene_geometry import (
 from tracker.config import TrackerConfig
 from tracker.frame import DepthUnit, InstanceMask
 from tracker.geometry import Camera
+from tracker.io.atomic import create_temporary, temporary_target
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
@@ -125,6 +130,9 @@ artefacts too faint to matter when looking at people and boxes."""
 DEPTH_UNITS: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
 """Stored uint16 units per depth unit (the DepthImage `meter`): millimetres for metric depth; 1/256 of
 a unit for relative depth in [0, 255], whose viewer readout is therefore in relative units, not metres."""
+
+PARTIAL_SUFFIX = ".partial"
+"""Ends the name of a recording still being written (or left by a killed writer)."""
 
 RESERVED_PROPERTIES = frozenset({"grasp_viewer", "config", "sequence", "camera", "versions", "end"})
 
@@ -164,6 +172,16 @@ def encode_depth(
     if not ok:
         raise RuntimeError("OpenCV could not encode the depth map as PNG")
     return rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=units, colormap="turbo")
+
+
+def recording_file(path: Path | str) -> Path:
+    """The recording a file is, or was being written as: `X.rrd` for `X.rrd.<pid>-<token>.partial` (and for
+    `X.rrd.partial`, the fixed name older versions used); any other path as it is."""
+    path = Path(path)
+    target = temporary_target(path, suffix=PARTIAL_SUFFIX, hidden=False)
+    if target is None and path.name.endswith(PARTIAL_SUFFIX):
+        target = path.with_name(path.name.removesuffix(PARTIAL_SUFFIX))
+    return path if target is None else target
 
 
 def _jpeg(image: np.ndarray, quality: int) -> bytes:
@@ -288,7 +306,6 @@ class RecordingWriter:
         if depth_unit not in DEPTH_UNITS:
             raise ValueError(f"depth unit must be one of {sorted(DEPTH_UNITS)}, got {depth_unit!r}")
         self.path = Path(path)
-        self.partial_path = self.path.with_name(self.path.name + ".partial")
         self.mode: RecordMode = mode
         self.sequence = sequence
         self.camera = camera
@@ -305,14 +322,22 @@ class RecordingWriter:
         self._buffer = _ColumnBuffer()
         self._track_rows: dict[int, list[_TrackRow]] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.partial_path, handle = create_temporary(self.path, suffix=PARTIAL_SUFFIX, hidden=False)
+        os.close(handle)  # Rerun opens the file itself; the name is ours alone from here on
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
-        blueprint = default_blueprint(with_images=self._with_images, config=config)
-        # save() before any log: data logged without a sink would be buffered in RAM.
-        self._rec.save(self.partial_path, default_blueprint=blueprint)
-        self._log_properties(config, source, dict(properties or {}))
-        self._log_static_scene()
-        # On disk before the first frame, so even a file whose writer is killed at once says what it is.
-        self._rec.flush()
+        try:
+            blueprint = default_blueprint(with_images=self._with_images, config=config)
+            # save() before any log: data logged without a sink would be buffered in RAM.
+            self._rec.save(self.partial_path, default_blueprint=blueprint)
+            self._log_properties(config, source, dict(properties or {}))
+            self._log_static_scene()
+            # On disk before the first frame, so even a file whose writer is killed at once says what it is.
+            self._rec.flush()
+        except BaseException:
+            # Ctrl-C or an error before the first frame: a file with no frames helps nobody.
+            self._rec.disconnect()
+            self.partial_path.unlink(missing_ok=True)
+            raise
 
     # --- context manager ----------------------------------------------------------------------------
     def __enter__(self) -> RecordingWriter:

@@ -9,6 +9,7 @@ the runs next to each other. The reader opens one run of it as it opens a single
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +18,8 @@ from typing import Any
 import rerun as rr
 
 from grasp_viewer.blueprint import DIFF_LOG, TIMELINE, run_root, side_by_side_blueprint
-from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
+from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, PARTIAL_SUFFIX, TOOL
+from tracker.io.atomic import create_temporary
 
 
 @dataclass(frozen=True)
@@ -42,12 +44,14 @@ def write_side_by_side(
     """One recording holding the complete recordings `runs` (run name -> .rrd written by RecordingWriter)
     side by side, each under run_root(name), with `notes` at DIFF_LOG (see the module docstring).
 
-    configs: run name -> its TrackerConfig.to_dict(), for the blueprint. Written to `<path>.partial`
-    and renamed when complete; on any error the partial file is removed.
+    configs: run name -> its TrackerConfig.to_dict(), for the blueprint. Written to a partial file of
+    this process's own (as RecordingWriter does) and renamed when complete; on any error (Ctrl-C too)
+    the partial file is removed.
     """
     path = Path(path)
-    partial = path.with_name(path.name + ".partial")
     path.parent.mkdir(parents=True, exist_ok=True)
+    partial, handle = create_temporary(path, suffix=PARTIAL_SUFFIX, hidden=False)
+    os.close(handle)  # Rerun opens the file itself
     rec = rr.RecordingStream(application_id, recording_id=path.stem)
     try:
         rec.save(partial, default_blueprint=side_by_side_blueprint(configs, with_images=with_images))

@@ -76,15 +76,16 @@ def test_ctrl_c_keeps_a_recording_that_opens_and_the_results_done(tmp_path: Path
     # Every tracked frame is in the results and in the recording.
     assert recording.frames.tolist() == list(range(1, PAUSE_AT + 1))
     assert results.frames.max() == PAUSE_AT
-    assert not (tmp_path / "demo__grasptrack.rrd.partial").exists()
+    assert not list(tmp_path.glob("*.partial"))
 
 
 def test_a_killed_run_leaves_readable_frames(tmp_path: Path) -> None:
     process = start_run(tmp_path)
-    partial = tmp_path / "demo__grasptrack.rrd.partial"
     wait_until_paused(process)
     process.kill()
     process.communicate(timeout=30)
+    (partial,) = tmp_path.glob("*.partial")
+    assert partial.name.startswith(f"demo__grasptrack.rrd.{process.pid}-")  # a name of its own
     recording = open_recording(partial)
     assert not recording.complete and recording.notice
     assert recording.frames.tolist() == [1, 2, 3, 4, 5]  # 6 and 7 were still buffered

@@ -39,7 +39,7 @@ def test_the_side_by_side_recording_verifies_and_each_run_reads_back(side_by_sid
         [str(RERUN), "rrd", "verify", str(side_by_side)], capture_output=True, check=False
     )
     assert verified.returncode == 0, verified.stderr
-    assert not side_by_side.with_name(side_by_side.name + ".partial").exists()
+    assert not list(side_by_side.parent.glob("*.partial"))
     for name in RUNS:
         run = traced_scene()[name]
         rec = open_recording(side_by_side, run=name)

@@ -15,7 +15,13 @@ import pytest
 
 from tracker.errors import InputError
 from tracker.io import atomic
-from tracker.io.atomic import atomic_file, create_temporary, remove_stale_temporaries, staging_folder
+from tracker.io.atomic import (
+    atomic_file,
+    create_temporary,
+    remove_stale_temporaries,
+    staging_folder,
+    temporary_target,
+)
 from tracker.io.outputs import OutputBusyError, check_output, claim_output, claim_outputs, lock_path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -106,6 +112,19 @@ def test_temporaries_are_unique_per_process_and_never_follow_a_planted_symlink(
     assert path.name == f"demo__grasptrack.rrd.{os.getpid()}-cafef00d.partial"
     assert victim.read_text() == "precious" and planted.is_symlink()
     assert path.read_bytes() == b"recording"
+
+
+def test_a_temporary_names_the_file_it_was_to_become(tmp_path: Path) -> None:
+    target = tmp_path / "demo__grasptrack.rrd"
+    partial, handle = create_temporary(target, suffix=".partial", hidden=False)
+    os.close(handle)
+    hidden, handle = create_temporary(target)
+    os.close(handle)
+    assert temporary_target(partial, suffix=".partial", hidden=False) == target
+    assert temporary_target(hidden) == target
+    for other in (target, tmp_path / "demo__grasptrack.rrd.partial", tmp_path / "x.rrd.12-cafe.partial"):
+        assert temporary_target(other, suffix=".partial", hidden=False) is None
+    assert temporary_target(partial) is None  # not a hidden .tmp
 
 
 def test_atomic_file_leaves_the_old_version_when_the_block_fails(tmp_path: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import rerun as rr
 
 from grasp_viewer import recording as recording_module
 from grasp_viewer.reader import open_recording
-from grasp_viewer.recording import RecordingWriter
+from grasp_viewer.recording import RecordingWriter, recording_file
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.errors import InputError
 
@@ -62,7 +63,7 @@ def test_ctrl_c_inside_the_writer_leaves_a_recording_that_opens(run: TracedRun, 
     with pytest.raises(KeyboardInterrupt), writer(run, target) as rec:
         log(rec, run, 5)
         raise KeyboardInterrupt
-    assert target.is_file() and not target.with_name("interrupted.rrd.partial").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["interrupted.rrd"]  # no partial file left
     assert verifies(target)
     opened = open_recording(target)
     assert opened.complete and opened.properties.status == "interrupted"
@@ -78,10 +79,24 @@ def test_an_exception_leaves_only_the_closed_partial_file(run: TracedRun, tmp_pa
     with pytest.raises(InputError), writer(run, target) as rec:
         log(rec, run, 3)
         raise InputError("frame 4: depth map has NaN rows")
-    partial = tmp_path / "failed.rrd.partial"
-    assert not target.exists() and partial.is_file() and verifies(partial)
+    (partial,) = tmp_path.iterdir()
+    assert re.fullmatch(rf"failed\.rrd\.{os.getpid()}-[0-9a-f]{{8}}\.partial", partial.name)
+    assert recording_file(partial) == target and verifies(partial)
     opened = open_recording(partial)
     assert opened.properties.status == "failed" and opened.frames.tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize("failure", [KeyboardInterrupt, RuntimeError])
+def test_a_writer_stopped_before_its_first_frame_leaves_no_file(
+    run: TracedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, failure: type[BaseException]
+) -> None:
+    def fail(self: RecordingWriter) -> None:
+        raise failure
+
+    monkeypatch.setattr(RecordingWriter, "_log_static_scene", fail)
+    with pytest.raises(failure):
+        writer(run, tmp_path / "never.rrd")
+    assert list(tmp_path.iterdir()) == []
 
 
 CHILD = """
@@ -100,7 +115,7 @@ for frame in run.frames:
     writer.log_frame(frame.index, frame.result.trace, image=frame.image, depth=frame.inputs.depth,
                      masks=frame.inputs.masks)
 writer._rec.flush()  # what was sent is in the file (no waiting on Rerun's batcher)
-print("logged", flush=True)
+print(writer.partial_path, flush=True)
 time.sleep(60)
 """
 
@@ -113,11 +128,12 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
     try:
-        assert child.stdout is not None and child.stdout.readline().strip() == "logged"
+        assert child.stdout is not None
+        partial = Path(child.stdout.readline().strip())
     finally:
         os.kill(child.pid, signal.SIGKILL)
         child.wait(timeout=30)
-    partial = tmp_path / "killed.rrd.partial"
+    assert partial.name.startswith(f"killed.rrd.{child.pid}-") and partial.name.endswith(".partial")
     assert not target.exists() and partial.is_file()
     opened = open_recording(partial)
     assert not opened.complete and opened.properties.status == "killed"

@@ -84,7 +84,7 @@ def rrd_verify(path: Path) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("which", ["full", "light"])
 def test_rerun_verifies_the_file(which: str, request: pytest.FixtureRequest) -> None:
     recording: Recording = request.getfixturevalue(which)
-    assert not recording.path.with_name(recording.path.name + ".partial").exists()
+    assert not list(recording.path.parent.glob("*.partial"))
     checked = rrd_verify(recording.path)
     assert checked.returncode == 0, checked.stderr
 

@@ -16,6 +16,7 @@ from grasp_viewer.diff_runs import diff_recordings, diff_sequence, output_stem
 from grasp_viewer.options import RunOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
+from grasp_viewer.recording import recording_file
 from grasp_viewer.report import write_report
 from grasp_viewer.runs import DEFAULT_OUT, record_mode
 from grasp_viewer.tracker_flags import TrackerChoice
@@ -72,7 +73,8 @@ def diff_command(
     """Run 2D-IoU and voxel-IoU association on the same perception (or compare two recordings) and list
     the ID switches each makes that the other does not, with the cue values behind each decision."""
     given = targets or ["demo"]
-    recordings = [t for t in given if t.lower().endswith(".rrd")]
+    # A partial recording (X.rrd.<pid>-<token>.partial, left by a killed run) is a recording too.
+    recordings = [t for t in given if recording_file(t).suffix.lower() == ".rrd"]
     if recordings:
         if len(given) != 2 or len(recordings) != 2:
             raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
@@ -81,7 +83,9 @@ def diff_command(
         first, second = Path(given[0]), Path(given[1])
         compared = diff_recordings(first, second)
         folder = out if out is not None else first.parent
-        report = report_path or folder / f"{first.stem}__vs__{second.stem}.html"
+        report = (
+            report_path or folder / f"{recording_file(first).stem}__vs__{recording_file(second).stem}.html"
+        )
     else:
         if len(given) != 1:
             raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")

@@ -6,7 +6,8 @@ through a planted symlink), and renamed over the target only when complete. Read
 half-written file; two processes writing one target each publish a complete file of their own (the last
 rename wins, and neither renames the other's temporary); an interrupted write leaves the previous
 version, or nothing. A killed process cannot clean up: the pid in the name lets
-remove_stale_temporaries() tell its leftovers from a live writer's (on this machine).
+remove_stale_temporaries() tell its leftovers from a live writer's (on this machine), and
+temporary_target() tells which file a temporary was going to become.
 
 Files get the permissions a plain open() would give (the umask applies), not mkstemp's owner-only ones.
 """
@@ -25,6 +26,8 @@ from typing import IO
 _EXCLUSIVE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 _STALE_NAME = re.compile(r"^\..+\.(?P<pid>\d+)-[0-9a-f]{8}\.(tmp|staging)$")
 """Hidden temporaries of this module: files ending .tmp, folders ending .staging."""
+_TEMPORARY_NAME = re.compile(r"^(?P<target>.+)\.\d+-[0-9a-f]{8}(?P<suffix>\.[^.]+)$")
+"""A name _temporary_name() makes, less the leading dot of a hidden one: <target>.<pid>-<token><suffix>."""
 
 
 def _temporary_name(path: Path, suffix: str, hidden: bool) -> Path:
@@ -44,6 +47,21 @@ def create_temporary(path: Path, *, suffix: str = ".tmp", hidden: bool = True) -
             return candidate, os.open(candidate, _EXCLUSIVE, 0o666)
         except FileExistsError:
             continue  # a 32-bit token collided (or something was planted there): draw again
+
+
+def temporary_target(path: Path, *, suffix: str = ".tmp", hidden: bool = True) -> Path | None:
+    """The file that a temporary create_temporary(target, suffix=..., hidden=...) made was to become, or
+    None when `path` is not such a name: `X.rrd.<pid>-<token>.partial` -> `X.rrd` (hidden=False)."""
+    path = Path(path)
+    name = path.name
+    if hidden:
+        if not name.startswith("."):
+            return None
+        name = name[1:]
+    match = _TEMPORARY_NAME.match(name)
+    if match is None or match["suffix"] != suffix:
+        return None
+    return path.with_name(match["target"])
 
 
 @contextlib.contextmanager
