@@ -13,7 +13,6 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from grasp_viewer.runs import RecordingTarget, RecordMode, track
 from grasp_viewer.side_by_side import DiffNote, write_side_by_side
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
+from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.perception.pipeline import Perception
@@ -138,33 +138,36 @@ def _run_once(
     return digest, outcome.interrupted
 
 
+def one_sequence(spec: str, options: RunOptions) -> Sequence:
+    """The one sequence `diff SEQ` names (InputError for a split of several)."""
+    sequences = open_sequences(spec, seed=options.seed, frames=options.frames)
+    if len(sequences) != 1:
+        raise InputError(f"{spec}: holds {len(sequences)} sequences; diff compares runs on one, name it")
+    return sequences[0]
+
+
 def diff_sequence(
-    spec: str,
+    sequence: Sequence,
     tracker: TrackerChoice,
     choice: PerceptionChoice,
     *,
-    folder: Path,
+    recording_path: Path,
     mode: RecordMode | None,
     options: RunOptions,
 ) -> ComparedRuns | None:
-    """Both runs, compared, recorded side by side unless mode is None; None when Ctrl-C stopped a run
-    (then nothing is compared or written)."""
+    """Both runs, compared, recorded side by side at recording_path unless mode is None (the runs' own
+    recordings go to a scratch folder beside it meanwhile); None when Ctrl-C stopped a run (then nothing
+    is compared or written)."""
     if "association" in tracker.changes:
         raise InputError("diff runs both associations itself; leave out --association")
     frames, benchmark = options.frames, options.benchmark
-    sequences = open_sequences(spec, seed=options.seed, frames=frames)
-    if len(sequences) != 1:
-        raise InputError(f"{spec}: holds {len(sequences)} sequences; diff compares runs on one, name it")
-    sequence = sequences[0]
     runs = {name: tracker.with_changes(association=name) for name in RUN_NAMES}
     # Perception for the voxel run is a superset (depth and masks); both runs read the same cache.
     perception = build_perception(sequence, choice, runs["voxel"].config)
-    stem = output_stem(sequence.info.name, tracker)
-    folder.mkdir(parents=True, exist_ok=True)
-    recording_path = folder / f"{stem}.rrd"
+    remove_stale_temporaries(recording_path.parent)  # a killed diff's scratch folder
     digests: list[RunDigest] = []
-    with tempfile.TemporaryDirectory(dir=folder, prefix=f".{stem}.") as scratch:
-        paths = {name: Path(scratch) / f"{name}.rrd" for name in RUN_NAMES}
+    with scratch_folder(recording_path) as scratch:
+        paths = {name: scratch / f"{name}.rrd" for name in RUN_NAMES}
         for name, run in runs.items():
             digest, interrupted = _run_once(
                 sequence,

@@ -18,6 +18,7 @@ from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.frame import DepthUnit
 from tracker.io.mot_sequence import MotSequence
+from tracker.io.outputs import check_folder
 from tracker.io.sequence import Sequence
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
@@ -121,6 +122,11 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
     segmenter = _segmenter(choice, synthetic, needs_masks)
     embedder = _embedder(choice, synthetic, config.appearance)
     cache = None if choice.no_cache else PerceptionCache(choice.cache_dir, recompute=choice.recompute)
+    if cache is not None:
+        # Now, not at the first chunk written mid-run.
+        check_folder(
+            cache.root, "the perception cache", "choose another with --cache-dir, or pass --no-cache"
+        )
     return Perception(detector, depth, segmenter, embedder, camera, cache)
 
 

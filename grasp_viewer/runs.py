@@ -1,11 +1,16 @@
 """A run: one sequence through perception, the tracker and its sinks, evaluated against ground truth.
 
 The application service behind `run`, `replay --rerun-tracker`, `diff SEQ`, `ablate` and `tune`:
-`track()` builds the perception (or takes the caller's), runs the tracker over the frames
+`track()` checks that its outputs can be written and claims them against other runs, checks the ground
+truth, builds the perception (or takes the caller's), runs the tracker over the frames
 (`run_sequence`), hands every frame's trace to the sinks (the recording, a diff's digest), writes the
-MOT results file and evaluates the run when the sequence has ground truth. The results file is written
-atomically at the end, also after Ctrl-C (with the frames done), and the recording is closed whatever
-happens (RecordingWriter is a context manager), so an interrupted run leaves outputs that open.
+MOT results file and evaluates the run when the sequence has ground truth. Whatever would make a run
+fail at its end (an output that cannot be written, another run writing the same output, ground truth
+that cannot be evaluated) fails it before the first frame, in one line.
+
+The results file is written atomically at the end, also after Ctrl-C (with the frames done), and the
+recording is closed whatever happens (RecordingWriter is a context manager), so an interrupted run
+leaves outputs that open.
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
 from tracker.frame import CloudCounts
 from tracker.grasptrack import GraspTracker
+from tracker.io.atomic import remove_stale_temporaries
 from tracker.io.mot import TrackResults, format_results, write_atomic
+from tracker.io.outputs import reserve_outputs
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
@@ -163,7 +170,41 @@ def track(
     perception: the providers to use (default: built from `choice` for this config; diff shares one
     between its two runs).
     """
-    perception = perception if perception is not None else build_perception(sequence, choice, config)
+    outputs = (results_path, None if recording is None else recording.path)
+    with reserve_outputs(*outputs):
+        for folder in {path.parent for path in outputs if path is not None}:
+            remove_stale_temporaries(folder)  # what a killed run left behind
+        check_ground_truth_of(sequence, benchmark)
+        return _track(
+            sequence,
+            config,
+            choice,
+            perception if perception is not None else build_perception(sequence, choice, config),
+            last_frame=last_frame,
+            benchmark=benchmark,
+            results_path=results_path,
+            recording=recording,
+            sinks=sinks,
+            label=label,
+            progress=progress,
+        )
+
+
+def _track(
+    sequence: Sequence,
+    config: TrackerConfig,
+    choice: PerceptionChoice,
+    perception: Perception,
+    *,
+    last_frame: int | None,
+    benchmark: str | None,
+    results_path: Path | None,
+    recording: RecordingTarget | None,
+    sinks: tuple[FrameSink, ...],
+    label: str,
+    progress: bool,
+) -> RunOutcome:
+    """track() once its outputs are claimed."""
     note = camera_note(sequence, perception)
 
     def tracked(frame_sinks: tuple[FrameSink, ...]) -> RunOutcome:
@@ -361,6 +402,15 @@ def camera_note(sequence: Sequence, perception: Perception) -> str:
         f"horizontal field of view (fx = fy = {k.fx:.1f} px, principal point at the image centre); "
         "set --fov, --intrinsics FX,FY,CX,CY or --camera-file"
     )
+
+
+def check_ground_truth_of(sequence: Sequence, benchmark: str | None) -> None:
+    """InputError (file and line) for ground truth that evaluating the run would refuse, so that it is
+    refused before the run tracks, not after."""
+    from tracker.metrics import check_ground_truth
+
+    if sequence.ground_truth is not None:
+        check_ground_truth(sequence.ground_truth, sequence.info, benchmark)
 
 
 def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | None:

@@ -19,6 +19,7 @@ from tracker.io.atomic import (
     atomic_file,
     create_temporary,
     remove_stale_temporaries,
+    scratch_folder,
     staging_folder,
     temporary_target,
 )
@@ -127,6 +128,20 @@ def test_a_temporary_names_the_file_it_was_to_become(tmp_path: Path) -> None:
     assert temporary_target(partial) is None  # not a hidden .tmp
 
 
+def test_a_scratch_folder_goes_when_its_block_ends_and_a_killed_ones_with_the_next_run(
+    tmp_path: Path,
+) -> None:
+    with scratch_folder(tmp_path / "out" / "demo__diff.rrd") as scratch:
+        (scratch / "voxel.rrd").write_text("a run")
+        assert scratch.parent == tmp_path / "out" and scratch.name.startswith(
+            f".demo__diff.rrd.{os.getpid()}-"
+        )
+    assert list((tmp_path / "out").iterdir()) == []
+    killed = tmp_path / "out" / f".demo__diff.rrd.{2**22 + 1}-deadbeef.staging"  # no process has that pid
+    killed.mkdir()
+    assert remove_stale_temporaries(tmp_path / "out") == [killed] and not killed.exists()
+
+
 def test_atomic_file_leaves_the_old_version_when_the_block_fails(tmp_path: Path) -> None:
     target = tmp_path / "results.txt"
     target.write_text("old\n")
@@ -179,6 +194,15 @@ def test_a_killed_owner_leaves_no_claim_behind(tmp_path: Path) -> None:
     with claim_outputs(target, None, tmp_path / "demo__grasptrack.rrd"):
         pass
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_claim_removes_the_folders_it_made_unless_something_was_written_there(tmp_path: Path) -> None:
+    with claim_outputs(tmp_path / "new" / "deeper" / "demo.txt"):
+        assert (tmp_path / "new" / "deeper").is_dir()
+    assert list(tmp_path.iterdir()) == []  # a run refused before writing leaves nothing
+    with claim_outputs(tmp_path / "new" / "demo.txt"):
+        (tmp_path / "new" / "demo.txt").write_text("results")
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["demo.txt"]
 
 
 def test_claims_within_one_process_conflict_too(tmp_path: Path) -> None:
@@ -234,11 +258,11 @@ def test_check_output_names_the_problem_in_one_line(tmp_path: Path) -> None:
     cases = {
         tmp_path / "file" / "demo.txt": f"{tmp_path / 'file'}: is a file, not a folder for outputs",
         tmp_path / "folder.txt": f"{tmp_path / 'folder.txt'}: is a folder; the output file cannot be written",
-        tmp_path / "file" / "sub" / "demo.txt": f"{tmp_path / 'file' / 'sub'}: cannot write outputs here (",
+        tmp_path / "file" / "sub" / "demo.txt": f"{tmp_path / 'file'}: is a file, not a folder for outputs",
     }
     for path, message in cases.items():
         with pytest.raises(InputError) as error:
             check_output(path)
         assert str(error.value).startswith(message) and "\n" not in str(error.value)
     check_output(tmp_path / "new" / "demo.txt")
-    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "folder.txt"]  # nothing was created

@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 
 from grasp_viewer.diff_console import print_diff
-from grasp_viewer.diff_runs import diff_recordings, diff_sequence, output_stem
+from grasp_viewer.diff_runs import ComparedRuns, diff_recordings, diff_sequence, one_sequence, output_stem
 from grasp_viewer.options import RunOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
@@ -21,6 +21,7 @@ from grasp_viewer.report import write_report
 from grasp_viewer.runs import DEFAULT_OUT, record_mode
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
+from tracker.io.outputs import reserve_outputs
 
 INTERRUPTED = 130
 """The exit code of a diff stopped by Ctrl-C (as a shell gives a process ended by SIGINT)."""
@@ -81,29 +82,34 @@ def diff_command(
         if tracker.variant or tracker.preset_name != "grasptrack":
             raise InputError("tracker flags apply to `diff SEQ`; two recordings are compared as recorded")
         first, second = Path(given[0]), Path(given[1])
-        compared = diff_recordings(first, second)
         folder = out if out is not None else first.parent
         report = (
             report_path or folder / f"{recording_file(first).stem}__vs__{recording_file(second).stem}.html"
         )
-    else:
-        if len(given) != 1:
-            raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
-        mode = record_mode(record)
-        folder = out if out is not None else DEFAULT_OUT
-        found = diff_sequence(
-            given[0],
-            tracker,
-            perception,
-            folder=folder,
-            mode=mode,
-            options=options,
+        with reserve_outputs(report, json_path):
+            write_outputs(diff_recordings(first, second), report, json_path)
+        return
+    if len(given) != 1:
+        raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
+    mode = record_mode(record)
+    folder = out if out is not None else DEFAULT_OUT
+    sequence = one_sequence(given[0], options)
+    stem = output_stem(sequence.info.name, tracker)
+    recording = folder / f"{stem}.rrd"
+    report = report_path or folder / f"{stem}.html"
+    # Checked and claimed before the two runs: a folder in the way fails now, not after them.
+    with reserve_outputs(None if mode is None else recording, report, json_path):
+        compared = diff_sequence(
+            sequence, tracker, perception, recording_path=recording, mode=mode, options=options
         )
-        if found is None:
+        if compared is None:
             Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
             raise typer.Exit(INTERRUPTED)
-        compared = found
-        report = report_path or folder / f"{output_stem(compared.report.sequence, tracker)}.html"
+        write_outputs(compared, report, json_path)
+
+
+def write_outputs(compared: ComparedRuns, report: Path, json_path: Path | None) -> None:
+    """Print the comparison, write its report (and JSON), and say where everything went."""
     console = Console()
     print_diff(compared.report, console)
     write_report(report, compared.report, compared.frames, compared.no_images)

@@ -22,6 +22,7 @@ from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.mot import format_results
+from tracker.io.outputs import check_output
 from tracker.trace import (
     DETECTION_TIER_DROPPED,
     DETECTION_TIER_HIGH,
@@ -84,6 +85,8 @@ def replay(
     tracker: TrackerChoice,
 ) -> None:
     """Summarise a recording; with options, one frame's decisions, the results, or a re-run."""
+    if export is not None:
+        check_output(export)  # before anything is read or re-run
     rec = open_recording(recording)
     if frame is not None:
         print_frame(rec, frame)

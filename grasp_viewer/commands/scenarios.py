@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from tracker.io.outputs import check_folder
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.export import export_mot_folder
 
@@ -68,6 +69,7 @@ def export(
     """Write a scenario as a MOTChallenge folder: seqinfo.ini, img1/, gt/gt.txt (MOT17 with visibility),
     det/det.txt (noisy detections with scores), depth/ (16-bit PNG, millimetres), masks/ (16-bit PNG
     GT ids), camera.txt and a README.txt describing the layout. Written atomically."""
+    check_folder(directory)  # before rendering
     sequence = load_scenario(name, seed=seed, frames=frames)
     with Progress(
         TextColumn(f"exporting {name}"),

@@ -7,7 +7,9 @@ half-written file; two processes writing one target each publish a complete file
 rename wins, and neither renames the other's temporary); an interrupted write leaves the previous
 version, or nothing. A killed process cannot clean up: the pid in the name lets
 remove_stale_temporaries() tell its leftovers from a live writer's (on this machine), and
-temporary_target() tells which file a temporary was going to become.
+temporary_target() tells which file a temporary was going to become. scratch_folder() is a hidden
+working folder under the same naming, removed when its block ends (or, after a kill, by
+remove_stale_temporaries()).
 
 Files get the permissions a plain open() would give (the umask applies), not mkstemp's owner-only ones.
 """
@@ -100,6 +102,19 @@ def staging_folder(target: Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+
+
+@contextlib.contextmanager
+def scratch_folder(beside: Path) -> Iterator[Path]:
+    """Yield a new hidden folder `.<name>.<pid>-<token>.staging` next to `beside` (which need not exist),
+    removed with everything in it when the block ends."""
+    beside = Path(beside)
+    beside.parent.mkdir(parents=True, exist_ok=True)
+    folder = _new_folder(beside)
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _new_folder(target: Path) -> Path:

@@ -4,7 +4,8 @@ check_output() fails early, in one line, where a write at the end would fail wit
 folder is a file, the target is a folder, the folder cannot be written. claim_output() holds an
 exclusive lock on `.<name>.lock` beside the target for as long as the run writes it, so that a second
 run with the same output stops at once with one line instead of racing the first; the lock is the
-kernel's (flock), so a killed run holds nothing and its lock file is reused.
+kernel's (flock), so a killed run holds nothing and its lock file is reused. reserve_outputs() does
+both, for the outputs of one command.
 """
 
 from __future__ import annotations
@@ -27,21 +28,29 @@ class OutputBusyError(InputError):
 
 
 def check_output(path: Path) -> None:
-    """InputError in one line unless a file can be written at `path` (its folder is created if missing).
+    """InputError in one line unless a file can be written at `path`; nothing is created.
 
-    The test is a real one: a temporary file is created and removed there (permission bits say nothing
-    for root, and nothing about a read-only mount)."""
+    The test is a real one: a temporary file is created and removed in the folder, or in the nearest
+    one that exists (permission bits say nothing for root, and nothing about a read-only mount)."""
     path = Path(path)
     if path.is_dir():
         raise InputError(f"{path}: is a folder; the output file cannot be written there")
-    folder = path.parent
+    check_folder(path.parent)
+
+
+def check_folder(folder: Path, what: str = "outputs", advice: str = "") -> None:
+    """InputError in one line unless files can be created in `folder` (which may not exist yet: its
+    nearest existing folder must be writable); `what` names them in the message ("outputs", "the
+    perception cache"), `advice` ends it. Nothing is created."""
+    folder = Path(folder)
+    end = f"; {advice}" if advice else ""
+    existing = next(p for p in (folder, *folder.parents) if p.exists() or p.is_symlink())
+    if not existing.is_dir():
+        raise InputError(f"{existing}: is a file, not a folder for {what}{end}")
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        temporary, handle = create_temporary(path)
-    except FileExistsError:
-        raise InputError(f"{folder}: is a file, not a folder for outputs") from None
+        temporary, handle = create_temporary(existing / "probe")
     except OSError as error:
-        raise InputError(f"{folder}: cannot write outputs here ({error.strerror})") from None
+        raise InputError(f"{folder}: cannot write {what} here ({error.strerror}){end}") from None
     os.close(handle)
     temporary.unlink()
 
@@ -56,15 +65,19 @@ def lock_path(path: Path) -> Path:
 def claim_output(path: Path) -> Iterator[None]:
     """Hold `path` for this process; OutputBusyError (one line, with the other run's pid) if another holds it.
 
-    The lock file is removed on release. The identity check after locking keeps that safe: a process
-    that locked a file a releasing run had just removed sees that the name now means another file (or
-    none), and locks again."""
+    The lock file is removed on release, and so are the folders made for it if they are still empty (a
+    run refused before it wrote anything leaves nothing). The identity check after locking keeps the
+    removal safe: a process that locked a file a releasing run had just removed sees that the name now
+    means another file (or none), and locks again."""
     path = Path(path)
     target = lock_path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    created = [p for p in (target.parent, *target.parent.parents) if not p.exists()]
     while True:
         try:
+            target.parent.mkdir(parents=True, exist_ok=True)
             handle = os.open(target, _OPEN_LOCK, 0o666)
+        except FileNotFoundError:
+            continue  # a releasing run removed the folder it had created, and was empty, meanwhile
         except OSError as error:
             raise InputError(f"{target}: cannot create the lock for {path.name} ({error.strerror})") from None
         try:
@@ -87,15 +100,29 @@ def claim_output(path: Path) -> Iterator[None]:
     finally:
         target.unlink(missing_ok=True)
         os.close(handle)
+        for folder in created:  # innermost first; a folder the run wrote into is not empty and stays
+            with contextlib.suppress(OSError):
+                folder.rmdir()
 
 
 @contextlib.contextmanager
-def claim_outputs(*paths: Path) -> Iterator[None]:
+def claim_outputs(*paths: Path | None) -> Iterator[None]:
     """claim_output() for each of `paths` (None entries skipped), all or none."""
     with contextlib.ExitStack() as stack:
         for path in paths:
             if path is not None:
                 stack.enter_context(claim_output(path))
+        yield
+
+
+@contextlib.contextmanager
+def reserve_outputs(*paths: Path | None) -> Iterator[None]:
+    """check_output() for each of `paths` (None entries skipped), then claim_outputs() them: what a
+    command does before it starts the work whose results go there."""
+    for path in paths:
+        if path is not None:
+            check_output(path)
+    with claim_outputs(*paths):
         yield
 
 
