@@ -95,6 +95,7 @@ from grasp_viewer.blueprint import (
     track_path,
 )
 from grasp_viewer.decisions import decisions
+from grasp_viewer.interrupts import held_interrupts
 from grasp_viewer.scene_geometry import (
     COVARIANCE_SIGMAS,
     camera_ellipsoids,
@@ -774,9 +775,11 @@ class RecordingWriter:
             return
         self._closed = True
         rec = self._rec
-        self._send()
-        rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
-        rec.flush()
-        rec.disconnect()
-        if status != "failed":
-            self.partial_path.replace(self.path)
+        # A second Ctrl-C waits: a recording interrupted half-way through its close would not open.
+        with held_interrupts():
+            self._send()
+            rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
+            rec.flush()
+            rec.disconnect()
+            if status != "failed":
+                self.partial_path.replace(self.path)

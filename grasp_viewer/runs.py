@@ -8,9 +8,10 @@ MOT results file and evaluates the run when the sequence has ground truth. Whate
 fail at its end (an output that cannot be written, another run writing the same output, ground truth
 that cannot be evaluated) fails it before the first frame, in one line.
 
-The results file is written atomically at the end, also after Ctrl-C (with the frames done), and the
-recording is closed whatever happens (RecordingWriter is a context manager), so an interrupted run
-leaves outputs that open.
+Ctrl-C: a frame goes into the results and into the sinks with SIGINT held (interrupts.py), so an
+interrupt lands between frames; the results file is then written atomically with the frames done, and
+the recording is closed with the same frames (RecordingWriter is a context manager), so an interrupted
+run leaves outputs that open and agree.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from grasp_viewer.interrupts import held_interrupts
 from grasp_viewer.progress import progress_bar, stderr
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.tracker_flags import TrackerChoice
@@ -357,22 +359,24 @@ def run_sequence(
                 tracker_seconds += (
                     time.perf_counter() - tick - (perception.stats["prompts"].seconds - prompts)
                 )
-                # A frame counts as done once tracked, before the sinks: Ctrl-C while it is being recorded
-                # still leaves results and frame count in agreement.
-                frames_done += 1
-                rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
-                if result.clouds is not None:
-                    clouds = result.clouds if clouds is None else clouds + result.clouds
-                if result.trace is not None:
-                    for sink in sinks:
-                        sink(frame, result.trace)
+                # The frame goes into the results and every sink, or (Ctrl-C before it was tracked) into
+                # none: a Ctrl-C meanwhile is raised once the frame is in all of them.
+                with held_interrupts():
+                    frames_done += 1
+                    rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
+                    if result.clouds is not None:
+                        clouds = result.clouds if clouds is None else clouds + result.clouds
+                    if result.trace is not None:
+                        for sink in sinks:
+                            sink(frame, result.trace)
                 advance()
     except KeyboardInterrupt:
         interrupted = True
         stderr.print(f"[yellow]interrupted after {frames_done} frames; keeping what was done[/yellow]")
     results = _as_results(rows)
     if results_path is not None:
-        write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
+        with held_interrupts():  # a second Ctrl-C waits for the results to be written
+            write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
     return RunOutcome(
         sequence=sequence,
         config=config,
@@ -422,8 +426,7 @@ def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | No
     if gt is None or outcome.frames_done == 0:
         return None
     info = outcome.sequence.info
-    # Ctrl-C can land between counting a frame and keeping its rows; the rows decide the length then.
-    done = max(outcome.frames_done, int(outcome.results.frames.max(initial=0)))
+    done = outcome.frames_done
     if done < info.length:
         info = dataclasses.replace(info, length=done)
         gt = gt.until(done)

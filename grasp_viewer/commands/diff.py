@@ -13,6 +13,7 @@ from rich.console import Console
 
 from grasp_viewer.diff_console import print_diff
 from grasp_viewer.diff_runs import ComparedRuns, diff_recordings, diff_sequence, one_sequence, output_stem
+from grasp_viewer.interrupts import INTERRUPTED
 from grasp_viewer.options import RunOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
@@ -22,9 +23,6 @@ from grasp_viewer.runs import DEFAULT_OUT, record_mode
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.outputs import reserve_outputs
-
-INTERRUPTED = 130
-"""The exit code of a diff stopped by Ctrl-C (as a shell gives a process ended by SIGINT)."""
 
 
 # --- the command --------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.decisions import decisions
+from grasp_viewer.interrupts import INTERRUPTED
 from grasp_viewer.options import ShowProgress, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
@@ -257,6 +258,8 @@ def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str
     print_metrics(
         [outcome], title=f"{tracker.run_name} on {sequence_spec.source} (re-run of {rec.path.name})"
     )
+    if outcome.interrupted:
+        raise typer.Exit(INTERRUPTED)
 
 
 def register(app: typer.Typer) -> None:

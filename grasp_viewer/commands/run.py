@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from grasp_viewer.interrupts import INTERRUPTED
 from grasp_viewer.options import RunOptions, expand_options
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.run_console import print_metrics, print_outcome
@@ -61,7 +62,11 @@ def run(
         )
         print_outcome(outcome)
         outcomes.append(outcome)
+        if outcome.interrupted:
+            break  # Ctrl-C stops the whole command, not only this sequence
     print_metrics(outcomes, title=f"{tracker.run_name} on {seq}")
+    if outcomes and outcomes[-1].interrupted:
+        raise typer.Exit(INTERRUPTED)
 
 
 def register(app: typer.Typer) -> None:

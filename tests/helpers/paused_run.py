@@ -3,6 +3,7 @@
 the test reads "paused", acts, and lets it go on by closing (or writing a line to) its stdin.
 
 Pause points:
+- "import": while the CLI is still being imported (the `run` command's module is being found);
 - "perception": in the run service, its outputs claimed, before the perception is built;
 - "tracking": before the tracker updates on the N-th frame (frames 1..N-1 are in every output);
 - "recording": frame N tracked and its results rows kept, before it goes into the recording: inside the
@@ -34,44 +35,56 @@ def pause():
     sys.stdin.readline()
 
 
-import grasp_viewer.recording as recording
-import grasp_viewer.runs as runs
-from tracker.grasptrack import GraspTracker
+if point == "import":
+    import importlib.abc
 
-# Buffers go out by count, never by time: what a kill loses does not depend on the machine's load.
-recording.FLUSH_FRAMES, recording.FLUSH_SECONDS = 5, float("inf")
-if point == "perception":
-    build = runs.build_perception
+    class PauseAtImport(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "grasp_viewer.commands.run":
+                sys.meta_path.remove(self)
+                pause()
+            return None
 
-    def pausing_build(*args, **kwargs):
-        pause()
-        return build(*args, **kwargs)
-
-    runs.build_perception = pausing_build
-elif point == "tracking":
-    update, calls = GraspTracker.update, []
-
-    def pausing_update(self, inputs):
-        calls.append(1)
-        if len(calls) == frame:
-            pause()
-        return update(self, inputs)
-
-    GraspTracker.update = pausing_update
-elif point == "recording":
-    log_frame = recording.RecordingWriter.log_frame
-
-    def pausing_log_frame(self, frame_index, *args, **kwargs):
-        if frame_index == frame:
-            self._rec.flush()  # frames 1..5 are in the file now, for a kill
-            pause()
-        log_frame(self, frame_index, *args, **kwargs)
-
-    recording.RecordingWriter.log_frame = pausing_log_frame
+    sys.meta_path.insert(0, PauseAtImport())
 else:
-    raise SystemExit(f"unknown pause point {point}")
+    import grasp_viewer.recording as recording
+    import grasp_viewer.runs as runs
+    from tracker.grasptrack import GraspTracker
 
-from grasp_viewer.cli import main
+    # Buffers go out by count, never by time: what a kill loses does not depend on the machine's load.
+    recording.FLUSH_FRAMES, recording.FLUSH_SECONDS = 5, float("inf")
+    if point == "perception":
+        build = runs.build_perception
+
+        def pausing_build(*args, **kwargs):
+            pause()
+            return build(*args, **kwargs)
+
+        runs.build_perception = pausing_build
+    elif point == "tracking":
+        update, calls = GraspTracker.update, []
+
+        def pausing_update(self, inputs):
+            calls.append(1)
+            if len(calls) == frame:
+                pause()
+            return update(self, inputs)
+
+        GraspTracker.update = pausing_update
+    elif point == "recording":
+        log_frame = recording.RecordingWriter.log_frame
+
+        def pausing_log_frame(self, frame_index, *args, **kwargs):
+            if frame_index == frame:
+                self._rec.flush()  # frames 1..5 are in the file now, for a kill
+                pause()
+            log_frame(self, frame_index, *args, **kwargs)
+
+        recording.RecordingWriter.log_frame = pausing_log_frame
+    else:
+        raise SystemExit(f"unknown pause point {point}")
+
+from grasp_viewer.__main__ import main
 
 main()
 """

@@ -1,0 +1,21 @@
+"""The `grasp-viewer` executable (also `python -m grasp_viewer`): starts the CLI so that Ctrl-C while it
+is still being imported (a second or two: Typer, Rerun, numpy, the tracker) ends it as Ctrl-C ends a
+command later, with exit code 130 and no traceback."""
+
+from __future__ import annotations
+
+import sys
+
+from grasp_viewer.interrupts import INTERRUPTED
+
+
+def main() -> None:
+    try:
+        from grasp_viewer.cli import main as cli_main
+    except KeyboardInterrupt:
+        sys.exit(INTERRUPTED)
+    cli_main()
+
+
+if __name__ == "__main__":
+    main()
