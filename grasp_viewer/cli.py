@@ -1,8 +1,9 @@
 """The `grasp-viewer` command line: a Typer app whose commands live in grasp_viewer.commands.*.
 
 Each command module exposes `register(app)`. Bad input anywhere surfaces as tracker.errors.InputError
-and becomes one line on stderr and exit code 2; nothing else is caught here, so bugs keep their
-tracebacks.
+and becomes one line on stderr and exit code 2, and so does a flag the command line parser refuses (a
+word where a number goes, an unknown option): Typer would draw a box of several lines around it. Ctrl-C
+ends a command with exit code 130. Nothing else is caught here, so bugs keep their tracebacks.
 """
 
 from __future__ import annotations
@@ -12,10 +13,17 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import NoReturn
 
 import typer
 
+from grasp_viewer.interrupts import INTERRUPTED
 from tracker.errors import InputError
+
+try:  # Typer 0.2x carries its own copy of Click, whose exceptions the parser raises
+    from typer._click import exceptions as parser_errors
+except ImportError:  # older Typer parses with Click itself
+    from click import exceptions as parser_errors
 
 COMMAND_MODULES = (
     "grasp_viewer.commands.run",
@@ -56,10 +64,30 @@ def main(argv: Sequence[str] | None = None) -> None:
         warnings.simplefilter("default", UserWarning)
         warnings.showwarning = _one_line_warning
         try:
-            app(args=list(argv) if argv is not None else None, prog_name="grasp-viewer")
+            # standalone_mode=False: the parser's errors come here instead of into Typer's box; an exit
+            # code (typer.Exit, Ctrl-C's 130) comes back as the return value.
+            code = typer.main.get_command(app).main(
+                args=list(argv) if argv is not None else None, prog_name="grasp-viewer", standalone_mode=False
+            )
         except InputError as error:
-            print(f"grasp-viewer: error: {error}", file=sys.stderr)
-            sys.exit(2)
+            fail(str(error))
+        except parser_errors.NoArgsIsHelpError as error:
+            error.show()  # the help, as for --help (Typer's rich help is printed as the error is made)
+            sys.exit(error.exit_code)
+        except parser_errors.UsageError as error:
+            where = f" (see `{error.ctx.command_path} --help`)" if error.ctx is not None else ""
+            fail(f"{error.format_message()}{where}", error.exit_code)
+        except parser_errors.ClickException as error:
+            fail(error.format_message(), error.exit_code)
+        except typer.Abort:
+            sys.exit(INTERRUPTED)  # Ctrl-C at a prompt, or end of input there
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+def fail(message: str, code: int = 2) -> NoReturn:
+    """One line on stderr (a message that has several is joined) and exit with `code`."""
+    print(f"grasp-viewer: error: {' '.join(message.split())}", file=sys.stderr)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import typer
 from grasp_viewer.perception_flags import PERCEPTION_FLAGS, perception_choice
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.tracker_flags import TrackerChoice, resolve_tracker, tracker_flags
+from tracker.errors import InputError
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark
 
@@ -68,6 +69,13 @@ def _benchmark(name: str | None) -> Benchmark | None:
     return None if name is None else parse_benchmark(name)
 
 
+def seed_value(seed: int | None) -> int | None:
+    """--seed: a scenario seed is a non-negative integer (numpy's random streams refuse others)."""
+    if seed is not None and seed < 0:
+        raise InputError(f"--seed {seed}: a seed is a whole number of 0 or more")
+    return seed
+
+
 Frames = Annotated[
     int | None,
     typer.Option(
@@ -79,7 +87,9 @@ Frames = Annotated[
 ]
 Seed = Annotated[
     int | None,
-    typer.Option("--seed", help="Seed of a synthetic scenario. (default: 0)", show_default=False),
+    typer.Option(
+        "--seed", help="Seed of a synthetic scenario. (default: 0)", show_default=False, callback=seed_value
+    ),
 ]
 BenchmarkRules = Annotated[
     str | None,

@@ -3,6 +3,7 @@ the cache), shared by every command that runs the tracker, and the PerceptionCho
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -135,6 +136,19 @@ PERCEPTION_FLAGS: dict[str, tuple[Any, Any]] = {
 }
 
 
+def _check_numbers(values: dict[str, Any]) -> None:
+    """InputError naming the flag for a number that cannot mean anything (NaN, infinite, out of range)."""
+    score = values.get("detector_min_score")
+    if score is not None and not math.isfinite(score):
+        raise InputError(f"--detector-min-score {score:g}: a score threshold must be a finite number")
+    fov = values.get("fov_deg", 60.0)
+    if not (math.isfinite(fov) and 0 < fov < 180):
+        raise InputError(f"--fov {fov:g}: a horizontal field of view lies between 0 and 180 degrees")
+    height = values.get("person_height_m", 1.7)
+    if not (math.isfinite(height) and height > 0):
+        raise InputError(f"--person-height {height:g}: a height must be a positive finite number of metres")
+
+
 def perception_choice(
     intrinsics: str | None = None, depth_model: str | None = None, **values: Any
 ) -> PerceptionChoice:
@@ -148,7 +162,12 @@ def perception_choice(
             raise InputError(
                 f"--intrinsics {intrinsics!r}: expected FX,FY,CX,CY (four numbers, pixels)"
             ) from None
+        if not all(math.isfinite(v) for v in (fx, fy, cx, cy)) or fx <= 0 or fy <= 0:
+            raise InputError(
+                f"--intrinsics {intrinsics!r}: focal lengths must be positive and every value finite"
+            )
         camera = (fx, fy, cx, cy)
+    _check_numbers(values)
     model = (
         None if depth_model is None else (Path(depth_model) if Path(depth_model).exists() else depth_model)
     )

@@ -6,7 +6,8 @@ replay --rerun-tracker, ablate, tune), so a new field with a docstring is a flag
 - name: the field's with dashes (`voxel_size` -> --voxel-size); a switch is a --x/--no-x pair, its `use_`
   prefix dropped (`use_byte` -> --byte/--no-byte);
 - type: the annotation's: a number, a Literal's values, `none` as well for an optional field (a field of
-  any other type has no flag);
+  any other type has no flag); values are parsed here (parse_value), not by Typer, so that a bad one is
+  one line naming the flag;
 - help: "<the field's attribute docstring> (default: <value>)", the unit written in the docstring, the
   value the default preset's with any preset that differs named beside it, a Literal's values listed;
   the flags are grouped into panels by the `# --- section ---` comments of config.py.
@@ -234,13 +235,16 @@ def tracker_flags() -> dict[str, tuple[Any, Any]]:
         ),
     }
     for target in (f for f in config_fields() if f.has_flag):
-        kind = str if (target.choices or target.optional) else target.kind
+        # Numbers arrive as text and parse_value() reads them: a bad value is then one line naming the flag
+        # and the value (the parser's own message names neither the value nor, for `none`, the choices).
+        kind = bool if target.kind is bool else str
+        numeric = target.kind in (int, float)
         option = typer.Option(
             target.flag,
             help=target.help(),
             rich_help_panel=f"Tracker: {target.section}" if target.section else PANEL,
             show_default=False,
-            metavar="<int|none>" if target.optional and target.kind is int else None,
+            metavar=f"<{target.kind.__name__}{'|none' if target.optional else ''}>" if numeric else None,
         )
         flags[_PARAMETER_PREFIX + target.name] = (Annotated[kind | None, option], None)
     return flags
@@ -265,7 +269,7 @@ def resolve_tracker(**values: Any) -> TrackerChoice:
 
 
 def _given_fields(values: dict[str, Any]) -> Iterator[tuple[str, Any]]:
-    """(field, value) of the field flags given; an optional field's text is parsed here."""
+    """(field, value) of the field flags given; a number's text (or `none`) is parsed here."""
     for parameter, value in values.items():
         if value is None:
             continue

@@ -273,6 +273,21 @@ def test_reid_batches_and_normalises(tmp_path: Path, batch_dim: str | int) -> No
     assert embedder.describe()["normalisation"] == "fastreid"
 
 
+@pytest.mark.parametrize(("output_shape", "shown"), [((1, 40, 6), "1, 40, 6"), ((2, 8), "2, 8"), ((8,), "8")])
+def test_a_graph_that_gives_no_embedding_per_crop_is_no_reid_model(
+    tmp_path: Path, output_shape: tuple[int, ...], shown: str
+) -> None:
+    """A detector's [1, anchors, 5 + classes] (the issue's YOLOX as --reid-model), a batch that does not
+    match the input's, or no batch at all: refused as the model is opened, in one line."""
+    path = constant_output_model(tmp_path / "detector.onnx", [1, 3, 16, 8], np.zeros(output_shape))
+    with pytest.raises(InputError) as error:
+        OnnxReidEmbedder(path)
+    assert str(error.value) == (
+        f"{path}: ReID output shape [{shown}]; expected one embedding per crop, [batch, D] "
+        "(is this a ReID model?)"
+    )
+
+
 def test_reid_dynamic_crop_size_needs_an_input_size(tmp_path: Path) -> None:
     path = mean_colour_model(tmp_path / "dynamic.onnx", ["N", 3, "H", "W"])
     with pytest.raises(InputError, match="dynamic height or width"):

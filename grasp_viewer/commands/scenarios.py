@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from grasp_viewer.options import seed_value
 from tracker.io.outputs import check_folder
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.export import export_mot_folder
@@ -50,6 +51,7 @@ def export(
         typer.Option(
             "--seed",
             help="Seed of the noise: image noise, detections and ReID embeddings (the layout is fixed).",
+            callback=seed_value,
         ),
     ] = 0,
     frames: Annotated[

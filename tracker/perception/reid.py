@@ -143,12 +143,28 @@ class OnnxReidEmbedder:
         self.dimension = self._embedding_dimension()
 
     def _embedding_dimension(self) -> int:
-        """D, from the graph's static output shape, else from one run on a blank crop."""
+        """D, from the graph's static output shape, else from one run on a blank crop; InputError for an
+        output that is not one vector per crop (a detector's [1, anchors, 5 + classes], say)."""
+        self._check_output_shape(self.model.output_shape)
         feature_dims = self.model.output_shape[1:]
         if feature_dims and all(d is not None for d in feature_dims):
             return int(np.prod(feature_dims))
         blank = np.zeros((self.chunk, 3, *self.input_size), np.float32)
-        return int(self.model.run(blank).reshape(self.chunk, -1).shape[1])
+        output = self.model.run(blank)
+        self._check_output_shape(output.shape)
+        return int(output.reshape(self.chunk, -1).shape[1])
+
+    def _check_output_shape(self, shape: tuple[int | None, ...]) -> None:
+        """[batch, D] or [batch, D, 1, 1]; None (dynamic) dimensions pass."""
+        batch = self.model.batch_size
+        wrong_batch = len(shape) > 0 and None not in (shape[0], batch) and shape[0] != batch
+        extra = [d for d in shape[2:] if d is not None and d != 1]
+        if len(shape) < 2 or wrong_batch or extra:
+            found = ", ".join("?" if d is None else str(d) for d in shape)
+            raise InputError(
+                f"{self.model.path}: {_WHAT} output shape [{found}]; expected one embedding per crop, "
+                "[batch, D] (is this a ReID model?)"
+            )
 
     def describe(self) -> dict[str, Any]:
         return {
