@@ -132,15 +132,70 @@ def test_bad_results_file_is_one_line_and_writes_nothing(
     assert not out.exists()
 
 
-def test_unknown_sequence(
+def test_trackeval_outputs_and_stray_files_are_ignored_and_named(
+    small: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The issue's case: TrackEval writes pedestrian_summary.txt and pedestrian_detailed.csv into the
+    results folder; eval used to refuse it ("unknown sequence")."""
+    gt_root, results = small
+    (results / "pedestrian_summary.txt").write_text("HOTA DetA AssA\n50 50 50\n")
+    (results / "pedestrian_detailed.csv").write_text("seq,HOTA\n")
+    (results / "SEQ-Z.txt").write_text(GOOD_RESULTS)  # no ground truth: not a results file of ours
+    out = tmp_path / "metrics.json"
+    assert run(["--gt", str(gt_root), "--results", str(results), "--json", str(out)]) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "note: ignored, not results of a ground-truth sequence: SEQ-Z.txt, pedestrian_detailed.csv, "
+        "pedestrian_summary.txt"
+    ]
+    assert list(json.loads(out.read_text())) == ["SEQ-A", "SEQ-B", "COMBINED_SEQ"]
+
+
+def test_a_trackeval_tracker_folder_is_read_from_its_data(
     small: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     gt_root, results = small
-    (results / "SEQ-Z.txt").write_text(GOOD_RESULTS)
+    tracker = tmp_path / "trackers" / "MOT15-train" / "MyTracker"
+    tracker.mkdir(parents=True)
+    results.rename(tracker / "data")
+    (tracker / "pedestrian_summary.txt").write_text("")
     out = tmp_path / "metrics.json"
-    assert run(["--gt", str(gt_root), "--results", str(results), "--json", str(out)]) == 2
-    assert_one_line_error(capsys, "SEQ-Z.txt", "unknown sequence 'SEQ-Z'", "SEQ-A, SEQ-B")
-    assert not out.exists()
+    assert run(["--gt", str(gt_root), "--results", str(tracker), "--json", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "MOT15 rules" in captured.out
+    assert captured.err.splitlines() == [
+        "note: ignored, not results of a ground-truth sequence: pedestrian_summary.txt"
+    ]
+    assert list(json.loads(out.read_text())) == ["SEQ-A", "SEQ-B", "COMBINED_SEQ"]
+
+
+def test_a_seqmap_chooses_the_sequences_and_their_order(
+    small: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    gt_root, results = small
+    seqmap = tmp_path / "MOT15-train.txt"
+    seqmap.write_text("name\nSEQ-B\n")
+    out = tmp_path / "metrics.json"
+    assert (
+        run(["--gt", str(gt_root), "--results", str(results), "--seqmap", str(seqmap), "--json", str(out)])
+        == 0
+    )
+    assert list(json.loads(out.read_text())) == ["SEQ-B", "COMBINED_SEQ"]
+    assert capsys.readouterr().err.splitlines() == [
+        "note: ignored, not results of a ground-truth sequence: SEQ-A.txt"
+    ]
+    seqmap.write_text("name\nSEQ-B\nSEQ-C\n")
+    assert run(["--gt", str(gt_root), "--results", str(results), "--seqmap", str(seqmap)]) == 2
+    assert_one_line_error(capsys, f"{seqmap}: sequence 'SEQ-C' has no ground truth")
+
+
+def test_a_json_path_that_cannot_be_written_is_refused_first(
+    small: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    gt_root, results = small
+    (tmp_path / "dir").mkdir()
+    assert run(["--gt", str(gt_root), "--results", str(results), "--json", str(tmp_path / "dir")]) == 2
+    assert_one_line_error(capsys, f"{tmp_path / 'dir'}: is a folder")
+    assert capsys.readouterr().out == ""
 
 
 @pytest.mark.parametrize("missing", ["gt", "results"])
@@ -157,7 +212,7 @@ def test_empty_results_folder(small: tuple[Path, Path], capsys: pytest.CaptureFi
     for path in results.iterdir():
         path.unlink()
     assert run(["--gt", str(gt_root), "--results", str(results)]) == 2
-    assert_one_line_error(capsys, "no results files")
+    assert_one_line_error(capsys, "no results file for any ground-truth sequence", "SEQ-A, SEQ-B")
 
 
 def test_sequences_of_different_benchmarks_need_the_flag(

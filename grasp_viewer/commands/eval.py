@@ -1,9 +1,11 @@
 """`grasp-viewer eval`: TrackEval-identical HOTA, CLEAR, Identity and Count for a folder of results files.
 
-The sequences are the results files present (`DIR/<SEQ>.txt`); each needs `ROOT/<SEQ>/seqinfo.ini` and
-`ROOT/<SEQ>/gt/gt.txt`. GT sequences without a results file are named on stderr and left out, as
-TrackEval leaves out sequences that are not in its sequence list. Everything is read and evaluated before
-anything is written, so bad input leaves no JSON behind.
+Where the files are follows TrackEval (tracker.metrics.folders): the sequences come from the ground truth
+(`ROOT/<SEQ>/gt/gt.txt` with `ROOT/<SEQ>/seqinfo.ini`) or from a `--seqmap`; the results are
+`DIR/<SEQ>.txt`, or `DIR/data/<SEQ>.txt` when DIR is a TrackEval tracker folder. Other files there
+(TrackEval's own pedestrian_summary.txt, a stray file) are ignored, and ground-truth sequences without a
+results file left out; both are named on stderr. Everything is read and evaluated before anything is
+written, so bad input leaves no JSON behind.
 """
 
 from __future__ import annotations
@@ -17,23 +19,8 @@ import typer
 from rich.console import Console
 
 from grasp_viewer.output_files import write_text
-from tracker.errors import InputError
-from tracker.io.mot import (
-    GroundTruth,
-    SequenceInfo,
-    TrackResults,
-    read_ground_truth,
-    read_results,
-    read_seqinfo,
-)
-from tracker.metrics import (
-    COMBINED,
-    Benchmark,
-    combine_sequences,
-    evaluate_sequence,
-    infer_benchmark,
-    metrics_table,
-)
+from tracker.io.outputs import check_output
+from tracker.metrics import COMBINED, Benchmark, evaluate_layout, evaluation_layout, metrics_table
 
 _BENCHMARK_HELP = (
     "Preprocessing rules of this benchmark (distractor classes, zero-marked rows). "
@@ -47,16 +34,28 @@ def eval_command(
         Path,
         typer.Option(
             "--gt",
-            help="Ground-truth root holding <SEQ>/seqinfo.ini and <SEQ>/gt/gt.txt.",
+            help="Ground-truth root holding <SEQ>/seqinfo.ini and <SEQ>/gt/gt.txt; its sequences are the "
+            "ones evaluated (unless --seqmap names them).",
         ),
     ],
     results: Annotated[
         Path,
         typer.Option(
             "--results",
-            help="Folder of MOT results files <SEQ>.txt, the sequences to evaluate.",
+            help="Folder of MOT results files <SEQ>.txt, or a TrackEval tracker folder (results in its "
+            "data/). Other files are ignored and named.",
         ),
     ],
+    seqmap: Annotated[
+        Path | None,
+        typer.Option(
+            "--seqmap",
+            help="TrackEval seqmap file (a header line, then one sequence name per line): evaluate these "
+            "sequences, in this order; each needs its results file. Default: every ground-truth sequence "
+            "with a results file.",
+            show_default=False,
+        ),
+    ] = None,
     benchmark: Annotated[
         Benchmark | None, typer.Option("--benchmark", help=_BENCHMARK_HELP, show_default=False)
     ] = None,
@@ -71,59 +70,26 @@ def eval_command(
     ] = None,
 ) -> None:
     """Evaluate results files against MOTChallenge ground truth: HOTA, DetA, AssA, MOTA, IDF1, IDSW."""
-    sequences, without_results = _sequences(gt, results)
+    if json_path is not None:
+        check_output(json_path)
+    layout = evaluation_layout(gt, results, seqmap)
     started = time.perf_counter()
-    inputs = {name: _read(gt / name, results_file) for name, results_file in sequences.items()}
-    benchmarks = {name: benchmark or infer_benchmark(name, truth) for name, (truth, _, _) in inputs.items()}
-    if len(set(benchmarks.values())) > 1:
-        listed = ", ".join(f"{name}: {b.value}" for name, b in benchmarks.items())
-        raise InputError(f"sequences look like different benchmarks ({listed}); choose one with --benchmark")
-    per_sequence = {
-        name: evaluate_sequence(truth, tracked, info, benchmarks[name])
-        for name, (truth, tracked, info) in inputs.items()
-    }
-    combined = combine_sequences(list(per_sequence.values()))
+    evaluated = evaluate_layout(layout, benchmark)
     elapsed = time.perf_counter() - started
 
     console = Console()
-    used = next(iter(benchmarks.values()))
-    console.print(metrics_table(per_sequence, combined, title=f"{results} ({used.value} rules)"))
+    per_sequence = evaluated.per_sequence
+    title = f"{layout.results_folder} ({evaluated.benchmark.value} rules)"
+    console.print(metrics_table(per_sequence, evaluated.combined, title=title))
     frames = sum(metrics["CLR_Frames"] for metrics in per_sequence.values())
     console.print(f"evaluated {len(per_sequence)} sequence(s), {frames} frames, in {elapsed:.3f} s")
-    if without_results:
-        typer.echo(f"note: not evaluated, no results file: {', '.join(without_results)}", err=True)
+    for note in layout.notes():
+        typer.echo(f"note: {note}", err=True)
     if json_path is not None:
-        payload = {name: dict(metrics) for name, metrics in {**per_sequence, COMBINED: combined}.items()}
+        payload = {
+            name: dict(metrics) for name, metrics in {**per_sequence, COMBINED: evaluated.combined}.items()
+        }
         write_text(json_path, json.dumps(payload, indent=2) + "\n")
-
-
-def _sequences(gt_root: Path, results_dir: Path) -> tuple[dict[str, Path], list[str]]:
-    """Sequence name -> results file (sorted), and the GT sequences that have no results file;
-    InputError for a results file without ground truth."""
-    if not gt_root.is_dir():
-        raise InputError(f"{gt_root}: ground-truth root is not a folder")
-    if not results_dir.is_dir():
-        raise InputError(f"{results_dir}: results folder is not a folder")
-    known = sorted(p.parent.parent.name for p in gt_root.glob("*/gt/gt.txt"))
-    files = sorted(p for p in results_dir.glob("*.txt") if not p.name.startswith("."))
-    if not files:
-        raise InputError(f"{results_dir}: no results files (<SEQ>.txt)")
-    for path in files:
-        if path.stem not in known:
-            raise InputError(
-                f"{path}: unknown sequence {path.stem!r}: no {gt_root / path.stem / 'gt' / 'gt.txt'} "
-                f"(ground truth has: {', '.join(known) or 'nothing'})"
-            )
-    without_results = [name for name in known if name not in {p.stem for p in files}]
-    return {path.stem: path for path in files}, without_results
-
-
-def _read(sequence_dir: Path, results_file: Path) -> tuple[GroundTruth, TrackResults, SequenceInfo]:
-    return (
-        read_ground_truth(sequence_dir / "gt" / "gt.txt"),
-        read_results(results_file),
-        read_seqinfo(sequence_dir / "seqinfo.ini"),
-    )
 
 
 def register(app: typer.Typer) -> None:
