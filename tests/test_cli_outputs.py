@@ -154,6 +154,25 @@ def test_diff_of_two_recordings_checks_its_report_first(
     assert printed == ""
 
 
+SWEEPS = {
+    "components.csv": ("ablate", "demo"),
+    "components.png": ("ablate", "demo"),
+    "tune.csv": ("tune", "demo", "--param", "occlusion_alpha=1:5"),
+}
+
+
+@pytest.mark.parametrize(("in_the_way", "command"), SWEEPS.items())
+def test_sweep_outputs_in_the_way_are_refused_before_the_runs(
+    capsys, tmp_path: Path, cache: Path, in_the_way: str, command: tuple[str, ...]
+) -> None:
+    (tmp_path / "out" / in_the_way).mkdir(parents=True)
+    code, printed, err = run_cli(capsys, *command, "--frames", "3", "--out", tmp_path / "out")
+    assert one_line_error(code, err) == (
+        f"{tmp_path / 'out' / in_the_way}: is a folder; the output file cannot be written there"
+    )
+    assert printed == "" and not cache.exists()  # nothing was run
+
+
 def test_scenarios_export_into_a_file(capsys, tmp_path: Path) -> None:
     (tmp_path / "file").write_text("mine")
     code, printed, err = run_cli(capsys, "scenarios", "export", "demo", tmp_path / "file", "--frames", "2")

@@ -37,6 +37,7 @@ from tracker.ablation import STUDIES, Study, study
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file
+from tracker.io.outputs import check_output
 from tracker.metrics import COMBINED
 
 DEFAULT_OUT = Path("recordings") / "ablations"
@@ -73,6 +74,10 @@ def ablate(
     except ValueError as error:
         raise InputError(f"--study: {error}") from None
     configs = row_configs(chosen, tracker)
+    csv_path, png_path = out / f"{chosen.name}.csv", out / f"{chosen.name}.png"
+    for path in (csv_path, png_path, sweep.json_path):
+        if path is not None:
+            check_output(path)  # before the runs, not after them
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = sequences_with_gt(seqs, options.seed, options.frames)
     choice = prepare_perception(sequences, perception, list(configs.values()), progress=options.progress)
@@ -94,7 +99,6 @@ def ablate(
     if tracker.run_name != DEFAULT_PRESET:
         names.append(f"from {tracker.run_name}")  # the titles say which base the rows changed
     console.print(ablation_table(chosen, rows, names))
-    csv_path, png_path = out / f"{chosen.name}.csv", out / f"{chosen.name}.png"
     write_text(csv_path, ablation_csv(chosen, rows, names))
     plot_study(chosen, rows, names, png_path)
     console.print(f"  table {csv_path}\n  plot  {png_path}")

@@ -39,6 +39,7 @@ from grasp_viewer.sweep import (
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
+from tracker.io.outputs import check_output
 
 DEFAULT_OUT = Path("recordings") / "tune"
 SEARCHES: tuple[SearchKind, ...] = ("random", "grid")
@@ -84,6 +85,10 @@ def tune(
     kind = next((k for k in SEARCHES if k == search), None)
     if kind is None:
         raise InputError(f"--search must be one of {', '.join(SEARCHES)}; got {search!r}")
+    csv_path = out / "tune.csv"
+    for path in (csv_path, sweep.json_path):
+        if path is not None:
+            check_output(path)  # before the trials, not after them
     base = tracker.config
     params = [parse_param(text, base) for text in param]
     trials = search_trials(
@@ -127,7 +132,6 @@ def tune(
     )
     # soft_wrap: the command stays one line, to copy.
     console.print(f"  run it: grasp-viewer run {' '.join(seqs)} {flags}", soft_wrap=True)
-    csv_path = out / "tune.csv"
     write_text(csv_path, trials_csv(rows, trials, params))
     console.print(f"  trials {csv_path}")
     if sweep.json_path is not None:
