@@ -4,6 +4,7 @@ name never takes a cache folder outside the root; an unwritable cache is one lin
 
 from __future__ import annotations
 
+import os
 import re
 import time
 import warnings
@@ -140,8 +141,12 @@ def test_frames_whose_images_changed_in_place_are_recomputed_and_named(
 ) -> None:
     root = tmp_path / "cache"
     first, _, _ = run(sequence, root)
-    time.sleep(0.01)  # a new modification time even on file systems with coarse clocks
-    write_image(sequence, 12, 255)
+    replaced = sequence / "img1" / "000012.png"
+    before = replaced.stat().st_mtime_ns
+    write_image(sequence, 12, 255)  # a PNG of one colour: the same size as the one it replaces
+    # The modification time is what tells the images apart, and the file system's clock may not have
+    # moved since the first write (coarse clocks, or a busy machine): make it later, as any later edit is.
+    os.utime(replaced, ns=(replaced.stat().st_atime_ns, before + 1_000_000_000))
     with pytest.warns(InputWarning) as caught:
         changed, detector, depth = run(sequence, root)
     assert [str(w.message) for w in caught] == [
