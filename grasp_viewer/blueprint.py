@@ -31,8 +31,16 @@ KF_PLOTS = "/kf_plots"
 ASSOCIATION = "/association"
 EVENTS = "/events"
 SUMMARY = "/summary"
-CLOUD_COUNTS = "/diagnostics/clouds"
-"""Per frame: the clouds the association used and how many were empty (voxel runs only)."""
+CLOUD_STATS = "/diagnostics/clouds"
+"""Per frame: the depth-quality counts of the clouds the association used (voxel runs only)."""
+DEPTH_QUALITY = "/diagnostics/depth_quality"
+DEPTH_QUALITY_PLOTS = {
+    "median_voxels": "median voxels per object",
+    "degenerate_pairs": "% overlapping pairs at voxel IoU 0 or 1",
+    "depth_valid": "% mask pixels with valid depth",
+    "empty_clouds": "empty clouds (detections + tracks)",
+}
+"""Plotted per frame at DEPTH_QUALITY/<quantity> in voxel runs: is the voxel cue informative here?"""
 PROPERTIES = "/__properties"
 RUNS = "/runs"
 """Side-by-side recordings (grasp-viewer diff) hold each run's whole layout under RUNS/<run name>."""
@@ -114,6 +122,11 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
         for quantity, title in KF_PLOT_QUANTITIES.items()
         if quantity not in ("depth", "depth_sigma") or config.get("depth_state")
     ]
+    if config.get("association") == "voxel":
+        plots += [
+            rrb.TimeSeriesView(name=title, origin=f"{DEPTH_QUALITY}/{quantity}")
+            for quantity, title in DEPTH_QUALITY_PLOTS.items()
+        ]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left, row_shares=[3, 2][: len(left)]),

@@ -35,6 +35,7 @@ from scipy.optimize import linear_sum_assignment
 
 from grasp_viewer.decisions import Decisions, decisions
 from tracker.cues import iou2d
+from tracker.frame import CloudStats
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
@@ -109,10 +110,14 @@ class RunDigest:
     frames: dict[int, FrameDigest] = field(default_factory=dict)
     switches: Sequence[IdSwitchEvent] | None = None
     """CLEAR's ID switches of the run (None without ground truth)."""
+    clouds: CloudStats | None = None
+    """The depth-quality figures summed over the frames (None for a run without clouds)."""
 
     def add(self, frame: int, trace: FrameTrace) -> None:
         """Keep a frame's digest (a session sink calls this with each frame's trace)."""
         self.frames[frame] = FrameDigest.from_trace(frame, trace)
+        if trace.clouds is not None:
+            self.clouds = trace.clouds if self.clouds is None else self.clouds + trace.clouds
 
 
 # --- the report ---------------------------------------------------------------------------------------
@@ -219,6 +224,8 @@ class RunSummary:
     idsw: int | None
     """CLEAR's IDSW (None without ground truth)."""
     events: tuple[SwitchEvent, ...]
+    clouds: CloudStats | None = None
+    """The run's depth-quality figures (None for a run without clouds)."""
 
 
 @dataclass(frozen=True)
@@ -264,6 +271,7 @@ class DiffReport:
                         "frames": run.frames,
                         "config": dict(run.config),
                         "events": [asdict(e) for e in run.events],
+                        "depth_quality": None if run.clouds is None else run.clouds.summary(),
                     }
                     for name, run in self.runs.items()
                 },
@@ -537,7 +545,7 @@ def compare_runs(
             for s in switches
         )
         idsw = None if run.switches is None else len(events)
-        summaries[run.name] = RunSummary(run.name, run.config, len(run.frames), idsw, events)
+        summaries[run.name] = RunSummary(run.name, run.config, len(run.frames), idsw, events, run.clouds)
         only_in[run.name] = tuple(e for e in events if e.only_in_run)
     return DiffReport(
         sequence=sequence,

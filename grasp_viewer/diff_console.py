@@ -30,6 +30,11 @@ def print_diff(diff: DiffReport, console: Console) -> None:
         f"{k} ({' / '.join(str(v) for v in vs.values())})" for k, vs in diff.config_differences().items()
     )
     console.print(f"  the runs differ in: {differing or 'nothing'}", markup=False)
+    for name, run in diff.runs.items():
+        if run.clouds is not None:
+            console.print(f"  {name} depth quality: {run.clouds.describe()}", markup=False)
+            if run.clouds.degenerate():
+                console.print(f"  [yellow]{name}: voxel IoU is degenerate with this depth[/yellow]")
     if diff.has_gt:
         for run in diff.runs.values():
             _print_events(console, run.name, run.events)

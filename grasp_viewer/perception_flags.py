@@ -92,6 +92,18 @@ PERCEPTION_FLAGS: dict[str, tuple[Any, Any]] = {
         Annotated[float, _p("--person-height", "Assumed person height for the box-height prior, metres.")],
         1.7,
     ),
+    "depth_noise": (
+        Annotated[
+            float,
+            _p(
+                "--depth-noise",
+                "Monocular-depth level of --depth synthetic-mono: 0 = exact inverse depth scaled to "
+                "[0, 255], 1 = the default effects (boundary blur 1.5 px, 5 % smooth error, drifting "
+                "response curve), 4 = clearly broken; every effect scales with it.",
+            ),
+        ],
+        1.0,
+    ),
     "masks": (Annotated[str, _p("--masks", f"Instance masks: {', '.join(MASKS)}.")], "auto"),
     "masks_model": (Annotated[Path | None, _p("--masks-model", "EfficientTAM checkpoint (.pt).")], None),
     "masks_dir": (Annotated[Path | None, _p("--masks-dir", "Folder of precomputed masks.")], None),

@@ -28,7 +28,16 @@ if TYPE_CHECKING:
     from tracker.perception.synthetic import SyntheticPerception
 
 DETECTORS = ("auto", "synthetic", "file", "public", "yolox")
-DEPTHS = ("auto", "synthetic", "depth-anything", "box-height", "ground-plane", "precomputed", "none")
+DEPTHS = (
+    "auto",
+    "synthetic",
+    "synthetic-mono",
+    "depth-anything",
+    "box-height",
+    "ground-plane",
+    "precomputed",
+    "none",
+)
 MASKS = ("auto", "synthetic", "efficienttam", "grabcut", "box", "precomputed", "none")
 REIDS = ("auto", "synthetic", "onnx", "precomputed", "none")
 CAMERAS = ("auto", "sequence", "fov", "ucmc", "explicit")
@@ -48,6 +57,8 @@ class PerceptionChoice:
     depth_unit: DepthUnit = "m"
     """Checked by the precomputed depth provider, the one that reads it."""
     person_height_m: float = 1.7
+    depth_noise: float = 1.0
+    """Level of the monocular-depth effects of --depth synthetic-mono (0 = none, 1 = default)."""
     masks: str = "auto"
     masks_model: Path | None = None
     masks_dir: Path | None = None
@@ -215,10 +226,17 @@ def _depth(
                 "--depth none, but the tracker configuration needs depth (voxel IoU, DANC or DOCM)"
             )
         return None
-    if kind == "synthetic":
+    if kind in ("synthetic", "synthetic-mono"):
         if synthetic is None:
-            raise InputError(f"--depth synthetic works on synthetic scenarios only, not {sequence.source}")
-        return synthetic.depth
+            raise InputError(f"--depth {kind} works on synthetic scenarios only, not {sequence.source}")
+        if kind == "synthetic":
+            return synthetic.depth
+        from tracker.perception.synthetic_mono import SyntheticMonoDepth
+
+        try:
+            return SyntheticMonoDepth(synthetic.depth.sequence, noise=choice.depth_noise)
+        except ValueError as error:
+            raise InputError(f"--depth-noise: {error}") from None
     from tracker.perception import depth_priors
 
     if kind == "box-height":

@@ -40,8 +40,9 @@ import rerun as rr
 from PIL import Image
 
 from grasp_viewer.blueprint import (
-    CLOUD_COUNTS,
+    CLOUD_STATS,
     DEPTH,
+    DEPTH_QUALITY,
     DETECTIONS,
     EVENTS,
     MASKS,
@@ -57,7 +58,7 @@ from grasp_viewer.blueprint import (
 )
 from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
 from tracker.errors import InputError
-from tracker.frame import CloudCounts
+from tracker.frame import CloudStats
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
@@ -356,12 +357,22 @@ class Recording:
         fields = self._raw_properties.get(name)
         return None if fields is None or "json" not in fields else json.loads(fields["json"])
 
-    def cloud_counts(self, frame: int) -> CloudCounts | None:
-        """The frame's empty-cloud counts (None for a frame, or a run, whose association used no clouds)."""
-        names = [f.name for f in dataclasses.fields(CloudCounts)]
-        table = self._table(CLOUD_COUNTS, names)
+    def depth_quality_series(self, quantity: str) -> tuple[np.ndarray, np.ndarray]:
+        """(frames, values) of one DEPTH_QUALITY_PLOTS time series (empty for a 2D run)."""
+        table = self._table(f"{DEPTH_QUALITY}/{quantity}", ["Scalars:scalars"])
+        values = [table.scalar("Scalars:scalars", row) for row in range(table.frames.size)]
+        return table.frames.copy(), np.array(values, np.float64)
+
+    def cloud_stats(self, frame: int) -> CloudStats | None:
+        """The frame's depth-quality figures (None for a frame, or a run, whose association used no
+        clouds)."""
+        counts = [f.name for f in dataclasses.fields(CloudStats) if f.name != "occupied_voxels"]
+        table = self._table(CLOUD_STATS, [*counts, "occupied_voxels"])
         row = table.row(frame)
-        return None if row is None else CloudCounts(*(int(table.scalar(name, row)) for name in names))
+        if row is None:
+            return None
+        occupied = tuple(int(v) for v in table.values("occupied_voxels", row, np.int64))
+        return CloudStats(*(int(table.scalar(name, row)) for name in counts), occupied_voxels=occupied)
 
     @cached_property
     def _summary(self) -> _Table:
@@ -529,7 +540,7 @@ class Recording:
             frame_index=int(self._summary.scalar("tracker_frame", summary)),
             voxel_size=self.properties.voxel_size,
             depth_unit=self.properties.depth_unit,
-            clouds=self.cloud_counts(frame),
+            clouds=self.cloud_stats(frame),
             detections=detections,
             tracks=[t for t in tracks if t is not None],
             stages=[s for s in stages if s is not None],

@@ -48,7 +48,6 @@ arrow_tensor.py.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
 import math
@@ -70,9 +69,10 @@ from PIL import Image
 from grasp_viewer.arrow_tensor import tensor_column
 from grasp_viewer.blueprint import (
     CAMERA,
-    CLOUD_COUNTS,
+    CLOUD_STATS,
     DEPTH,
     DEPTH_CAMERA,
+    DEPTH_QUALITY,
     DETECTIONS,
     EVENTS,
     IMAGE,
@@ -99,7 +99,7 @@ from grasp_viewer.scene_geometry import (
     track_colors,
 )
 from tracker.config import TrackerConfig
-from tracker.frame import DepthUnit, InstanceMask
+from tracker.frame import CloudStats, DepthUnit, InstanceMask
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
@@ -244,6 +244,16 @@ def _boxes_cells(boxes: np.ndarray, class_ids: np.ndarray) -> dict[Cell, np.ndar
         (rr.Boxes2D, "centers"): (boxes[:, :2] + boxes[:, 2:4]) / 2.0,
         (rr.Boxes2D, "half_sizes"): (boxes[:, 2:4] - boxes[:, :2]) / 2.0,
         (rr.Boxes2D, "class_ids"): np.asarray(class_ids, np.uint16),
+    }
+
+
+def depth_quality_plots(stats: CloudStats) -> dict[str, float]:
+    """A frame's DEPTH_QUALITY_PLOTS values (NaN where the frame has nothing to say)."""
+    return {
+        "median_voxels": stats.median_occupied_voxels,
+        "degenerate_pairs": 100 * stats.degenerate_share,
+        "depth_valid": 100 * stats.depth_validity,
+        "empty_clouds": float(stats.empty_detections + stats.empty_tracks),
     }
 
 
@@ -485,10 +495,12 @@ class RecordingWriter:
         self._clear_absent_stages(trace)
         self._add_events(frame_index, trace)
         if trace.clouds is not None:
-            counts = dataclasses.asdict(trace.clouds)
-            self._buffer.add(
-                CLOUD_COUNTS, frame_index, _values(**{k: np.int64(v) for k, v in counts.items()})
-            )
+            counts = {k: np.int64(v) for k, v in trace.clouds.summary().items() if isinstance(v, int)}
+            occupied = np.array(trace.clouds.occupied_voxels, np.int64)
+            self._buffer.add(CLOUD_STATS, frame_index, _values(**counts, occupied_voxels=occupied))
+            for quantity, value in depth_quality_plots(trace.clouds).items():
+                scalar = {(rr.Scalars, "scalars"): np.array([value], np.float64)}
+                self._buffer.add(f"{DEPTH_QUALITY}/{quantity}", frame_index, scalar)
         self._buffer.add(
             SUMMARY,
             frame_index,

@@ -32,10 +32,25 @@ def print_outcome(outcome: RunOutcome) -> None:
         default = " (the unit's default)" if outcome.config.voxel_size is None else ""
         clouds = f"; {outcome.clouds.describe()}" if outcome.clouds is not None else ""
         console.print(f"  voxels    {outcome.voxel_size:g} {unit}{default}{clouds}")
+        if outcome.clouds is not None and outcome.clouds.degenerate():
+            console.print(f"  [yellow]{degenerate_warning(outcome)}[/yellow]")
     if outcome.results_path is not None:
         console.print(f"  results   {outcome.results_path}")
     if outcome.recording_path is not None:
         console.print(f"  recording {outcome.recording_path}")
+
+
+def degenerate_warning(outcome: RunOutcome) -> str:
+    """The one-line warning for a run whose voxel cue cannot grade overlap with its depth."""
+    assert outcome.clouds is not None
+    stats = outcome.clouds
+    share = 100 * stats.degenerate_share
+    return (
+        f"{outcome.sequence.info.name}: voxel IoU is degenerate with this depth at voxel size "
+        f"{outcome.voxel_size:g}: {share:.0f} % of overlapping pairs are exactly 0 or 1, median "
+        f"{stats.median_occupied_voxels:g} voxels per object; try another --voxel-size, or "
+        "--association iou2d"
+    )
 
 
 def print_metrics(outcomes: list[RunOutcome], title: str) -> None:

@@ -26,7 +26,7 @@ from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.config import TrackerConfig
 from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import CloudCounts
+from tracker.frame import CloudStats
 from tracker.grasptrack import GraspTracker
 from tracker.io.mot import TrackResults, format_results, write_atomic
 from tracker.io.sequence import Sequence
@@ -97,7 +97,7 @@ class RunOutcome:
     metrics: SequenceMetrics | None = None
     """TrackEval-identical metrics when the sequence has ground truth and the run was evaluated."""
     recording_path: Path | None = None
-    clouds: CloudCounts | None = None
+    clouds: CloudStats | None = None
     """Empty-cloud counts summed over the frames (None when the decisions used no clouds)."""
     voxel_size: float | None = None
     """The voxel edge the tracker used, in depth_unit (None without clouds)."""
@@ -189,7 +189,7 @@ def track(
             writer.log_id_switches(outcome.metrics.id_switches)
             writer.log_property("metrics", dict(outcome.metrics))
         if outcome.clouds is not None:
-            writer.log_property("clouds", dataclasses.asdict(outcome.clouds))
+            writer.log_property("clouds", outcome.clouds.summary())
         if outcome.interrupted:
             # run_sequence caught the Ctrl-C and kept the frames done, so the block ends normally.
             writer.close(status="interrupted")
@@ -288,7 +288,7 @@ def run_sequence(
     there are sinks, which get each frame's trace."""
     tracker = GraspTracker(config, trace=bool(sinks))
     rows: list[tuple[int, int, np.ndarray, float]] = []
-    clouds: CloudCounts | None = None
+    clouds: CloudStats | None = None
     frames_done = 0
     tracker_seconds = 0.0
     interrupted = False

@@ -16,7 +16,7 @@ from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.runs import run_sequence
 from tests.helpers.cli import run_cli
 from tracker.ablation import STUDIES, study
-from tracker.config import GRASPTRACK, TrackerConfig
+from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.io.sources import open_sequences
 from tracker.metrics import evaluate_sequence
 
@@ -88,9 +88,22 @@ def test_one_field_studies_vary_only_their_field(name: str, field: str, values: 
 
 
 def test_unknown_study_names_the_known_ones() -> None:
-    with pytest.raises(ValueError, match="components, voxel-size, occlusion-alpha, projection"):
+    with pytest.raises(ValueError, match="components, overview, voxel-size, occlusion-alpha, projection"):
         study("everything")
-    assert list(STUDIES) == ["components", "voxel-size", "occlusion-alpha", "projection"]
+    assert list(STUDIES) == ["components", "overview", "voxel-size", "occlusion-alpha", "projection"]
+
+
+def test_the_overview_puts_the_presets_beside_the_component_rows() -> None:
+    overview = study("overview")
+    assert [row.name for row in overview.rows] == [
+        "ocsort",
+        "grasptrack iou2d",
+        "grasptrack",
+        *(row.name for row in study("components").rows if row.name != "all"),
+    ]
+    assert overview.row("ocsort").config == OCSORT
+    assert overview.row("grasptrack iou2d").config == GRASPTRACK.replace(association="iou2d")
+    assert overview.row("grasptrack").config == GRASPTRACK
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from grasp_viewer.reader import open_recording
@@ -26,9 +27,10 @@ def test_voxel_size_unit_and_empty_clouds_are_printed(capsys, tmp_path: Path, ca
     base = ("run", "demo", "--frames", "8", "--no-record", "--no-progress", "--out", tmp_path)
     code, out, err = run_cli(capsys, *base)
     assert code == 0, err
-    assert "voxels 0.2 m (the unit's default); empty clouds: " in summary(out)
+    assert "voxels 0.2 m (the unit's default); empty clouds " in summary(out)
+    assert "depth valid " in summary(out) and "voxels per object; overlapping pairs " in summary(out)
     code, out, _ = run_cli(capsys, *base, "--voxel-size", "0.1")
-    assert "voxels 0.1 m; empty clouds: " in summary(out)
+    assert "voxels 0.1 m; empty clouds " in summary(out)
     code, out, _ = run_cli(capsys, *base, "--association", "iou2d")
     assert "voxels" not in out
 
@@ -78,15 +80,16 @@ def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path,
     assert code == 0, err
     recording = open_recording(tmp_path / "demo__grasptrack.rrd")
     assert recording.properties.voxel_size == 0.2 and recording.properties.depth_unit == "m"
-    per_frame = [recording.cloud_counts(int(f)) for f in recording.frames]
+    per_frame = [recording.cloud_stats(int(f)) for f in recording.frames]
     assert all(c is not None for c in per_frame)
     total = per_frame[0]
     for counts in per_frame[1:]:
         total = total + counts
-    assert recording.logged_property("clouds") == {
-        "detections": total.detections,
-        "empty_detections": total.empty_detections,
-        "tracks": total.tracks,
-        "empty_tracks": total.empty_tracks,
-    }
+    assert recording.logged_property("clouds") == total.summary()
     assert total.detections > 0 and recording.trace(5).clouds == per_frame[4]
+    # The plots: one value per frame, the frame's own figures.
+    frames, medians = recording.depth_quality_series("median_voxels")
+    assert frames.tolist() == recording.frames.tolist()
+    np.testing.assert_array_equal(medians, [c.median_occupied_voxels for c in per_frame])
+    _, empty = recording.depth_quality_series("empty_clouds")
+    assert empty.tolist() == [c.empty_detections + c.empty_tracks for c in per_frame]

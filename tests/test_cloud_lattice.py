@@ -32,7 +32,9 @@ def depth_map() -> np.ndarray:
 
 def clouds(masks: list[InstanceMask], stride: int):
     boxes = np.array([[0.0, 0.0, WIDTH, HEIGHT]] * len(masks))
-    _, cloud_set = measure_objects(depth_map(), "m", CAMERA, boxes, masks, build_clouds=True, stride=stride)
+    _, cloud_set, _ = measure_objects(
+        depth_map(), "m", CAMERA, boxes, masks, build_clouds=True, stride=stride
+    )
     assert cloud_set is not None
     return cloud_set
 
@@ -88,7 +90,7 @@ def test_mean_depth_uses_the_same_lattice_as_the_cloud() -> None:
     boxes = np.array([[0.0, 0.0, WIDTH, HEIGHT]])
     depth = depth_map()
     for stride in (1, 3):
-        depths, cloud_set = measure_objects(
+        depths, cloud_set, _ = measure_objects(
             depth, "m", CAMERA, boxes, [person_mask()], build_clouds=True, stride=stride
         )
         rows, cols = mask_pixels(person_mask(), (HEIGHT, WIDTH), stride)

@@ -31,8 +31,8 @@ def test_principal_point_box_centre_moves_the_cloud_by_the_offset() -> None:
     depth = np.full((HEIGHT, WIDTH), 5.0, np.float32)
     box = np.array([[40.0, 20.0, 80.0, 100.0]])
     masks = [InstanceMask.from_box(box[0], (HEIGHT, WIDTH))]
-    _, camera_pp = measure_objects(depth, "m", CAMERA, box, masks, build_clouds=True)
-    _, box_pp = measure_objects(
+    _, camera_pp, _ = measure_objects(depth, "m", CAMERA, box, masks, build_clouds=True)
+    _, box_pp, _ = measure_objects(
         depth, "m", CAMERA, box, masks, build_clouds=True, box_centre_principal_point=True
     )
     shift_x = (60.0 - CAMERA.cx) * 5.0 / CAMERA.fx

@@ -32,11 +32,11 @@ def test_the_nearest_object_of_a_relative_map_keeps_its_cloud() -> None:
     assert relative[150, 60] == 0.0
     masks = [InstanceMask.from_full(relative == 0.0), InstanceMask.from_full(disparity == 0.5)]
     boxes = np.array([[40.0, 100.0, 80.0, 200.0], [200.0, 60.0, 230.0, 140.0]])
-    depths, clouds = measure_objects(relative, "relative255", CAMERA, boxes, masks, build_clouds=True)
+    depths, clouds, _ = measure_objects(relative, "relative255", CAMERA, boxes, masks, build_clouds=True)
     assert clouds is not None and clouds.sizes.tolist() == [40 * 100, 30 * 80]
     assert depths[0] == 0.0 and depths[1] == pytest.approx(255 * 0.5 / 0.9, rel=1e-5)
     # In metres a zero would be invalid: the same map read as metres loses the first object.
-    _, metric = measure_objects(relative, "m", CAMERA, boxes, masks, build_clouds=True)
+    _, metric, _ = measure_objects(relative, "m", CAMERA, boxes, masks, build_clouds=True)
     assert metric is not None and metric.sizes[0] == 0
 
 

@@ -103,6 +103,12 @@ def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path
             assert {"frame", "gt_id", "prev_track_id", "new_track_id", "chosen", "divergence_frame"} <= set(
                 event
             )
+    # The voxel run's depth-quality figures sit next to the ID-switch tables (the 2D run has none).
+    quality = payload["runs"]["voxel"]["depth_quality"]
+    assert payload["runs"]["iou2d"]["depth_quality"] is None and quality["detections"] > 0
+    assert f"voxel depth quality: empty clouds {quality['empty_detections']} of {quality['detections']}" in (
+        " ".join(out.split())
+    )
     report = out_dir / "demo__diff.html"
     check_outputs_agree(out, payload, report)
     recording = out_dir / "demo__diff.rrd"
@@ -135,6 +141,8 @@ def test_diff_of_two_recordings(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     code, out, err = run_cli(capsys, "diff", *paths, "--json", json_path)
     assert code == 0, err
     payload = json.loads(json_path.read_text())
+    # Read back from the recordings, the voxel run keeps its depth-quality figures.
+    assert payload["runs"]["voxel"]["depth_quality"]["pairs"] > 0
     traced = scene_comparison()
     for name in RUNS:
         assert [(e["frame"], e["gt_id"]) for e in payload["only_in"][name]] == [

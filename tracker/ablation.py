@@ -12,6 +12,10 @@ stages stay on in every row):
                               part of DANC).
   +appearance+voxel IoU+DANC  both.
   all                         GRASPTrack: no changes (the above plus DOCM).
+overview (the real-footage table of the README): the presets side by side with the component rows
+  ocsort                      the reference OC-SORT (GRASPTrack's six switches off).
+  grasptrack iou2d            GRASPTrack with association iou2d.
+  grasptrack                  GRASPTrack (voxel IoU), then the component rows above, named as there.
 voxel-size         voxel_size 0.02 .. 1.0 in the depth's unit (the paper's 0.4 is marked; metric depth's
                    default is 0.1 m, tracker.depth_units).
 occlusion-alpha    occlusion_alpha 1, 2, 3, 4, 5 (default: 3).
@@ -86,6 +90,27 @@ def _components() -> Study:
     return Study("components", "GRASPTrack components", rows, reference="baseline", plot="bars")
 
 
+_OCSORT_CHANGES: dict[str, Any] = {
+    "use_byte": False,
+    "association": "iou2d",
+    "depth_state": False,
+    "docm": False,
+    "danc": False,
+    "appearance": False,
+}
+"""GRASPTrack's switches back to OC-SORT: GRASPTRACK.replace(**these) is the ocsort preset."""
+
+
+def _overview() -> Study:
+    presets = (
+        AblationRow("ocsort", _OCSORT_CHANGES),
+        AblationRow("grasptrack iou2d", {"association": "iou2d"}),
+        AblationRow("grasptrack", {}),
+    )
+    components = tuple(row for row in _components().rows if row.name != "all")
+    return Study("overview", "OC-SORT, GRASPTrack and its components", presets + components, "ocsort", "bars")
+
+
 def _one_field(
     name: str,
     title: str,
@@ -106,6 +131,7 @@ STUDIES: dict[str, Study] = {
     study.name: study
     for study in (
         _components(),
+        _overview(),
         _one_field(
             "voxel-size",
             "Voxel size (in the depth's unit)",

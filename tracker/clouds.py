@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -109,6 +110,15 @@ def object_pixel_sets(
     return flat, np.repeat(np.arange(len(flats)), sizes)
 
 
+class Measured(NamedTuple):
+    """What measure_objects found: mean depths (N,), the clouds (or None), and each object's pixels on
+    the lattice (N,) before invalid depth was dropped (so sizes / pixels is the depth validity)."""
+
+    depths: np.ndarray
+    clouds: CloudSet | None
+    pixels: np.ndarray
+
+
 def measure_objects(
     depth: np.ndarray,
     depth_unit: DepthUnit,
@@ -119,7 +129,7 @@ def measure_objects(
     build_clouds: bool,
     box_centre_principal_point: bool = False,
     stride: int = 1,
-) -> tuple[np.ndarray, CloudSet | None]:
+) -> Measured:
     """Mean depth (N,) of each object and, if asked, all their camera-frame clouds as one CloudSet.
 
     An object's pixels are its mask (or its box when the mask is None) on the frame lattice of the given
@@ -133,6 +143,7 @@ def measure_objects(
     count = len(boxes)
     image_shape = (int(depth.shape[0]), int(depth.shape[1]))
     flat, owner = object_pixel_sets(boxes, masks, image_shape, stride)
+    pixels = np.bincount(owner, minlength=count)
     z = depth.ravel()[flat]
     valid = valid_depth(z, depth_unit)
     flat, owner, z = flat[valid], owner[valid], z[valid]
@@ -141,7 +152,7 @@ def measure_objects(
     with np.errstate(invalid="ignore", divide="ignore"):
         depths = np.where(valid_counts > 0, sums / valid_counts, math.nan)
     if not build_clouds:
-        return depths, None
+        return Measured(depths, None, pixels)
     assert camera is not None
     rows, cols = np.divmod(flat, image_shape[1])
     if box_centre_principal_point:
@@ -151,4 +162,4 @@ def measure_objects(
         cx, cy = camera.cx, camera.cy
     points = pixels_to_points(rows, cols, z, camera, cx, cy)
     offsets = np.concatenate([[0], np.cumsum(valid_counts)]).astype(np.int64)
-    return depths, CloudSet.from_arrays(points, offsets)
+    return Measured(depths, CloudSet.from_arrays(points, offsets), pixels)

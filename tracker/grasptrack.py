@@ -31,7 +31,7 @@ from tracker.cues import (
     motion_points,
     occlusion_scores,
 )
-from tracker.frame import CloudCounts, FrameInputs, FrameResult
+from tracker.frame import CloudStats, FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
 from tracker.masks import InstanceMask
 from tracker.trace import (
@@ -45,7 +45,7 @@ from tracker.trace import (
     TrackTrace,
 )
 from tracker.track import Track
-from tracker.voxels import voxel_indices, voxel_iou_matrix
+from tracker.voxels import occupied_voxel_counts, voxel_indices, voxel_iou_matrix
 
 EMPTY_CLOUD = np.empty((0, 3), np.float32)
 
@@ -61,6 +61,8 @@ class _Detections:
     occlusion: np.ndarray
     occluder: np.ndarray
     embeddings: np.ndarray | None
+    pixels: np.ndarray
+    """Lattice pixels under each row's mask (or box), valid depth or not (0 where not measured)."""
 
 
 class GraspTracker:
@@ -206,7 +208,9 @@ class GraspTracker:
             self._start_track(dets, int(high_rows[row]), inputs, events if tracing else None)
 
         outputs = self._report_and_prune(events if tracing else None)
-        clouds = self._cloud_counts(dets, high_rows, low_rows, track_clouds)
+        clouds = self._cloud_stats(
+            dets, np.union1d(high_rows, low_rows), high_rows, track_clouds, stage1_cues
+        )
         trace = None
         if tracing:
             self._finish_track_traces(track_traces, track_clouds)
@@ -235,6 +239,7 @@ class GraspTracker:
         boxes = inputs.detections
         count = boxes.shape[0]
         depths = np.full(count, math.nan)
+        pixels = np.zeros(count, np.int64)
         clouds: CloudSet | None = None
         occlusion = np.zeros(count)
         occluder = np.full(count, -1, np.int64)
@@ -248,9 +253,9 @@ class GraspTracker:
             masks = self._detection_masks(inputs, rows)
             build_clouds = self._can_build_clouds(inputs)
         else:
-            return _Detections(boxes, depths, None, occlusion, occluder, embeddings)
+            return _Detections(boxes, depths, None, occlusion, occluder, embeddings, pixels)
         assert inputs.depth is not None
-        row_depths, row_clouds = measure_objects(
+        row_depths, row_clouds, row_pixels = measure_objects(
             inputs.depth,
             inputs.depth_unit,
             inputs.camera,
@@ -261,6 +266,7 @@ class GraspTracker:
             stride=cfg.cloud_stride,
         )
         depths[rows] = row_depths
+        pixels[rows] = row_pixels
         if row_clouds is not None:
             # rows are ascending, so spreading their sizes over all rows keeps the points in place.
             sizes = np.zeros(count, np.int64)
@@ -278,7 +284,7 @@ class GraspTracker:
             row_scores, row_occluder = occlusion_scores(overlap, row_depths, cfg.occlusion_iou)
             occlusion[rows] = row_scores
             occluder[rows] = np.where(row_occluder >= 0, rows[np.maximum(row_occluder, 0)], -1)
-        return _Detections(boxes, depths, clouds, occlusion, occluder, embeddings)
+        return _Detections(boxes, depths, clouds, occlusion, occluder, embeddings, pixels)
 
     def _has_masks(self, inputs: FrameInputs) -> bool:
         return self.config.projection == "box" or inputs.masks is not None
@@ -307,7 +313,7 @@ class GraspTracker:
             masks = list(inputs.segment_boxes(boxes[:, :4]))
             if len(masks) != boxes.shape[0]:
                 raise ValueError(f"segmenter returned {len(masks)} masks for {boxes.shape[0]} boxes")
-        _, clouds = measure_objects(
+        _, clouds, _ = measure_objects(
             inputs.depth,
             inputs.depth_unit,
             inputs.camera,
@@ -385,9 +391,9 @@ class GraspTracker:
         """
         cfg = self.config
         voxel = cfg.association == "voxel"
-        cues: dict[str, np.ndarray] = {}
-        if not voxel or self.trace_enabled or cfg.empty_cloud == "iou2d":
-            cues["iou2d"] = iou2d(det_boxes, track_boxes)
+        # 2D IoU always: the geometric cue of 2D runs, the empty-cloud fallback and the depth-quality
+        # diagnostic of voxel runs, and the other run's cue in a trace.
+        cues: dict[str, np.ndarray] = {"iou2d": iou2d(det_boxes, track_boxes)}
         if det_rows.size == 0 or track_cols.size == 0:
             # Nothing to compare (e.g. a frame without detections): no clouds were built, none needed.
             if voxel or (dets.clouds is not None and track_clouds is not None):
@@ -545,20 +551,40 @@ class GraspTracker:
                 track.occlusion = float(score)
                 track.kf.noise_scale = 1.0 + cfg.occlusion_alpha * float(score)
 
-    def _cloud_counts(
-        self, dets: _Detections, high_rows: np.ndarray, low_rows: np.ndarray, track_clouds: CloudSet | None
-    ) -> CloudCounts | None:
-        """How many of the clouds the decisions used were empty (None when voxel association is off)."""
+    def _cloud_stats(
+        self,
+        dets: _Detections,
+        rows: np.ndarray,
+        high_rows: np.ndarray,
+        track_clouds: CloudSet | None,
+        stage1: dict[str, np.ndarray],
+    ) -> CloudStats | None:
+        """The depth-quality figures of the clouds the decisions used (None when they used none)."""
         if not self.config.needs_clouds or dets.clouds is None:
             return None
-        rows = np.union1d(high_rows, low_rows)
         det_sizes = dets.clouds.sizes[rows]
         track_sizes = np.zeros(0, np.int64) if track_clouds is None else track_clouds.sizes
-        return CloudCounts(
+        filled = rows[det_sizes > 0]
+        stats = {"pairs": 0, "pairs_zero": 0, "pairs_one": 0}
+        voxel = stage1.get("voxel_iou")
+        if voxel is not None and voxel.size and "iou2d" in stage1 and track_clouds is not None:
+            both = (dets.clouds.sizes[high_rows] > 0)[:, None] & (track_clouds.sizes > 0)[None, :]
+            overlapping = both & (stage1["iou2d"] > 0)
+            stats = {
+                "pairs": int(overlapping.sum()),
+                "pairs_zero": int((overlapping & (voxel == 0.0)).sum()),
+                "pairs_one": int((overlapping & (voxel == 1.0)).sum()),
+            }
+        occupied = occupied_voxel_counts(dets.clouds.subset(filled), self._voxel_size)
+        return CloudStats(
             detections=int(det_sizes.size),
             empty_detections=int(np.count_nonzero(det_sizes == 0)),
             tracks=int(track_sizes.size),
             empty_tracks=int(np.count_nonzero(track_sizes == 0)),
+            pixels=int(dets.pixels[rows].sum()),
+            valid_pixels=int(det_sizes.sum()),
+            occupied_voxels=tuple(int(v) for v in occupied),
+            **stats,
         )
 
     def _report_and_prune(self, events: list[TrackEvent] | None) -> np.ndarray:

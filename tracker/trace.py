@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 from tracker.depth_units import DepthUnit
-from tracker.frame import CloudCounts
+from tracker.frame import CloudStats
 
 StageName = Literal["high", "low", "ocr"]
 EventKind = Literal["birth", "death", "lost", "reupdated", "recovered"]
@@ -121,7 +121,7 @@ class FrameTrace:
     """(M, 7) the FrameResult rows: x1, y1, x2, y2, track_id, score, det_index."""
     depth_unit: DepthUnit = "m"
     """Unit of the frame's depth, and so of clouds and voxel_size."""
-    clouds: CloudCounts | None = None
+    clouds: CloudStats | None = None
     """The FrameResult's empty-cloud counts (None when the decisions used no clouds)."""
 
     def stage(self, name: StageName) -> StageTrace | None:

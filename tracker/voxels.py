@@ -44,6 +44,15 @@ def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
     return _unpack(np.unique(_pack(ijk, None))).astype(np.int32)
 
 
+def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
+    """(N,) voxels each cloud occupies on the global grid (0 for an empty cloud), all clouds at once."""
+    cloud_set = as_cloud_set(clouds)
+    if not len(cloud_set):
+        return np.zeros(0, np.int64)
+    owner, _ = _cloud_voxels(cloud_set, voxel_size)
+    return np.bincount(owner, minlength=len(cloud_set))
+
+
 def _pack(ijk: np.ndarray, group: np.ndarray | None) -> np.ndarray:
     """Pack integer voxel coordinates (and a group id in the high bits) into one int64 key."""
     if np.abs(ijk).max(initial=0) > AXIS_LIMIT:

@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from grasp_viewer import depth_noise
 from grasp_viewer.options import RunOptions, Sequences, SweepOptions, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
@@ -51,8 +52,11 @@ def ablate(
         str,
         typer.Option(
             "--study",
-            help=f"Which table: {', '.join(STUDIES)}. components, the paper's rows: baseline (GRASPTrack "
-            "with association iou2d, no appearance, DANC, DOCM or depth state), +appearance, "
+            help=f"Which table: {', '.join(STUDIES)}, depth-noise. depth-noise: iou2d vs voxel association "
+            "under --depth synthetic-mono at noise levels "
+            f"{', '.join(f'{v:g}' for v in depth_noise.LEVELS)} on synthetic scenes (README: "
+            f"{', '.join(depth_noise.SCENES)}), with --seeds. components, the paper's rows: baseline "
+            "(GRASPTrack with association iou2d, no appearance, DANC, DOCM or depth state), +appearance, "
             "+appearance+voxel IoU, +appearance+DANC (DANC with the depth state), "
             "+appearance+voxel IoU+DANC, all (= GRASPTrack, adding DOCM); the others vary one field of "
             "GRASPTrack: voxel size 0.02..1.0 (in the depth's unit: metres, or relative [0, 255] units), "
@@ -62,16 +66,27 @@ def ablate(
     out: Annotated[
         Path, typer.Option("--out", help="Folder for <study>.csv and <study>.png (written atomically).")
     ] = DEFAULT_OUT,
+    seeds: Annotated[
+        str | None,
+        typer.Option(
+            "--seeds",
+            help="Seeds of the synthetic scenarios, comma-separated (e.g. 0,1,2): every scenario runs once "
+            "per seed, each run a sequence of its own. (default: --seed)",
+        ),
+    ] = None,
     options: RunOptions,
     sweep: SweepOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
 ) -> None:
     """Re-run the tracker on cached perception for each row of an ablation study and print its table."""
-    try:
-        chosen = study(study_name)
-    except ValueError as error:
-        raise InputError(f"--study: {error}") from None
+    if study_name == "depth-noise":
+        _depth_noise(seqs, out, _seeds(seeds, options.seed), options, sweep, tracker, perception)
+        return
+    if study_name not in STUDIES:
+        known = ", ".join([*STUDIES, "depth-noise"])
+        raise InputError(f"--study: unknown study {study_name!r}; known: {known}")
+    chosen = study(study_name)
     configs = row_configs(chosen, tracker)
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = sequences_with_gt(seqs, options.seed, options.frames)
@@ -101,6 +116,52 @@ def ablate(
     if sweep.json_path is not None:
         write_text(sweep.json_path, ablation_json(chosen, configs, rows, names))
         console.print(f"  json  {sweep.json_path}")
+
+
+def _seeds(text: str | None, seed: int | None) -> list[int]:
+    if text is None:
+        return [0 if seed is None else seed]
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"--seeds {text!r}: expected integers separated by commas (e.g. 0,1,2)") from None
+    if not values or any(v < 0 for v in values):
+        raise InputError(f"--seeds {text!r}: expected non-negative integers separated by commas")
+    return values
+
+
+def _depth_noise(
+    seqs: list[str],
+    out: Path,
+    seeds: list[int],
+    options: RunOptions,
+    sweep: SweepOptions,
+    tracker: TrackerChoice,
+    perception: PerceptionChoice,
+) -> None:
+    if "association" in tracker.changes:
+        raise InputError("--study depth-noise varies association itself; leave out --association")
+    runs_on = check_backend(sweep.backend, sweep.address)
+    sequences = depth_noise.sequences_over_seeds(seqs, seeds, options.frames)
+    cells = depth_noise.run_study(
+        sequences,
+        tracker.config,
+        perception,
+        benchmark=options.benchmark,
+        backend=runs_on,
+        workers=sweep.workers,
+        address=sweep.address,
+        progress=options.progress,
+    )
+    names = sorted({sequence.info.name for _, sequence in sequences})
+    title = (
+        f"iou2d vs voxel under monocular-like depth on {', '.join(names)}, seeds {', '.join(map(str, seeds))}"
+    )
+    console.print(depth_noise.noise_table(cells, title))
+    csv_path, png_path = out / "depth-noise.csv", out / "depth-noise.png"
+    write_text(csv_path, depth_noise.noise_csv(cells))
+    depth_noise.plot_noise(cells, title, png_path)
+    console.print(f"  table {csv_path}\n  plot  {png_path}")
 
 
 def row_configs(chosen: Study, tracker: TrackerChoice) -> dict[str, TrackerConfig]:

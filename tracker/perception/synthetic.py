@@ -44,7 +44,7 @@ def _image_window(box: np.ndarray, image_shape: tuple[int, int]) -> tuple[slice,
     return slice(r0, r1), slice(c0, c1), r0, c0
 
 
-class _SyntheticProvider:
+class SyntheticProvider:
     """Binds a provider to its sequence and refuses frames of any other sequence."""
 
     role = "provider"
@@ -73,7 +73,7 @@ class _SyntheticProvider:
         return {}
 
 
-class SyntheticDetector(_SyntheticProvider):
+class SyntheticDetector(SyntheticProvider):
     role = "detector"
     cheap = False
 
@@ -88,7 +88,7 @@ class SyntheticDetector(_SyntheticProvider):
         return {"noise": self.sequence.detection_noise.describe()}
 
 
-class SyntheticDepth(_SyntheticProvider):
+class SyntheticDepth(SyntheticProvider):
     role = "depth"
     unit: DepthUnit = "m"
     uses_detections = False
@@ -100,7 +100,7 @@ class SyntheticDepth(_SyntheticProvider):
         return {"unit": self.unit, "exact": True}
 
 
-class SyntheticSegmenter(_SyntheticProvider):
+class SyntheticSegmenter(SyntheticProvider):
     role = "segmenter"
 
     def __init__(self, sequence: SyntheticSequence, min_iou: float = 0.1) -> None:
@@ -132,7 +132,7 @@ def _outfit(look: FigureLook) -> tuple[tuple[float, ...], tuple[float, ...], flo
     return (look.shirt_rgb, look.trousers_rgb, look.stripe_cycles)
 
 
-class SyntheticEmbedder(_SyntheticProvider):
+class SyntheticEmbedder(SyntheticProvider):
     role = "embedder"
 
     def __init__(
@@ -214,7 +214,7 @@ class SyntheticEmbedder(_SyntheticProvider):
         }
 
 
-class SyntheticCamera(_SyntheticProvider):
+class SyntheticCamera(SyntheticProvider):
     role = "camera"
 
     def camera(self, info: SequenceInfo) -> Camera:
