@@ -210,6 +210,6 @@ def test_voxel_size_rows_name_each_units_default() -> None:
     from grasp_viewer.commands.ablate import _display_name
 
     chosen = study("voxel-size")
-    assert chosen.notes == {"0.4": "the paper; default for relative depth", "0.2": "default for metres"}
-    assert _display_name(chosen, "0.2") == "0.2 (default for metres)"
+    assert chosen.notes == {"0.4": "paper; relative default", "0.2": "metric default"}
+    assert _display_name(chosen, "0.2") == "0.2 (metric default)"
     assert _display_name(chosen, "0.02") == "0.02"

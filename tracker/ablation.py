@@ -140,8 +140,8 @@ STUDIES: dict[str, Study] = {
             "lines",
             reference=DEFAULT_VOXEL_SIZE["relative255"],
             notes={
-                str(DEFAULT_VOXEL_SIZE["relative255"]): "the paper; default for relative depth",
-                str(DEFAULT_VOXEL_SIZE["m"]): "default for metres",
+                str(DEFAULT_VOXEL_SIZE["relative255"]): "paper; relative default",
+                str(DEFAULT_VOXEL_SIZE["m"]): "metric default",
             },
         ),
         _one_field(
