@@ -153,10 +153,3 @@ def test_occlusion_score_needs_overlap_and_a_nearer_object() -> None:
     assert scores.tolist() == [0.0, 0.0]
     scores, _ = occlusion_scores(overlap, np.array([8.0, math.nan, 3.0]), 0.6)
     np.testing.assert_allclose(scores, [0.65, 0.0, 0.0])
-
-
-def test_danc_noise_scale() -> None:
-    """The paper's DANC factor at alpha 3: a fully overlapped (0.9) detection gets 3.7x the process noise."""
-    alpha = 3.0
-    scores, _ = occlusion_scores(np.array([[1.0, 0.9], [0.9, 1.0]]), np.array([10.0, 4.0]), 0.6)
-    np.testing.assert_allclose(1.0 + alpha * scores, [3.7, 1.0])

@@ -109,11 +109,16 @@ def test_danc_scale_rises_when_the_far_walker_is_occluded() -> None:
     frame, det = occluded[0]
     trace = results[frame - 1].trace
     assert trace.detections.depth[det] > trace.detections.depth[trace.detections.occluder[det]]
-    # The next prediction of the track matched to that detection uses the scaled process noise.
+    # The next prediction of the track matched to that detection uses the scaled process noise, 1 + 3 *
+    # the IoU of the two boxes, the IoU worked out here from their corners.
+    (ax1, ay1, ax2, ay2), (bx1, by1, bx2, by2) = (
+        trace.detections.boxes[i, :4] for i in (det, trace.detections.occluder[det])
+    )
+    inter = max(0.0, min(ax2, bx2) - max(ax1, bx1)) * max(0.0, min(ay2, by2) - max(ay1, by1))
+    iou = inter / ((ax2 - ax1) * (ay2 - ay1) + (bx2 - bx1) * (by2 - by1) - inter)
     track_id = int(next(m[1] for s in trace.stages for m in s.matches if m[0] == det))
     following = results[frame].trace.track(track_id)
-    expected = 1.0 + GRASPTRACK.occlusion_alpha * trace.detections.occlusion[det]
-    assert following.noise_scale == pytest.approx(expected)
+    assert iou > 0.6 and following.noise_scale == pytest.approx(1.0 + 3.0 * iou)
 
 
 def test_ocr_recovers_a_stopped_walker_from_its_last_observation() -> None:
