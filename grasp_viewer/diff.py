@@ -28,7 +28,7 @@ import bisect
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -40,6 +40,9 @@ from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
+
+if TYPE_CHECKING:
+    from grasp_viewer.switch_causes import SwitchCause
 
 GT_MATCH_IOU = 0.5
 """IoU a GT box and a detection need to be the same object (CLEAR's threshold)."""
@@ -83,6 +86,8 @@ class FrameDigest:
     tracks: Mapping[int, TrackFacts]
     taken: Decisions
     """Which track took each detection, and what decided it."""
+    voxel_size: float = math.nan
+    """The voxel edge of the frame, in its depth unit (FrameTrace.voxel_size)."""
 
     @classmethod
     def from_trace(cls, frame: int, trace: FrameTrace) -> FrameDigest:
@@ -92,7 +97,15 @@ class FrameDigest:
         tracks = {t.track_id: _track_facts(t) for t in trace.tracks}
         stages = tuple(trace.stages)
         return cls(
-            frame, dets.boxes, dets.depth, dets.occlusion, dets.occluder, stages, tracks, decisions(trace)
+            frame,
+            dets.boxes,
+            dets.depth,
+            dets.occlusion,
+            dets.occluder,
+            stages,
+            tracks,
+            decisions(trace),
+            trace.voxel_size,
         )
 
 
@@ -199,6 +212,8 @@ class SwitchEvent:
     """See the module docstring."""
     decision_rows: tuple[CueRow, ...]
     """The detection's cost-matrix rows in each stage that saw it, this run's first, then the other's."""
+    cause: SwitchCause | None = None
+    """Why it happened (grasp_viewer.switch_causes.explain_switches fills it in)."""
 
     @property
     def key(self) -> tuple[int, int]:

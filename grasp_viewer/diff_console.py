@@ -8,6 +8,7 @@ from rich.console import Console
 from rich.table import Table
 
 from grasp_viewer.diff import CUE_LABELS, DiffReport, SwitchEvent
+from grasp_viewer.switch_causes import CAUSES, cause_counts
 
 MAX_TABLE_ROWS = 100
 """Rows per terminal table."""
@@ -38,6 +39,7 @@ def print_diff(diff: DiffReport, console: Console) -> None:
     if diff.has_gt:
         for run in diff.runs.values():
             _print_events(console, run.name, run.events)
+        print_cause_counts(console, {name: run.events for name, run in diff.runs.items()})
         _print_only_in(console, diff)
     divergence = (
         f"assignments diverge on {len(diff.divergence_frames)} of {diff.frames_compared} frames, first at "
@@ -62,13 +64,23 @@ def _print_events(console: Console, name: str, events: tuple[SwitchEvent, ...]) 
         console.print(f"  {name}: no ID switches")
         return
     table = Table(title=f"ID switches of {name}", title_justify="left")
-    for column in ("frame", "GT id", "previous track", "new track", "stage", "diverged from", "only here"):
+    columns = ("frame", "GT id", "previous track", "new track", "stage", "diverged from", "only here")
+    for column in columns:
         table.add_column(column, justify="right")
+    table.add_column("cause", justify="left")
     for e in events[:MAX_TABLE_ROWS]:
         diverged = "–" if e.divergence_frame is None else str(e.divergence_frame)
         only = "yes" if e.only_in_run else ""
+        cause = "?" if e.cause is None else e.cause.cause
         table.add_row(
-            str(e.frame), str(e.gt_id), str(e.prev_track_id), str(e.new_track_id), e.stage, diverged, only
+            str(e.frame),
+            str(e.gt_id),
+            str(e.prev_track_id),
+            str(e.new_track_id),
+            e.stage,
+            diverged,
+            only,
+            cause,
         )
     console.print(table)
     _more(console, len(events))
@@ -92,6 +104,9 @@ def _print_only_in(console: Console, diff: DiffReport) -> None:
             f"{e.new_track_id} ({e.stage}); {diverged}",
             markup=False,
         )
+        if e.cause is not None:
+            detail = f" ({e.cause.detail})" if e.cause.detail else ""
+            console.print(f"    cause: {e.cause.label}{detail}", markup=False)
         facts = []
         if det is not None:
             facts.append(f"detection {det.row}: depth {_depth(det.depth)}, occlusion {_depth(det.occlusion)}")
@@ -117,6 +132,21 @@ def _print_only_in(console: Console, diff: DiffReport) -> None:
             table.add_row(CUE_LABELS[cue], *("–" if v is None or v != v else f"{v:.3f}" for v in values))
         console.print(table)
     _more(console, len(events))
+
+
+def print_cause_counts(console: Console, events: dict[str, tuple[SwitchEvent, ...]]) -> None:
+    """One row per cause, one column per run: how many of the run's ID switches it explains."""
+    counts = {name: cause_counts(run_events) for name, run_events in events.items()}
+    shown = [c for c in [*CAUSES, "?"] if any(c in n for n in counts.values())]
+    if not shown:
+        return
+    table = Table(title="causes of the ID switches", title_justify="left")
+    table.add_column("cause", justify="left")
+    for name in counts:
+        table.add_column(name, justify="right")
+    for cause in shown:
+        table.add_row(CAUSES.get(cause, cause), *(str(n[cause]) for n in counts.values()))
+    console.print(table)
 
 
 def _more(console: Console, count: int) -> None:

@@ -25,6 +25,7 @@ from grasp_viewer.recording import recording_file
 from grasp_viewer.report import FrameView
 from grasp_viewer.runs import RecordingTarget, RecordMode, track
 from grasp_viewer.side_by_side import DiffNote, write_side_by_side
+from grasp_viewer.switch_causes import explain_switches
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
@@ -188,7 +189,9 @@ def diff_sequence(
         if sequence.ground_truth is not None:
             gt = sequence.ground_truth.until(max(digests[0].frames, default=0))
             objects = gt_detections(gt, digests[0].frames, benchmark, sequence.info.name)
-        diff = compare_runs(*digests, sequence=sequence.info.name, objects=objects)
+        diff = explain_switches(
+            compare_runs(*digests, sequence=sequence.info.name, objects=objects), digests, objects
+        )
         if mode is None:
             return ComparedRuns(diff, None)
         write_side_by_side(
@@ -215,9 +218,10 @@ def diff_notes(diff: DiffReport) -> list[DiffNote]:
     for name, events in diff.only_in.items():
         for e in events:
             other = "no track" if e.other_track_id < 0 else f"track {e.other_track_id}"
+            cause = "" if e.cause is None else f"; cause: {e.cause.label}"
             text = (
                 f"only in {name}: GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} "
-                f"({e.stage or '?'}); {e.other_run} gives the detection to {other}"
+                f"({e.stage or '?'}); {e.other_run} gives the detection to {other}{cause}"
             )
             notes.append(DiffNote(e.frame, text, "WARN"))
     for d in diff.divergences:
@@ -246,7 +250,7 @@ def diff_recordings(first: Path, second: Path) -> ComparedRuns:
     names = _recording_names(recordings)
     digests = [digest_recording(r, n) for r, n in zip(recordings, names, strict=True)]
     try:
-        diff = compare_runs(*digests, sequence=a.sequence.name)
+        diff = explain_switches(compare_runs(*digests, sequence=a.sequence.name), digests, None)
     except ValueError as error:
         raise InputError(f"{first} and {second}: {error}") from None
     return ComparedRuns(diff, RecordedFrames(dict(zip(names, recordings, strict=True))))

@@ -29,6 +29,7 @@ from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
 from grasp_viewer.output_files import write_text
 from grasp_viewer.recording import UNMATCHED_DETECTION_ID
 from grasp_viewer.scene_geometry import track_colors
+from grasp_viewer.switch_causes import CAUSES, cause_counts
 
 CROP_HEIGHT = 220
 """Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""
@@ -224,9 +225,11 @@ def _summary(diff: DiffReport) -> str:
 
 def _events_table(diff: DiffReport) -> str:
     header = ["run", "frame", "GT id", "previous track", "new track", "stage", "divergence from", "only here"]
+    header.append("cause")
     rows = []
     for run in diff.runs.values():
         for e in run.events:
+            cause = "?" if e.cause is None else e.cause.cause
             cells = [
                 _e(e.run),
                 str(e.frame),
@@ -236,9 +239,11 @@ def _events_table(diff: DiffReport) -> str:
                 _e(e.stage or "?"),
                 "–" if e.divergence_frame is None else str(e.divergence_frame),
                 f'<a href="#{_anchor(e)}">yes</a>' if e.only_in_run else "",
+                _e(CAUSES.get(cause, cause)),
             ]
             attributes = (
                 f'class="event{" only" if e.only_in_run else ""}" data-run="{_e(e.run)}" '
+                f'data-cause="{cause}" '
                 f'data-frame="{e.frame}" data-gt="{e.gt_id}" data-prev="{e.prev_track_id}" '
                 f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"'
             )
@@ -247,6 +252,19 @@ def _events_table(diff: DiffReport) -> str:
     if not rows:
         return "<p>No ID switches in either run.</p>"
     return f'<table id="switches"><tr>{head}</tr>{"".join(rows)}</table>'
+
+
+def _causes_table(diff: DiffReport) -> str:
+    """Cause x run: how many of each run's ID switches each cause explains."""
+    counts = {name: cause_counts(run.events) for name, run in diff.runs.items()}
+    shown = [c for c in [*CAUSES, "?"] if any(c in n for n in counts.values())]
+    header = ['<th class="name">cause</th>', *(_e(name) for name in counts)]
+    rows = [
+        [f'<td class="name">{_e(CAUSES.get(c, c))}</td>']
+        + [f'<td data-cause-run="{_e(name)}" data-cause="{c}">{n[c]}</td>' for name, n in counts.items()]
+        for c in shown
+    ]
+    return _table(header, rows) if rows else ""
 
 
 def _divergence_table(diff: DiffReport) -> str:
@@ -312,6 +330,9 @@ def _cue_row_table(row: CueRow, prev_track: int | None) -> str:
 
 def _facts(event: SwitchEvent) -> str:
     rows: list[tuple[str, str]] = [("decided by", event.stage or "unknown")]
+    if event.cause is not None:
+        detail = f" ({event.cause.detail})" if event.cause.detail else ""
+        rows.append(("cause", event.cause.label + detail))
     det = event.detection
     if det is not None:
         rows.append(
@@ -431,6 +452,8 @@ def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str |
     if no_images:
         body.append(f'<p class="note">{_e(no_images)}</p>')
     body += ["<h2>ID switches</h2>", _events_table(diff)]
+    if diff.has_gt:
+        body += ["<h3>Causes (README: Causes of ID switches)</h3>", _causes_table(diff)]
     if cards:
         body += ["<h2>Switches only one run makes</h2>", cards]
     elif diff.has_gt:

@@ -13,6 +13,7 @@ from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.decisions import decisions
+from grasp_viewer.diff_runs import digest_recording
 from grasp_viewer.interrupts import INTERRUPTED
 from grasp_viewer.options import ShowProgress, expand_options
 from grasp_viewer.output_files import write_text
@@ -20,6 +21,7 @@ from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.reader import Recording, open_recording
 from grasp_viewer.run_console import print_metrics, print_outcome
 from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
+from grasp_viewer.switch_causes import explain_run
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.mot import format_results
@@ -139,11 +141,25 @@ def print_summary(rec: Recording) -> None:
         console.print(table)
     id_switches = [e for e in events if e.kind == "id_switch"]
     if id_switches:
+        causes = {
+            (e.frame, e.gt_id): e.cause
+            for e in explain_run(digest_recording(rec, rec.run or "run"))
+            if e.cause is not None
+        }
         table = Table(title="identity switches against ground truth", title_justify="left")
-        for column in ("frame", "GT id", "previous track", "new track"):
+        for column in ("event", "frame", "GT id", "previous track", "new track"):
             table.add_column(column, justify="right")
-        for event in id_switches:
-            table.add_row(str(event.frame), str(event.gt_id), str(event.prev_track_id), str(event.track_id))
+        table.add_column("cause", justify="left")
+        for number, event in enumerate(id_switches, start=1):
+            cause = causes.get((event.frame, event.gt_id))
+            table.add_row(
+                str(number),
+                str(event.frame),
+                str(event.gt_id),
+                str(event.prev_track_id),
+                str(event.track_id),
+                "?" if cause is None else f"{cause.label} ({cause.detail})" if cause.detail else cause.label,
+            )
         console.print(table)
     metrics = rec.logged_property("metrics")
     if metrics is not None:

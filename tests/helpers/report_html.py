@@ -32,6 +32,8 @@ class ReportParser(HTMLParser):
             for kind in ("idsw", "only"):
                 if f"data-{kind}-run" in values:
                     self._count = (kind, values[f"data-{kind}-run"])
+            if "data-cause-run" in values:
+                self._count = (f"cause:{values['data-cause']}", values["data-cause-run"])
 
     def handle_data(self, data: str) -> None:
         if self._count is not None:

@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 
 from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.switch_causes import explain_switches
 from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, frame_inputs, render
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.frame import FrameInputs
@@ -178,4 +179,4 @@ def traced_scene() -> dict[str, SceneRun]:
 def scene_comparison() -> DiffReport:
     digests = [traced_scene()[name].digest() for name in RUNS]
     objects = gt_detections(scene_gt(), digests[0].frames, "MOT17", INFO.name)
-    return compare_runs(*digests, sequence=INFO.name, objects=objects)
+    return explain_switches(compare_runs(*digests, sequence=INFO.name, objects=objects), digests, objects)
