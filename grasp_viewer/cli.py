@@ -32,6 +32,7 @@ COMMAND_MODULES = (
     "grasp_viewer.commands.eval",
     "grasp_viewer.commands.models",
     "grasp_viewer.commands.view",
+    "grasp_viewer.commands.report",
     "grasp_viewer.commands.scenarios",
     "grasp_viewer.commands.ablate",
     "grasp_viewer.commands.tune",

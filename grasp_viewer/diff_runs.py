@@ -78,6 +78,16 @@ class ComparedRuns:
     """The side-by-side recording of `diff SEQ` (None for two recordings, or with --record off)."""
 
     @property
+    def linked_recordings(self) -> dict[str, Path]:
+        """Run -> the recording the report's event rows open: the side-by-side one of `diff SEQ` (both
+        runs in it), or each run's own of `diff A.rrd B.rrd`."""
+        if self.recording is not None:
+            return dict.fromkeys(self.report.runs, self.recording)
+        if self.frames is None:
+            return {}
+        return {name: rec.path for name, rec in self.frames.recordings.items()}
+
+    @property
     def no_images(self) -> str | None:
         """Why the report has no images, or None."""
         if self.frames is None:

@@ -257,8 +257,11 @@ class Recording:
         store: rr.chunk.LazyStore | None,
         run: str | None = None,
         runs: tuple[str, ...] = (),
+        recording_id: str = "",
     ) -> None:
         self.path = path
+        self.recording_id = recording_id
+        """The file's Rerun recording id (the segment id when a catalog server serves it)."""
         self.run = run
         """The run this Recording reads in a side-by-side recording (None in a single-run file)."""
         self.runs = runs
@@ -726,7 +729,8 @@ def open_recording(
             store = reader.store()
         except (RuntimeError, ValueError):
             store = None  # no footer: the writer was killed; fall back to linear scans
-    recording = Recording(path, reader, store)
+    recording_id = str(entries[0].recording_id)
+    recording = Recording(path, reader, store, recording_id=recording_id)
     _check_layout(recording)
     runs = tuple(json.loads(recording._raw_properties["grasp_viewer"].get("runs_json", "[]")))
     if not runs:
@@ -738,7 +742,7 @@ def open_recording(
         raise InputError(
             f"{path}: no run {chosen!r} in this side-by-side recording (runs: {', '.join(runs)})"
         )
-    recording = Recording(path, reader, store, run=chosen, runs=runs)
+    recording = Recording(path, reader, store, run=chosen, runs=runs, recording_id=recording_id)
     _check_layout(recording)
     return recording
 

@@ -16,7 +16,7 @@ import base64
 import html
 import io
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -29,7 +29,9 @@ from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
 from grasp_viewer.output_files import write_text
 from grasp_viewer.recording import UNMATCHED_DETECTION_ID
 from grasp_viewer.scene_geometry import track_colors
+from grasp_viewer.serve import report_link
 from grasp_viewer.switch_causes import CAUSES, cause_counts
+from grasp_viewer.viewer_links import view_command_line
 
 CROP_HEIGHT = 220
 """Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""
@@ -223,9 +225,22 @@ def _summary(diff: DiffReport) -> str:
     return "".join(parts)
 
 
-def _events_table(diff: DiffReport) -> str:
+def _viewer_cell(event: SwitchEvent, recordings: Mapping[str, Path], folder: Path) -> str:
+    """A link that opens the event's recording at its frame when the report is served (the recording in
+    the report's folder), and the command that does it from a shell."""
+    recording = recordings.get(event.run)
+    if recording is None:
+        return "–"
+    command = _e(view_command_line(recording, event.frame))
+    if recording.parent.resolve() != folder.resolve():
+        return f"<code>{command}</code>"
+    href = _e(report_link(recording, event.frame))
+    return f'<a class="viewer" href="{href}" title="{command}">frame {event.frame}</a>'
+
+
+def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path) -> str:
     header = ["run", "frame", "GT id", "previous track", "new track", "stage", "divergence from", "only here"]
-    header.append("cause")
+    header += ["cause", "viewer"]
     rows = []
     for run in diff.runs.values():
         for e in run.events:
@@ -240,6 +255,7 @@ def _events_table(diff: DiffReport) -> str:
                 "–" if e.divergence_frame is None else str(e.divergence_frame),
                 f'<a href="#{_anchor(e)}">yes</a>' if e.only_in_run else "",
                 _e(CAUSES.get(cause, cause)),
+                _viewer_cell(e, recordings, folder),
             ]
             attributes = (
                 f'class="event{" only" if e.only_in_run else ""}" data-run="{_e(e.run)}" '
@@ -441,17 +457,24 @@ def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, n
     )
 
 
-def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str | None = None) -> str:
+def render_report(
+    diff: DiffReport,
+    frames: FrameSource | None,
+    no_images: str | None = None,
+    recordings: Mapping[str, Path] | None = None,
+    folder: Path = Path(),
+) -> str:
     """The whole report as one HTML document. frames: where the images come from (None: nowhere);
     no_images: why there are none (no recording, a light recording, ...), said at the top and where
-    images would be."""
+    images would be; recordings: run -> the recording each event row links to (grasp-viewer serve opens
+    those in the report's `folder` at the event's frame)."""
     runs = list(diff.runs)
     title = f"ID switches: {' vs '.join(runs)} on {diff.sequence}"
     cards = "".join(_card(e, runs, frames, no_images) for name in runs for e in diff.only_in[name])
     body = [f"<h1>{_e(title)}</h1>", _summary(diff)]
     if no_images:
         body.append(f'<p class="note">{_e(no_images)}</p>')
-    body += ["<h2>ID switches</h2>", _events_table(diff)]
+    body += ["<h2>ID switches</h2>", _events_table(diff, recordings or {}, folder)]
     if diff.has_gt:
         body += ["<h3>Causes (README: Causes of ID switches)</h3>", _causes_table(diff)]
     if cards:
@@ -467,7 +490,12 @@ def render_report(diff: DiffReport, frames: FrameSource | None, no_images: str |
 
 
 def write_report(
-    path: Path, diff: DiffReport, frames: FrameSource | None, no_images: str | None = None
+    path: Path,
+    diff: DiffReport,
+    frames: FrameSource | None,
+    no_images: str | None = None,
+    recordings: Mapping[str, Path] | None = None,
 ) -> None:
     """Render the report and write it atomically."""
-    write_text(Path(path), render_report(diff, frames, no_images))
+    path = Path(path)
+    write_text(path, render_report(diff, frames, no_images, recordings, path.parent))

@@ -1,9 +1,11 @@
-"""`grasp-viewer view`: the viewer command line, and bad recordings refused before any viewer starts."""
+"""`grasp-viewer view`: the viewer command line, opening at a frame or an event, and bad recordings and
+flags refused before any viewer starts."""
 
 from __future__ import annotations
 
 import subprocess
 from pathlib import Path
+from typing import ClassVar
 
 import pytest
 import typer
@@ -39,11 +41,14 @@ def app() -> typer.Typer:
 def launched(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
     calls: list[list[str]] = []
 
-    def fake_run(command: list[str], check: bool) -> subprocess.CompletedProcess:
-        calls.append(command)
-        return subprocess.CompletedProcess(command, 0)
+    class FakeViewer:
+        def __init__(self, command: list[str]) -> None:
+            calls.append(command)
 
-    monkeypatch.setattr(view.subprocess, "run", fake_run)
+        def wait(self) -> int:
+            return 0
+
+    monkeypatch.setattr(view.subprocess, "Popen", FakeViewer)
     return calls
 
 
@@ -56,12 +61,14 @@ def test_the_bundled_viewer_binary_exists() -> None:
 
 def test_native_and_web_command_lines(recording: Path) -> None:
     native = view.viewer_command(recording, web=False, web_port=9090, memory_limit=None)
-    assert native[1:] == [str(recording)]
+    assert native[1:] == ["--bind", "127.0.0.1", str(recording)]
+    at_frame = view.viewer_command(recording, web=False, web_port=9090, memory_limit=None, control_port=9123)
+    assert at_frame[1:] == ["--bind", "127.0.0.1", "--port", "9123", str(recording)]
     web = view.viewer_command(recording, web=True, web_port=9191, memory_limit="2GB")
     assert web[1:] == [
-        "--web-viewer",
         "--bind",
         "127.0.0.1",
+        "--web-viewer",
         "--web-viewer-port",
         "9191",
         "--memory-limit",
@@ -96,3 +103,62 @@ def test_every_option_has_help_with_its_default(app: typer.Typer) -> None:
     assert "--web " in help_text and "Default: the native viewer." in help_text
     assert "--web-port" in help_text and "9090" in help_text
     assert "--memory-limit" in help_text and "75% of RAM" in help_text
+
+
+class FakeClient:
+    """ViewerClient's connect / get_state / set_time, loading for the first two polls."""
+
+    polls = 0
+    seeks: ClassVar[list[tuple[str, int, str]]] = []
+
+    @classmethod
+    def connect(cls, url: str) -> FakeClient:
+        assert url.startswith("rerun+http://127.0.0.1:")
+        return cls()
+
+    def get_state(self) -> object:
+        FakeClient.polls += 1
+        loaded = FakeClient.polls > 2
+        return type("State", (), {"recordings": ["r"] if loaded else [], "loading": []})()
+
+    def set_time(self, timeline: str, *, sequence: int, play_state: str) -> None:
+        FakeClient.seeks.append((timeline, sequence, play_state))
+
+
+def test_the_native_viewer_is_paused_at_the_frame_once_loaded(recording: Path) -> None:
+    import time
+
+    view.seek("rerun+http://127.0.0.1:9123/proxy", recording, 2, time.monotonic() + 10, FakeClient)
+    assert FakeClient.polls == 3 and FakeClient.seeks == [("frame", 2, "paused")]
+
+
+def test_view_at_an_event_and_at_a_frame(
+    app: typer.Typer, recording: Path, launched: list[list[str]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seeks: list[int] = []
+    monkeypatch.setattr(view, "seek", lambda url, rec, frame, deadline: seeks.append(frame))
+    result = CliRunner().invoke(app, ["view", str(recording), "--event", "birth:2"])
+    assert result.exit_code == 0, result.output
+    births = view.open_recording(recording).events(["birth"])
+    assert seeks == [births[1].frame] and f"birth at frame {births[1].frame}" in result.output
+    assert launched[0][1:4] == ["--bind", "127.0.0.1", "--port"]
+    result = CliRunner().invoke(app, ["view", str(recording), "--frame", "3"])
+    assert result.exit_code == 0 and seeks[-1] == 3
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--frame", "99"], "--frame 99: not in"),
+        (["--event", "1"], "--event 1: "),
+        (["--event", "birth:0"], "expected K or KIND:K"),
+        (["--frame", "1", "--event", "1"], "give one"),
+    ],
+)
+def test_frames_and_events_the_recording_lacks_are_one_line(
+    app: typer.Typer, recording: Path, launched: list[list[str]], flags: list[str], message: str
+) -> None:
+    result = CliRunner().invoke(app, ["view", str(recording), *flags])
+    assert isinstance(result.exception, InputError)
+    assert message in str(result.exception) and "\n" not in str(result.exception)
+    assert launched == []

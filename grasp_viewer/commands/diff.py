@@ -20,6 +20,7 @@ from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.recording import recording_file
 from grasp_viewer.report import write_report
 from grasp_viewer.runs import DEFAULT_OUT, record_mode
+from grasp_viewer.serve import serve_report
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.outputs import reserve_outputs
@@ -65,6 +66,17 @@ def diff_command(
             show_default=False,
         ),
     ] = None,
+    serve: Annotated[
+        bool,
+        typer.Option(
+            "--serve",
+            help="Then serve the report and the web viewer on 127.0.0.1 (until Ctrl-C): each event row "
+            "opens its recording at the event's frame.",
+        ),
+    ] = False,
+    serve_port: Annotated[
+        int, typer.Option("--serve-port", help="HTTP port of the served report (0 picks a free one).")
+    ] = 8765,
     options: RunOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
@@ -86,6 +98,8 @@ def diff_command(
         )
         with reserve_outputs(report, json_path):
             write_outputs(diff_recordings(first, second), report, json_path)
+        if serve:
+            serve_report(report, serve_port)
         return
     if len(given) != 1:
         raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
@@ -104,13 +118,15 @@ def diff_command(
             Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
             raise typer.Exit(INTERRUPTED)
         write_outputs(compared, report, json_path)
+    if serve:
+        serve_report(report, serve_port)
 
 
 def write_outputs(compared: ComparedRuns, report: Path, json_path: Path | None) -> None:
     """Print the comparison, write its report (and JSON), and say where everything went."""
     console = Console()
     print_diff(compared.report, console)
-    write_report(report, compared.report, compared.frames, compared.no_images)
+    write_report(report, compared.report, compared.frames, compared.no_images, compared.linked_recordings)
     if json_path is not None:
         write_text(json_path, json.dumps(compared.report.to_json(), indent=1))
     if compared.recording is not None:

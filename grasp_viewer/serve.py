@@ -1,0 +1,223 @@
+"""Serving a report with the web viewer beside it, on 127.0.0.1 only: a click on an event opens its
+recording in the web viewer with the time cursor at the event's frame.
+
+Three local servers, each bound to 127.0.0.1 on a free port (or the one asked for):
+- a Rerun catalog server (`rerun server`) with the linked recordings as one dataset: in Rerun 0.41 only
+  a dataset segment URL takes the `#when=frame@N` fragment (viewer_links);
+- the Rerun web viewer (`rerun --serve-web`);
+- the report itself (http.server): `/` and `/<report>.html` serve the page, `/open?recording=NAME&frame=N`
+  redirects to the web viewer at that segment and frame. Nothing else is served.
+
+The catalog server reads a folder of .rrd files and follows no symbolic links, so the recordings are
+hard-linked (copied across file systems) into a temporary folder that is removed at the end.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import http.server
+import os
+import re
+import shutil
+import socket
+import subprocess
+import tempfile
+import threading
+import time
+import urllib.parse
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from grasp_viewer.reader import open_recording
+from grasp_viewer.viewer_links import LOCALHOST, rerun_binary, segment_url, web_viewer_url
+from tracker.errors import InputError
+
+DATASET = "recordings"
+STARTUP_SECONDS = 60.0
+"""How long the catalog server may take to load the recordings."""
+OPEN_ROUTE = "open"
+LINK_PATTERN = re.compile(r'href="open\?recording=([^"&]+)&amp;frame=\d+"')
+
+
+def report_link(recording: Path, frame: int) -> str:
+    """A report's link to a recording (in the report's folder) at a frame, resolved when served."""
+    query = urllib.parse.urlencode({"recording": recording.name, "frame": int(frame)})
+    return f"{OPEN_ROUTE}?{query}"
+
+
+def linked_recordings(html: str, folder: Path) -> list[Path]:
+    """The recordings a report links to (see report_link), in its folder."""
+    names = sorted({urllib.parse.unquote_plus(n) for n in LINK_PATTERN.findall(html)})
+    return [folder / name for name in names]
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind((LOCALHOST, 0))
+        return int(probe.getsockname()[1])
+
+
+def _answers(port: int) -> bool:
+    with contextlib.suppress(OSError), socket.create_connection((LOCALHOST, port), timeout=0.5):
+        return True
+    return False
+
+
+def _link_or_copy(source: Path, target: Path) -> None:
+    try:
+        os.link(source, target)
+    except OSError as error:
+        if error.errno not in (errno.EXDEV, errno.EPERM, errno.EMLINK):
+            raise
+        shutil.copy2(source, target)
+
+
+class ViewerServices:
+    """The catalog server and the web viewer for some recordings; a context manager."""
+
+    def __init__(self, recordings: Sequence[Path]) -> None:
+        self.rerun = rerun_binary()
+        self.recordings = list(recordings)
+        self.segments = {p.name: open_recording(p).recording_id for p in self.recordings}
+        if len(set(self.segments.values())) != len(self.segments):
+            raise InputError("the linked recordings share a Rerun recording id; serve them one at a time")
+        self._processes: list[subprocess.Popen] = []
+        self.catalog_port = free_port()
+        self.viewer_port = free_port()
+        self.dataset_id = ""
+
+    @property
+    def viewer(self) -> str:
+        return f"http://{LOCALHOST}:{self.viewer_port}"
+
+    @property
+    def catalog(self) -> str:
+        return f"rerun+http://{LOCALHOST}:{self.catalog_port}"
+
+    def url(self, name: str, frame: int | None) -> str:
+        """The web viewer at the named recording (a file name), at the frame when given."""
+        return web_viewer_url(
+            self.viewer, segment_url(self.catalog, self.dataset_id, self.segments[name], frame)
+        )
+
+    def _start(self, *arguments: str) -> None:
+        self._processes.append(
+            subprocess.Popen(
+                [str(self.rerun), *arguments], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+            )
+        )
+
+    @contextlib.contextmanager
+    def running(self) -> Iterator[ViewerServices]:
+        with tempfile.TemporaryDirectory(prefix="grasp-serve-") as folder:
+            for path in self.recordings:
+                _link_or_copy(path, Path(folder) / path.name)
+            try:
+                self._start(
+                    "server", "--host", LOCALHOST, "-p", str(self.catalog_port), "-d", f"{DATASET}={folder}"
+                )
+                # The web viewer's own gRPC proxy is not used, but it starts one: keep it local too.
+                grpc = str(free_port())
+                self._start(
+                    "--serve-web",
+                    "--bind",
+                    LOCALHOST,
+                    "--web-viewer-port",
+                    str(self.viewer_port),
+                    "--port",
+                    grpc,
+                )
+                self.dataset_id = self._wait_for_dataset()
+                yield self
+            finally:
+                for process in self._processes:
+                    process.terminate()
+                for process in self._processes:
+                    try:
+                        process.wait(timeout=10)
+                    except subprocess.TimeoutExpired:
+                        process.kill()
+                self._processes.clear()
+
+    def _wait_for_dataset(self) -> str:
+        """The dataset's entry id, once every recording is loaded."""
+        # The public catalog client needs the [catalog] extra (DataFusion); its binding does not.
+        from rerun_bindings import CatalogClientInternal
+
+        deadline = time.monotonic() + STARTUP_SECONDS
+        while time.monotonic() < deadline:
+            if _answers(self.catalog_port) and _answers(self.viewer_port):
+                with contextlib.suppress(Exception):
+                    datasets = CatalogClientInternal(self.catalog).datasets(False)
+                    if datasets and set(datasets[0].segment_ids()) >= set(self.segments.values()):
+                        return str(datasets[0].entry_details().id)
+            time.sleep(0.2)
+        raise InputError(
+            f"the Rerun catalog server did not load the recordings within {STARTUP_SECONDS:.0f} s"
+        )
+
+
+class _ReportHandler(http.server.BaseHTTPRequestHandler):
+    report: Path
+    services: ViewerServices
+
+    def do_GET(self) -> None:
+        parsed = urllib.parse.urlsplit(self.path)
+        route = parsed.path.lstrip("/")
+        if route in ("", self.report.name):
+            body = self.report.read_bytes()
+            self._reply(200, body, "text/html; charset=utf-8")
+        elif route == OPEN_ROUTE:
+            query = urllib.parse.parse_qs(parsed.query)
+            name = query.get("recording", [""])[0]
+            frame = query.get("frame", [""])[0]
+            if name not in self.services.segments or not frame.isdigit():
+                self._reply(404, b"no such recording or frame\n", "text/plain")
+                return
+            self.send_response(302)
+            self.send_header("Location", self.services.url(name, int(frame)))
+            self.end_headers()
+        else:
+            self._reply(404, b"not found\n", "text/plain")
+
+    def _reply(self, status: int, body: bytes, content_type: str) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, format: str, *args: object) -> None:
+        """Quiet: the terminal shows where to click, not every request."""
+
+
+def report_server(report: Path, services: ViewerServices, port: int) -> http.server.ThreadingHTTPServer:
+    """The report's HTTP server on 127.0.0.1:port (0: a free one), not yet serving."""
+    handler = type("ReportHandler", (_ReportHandler,), {"report": report, "services": services})
+    try:
+        return http.server.ThreadingHTTPServer((LOCALHOST, port), handler)
+    except OSError as error:
+        raise InputError(f"--serve-port {port}: cannot listen on {LOCALHOST} ({error.strerror})") from None
+
+
+def serve_report(report: Path, port: int) -> None:
+    """Serve the report and its recordings until Ctrl-C."""
+    if not report.is_file():
+        raise InputError(f"{report}: no such report")
+    recordings = [p for p in linked_recordings(report.read_text(), report.parent) if p.is_file()]
+    services = ViewerServices(recordings)
+    with services.running():
+        server = report_server(report, services, port)
+        address = f"http://{LOCALHOST}:{server.server_address[1]}/{report.name}"
+        print(f"grasp-viewer: serving {address} (web viewer {services.viewer}); Ctrl-C stops")
+        thread = threading.Thread(target=server.serve_forever, daemon=True)
+        thread.start()
+        try:
+            while thread.is_alive():
+                thread.join(0.5)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            server.shutdown()
+            server.server_close()

@@ -1,0 +1,87 @@
+"""Where the viewer opens: the frame of an event, and the Rerun 0.41 URLs and command lines that put the
+time cursor there.
+
+Rerun 0.41 sets the time cursor from a `#when=<timeline>@<value>` fragment only on a dataset segment URL
+of a catalog server (`rerun+http://HOST:PORT/dataset/<ENTRY_ID>?segment_id=<ID>#when=frame@N`); the
+same fragment on an .rrd file's URL or on a proxy URL is ignored (tried in the web viewer). So the web
+viewer reaches a frame through a local catalog server (grasp_viewer.serve), and the native viewer through
+its control API (rerun.experimental.ViewerClient.set_time), after opening the file.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import shlex
+import shutil
+import urllib.parse
+from pathlib import Path
+
+from grasp_viewer.blueprint import TIMELINE
+from grasp_viewer.reader import RecordedEvent, Recording
+from tracker.errors import InputError
+
+LOCALHOST = "127.0.0.1"
+
+
+def rerun_binary() -> Path:
+    """The viewer executable of the installed rerun-sdk (the `rerun_cli` package), else `rerun` on PATH."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin is not None:
+        bundled = Path(spec.origin).parent / "rerun"
+        if bundled.is_file():
+            return bundled
+    found = shutil.which("rerun")
+    if found is None:
+        raise InputError("the Rerun viewer is not installed (no rerun_cli package, no `rerun` on PATH)")
+    return Path(found)
+
+
+def time_fragment(frame: int) -> str:
+    """The URL fragment that sets the time cursor of the `frame` timeline."""
+    return f"#when={TIMELINE}@{int(frame)}"
+
+
+def segment_url(catalog: str, dataset_id: str, segment_id: str, frame: int | None) -> str:
+    """A recording (segment) of a catalog server's dataset, at a frame when given."""
+    query = urllib.parse.urlencode({"segment_id": segment_id})
+    return f"{catalog}/dataset/{dataset_id}?{query}" + ("" if frame is None else time_fragment(frame))
+
+
+def web_viewer_url(viewer: str, data_url: str) -> str:
+    """The web viewer page (served at `viewer`) opening `data_url`; the viewer takes it, fragment
+    included, URL-encoded in its `url` query parameter."""
+    return f"{viewer}/?url={urllib.parse.quote(data_url, safe='')}"
+
+
+def view_command_line(recording: Path, frame: int | None) -> str:
+    """The grasp-viewer command that opens the recording at the frame, for people to copy."""
+    where = "" if frame is None else f" --frame {int(frame)}"
+    return f"grasp-viewer view {shlex.quote(str(recording))}{where}"
+
+
+def event_frame(recording: Recording, spec: str) -> tuple[int, RecordedEvent]:
+    """The frame of `--event SPEC`: `K` is the K-th ID switch (1-based, as `replay` numbers them),
+    `KIND:K` the K-th event of that kind (birth, death, lost, reupdated, recovered, id_switch)."""
+    kind, sep, number = spec.rpartition(":")
+    if not sep:
+        kind = "id_switch"
+    try:
+        index = int(number)
+    except ValueError:
+        index = 0
+    if index < 1:
+        raise InputError(f"--event {spec!r}: expected K or KIND:K with K a number from 1")
+    events = recording.events([kind])
+    if index > len(events):
+        held = f"holds {len(events)} {kind} event{'s' * (len(events) != 1)}"
+        raise InputError(f"--event {spec}: {recording.path} {held}")
+    event = events[index - 1]
+    return event.frame, event
+
+
+def check_frame(recording: Recording, frame: int) -> None:
+    """InputError naming --frame when the recording does not hold the frame."""
+    frames = recording.frames
+    if frame not in frames:
+        span = f"{frames[0]}..{frames[-1]}" if frames.size else "none"
+        raise InputError(f"--frame {frame}: not in {recording.path} (frames {span})")

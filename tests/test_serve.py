@@ -1,0 +1,103 @@
+"""The served report: it answers on 127.0.0.1 and on no other interface, its event links redirect to the
+web viewer at the recording's segment and frame, and the viewer URLs are built as Rerun 0.41 reads them."""
+
+from __future__ import annotations
+
+import contextlib
+import http.client
+import socket
+import threading
+import urllib.parse
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from grasp_viewer.diff_runs import diff_recordings
+from grasp_viewer.report import write_report
+from grasp_viewer.serve import ViewerServices, linked_recordings, report_link, report_server
+from grasp_viewer.viewer_links import segment_url, time_fragment, view_command_line, web_viewer_url
+from tests.helpers.turnback import RUNS, record_scene, traced_scene
+
+
+def test_urls_for_a_frame() -> None:
+    assert time_fragment(31) == "#when=frame@31"
+    url = segment_url("rerun+http://127.0.0.1:5000", "ABC", "demo__diff", 31)
+    assert url == "rerun+http://127.0.0.1:5000/dataset/ABC?segment_id=demo__diff#when=frame@31"
+    page = web_viewer_url("http://127.0.0.1:9090", url)
+    assert page.startswith("http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A5000%2Fdataset")
+    assert urllib.parse.parse_qs(urllib.parse.urlsplit(page).query)["url"] == [url]
+    assert view_command_line(Path("out/a b.rrd"), 7) == "grasp-viewer view 'out/a b.rrd' --frame 7"
+    assert report_link(Path("x/demo__diff.rrd"), 31) == "open?recording=demo__diff.rrd&frame=31"
+
+
+def other_address() -> str | None:
+    """An address of this machine that is not loopback (None without one)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(("10.255.255.255", 1))  # no packet is sent: this only picks a route
+            address = probe.getsockname()[0]
+        except OSError:
+            return None
+    return None if address.startswith("127.") else address
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("served")
+    paths = [
+        record_scene(traced_scene()[name], folder / f"turnback__{name}.rrd", mode="light") for name in RUNS
+    ]
+    compared = diff_recordings(*paths)
+    path = folder / "turnback__diff.html"
+    write_report(path, compared.report, compared.frames, compared.no_images, compared.linked_recordings)
+    return path
+
+
+@contextlib.contextmanager
+def served(report: Path) -> Iterator[tuple[int, ViewerServices]]:
+    services = ViewerServices(linked_recordings(report.read_text(), report.parent))
+    with services.running():
+        server = report_server(report, services, 0)
+        thread = threading.Thread(target=server.serve_forever, daemon=True)
+        thread.start()
+        try:
+            yield int(server.server_address[1]), services
+        finally:
+            server.shutdown()
+            server.server_close()
+
+
+def get(port: int, path: str) -> http.client.HTTPResponse:
+    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    connection.request("GET", path)
+    return connection.getresponse()
+
+
+def test_the_served_report_links_each_switch_to_the_viewer_at_its_frame(report: Path) -> None:
+    html = report.read_text()
+    assert [p.name for p in linked_recordings(html, report.parent)] == [f"turnback__{n}.rrd" for n in RUNS]
+    with served(report) as (port, services):
+        page = get(port, "/")
+        assert page.status == 200 and page.read().decode() == html
+        switches = [e for name in RUNS for e in traced_scene()[name].switches]
+        assert switches
+        for run, switch in [(n, s) for n in RUNS for s in traced_scene()[n].switches]:
+            link = report_link(report.parent / f"turnback__{run}.rrd", switch.frame)
+            assert f'href="{link.replace("&", "&amp;")}"' in html
+            answer = get(port, "/" + link)
+            assert answer.status == 302
+            target = answer.getheader("Location")
+            assert target == services.url(f"turnback__{run}.rrd", switch.frame)
+            data = urllib.parse.parse_qs(urllib.parse.urlsplit(target).query)["url"][0]
+            assert data.startswith(f"{services.catalog}/dataset/{services.dataset_id}?segment_id=")
+            assert data.endswith(f"#when=frame@{switch.frame}")
+        viewer = get(services.viewer_port, "/")
+        assert viewer.status == 200 and b"re_viewer" in viewer.read()
+        assert get(port, "/open?recording=../secret.rrd&frame=1").status == 404
+        assert get(port, "/turnback__iou2d.rrd").status == 404  # only the page and its links are served
+        address = other_address()
+        if address is not None:
+            for listening in (port, services.viewer_port, services.catalog_port):
+                with pytest.raises(OSError), socket.create_connection((address, listening), timeout=2):
+                    pass
