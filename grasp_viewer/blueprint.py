@@ -44,6 +44,8 @@ DEPTH_QUALITY_PLOTS = {
 PROPERTIES = "/__properties"
 RUNS = "/runs"
 """Side-by-side recordings (grasp-viewer diff) hold each run's whole layout under RUNS/<run name>."""
+MATRIX_TABLE = "table"
+"""A stage's cue matrices as Markdown numbers (matrix_text), at association_path(stage, MATRIX_TABLE)."""
 DIFF_LOG = "/diff"
 """A side-by-side recording's own events: the differences between its runs."""
 
@@ -81,13 +83,13 @@ def run_root(name: str) -> str:
     return f"{RUNS}/{name}"
 
 
-def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.TensorView]:
+def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.View]:
     geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
     stages = [("high", cue) for cue in FIRST_STAGE_CUES]
     later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
     stages += [(stage, geometric) for stage in later]
     mapping = rrb.TensorScalarMapping(mag_filter="Nearest", colormap="Viridis")
-    return [
+    heat_maps: list[rrb.View] = [
         rrb.TensorView(
             name=f"{title}{stage} · {cue}",
             origin=root + association_path(stage, cue),
@@ -95,6 +97,14 @@ def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> l
         )
         for stage, cue in stages
     ]
+    # The numbers beside the colours: each stage's matrices as text, after its heat maps.
+    numbers = [
+        rrb.TextDocumentView(
+            name=f"{title}{stage} · numbers", origin=root + association_path(stage, MATRIX_TABLE)
+        )
+        for stage in ["high", *later]
+    ]
+    return heat_maps[: len(FIRST_STAGE_CUES)] + numbers[:1] + heat_maps[len(FIRST_STAGE_CUES) :] + numbers[1:]
 
 
 def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Blueprint:

@@ -46,6 +46,7 @@ from grasp_viewer.blueprint import (
     DETECTIONS,
     EVENTS,
     MASKS,
+    MATRIX_TABLE,
     PROPERTIES,
     RGB,
     SUMMARY,
@@ -487,6 +488,12 @@ class Recording:
             matches=pairs("match"),
             rejected=pairs("rejected"),
         )
+
+    def matrix_table(self, frame: int, stage: str) -> str | None:
+        """A stage's cue matrices as the Markdown the viewer shows (matrix_text), None where not logged."""
+        table = self._table(association_path(stage, MATRIX_TABLE), ["TextDocument:text"])
+        row = table.row(frame)
+        return None if row is None else table.scalar("TextDocument:text", row)
 
     def _cue_matrix(self, frame: int, stage: str, cue: str) -> np.ndarray | None:
         """(R, C) float64: rows and columns are the stage's det_rows and track_ids."""

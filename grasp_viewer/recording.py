@@ -21,6 +21,8 @@ Layout (rerun-sdk 0.41; timeline `frame` = the sequence's frame number, 1-based 
     /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, its sigma, centre sigma, DANC)
     /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
     /association/<stage>/matches            AnyValues: matches, solver pairs below the gate, gate, cues
+    /association/<stage>/table              TextDocument (Markdown): every cue matrix as numbers, with
+                                            detection rows, track ids, matched and gated pairs marked
     /events                                 TextLog per event + AnyValues (kind, track_id, gt_id, ...)
     /summary                                AnyValues per frame: tracker frame, live track ids, stages
     properties                              grasp_viewer (layout, JSON of config/sequence/camera),
@@ -83,6 +85,7 @@ from grasp_viewer.blueprint import (
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
     MASKS,
+    MATRIX_TABLE,
     PREDICTED,
     RGB,
     SUMMARY,
@@ -96,6 +99,7 @@ from grasp_viewer.blueprint import (
 )
 from grasp_viewer.decisions import decisions
 from grasp_viewer.interrupts import held_interrupts
+from grasp_viewer.matrix_text import stage_markdown
 from grasp_viewer.scene_geometry import (
     COVARIANCE_SIGMAS,
     camera_ellipsoids,
@@ -309,9 +313,12 @@ class RecordingWriter:
         properties: Mapping[str, Any] | None = None,
         jpeg_quality: int = JPEG_QUALITY,
         depth_storage: DepthStorage = DepthStorage(),
+        matrix_tables: bool = True,
     ) -> None:
         """config: TrackerConfig.to_dict(); properties: extra run metadata (preset, variant, git sha, ...),
-        JSON-serialisable. recording_id defaults to the file stem (the segment id in multi-run queries)."""
+        JSON-serialisable. recording_id defaults to the file stem (the segment id in multi-run queries).
+        matrix_tables: each stage's cue matrices as text too (matrix_text; the benchmark turns it off to
+        measure it)."""
         if mode not in ("full", "light"):
             raise ValueError(f"recording mode must be 'full' or 'light', got {mode!r}")
         if depth_unit not in DEPTH_UNITS:
@@ -323,6 +330,7 @@ class RecordingWriter:
         self.depth_unit: DepthUnit = depth_unit
         self.jpeg_quality = jpeg_quality
         self.depth_storage = depth_storage
+        self.matrix_tables = matrix_tables
         self.frames_logged = 0
         self._closed = False
         self._with_images = mode == "full"
@@ -691,6 +699,14 @@ class RecordingWriter:
             cells: dict[Cell, np.ndarray] = {(rr.Tensor, "data"): matrix}
             self._buffer.add(path, frame, cells | _values(det_rows=stage.det_rows, track_ids=stage.track_ids))
             self._association_paths.add(path)
+        if self.matrix_tables:
+            path = association_path(stage.name, MATRIX_TABLE)
+            text = {
+                (rr.TextDocument, "text"): np.array([stage_markdown(stage)], dtype=str),
+                (rr.TextDocument, "media_type"): np.array(["text/markdown"], dtype=str),
+            }
+            self._buffer.add(path, frame, text)
+            self._association_paths.add(path)
         path = association_path(stage.name, "matches")
         self._buffer.add(
             path,
@@ -712,7 +728,8 @@ class RecordingWriter:
 
     def _clear_absent_stages(self, trace: FrameTrace) -> None:
         """Clear association entities this frame did not log, so no view shows a stale matrix."""
-        present = {association_path(s.name, name) for s in trace.stages for name in [*s.cues, "matches"]}
+        names = [MATRIX_TABLE] if self.matrix_tables else []
+        present = {association_path(s.name, n) for s in trace.stages for n in [*s.cues, "matches", *names]}
         for path in sorted(self._association_paths - present):
             self._rec.log(path, rr.Clear(recursive=False))
         self._association_paths = present

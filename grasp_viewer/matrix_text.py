@@ -1,0 +1,79 @@
+"""A stage's cue matrices as text to read in the viewer: the numbers the heat maps colour, with the
+detection row and track id of every cell, and the decisions marked.
+
+One Markdown document per stage and frame (a TextDocument beside the heat maps), one table per cue:
+rows `d<row>` (input detection rows), columns `t<id>` (track ids), values to 3 decimals. A matched pair
+is **bold**; a pair the solver chose but the gate rejected is struck through (~~0.123~~); a pair below
+the gate (the geometric cue under iou_threshold) carries a trailing `·`. The same marks as `replay
+--frame` and the report, as text.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tracker.trace import StageTrace
+
+DECIMALS = 3
+BELOW_GATE = "·"
+
+
+def _cells(stage: StageTrace, values: np.ndarray) -> np.ndarray:
+    """(R, C) strings: the values with the decision marks."""
+    text = np.char.mod(f"%.{DECIMALS}f", values)
+    # Object strings: the marks below would be cut to a fixed-width numpy string's length.
+    text = np.where(stage.gate, text, np.char.add(text, BELOW_GATE)).astype(object)
+    rows = {int(d): i for i, d in enumerate(stage.det_rows)}
+    cols = {int(t): j for j, t in enumerate(stage.track_ids)}
+    for pairs, left, right in ((stage.matches, "**", "**"), (stage.rejected, "~~", "~~")):
+        for det, track in pairs.tolist():
+            if det in rows and track in cols:
+                i, j = rows[det], cols[track]
+                text[i, j] = f"{left}{text[i, j]}{right}"
+    return text
+
+
+def stage_markdown(stage: StageTrace) -> str:
+    """The stage's cue tables (see the module docstring)."""
+    how = "one-hit shortcut" if stage.shortcut else "solver"
+    lines = [
+        f"**{stage.name}** stage: {len(stage.matches)} matched, {len(stage.rejected)} rejected by the "
+        f"gate ({how}; gate on {stage.geometric_cue}). **bold** matched, ~~struck~~ rejected, "
+        f"`{BELOW_GATE}` below the gate.",
+    ]
+    header = "| det | " + " | ".join(f"t{int(t)}" for t in stage.track_ids) + " |"
+    rule = "|---:|" + "---:|" * stage.track_ids.size
+    for cue, values in stage.cues.items():
+        lines += ["", f"**{cue}**", ""]
+        if values.size == 0:
+            lines.append("(no pairs)")
+            continue
+        cells = _cells(stage, values)
+        lines += [header, rule]
+        lines += [
+            f"| d{int(d)} | " + " | ".join(row) + " |" for d, row in zip(stage.det_rows, cells, strict=True)
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def read_markdown(text: str) -> dict[str, tuple[list[int], list[int], np.ndarray]]:
+    """Cue -> (detection rows, track ids, values) read back from stage_markdown's text (marks removed)."""
+    tables: dict[str, tuple[list[int], list[int], np.ndarray]] = {}
+    cue = ""
+    tracks: list[int] = []
+    rows: list[int] = []
+    values: list[list[float]] = []
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("**") and line.endswith("**") and "|" not in line:
+            cue = line.strip("*")
+        elif line.startswith("| det |"):
+            tracks = [int(cell.strip()[1:]) for cell in line.strip("|").split("|")[1:]]
+            rows, values = [], []
+        elif line.startswith("| d"):
+            cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+            rows.append(int(cells[0][1:]))
+            values.append([float(c.strip("*~").rstrip(BELOW_GATE).strip("*~")) for c in cells[1:]])
+        elif not line and rows:
+            tables[cue] = (rows, tracks, np.array(values))
+            rows = []
+    return tables
