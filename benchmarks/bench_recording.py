@@ -9,6 +9,7 @@ every 3rd pixel row and column (cloud_stride 3). For each size, in one process:
   threads, since the SDK compresses and writes in its own) and its wall time, close() spread over the
   frames (the last send, flush and footer), frames/s written counting both (CPU), and MiB per frame
   (file minus an empty recording); the ratios compare log_frame CPU with the tracker's;
+- light and full mode without the cue matrices as text (matrix_text), to show what they cost;
 - full mode with the other depth storages (PNG-16 vs raw uint16 with LZ4, full-resolution vs strided)
   and JPEG qualities, to show what the default costs and saves.
 
@@ -48,11 +49,14 @@ class Variant:
     mode: str
     depth: DepthStorage = DEFAULT_DEPTH
     jpeg_quality: int = JPEG_QUALITY
+    matrix_tables: bool = True
 
 
 VARIANTS = (
     Variant("light", "light"),
+    Variant("light, without the cue matrices as text", "light", matrix_tables=False),
     Variant("full (default: PNG-16, width <= 960, JPEG q80)", "full"),
+    Variant("full, without the cue matrices as text", "full", matrix_tables=False),
     Variant("full, PNG-16 depth at full resolution", "full", DepthStorage("png", max_width=100_000)),
     Variant("full, raw u16 depth at full resolution", "full", DepthStorage("raw", max_width=100_000)),
     Variant("full, raw u16 depth, width <= 960", "full", DepthStorage("raw")),
@@ -102,6 +106,7 @@ def record(folder: Path, run: TracedRun, variant: Variant) -> tuple[Timing, Timi
         mode=variant.mode,
         depth_storage=variant.depth,
         jpeg_quality=variant.jpeg_quality,
+        matrix_tables=variant.matrix_tables,
     )
     count = len(run.frames)
     cpu, wall = time.process_time(), time.perf_counter()
