@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tracker.voxels import MAX_CELLS_PER_CHUNK, candidate_pairs, voxel_indices, voxel_iou_matrix
+from tracker.clouds import CloudSet
+from tracker.voxels import POINTS_PER_CHUNK, candidate_pairs, voxel_indices, voxel_iou_matrix
 
 
 def brute_force_iou(a: np.ndarray, b: np.ndarray, size: float, grid: str) -> float:
@@ -99,7 +100,7 @@ def test_matches_brute_force_and_is_symmetric_in_unit_interval(a, b, size, grid)
 
 
 def test_chunking_gives_the_same_answer(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Splitting candidate pairs across memory-bounded chunks changes nothing."""
+    """Splitting candidate pairs across cache-sized chunks changes nothing."""
     rng = np.random.default_rng(5)
     a = [
         rng.normal(0, 0.6, (400, 3)).astype(np.float32) + rng.normal(0, 0.3, 3).astype(np.float32)
@@ -107,9 +108,9 @@ def test_chunking_gives_the_same_answer(monkeypatch: pytest.MonkeyPatch) -> None
     ]
     b = [c + rng.normal(0, 0.05, c.shape).astype(np.float32) for c in a]
     whole = voxel_iou_matrix(a, b, 0.2)
-    cells = 1000  # larger than any one pair's grid here, smaller than all of them together
-    monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", cells)
-    assert cells < MAX_CELLS_PER_CHUNK
+    points = 1000  # more than any one pair's points here, fewer than all of them together
+    monkeypatch.setattr("tracker.voxels.POINTS_PER_CHUNK", points)
+    assert points < POINTS_PER_CHUNK
     np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.2), whole)
 
 
@@ -119,11 +120,57 @@ def test_voxel_indices_are_unique_global_cells() -> None:
     np.testing.assert_array_equal(voxel_indices(cloud, 0.4), [[0, 0, 0], [1, 0, -1]])
 
 
-def test_scatter_and_sort_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Pairs whose grid is too large to address take the sort path; forcing it gives the same IoU."""
+def test_occupancy_and_sort_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Pairs whose grid is too large to sweep take the sort path; forcing it gives the same IoU."""
     rng = np.random.default_rng(9)
     a = [rng.uniform(0, 2.5, (300, 3)).astype(np.float32) for _ in range(4)]
     b = [c + rng.normal(0, 0.1, c.shape).astype(np.float32) for c in a]
     expected = voxel_iou_matrix(a, b, 0.3)
     monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 1)
     np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.3), expected)
+
+
+def test_a_far_outlier_takes_the_sort_path_with_the_same_answer() -> None:
+    """One point 40 m away makes a pair's grid mostly empty cells: it is sorted, not swept."""
+    rng = np.random.default_rng(3)
+    person = rng.uniform(0, 1, (500, 3)).astype(np.float32) * np.float32([0.5, 1.7, 0.3])
+    outlier = np.vstack([person, [[40.0, 40.0, 40.0]]]).astype(np.float32)
+    shifted = person + np.float32(0.07)
+    m = voxel_iou_matrix([outlier, person], [shifted], 0.2)
+    expected = [brute_force_iou(outlier, shifted, 0.2, "pair"), brute_force_iou(person, shifted, 0.2, "pair")]
+    np.testing.assert_allclose(m[:, 0], expected, atol=1e-12)
+
+
+lattice_frames = st.tuples(
+    st.integers(0, 10_000), st.integers(1, 12), st.sampled_from([0.02, 0.05, 0.2, 0.4]), st.integers(1, 3)
+)
+
+
+@given(lattice_frames)
+@settings(max_examples=40, deadline=None)
+def test_tracker_like_clouds_match_brute_force(spec) -> None:
+    """Clouds as the tracker builds them: people back-projected from one depth map, detections and the
+    tracks' shifted boxes sharing pixels (identical points), lows that often tie, many pairs at once."""
+    seed, people, size, stride = spec
+    rng = np.random.default_rng(seed)
+    height, width, focal = 120, 160, 150.0
+    depth = np.full((height, width), 12.0, np.float32)
+    boxes = []
+    for _ in range(people):
+        x0, y0 = rng.integers(0, width - 20), rng.integers(0, height - 40)
+        w, h = rng.integers(6, 20), rng.integers(15, 40)
+        depth[y0 : y0 + h, x0 : x0 + w] = rng.uniform(2, 10) + rng.normal(0, 0.05, (h, w))
+        boxes.append((x0, y0, w, h))
+    rows, cols = np.mgrid[0:height:stride, 0:width:stride]
+
+    def cloud(x0, y0, w, h):
+        inside = (cols >= x0) & (cols < x0 + w) & (rows >= y0) & (rows < y0 + h)
+        z = depth[rows[inside], cols[inside]].astype(np.float64)
+        u, v = cols[inside] + 0.5 - width / 2, rows[inside] + 0.5 - height / 2
+        return np.stack([u * z / focal, v * z / focal, z], axis=1).astype(np.float32)
+
+    dets = [cloud(*b) for b in boxes]
+    tracks = [cloud(x0 + rng.integers(-3, 4), y0 + rng.integers(-3, 4), w, h) for x0, y0, w, h in boxes]
+    m = voxel_iou_matrix(CloudSet.from_list(dets), CloudSet.from_list(tracks), size)
+    expected = np.array([[brute_force_iou(d, t, size, "pair") for t in tracks] for d in dets])
+    np.testing.assert_allclose(m, expected, atol=1e-12)

@@ -8,6 +8,7 @@ voxel IoU reads them without copying per pair.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ import numpy as np
 
 from tracker.depth_units import DepthUnit, valid_depth
 from tracker.geometry import Camera, pixels_to_points
-from tracker.masks import InstanceMask, box_pixels, mask_pixels
+from tracker.masks import InstanceMask, box_window, mask_window
 
 
 @dataclass(frozen=True)
@@ -33,13 +34,16 @@ class CloudSet:
         count = offsets.size - 1
         lows = np.full((count, 3), np.inf)
         highs = np.full((count, 3), -np.inf)
+        columns = _columns(points)
         filled = np.flatnonzero(np.diff(offsets) > 0)
         if filled.size:
             # Segments between the starts of non-empty clouds contain exactly that cloud's points.
             starts = offsets[filled]
-            lows[filled] = np.minimum.reduceat(points, starts, axis=0)
-            highs[filled] = np.maximum.reduceat(points, starts, axis=0)
-        return cls(points, offsets, lows, highs)
+            lows[filled] = np.minimum.reduceat(columns, starts, axis=1).T
+            highs[filled] = np.maximum.reduceat(columns, starts, axis=1).T
+        clouds = cls(points, offsets, lows, highs)
+        clouds.__dict__["columns"] = columns  # computed for the bounds; voxel IoU reads them too
+        return clouds
 
     @classmethod
     def from_list(cls, clouds: Sequence[np.ndarray]) -> CloudSet:
@@ -62,6 +66,11 @@ class CloudSet:
     def sizes(self) -> np.ndarray:
         return np.diff(self.offsets)
 
+    @functools.cached_property
+    def columns(self) -> np.ndarray:
+        """The points as (3, P) float32 rows x, y, z: what per-axis arithmetic reads contiguously."""
+        return _columns(self.points)
+
     def cloud(self, index: int) -> np.ndarray:
         return self.points[self.offsets[index] : self.offsets[index + 1]]
 
@@ -69,12 +78,32 @@ class CloudSet:
         return [self.cloud(i) for i in range(len(self))]
 
     def subset(self, indices: np.ndarray | Sequence[int]) -> CloudSet:
-        """The clouds at the given indices, in that order (points copied once)."""
+        """The clouds at the given indices, in that order (points copied once; all of them in order: self)."""
         indices = np.asarray(indices, dtype=np.int64)
+        if indices.size == len(self) and np.array_equal(indices, np.arange(len(self))):
+            return self
         sizes = self.sizes[indices]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         gather = point_indices(self.offsets[indices], sizes)
-        return CloudSet(self.points[gather], offsets, self.lows[indices], self.highs[indices])
+        return CloudSet(self.points.take(gather, axis=0), offsets, self.lows[indices], self.highs[indices])
+
+    def placed(self, rows: np.ndarray, count: int) -> CloudSet:
+        """These clouds as rows `rows` (ascending) of `count` clouds, the others empty; points not copied."""
+        sizes = np.zeros(count, np.int64)
+        sizes[rows] = self.sizes
+        lows = np.full((count, 3), np.inf)
+        highs = np.full((count, 3), -np.inf)
+        lows[rows], highs[rows] = self.lows, self.highs
+        # rows are ascending, so spreading the sizes over all rows keeps the points in place.
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        clouds = CloudSet(self.points, offsets, lows, highs)
+        if "columns" in self.__dict__:
+            clouds.__dict__["columns"] = self.columns  # the same points
+        return clouds
+
+
+def _columns(points: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(points.reshape(-1, 3).T, dtype=np.float32)
 
 
 def point_indices(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
@@ -92,21 +121,43 @@ def object_pixel_sets(
     masks: Sequence[InstanceMask | None],
     image_shape: tuple[int, int],
     stride: int = 1,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every object's pixels (its mask, or its box when the mask is None) on the frame lattice (rows and
-    columns divisible by stride) as flat raster indices, each object's in raster order; and the owner of
-    each pixel. One lattice for all objects, so a pixel two masks share is in both objects' sets."""
-    width = image_shape[1]
-    flats = []
+    columns divisible by stride) as rows, columns and the owner of each pixel, each object's in raster
+    order. One lattice for all objects, so a pixel two masks share is in both objects' sets.
+
+    All objects' lattice windows are laid end to end and searched in one pass (a call per object costs
+    more than its pixels at tens of objects a frame).
+    """
+    windows, row0, col0, widths = [], [], [], []
     for box, mask in zip(boxes, masks, strict=True):
         if mask is None:
-            rows, cols = box_pixels(box, image_shape, stride)
+            top, left, rows, cols = box_window(box, image_shape, stride)
+            window = np.ones(rows * cols, bool)
         else:
-            rows, cols = mask_pixels(mask, image_shape, stride)
-        flats.append(rows * width + cols)
-    sizes = np.array([f.size for f in flats], dtype=np.int64)
-    flat = np.concatenate(flats).astype(np.int64) if flats else np.empty(0, np.int64)
-    return flat, np.repeat(np.arange(len(flats)), sizes)
+            top, left, bitmap = mask_window(mask, image_shape, stride)
+            cols, window = bitmap.shape[1], bitmap.ravel()
+        windows.append(window)
+        row0.append(top)
+        col0.append(left)
+        widths.append(max(cols, 1))
+    if not windows:
+        empty = np.empty(0, np.int64)
+        return empty, empty, empty
+    sizes = np.array([w.size for w in windows], dtype=np.int64)
+    ends = np.cumsum(sizes)
+    hits = np.flatnonzero(np.concatenate(windows))
+    counts = np.diff(np.searchsorted(hits, ends), prepend=0)
+    owner = np.repeat(np.arange(len(windows)), counts)
+    local = hits - np.repeat(ends - sizes, counts)
+    width = np.repeat(np.array(widths, dtype=np.int64), counts)
+    # Row within the window by a float64 division (exact here: (c + 0.5) / width stays inside (0, 1)),
+    # several times faster than numpy's integer divmod by a per-element divisor.
+    local_rows = ((local + 0.5) / width).astype(np.int64)
+    local_cols = local - local_rows * width
+    rows = local_rows * stride + np.repeat(np.array(row0, dtype=np.int64), counts)
+    cols = local_cols * stride + np.repeat(np.array(col0, dtype=np.int64), counts)
+    return rows, cols, owner
 
 
 def measure_objects(
@@ -132,10 +183,11 @@ def measure_objects(
         raise ValueError("point clouds need a camera (intrinsics); none was given")
     count = len(boxes)
     image_shape = (int(depth.shape[0]), int(depth.shape[1]))
-    flat, owner = object_pixel_sets(boxes, masks, image_shape, stride)
-    z = depth.ravel()[flat]
+    rows, cols, owner = object_pixel_sets(boxes, masks, image_shape, stride)
+    z = depth.ravel().take(rows * image_shape[1] + cols)
     valid = valid_depth(z, depth_unit)
-    flat, owner, z = flat[valid], owner[valid], z[valid]
+    if not valid.all():
+        rows, cols, owner, z = rows[valid], cols[valid], owner[valid], z[valid]
     valid_counts = np.bincount(owner, minlength=count)
     sums = np.bincount(owner, weights=z, minlength=count)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -143,7 +195,6 @@ def measure_objects(
     if not build_clouds:
         return depths, None
     assert camera is not None
-    rows, cols = np.divmod(flat, image_shape[1])
     if box_centre_principal_point:
         cx = ((boxes[:, 0] + boxes[:, 2]) / 2.0)[owner]
         cy = ((boxes[:, 1] + boxes[:, 3]) / 2.0)[owner]

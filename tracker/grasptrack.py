@@ -262,11 +262,7 @@ class GraspTracker:
         )
         depths[rows] = row_depths
         if row_clouds is not None:
-            # rows are ascending, so spreading their sizes over all rows keeps the points in place.
-            sizes = np.zeros(count, np.int64)
-            sizes[rows] = row_clouds.sizes
-            offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-            clouds = CloudSet.from_arrays(row_clouds.points, offsets)
+            clouds = row_clouds.placed(rows, count)
         if cfg.danc and rows.size:
             if cfg.occlusion_test == "voxel":
                 assert clouds is not None

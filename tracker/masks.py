@@ -86,11 +86,11 @@ def _first_on_lattice(start: int, stride: int) -> int:
     return -(-start // stride) * stride
 
 
-def mask_pixels(
+def mask_window(
     mask: InstanceMask, image_shape: tuple[int, int], stride: int = 1
-) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the mask's pixels inside the image that lie on the frame lattice (rows
-    and columns divisible by stride), in raster order. Work is proportional to the sample, not the mask."""
+) -> tuple[int, int, np.ndarray]:
+    """(row0, col0, window): the part of the mask inside the image on the frame lattice (rows and columns
+    divisible by stride), window[r, c] being pixel (row0 + r * stride, col0 + c * stride); a view."""
     height, width = image_shape
     h, w = mask.bitmap.shape
     # Clip the crop to the image first, then start it on the lattice.
@@ -98,8 +98,25 @@ def mask_pixels(
     col0 = _first_on_lattice(max(mask.x0, 0), stride)
     row1, col1 = min(mask.y0 + h, height), min(mask.x0 + w, width)
     if row1 <= row0 or col1 <= col0:
-        return np.empty(0, np.intp), np.empty(0, np.intp)
+        return row0, col0, np.zeros((0, 0), bool)
     window = mask.bitmap[row0 - mask.y0 : row1 - mask.y0 : stride, col0 - mask.x0 : col1 - mask.x0 : stride]
+    return row0, col0, window
+
+
+def box_window(box: np.ndarray, image_shape: tuple[int, int], stride: int = 1) -> tuple[int, int, int, int]:
+    """(row0, col0, rows, cols): the lattice pixels whose centres lie inside an x1, y1, x2, y2 box, clipped
+    to the image, are rows x cols pixels from (row0, col0) on, stride apart."""
+    row0, row1, col0, col1 = box_pixel_bounds(box, image_shape)
+    row0, col0 = _first_on_lattice(row0, stride), _first_on_lattice(col0, stride)
+    return row0, col0, max(0, -(-(row1 - row0) // stride)), max(0, -(-(col1 - col0) // stride))
+
+
+def mask_pixels(
+    mask: InstanceMask, image_shape: tuple[int, int], stride: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the mask's pixels inside the image that lie on the frame lattice (rows
+    and columns divisible by stride), in raster order. Work is proportional to the sample, not the mask."""
+    row0, col0, window = mask_window(mask, image_shape, stride)
     rows, cols = np.nonzero(window)
     return rows * stride + row0, cols * stride + col0
 
@@ -109,9 +126,6 @@ def box_pixels(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Row and column indices of the pixels whose centres lie inside an x1, y1, x2, y2 box, on the frame
     lattice (rows and columns divisible by stride), clipped to the image, in raster order."""
-    row0, row1, col0, col1 = box_pixel_bounds(box, image_shape)
-    row0, col0 = _first_on_lattice(row0, stride), _first_on_lattice(col0, stride)
-    if row1 <= row0 or col1 <= col0:
-        return np.empty(0, np.intp), np.empty(0, np.intp)
-    rows, cols = np.mgrid[row0:row1:stride, col0:col1:stride]
-    return rows.ravel(), cols.ravel()
+    row0, col0, rows, cols = box_window(box, image_shape, stride)
+    r, c = np.mgrid[row0 : row0 + rows * stride : stride, col0 : col0 + cols * stride : stride]
+    return r.ravel(), c.ravel()

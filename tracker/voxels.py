@@ -5,12 +5,20 @@ the min corner of both clouds (`grid="pair"`); `grid="global"` voxelises every c
 anchored at the origin (faster, slightly different at voxel borders). Pairs whose bounds, grown by one
 voxel, do not overlap cannot share a voxel and are 0 without being voxelised.
 
-All candidate pairs are evaluated at once, without Python loops over points. On the pair grid every
-pair gets its own block of a flat cell array; each point writes its index into its cell (the last
-writer wins), so exactly one point per occupied cell reads its own index back: that picks one
-representative per voxel in O(points), with no sort and no pass over empty cells (the cell array is
-allocated zeroed by the OS and only touched where points land). A pair whose grid is astronomically
-large (far outliers) falls back to packed integer keys and a sort. Both give the same counts.
+On the pair grid a point's voxel depends on the pair's origin, so each candidate pair voxelises both
+of its clouds; that work is what is kept small. All pairs of a chunk are evaluated at once, without
+Python loops over points or pairs: every pair owns a block of a flat occupancy array (one byte per cell
+of its grid, which for person-sized clouds has far fewer cells than points), each point marks its cell,
+and the counts and the intersection are sums over the blocks. Coordinates are read per axis from the
+clouds' (3, P) columns, and chunks of about 2**17 points keep the arrays in the CPU's cache. A pair whose
+grid has many more cells than points (far outliers) takes packed integer keys and a sort instead. Both
+give exactly the counts of the definition (tests compare them with Python sets of voxels).
+
+Left out, with the figures behind it: voxelising a cloud once and reusing it across its pairs. On the
+`crowd` scenario's tracker calls a point is in 1.16 candidate pairs on average (1.43 in a 1080p
+50-person frame), so reuse could save at most 14-30% of the index arithmetic, and only where a cloud's
+pairs share an origin; no per-cloud reduction (deduplicating points to voxels first) holds for every
+origin, since a shifted origin moves the voxel borders through every densely sampled voxel.
 """
 
 from __future__ import annotations
@@ -24,7 +32,13 @@ import scipy.sparse as sp
 from tracker.clouds import CloudSet, point_indices
 
 MAX_CELLS_PER_CHUNK = 1 << 25
-"""Cells addressed at once (int32 each, allocated lazily); a pair with more cells takes the sort path."""
+"""The most cells one pair's grid may have (one byte each); a pair with more takes the sort path."""
+POINTS_PER_CHUNK = 1 << 17
+"""Points (of both clouds of all pairs) handled at once: small enough that a chunk's arrays stay in the
+CPU's cache, large enough that the per-call cost of numpy vanishes (about 3x faster than one chunk)."""
+CELLS_PER_POINT = 8
+"""A pair whose grid has more cells than this per point takes the sort path: sweeping its cells would
+cost more than sorting its points."""
 AXIS_BITS = 16
 """Bits per axis in packed voxel keys: +-32767 voxels per axis (13 km at 0.4 m voxels)."""
 AXIS_LIMIT = (1 << (AXIS_BITS - 1)) - 1
@@ -130,83 +144,92 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     # The same float32 arithmetic as the points' indices, so no point's index reaches `shape`.
     shape = ((top - origin) / size).astype(np.int64) + 1
     cells = shape.prod(axis=1)
+    points = a.sizes[ia] + b.sizes[ib]
     out = np.empty(ia.size)
-    huge = np.flatnonzero(cells > MAX_CELLS_PER_CHUNK)
-    if huge.size:
-        out[huge] = _sorted_pairs(a, b, ia[huge], ib[huge], origin[huge], size)
-    chosen = np.flatnonzero(cells <= MAX_CELLS_PER_CHUNK)
-    start = 0
-    while start < chosen.size:
-        # Take pairs until their cells reach the budget (at least one pair).
-        budget = np.cumsum(cells[chosen[start:]])
-        stop = start + max(1, int(np.searchsorted(budget, MAX_CELLS_PER_CHUNK, side="right")))
-        part = chosen[start:stop]
-        out[part] = _scattered_pairs(a, b, ia[part], ib[part], origin[part], shape[part], cells[part], size)
-        start = stop
+    # A grid much larger than its points (far outliers) is cheaper sorted than swept.
+    sparse = (cells > MAX_CELLS_PER_CHUNK) | (cells > CELLS_PER_POINT * points)
+    chosen = np.flatnonzero(~sparse)
+    for part in _chunks(points[chosen], POINTS_PER_CHUNK):
+        pairs = chosen[part]
+        out[pairs] = _occupancy_pairs(a, b, ia[pairs], ib[pairs], origin[pairs], shape[pairs], size)
+    sorted_pairs = np.flatnonzero(sparse)
+    if sorted_pairs.size:
+        out[sorted_pairs] = _sorted_pairs(
+            a, b, ia[sorted_pairs], ib[sorted_pairs], origin[sorted_pairs], size
+        )
     return out
 
 
-def _pair_voxels(
+def _chunks(weights: np.ndarray, budget: int) -> list[slice]:
+    """Consecutive slices whose weights add up to at most budget (at least one item each)."""
+    slices, start = [], 0
+    while start < weights.size:
+        total = np.cumsum(weights[start:])
+        stop = start + max(1, int(np.searchsorted(total, budget, side="right")))
+        slices.append(slice(start, stop))
+        start = stop
+    return slices
+
+
+def _pair_axis_indices(
     clouds: CloudSet, which: np.ndarray, origin: np.ndarray, voxel_size: np.float32
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Voxel coordinates (int32) of the points of clouds[which[k]] on pair k's grid, and k for each point."""
+    """(3, n) int32 voxel indices of the points of clouds[which[k]] on pair k's grid, pair by pair,
+    and each pair's point count, computed on the clouds' coordinate columns."""
     sizes = clouds.sizes[which]
-    pair = np.repeat(np.arange(which.size, dtype=np.int32), sizes)
-    relative = clouds.points[point_indices(clouds.offsets[which], sizes)] - origin[pair]
+    relative = clouds.columns.take(point_indices(clouds.offsets[which], sizes), axis=1)
+    relative -= np.repeat(origin.T, sizes, axis=1)
     relative /= voxel_size
-    return relative.astype(np.int32), pair
+    return relative.astype(np.int32), sizes
 
 
-def _representatives(flat: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Indices of one point per distinct cell: each point writes its number, the last writer wins."""
-    number = np.arange(1, flat.size + 1, dtype=np.int32)
-    grid[flat] = number
-    return np.flatnonzero(grid[flat] == number)
-
-
-def _scattered_pairs(
+def _occupancy_pairs(
     a: CloudSet,
     b: CloudSet,
     ia: np.ndarray,
     ib: np.ndarray,
     origin: np.ndarray,
     shape: np.ndarray,
-    cells: np.ndarray,
     voxel_size: np.float32,
 ) -> np.ndarray:
-    count = ia.size
+    """Each pair's grid as a block of a flat occupancy array per side; counts are sums over blocks."""
+    cells = shape.prod(axis=1)
     # Cell numbers of a chunk stay below MAX_CELLS_PER_CHUNK (2**25): int32 throughout.
-    offsets = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int32)
-    stride_y = shape[:, 0].astype(np.int32)
-    stride_z = (shape[:, 0] * shape[:, 1]).astype(np.int32)
+    starts = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int32)
+    strides = np.stack([np.ones_like(cells), shape[:, 0], shape[:, 0] * shape[:, 1]]).astype(np.int32)
 
-    def cell_indices(clouds: CloudSet, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ijk, pair = _pair_voxels(clouds, which, origin, voxel_size)
-        return offsets[pair] + ijk[:, 0] + stride_y[pair] * ijk[:, 1] + stride_z[pair] * ijk[:, 2], pair
+    def occupancy(clouds: CloudSet, which: np.ndarray) -> np.ndarray:
+        indices, sizes = _pair_axis_indices(clouds, which, origin, voxel_size)
+        flat = np.repeat(starts, sizes)
+        flat += indices[0]
+        for axis in (1, 2):
+            indices[axis] *= np.repeat(strides[axis], sizes)
+            flat += indices[axis]
+        grid = np.zeros(int(cells.sum()), np.uint8)
+        grid[flat] = 1
+        return grid
 
-    total = int(cells.sum())
-    flat_a, pair_a = cell_indices(a, ia)
-    flat_b, pair_b = cell_indices(b, ib)
-    grid_a = np.zeros(total, np.int32)
-    grid_b = np.zeros(total, np.int32)
-    reps_a = _representatives(flat_a, grid_a)
-    reps_b = _representatives(flat_b, grid_b)
-    count_a = np.bincount(pair_a[reps_a], minlength=count)
-    count_b = np.bincount(pair_b[reps_b], minlength=count)
-    shared = grid_b[flat_a[reps_a]] != 0
-    inter = np.bincount(pair_a[reps_a][shared], minlength=count)
+    grid_a = occupancy(a, ia)
+    grid_b = occupancy(b, ib)
+    count_a = np.add.reduceat(grid_a, starts, dtype=np.int64)
+    count_b = np.add.reduceat(grid_b, starts, dtype=np.int64)
+    grid_a &= grid_b
+    inter = np.add.reduceat(grid_a, starts, dtype=np.int64)
     return inter / (count_a + count_b - inter)
 
 
 def _sorted_pairs(
     a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, origin: np.ndarray, voxel_size: np.float32
 ) -> np.ndarray:
-    """Packed (pair, voxel) keys and a sort, for pairs whose grids are too large to address."""
+    """Packed (pair, voxel) keys and a sort, for pairs whose grids are too large to sweep."""
     count = ia.size
-    ijk_a, pair_a = _pair_voxels(a, ia, origin, voxel_size)
-    ijk_b, pair_b = _pair_voxels(b, ib, origin, voxel_size)
-    keys_a = np.unique(_pack(ijk_a.astype(np.int64), pair_a))
-    keys_b = np.unique(_pack(ijk_b.astype(np.int64), pair_b))
+
+    def keys(clouds: CloudSet, which: np.ndarray) -> np.ndarray:
+        indices, sizes = _pair_axis_indices(clouds, which, origin, voxel_size)
+        pair = np.repeat(np.arange(count), sizes)
+        return np.unique(_pack(indices.T.astype(np.int64), pair))
+
+    keys_a, keys_b = keys(a, ia), keys(b, ib)
     shared = np.intersect1d(keys_a, keys_b, assume_unique=True)
     shift = 3 * AXIS_BITS
     count_a = np.bincount(keys_a >> shift, minlength=count)
