@@ -32,6 +32,9 @@ def print_outcome(outcome: RunOutcome) -> None:
         default = " (the unit's default)" if outcome.config.voxel_size is None else ""
         clouds = f"; {outcome.clouds.describe()}" if outcome.clouds is not None else ""
         console.print(f"  voxels    {outcome.voxel_size:g} {unit}{default}{clouds}")
+    if outcome.timings is not None:
+        for label, text in outcome.timings.lines():
+            console.print(f"  {label:<9} {text}")
     if outcome.results_path is not None:
         console.print(f"  results   {outcome.results_path}")
     if outcome.recording_path is not None:

@@ -34,6 +34,7 @@ from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.intrinsics import FovCamera
 from tracker.perception.pipeline import PerceivedFrame, Perception
+from tracker.timing import RunTimings
 from tracker.trace import FrameTrace
 
 if TYPE_CHECKING:
@@ -104,6 +105,8 @@ class RunOutcome:
     depth_unit: DepthUnit | None = None
     camera_note: str = ""
     """One line about an assumed camera (a field of view nobody gave), empty when it was given."""
+    timings: RunTimings | None = None
+    """Seconds per perception component, tracker stage and the sinks."""
 
     @property
     def tracker_fps(self) -> float:
@@ -291,6 +294,7 @@ def run_sequence(
     clouds: CloudCounts | None = None
     frames_done = 0
     tracker_seconds = 0.0
+    sink_seconds = 0.0
     interrupted = False
     started = time.perf_counter()
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
@@ -323,8 +327,10 @@ def run_sequence(
                 if result.clouds is not None:
                     clouds = result.clouds if clouds is None else clouds + result.clouds
                 if result.trace is not None:
+                    tick = time.perf_counter()
                     for sink in sinks:
                         sink(frame, result.trace)
+                    sink_seconds += time.perf_counter() - tick
                 advance()
     except KeyboardInterrupt:
         interrupted = True
@@ -346,6 +352,7 @@ def run_sequence(
         clouds=clouds,
         voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
         depth_unit=unit,
+        timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds),
     )
 
 

@@ -15,6 +15,7 @@ reported and deleted by OC-SORT's rules. With the `ocsort` preset every step is 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ from tracker.cues import (
 from tracker.frame import CloudCounts, FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
 from tracker.masks import InstanceMask
+from tracker.timing import StageTimes
 from tracker.trace import (
     DETECTION_TIER_HIGH,
     DETECTION_TIER_LOW,
@@ -69,6 +71,8 @@ class GraspTracker:
     def __init__(self, config: TrackerConfig = GRASPTRACK, trace: bool = False) -> None:
         self.config = config
         self.trace_enabled = trace
+        self.stage_times = StageTimes()
+        """Seconds per stage over all updates (the box-prompted segmenter's under "prompts")."""
         self._depth_noise = (
             DepthNoise(
                 p0=config.kf_depth_p0,
@@ -91,6 +95,8 @@ class GraspTracker:
     # --- the frame loop -----------------------------------------------------------------------------
     def update(self, inputs: FrameInputs) -> FrameResult:
         cfg = self.config
+        times = self.stage_times
+        times.start()
         self.frame_count += 1
         boxes = inputs.detections
         scores = boxes[:, 4]
@@ -102,6 +108,7 @@ class GraspTracker:
             # A detection without a cloud takes no part in this frame: no match, no birth.
             has_cloud = dets.clouds.sizes > 0
             high_rows, low_rows = high_rows[has_cloud[high_rows]], low_rows[has_cloud[low_rows]]
+        times.lap("measure")
         tracing = self.trace_enabled
         events: list[TrackEvent] = []
         stages: list[StageTrace] = []
@@ -116,10 +123,12 @@ class GraspTracker:
         track_traces = (
             [self._trace_track(t, box) for t, box in zip(tracks, predicted, strict=True)] if tracing else []
         )
+        times.lap("predict")
         track_clouds = self._track_clouds(
             inputs, predicted, bool(high_rows.size or (cfg.use_byte and low_rows.size))
         )
         last_boxes = np.array([t.last_observation for t in tracks]).reshape(-1, 5)
+        times.lap("track clouds")
 
         # Stage 1: high-score detections vs predicted tracks.
         stage1, stage1_cues = self._first_stage(dets, high_rows, predicted, track_clouds)
@@ -133,6 +142,7 @@ class GraspTracker:
                     "high", high_rows, tracks, stage1_cues, stage1.matches, stage1.rejected, stage1.shortcut
                 )
             )
+        times.lap("high")
 
         # Stage 2 (BYTE): low-score detections vs the predicted boxes of the unmatched tracks.
         if cfg.use_byte and low_rows.size and unmatched_trks.size:
@@ -153,6 +163,7 @@ class GraspTracker:
                 )
             if geometric.max() > cfg.iou_threshold:
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
+        times.lap("low")
 
         # Stage 3 (OCR): leftover high detections vs the tracks' last observations.
         if unmatched_dets.size and unmatched_trks.size:
@@ -188,6 +199,7 @@ class GraspTracker:
             if geometric.max() > cfg.iou_threshold:
                 unmatched_dets = np.setdiff1d(unmatched_dets, unmatched_dets[kept[:, 0]])
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
+        times.lap("ocr")
 
         if cfg.danc and cfg.depth_state and unmatched_trks.size:
             self._occlude_missed_tracks(
@@ -207,6 +219,7 @@ class GraspTracker:
 
         outputs = self._report_and_prune(events if tracing else None)
         clouds = self._cloud_counts(dets, high_rows, low_rows, track_clouds)
+        times.lap("births and deaths")
         trace = None
         if tracing:
             self._finish_track_traces(track_traces, track_clouds)
@@ -221,6 +234,7 @@ class GraspTracker:
                 events=events,
                 outputs=outputs,
             )
+            times.lap("trace")
         return FrameResult(self.frame_count, outputs, trace, clouds)
 
     # --- measurement --------------------------------------------------------------------------------
@@ -300,7 +314,9 @@ class GraspTracker:
                 raise ValueError(
                     "track_cloud 'predicted_box_mask' needs a box-prompted segmenter (segment_boxes)"
                 )
+            started = time.perf_counter()
             masks = list(inputs.segment_boxes(boxes[:, :4]))
+            self.stage_times.aside("prompts", started)
             if len(masks) != boxes.shape[0]:
                 raise ValueError(f"segmenter returned {len(masks)} masks for {boxes.shape[0]} boxes")
         _, clouds = measure_objects(

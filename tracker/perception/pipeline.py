@@ -35,6 +35,9 @@ class ComponentStats:
     computed: int = 0
     cached: int = 0
     seconds: float = 0.0
+    """Seconds computing (the provider's own time)."""
+    read_seconds: float = 0.0
+    """Seconds reading from (and writing to) the cache."""
 
 
 def sequence_identity(sequence: Sequence) -> dict[str, Any]:
@@ -148,6 +151,10 @@ class Perception:
         self.cache = cache
         self.stats: dict[str, ComponentStats] = {}
 
+    def seconds(self) -> dict[str, tuple[float, float]]:
+        """(computing, reading the cache) seconds per component since the frames began."""
+        return {name: (stats.seconds, stats.read_seconds) for name, stats in self.stats.items()}
+
     def describe(self) -> dict[str, Any]:
         """Every provider's settings, as recorded in a run's config."""
         return {
@@ -228,8 +235,10 @@ class Perception:
 
         if cache is None:
             return timed()
-        before = cache.misses
+        before, computing = cache.misses, stats.seconds
+        started = time.perf_counter()
         value = cache.get(frame, timed, last)
+        stats.read_seconds += time.perf_counter() - started - (stats.seconds - computing)
         if cache.misses == before:
             stats.cached += 1
         return value

@@ -1,0 +1,64 @@
+"""Where a run's time goes: the tracker's stage laps, the perception's computing and cache time, the
+sinks; in the run's outcome and its summary. Only that they are there and add up: no speed is asserted."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grasp_viewer.providers import PerceptionChoice, build_perception
+from grasp_viewer.runs import run_sequence
+from tests.helpers.cli import run_cli
+from tracker.config import GRASPTRACK
+from tracker.io.sources import open_sequences
+from tracker.timing import RunTimings, StageTimes, describe_seconds
+
+
+def test_laps_add_up_and_asides_leave_the_lap() -> None:
+    times = StageTimes()
+    times.start()
+    times.lap("a")
+    started = times._last
+    times.aside("b", started)
+    times.lap("a")
+    assert set(times.seconds) == {"a", "b"} and all(v >= 0 for v in times.seconds.values())
+    assert describe_seconds({"a": 1.234, "b": 0.001}, 0.005) == "a 1.23 s"
+
+
+def test_the_prompt_stage_is_perception_and_its_lookup_is_cache_time() -> None:
+    timings = RunTimings.of(
+        {"masks": (2.0, 0.1), "prompts": (3.0, 0.0)}, {"measure": 1.0, "prompts": 3.5}, 0.5
+    )
+    assert timings.tracker == {"measure": 1.0}
+    assert timings.computing == {"masks": 2.0, "prompts": 3.0}
+    assert timings.reading["prompts"] == pytest.approx(0.5)
+    labels = [label for label, _ in timings.lines()]
+    assert labels == ["cache", "tracker", "sinks"]
+
+
+def test_a_run_outcome_has_every_stage_and_component(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    (sequence,) = open_sequences("demo", frames=6)
+    perception = build_perception(sequence, PerceptionChoice(), GRASPTRACK)
+    outcome = run_sequence(sequence, GRASPTRACK, perception, results_path=None, show_progress=False)
+    timings = outcome.timings
+    assert timings is not None
+    assert {"measure", "predict", "track clouds", "high", "low", "ocr", "births and deaths"} <= set(
+        timings.tracker
+    )
+    assert {"detections", "depth", "masks", "prompts"} <= set(timings.computing)
+    # The stages cover the whole update except the segmenter answering the tracker's prompts.
+    assert sum(timings.tracker.values()) == pytest.approx(outcome.tracker_seconds, rel=0.05, abs=2e-3)
+    assert np.isfinite(list(timings.reading.values())).all()
+
+
+def test_run_prints_the_time_per_stage(capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    args = ("run", "demo", "--frames", "30", "--no-record", "--no-progress", "--out", tmp_path)
+    for _ in range(2):  # computing the perception, then reading it from the cache
+        code, out, err = run_cli(capsys, *args)
+        assert code == 0, err
+        text = " ".join(out.split())
+        assert "tracker measure " in text and " high " in text and "cache " in text
