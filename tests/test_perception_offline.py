@@ -179,6 +179,41 @@ def test_grabcut_downscales_big_crops() -> None:
     assert mask.bitmap.shape == full_resolution.bitmap.shape
 
 
+def grabcut_boxes(width: int, height: int, count: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    x0, y0 = rng.uniform(0, width - 40, count), rng.uniform(0, height - 90, count)
+    return np.stack([x0, y0, x0 + rng.uniform(20, 40, count), y0 + rng.uniform(50, 90, count)], axis=1)
+
+
+def assert_same_masks(first: list[InstanceMask], second: list[InstanceMask]) -> None:
+    assert len(first) == len(second)
+    for a, b in zip(first, second, strict=True):
+        assert (a.x0, a.y0) == (b.x0, b.y0)
+        np.testing.assert_array_equal(a.bitmap, b.bitmap)
+
+
+def test_grabcut_on_a_worker_pool_gives_the_masks_of_one_worker() -> None:
+    image, _ = figure_scene()
+    boxes = np.vstack([[[128.0, 34.0, 188.0, 216.0]], grabcut_boxes(320, 240, 11)])
+    frame = frame_of(image)
+    serial = GrabCutSegmenter(workers=1).segment(frame, boxes)
+    assert_same_masks(GrabCutSegmenter(workers=4).segment(frame, boxes), serial)
+    # In another order, the same masks in that order (no box depends on the ones before it).
+    order = np.random.default_rng(1).permutation(len(boxes))
+    assert_same_masks(GrabCutSegmenter(workers=3).segment(frame, boxes[order]), [serial[i] for i in order])
+
+
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
+def test_grabcut_pool_matches_one_worker_on_real_frames() -> None:
+    detector = DetectionFileDetector(MOT15 / "TUD-Stadtmitte" / "det" / "det_sort_frcnn.txt")
+    for index in (1, 90):
+        image = cv2.imread(str(MOT15 / "TUD-Stadtmitte" / "img1" / f"{index:06d}.jpg"))
+        frame = frame_of(image, index)
+        boxes = detector.detect(frame)[:, :4]
+        serial = GrabCutSegmenter(workers=1).segment(frame, boxes)
+        assert_same_masks(GrabCutSegmenter(workers=2).segment(frame, boxes), serial)
+
+
 def test_grabcut_degenerate_boxes_fall_back() -> None:
     image, _ = figure_scene()
     frame = frame_of(image)

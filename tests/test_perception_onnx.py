@@ -357,3 +357,18 @@ def test_osnet_prefers_the_same_person_across_frames() -> None:
         f"({len(same)} pairs), different people {np.mean(different):.3f} ({len(different)} pairs)"
     )
     assert np.mean(same) > np.mean(different)
+
+
+@pytest.mark.shared("models", "reid", "osnet_x0_25_msmt17.onnx")
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
+def test_osnet_on_the_worker_pool_gives_the_embeddings_of_one_worker() -> None:
+    """OSNet's graph has a fixed batch of one: its crops run side by side, one intra-op thread each; the
+    embeddings are byte for byte those of one worker with onnxruntime's default threads."""
+    pooled = OnnxReidEmbedder(OSNET, workers=3)
+    serial = OnnxReidEmbedder(OSNET, workers=1)
+    assert pooled.workers == 3 and serial.workers == 1
+    sequence = ImageSequence(folder=TUD / "img1")
+    for index in (1, 120):
+        _, boxes = gt_boxes(index)
+        frame = FrameContext(sequence, index)
+        np.testing.assert_array_equal(pooled.embed(frame, boxes), serial.embed(frame, boxes))

@@ -23,6 +23,8 @@ the background inside the box. The mask never leaves the box.
   (what `--masks box` would give), never an error. A box with no pixel inside the image gives an empty mask.
 - Deterministic: OpenCV's RNG (used by GrabCut's k-means initialisation) is reseeded before every box,
   so a box's mask does not depend on the other boxes or on the call order.
+- Every core: a frame's boxes are segmented on the perception worker pool (`workers`, default the usable
+  cores, `GRASP_WORKERS` overrides); OpenCV's RNG is per thread, so the masks are those of one worker.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
 from tracker.masks import box_pixel_bounds
 from tracker.perception.box_masks import as_boxes
+from tracker.perception.workers import ordered_map
 
 # GrabCut fits 5-component colour GMMs; with fewer background samples than this the fit is meaningless.
 MIN_BACKGROUND_PX = 64
@@ -58,6 +61,8 @@ class GrabCutSegmenter:
     seed: OpenCV RNG seed set before each box (0).
     torso_seed: mark the torso strip (TORSO_COLUMNS x TORSO_ROWS of the box) as certain foreground (True;
         False starts from the rectangle alone, OpenCV's plain GC_INIT_WITH_RECT).
+    workers: threads segmenting a frame's boxes at once (None: worker_count(), the usable cores); the
+        masks do not depend on it.
     """
 
     def __init__(
@@ -70,6 +75,7 @@ class GrabCutSegmenter:
         min_box_side_px: int = 8,
         seed: int = 0,
         torso_seed: bool = True,
+        workers: int | None = None,
     ) -> None:
         if iterations < 1 or margin_fraction < 0 or min_margin_px < 1 or min_box_side_px < 1:
             raise InputError("GrabCut needs iterations >= 1, margins >= 0 / >= 1 px, min box side >= 1 px")
@@ -82,6 +88,7 @@ class GrabCutSegmenter:
         self.min_box_side_px = min_box_side_px
         self.seed = seed
         self.torso_seed = torso_seed
+        self.workers = workers
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -103,7 +110,7 @@ class GrabCutSegmenter:
         if boxes.shape[0] == 0:
             return []
         image = frame.image
-        return [self._segment_box(image, box) for box in boxes]
+        return ordered_map(lambda box: self._segment_box(image, box), boxes, self.workers)
 
     def _segment_box(self, image: np.ndarray, box: np.ndarray) -> InstanceMask:
         shape = (int(image.shape[0]), int(image.shape[1]))

@@ -8,9 +8,12 @@ by a named convention:
   PIXEL_MEAN and divides by PIXEL_STD (ImageNet * 255) inside the graph; FastReID's ONNX demo feeds raw
   RGB 0-255 for that reason. (Its demo resizes bicubically, BoT-SORT's adaptor bilinearly; bilinear here.)
   A graph exported without that step would need "imagenet" instead.
-Crops go through the model in batches when the graph's batch dimension is dynamic, else in chunks of its
-fixed batch size. A box with no pixel inside the image has no appearance: its row is all zeros (cosine 0
-with everything), so the tracker's appearance cue is neutral for it.
+Crops go through the model in batches when the graph's batch dimension is dynamic (one call spread over
+the cores by onnxruntime's intra-op threads), else in chunks of its fixed batch size, run side by side on
+the perception worker pool with one intra-op thread each (a small graph on one crop keeps a second
+intra-op thread mostly waiting). Either way a crop's embedding is the same (tested). A box with no pixel
+inside the image has no appearance: its row is all zeros (cosine 0 with everything), so the tracker's
+appearance cue is neutral for it.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from tracker.perception.onnx_models import (
     resolve_input_size,
     weights_statuses,
 )
+from tracker.perception.workers import ordered_map, worker_count
 
 Normalisation = Literal["imagenet", "fastreid"]
 
@@ -118,7 +122,9 @@ class OnnxReidEmbedder:
     normalisation: "imagenet" (torchreid) or "fastreid" (normalised inside the graph); see the module.
     input_size: (height, width) for graphs with a dynamic crop size (FastReID SBS: (384, 128)).
     max_batch_crops: crops per model call when the batch dimension is dynamic (bounds memory).
-    threads: onnxruntime intra-op threads (default: the usable cores).
+    threads: onnxruntime intra-op threads (default: the usable cores; one per worker for a graph of fixed
+        batch size, whose chunks run on `workers` threads).
+    workers: chunks of a fixed-batch graph run at once (None: worker_count(), the usable cores).
     """
 
     def __init__(
@@ -129,14 +135,17 @@ class OnnxReidEmbedder:
         input_size: tuple[int, int] | None = None,
         max_batch_crops: int = 32,
         threads: int | None = None,
+        workers: int | None = None,
     ) -> None:
         if normalisation not in ("imagenet", "fastreid"):
             raise InputError(f"ReID normalisation must be 'imagenet' or 'fastreid', got {normalisation!r}")
         if max_batch_crops < 1:
             raise InputError(f"ReID max_batch_crops must be at least 1, got {max_batch_crops}")
-        self.model: OnnxModel = load_onnx_model(
-            default_model_path() if model_path is None else Path(model_path), what=_WHAT, threads=threads
-        )
+        path = default_model_path() if model_path is None else Path(model_path)
+        self.model: OnnxModel = load_onnx_model(path, what=_WHAT, threads=threads)
+        self.workers = worker_count(workers) if self.model.batch_size is not None else 1
+        if self.workers > 1 and threads is None:
+            self.model = load_onnx_model(path, what=_WHAT, threads=1)
         self.input_size = resolve_input_size(self.model, input_size, _WHAT)
         self.normalisation: Normalisation = normalisation
         self.chunk = self.model.batch_size or max_batch_crops
@@ -178,12 +187,13 @@ class OnnxReidEmbedder:
 
     def _run_batches(self, batch: np.ndarray) -> np.ndarray:
         """(K, D) raw features of (K, 3, H, W) crops, in chunks the graph accepts."""
-        outputs = []
-        for start in range(0, batch.shape[0], self.chunk):
+
+        def run(start: int) -> np.ndarray:
             part = batch[start : start + self.chunk]
             count = part.shape[0]
             if self.model.batch_size is not None and count < self.chunk:
                 # A graph with a fixed batch size gets the last chunk padded with zero crops.
                 part = np.concatenate([part, np.zeros((self.chunk - count, *part.shape[1:]), np.float32)])
-            outputs.append(self.model.run(part).reshape(part.shape[0], -1)[:count])
-        return np.concatenate(outputs)
+            return self.model.run(part).reshape(part.shape[0], -1)[:count]
+
+        return np.concatenate(ordered_map(run, range(0, batch.shape[0], self.chunk), self.workers))
