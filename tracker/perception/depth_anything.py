@@ -39,9 +39,12 @@ from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.torch_runtime import (
     USER_CACHE_DIR,
+    Precision,
+    compute_dtype,
     file_sha256,
     hf_cache_file,
     import_torch,
+    inference,
     model_search_dirs,
     torch_device,
 )
@@ -243,6 +246,8 @@ class DepthAnythingV2:
     model: a checkpoint folder, a checkpoint name (CHECKPOINTS) or its `depth-anything/<name>` repo id.
     input_size: shorter network-input side in pixels (518, the trained size; larger is slower, not better).
     device: torch device, "cpu" (default), "cuda" or "cuda:N".
+    precision: "auto" (float16 autocast on CUDA, float32 on the CPU), "float32", "float16", "bfloat16".
+        Half precision changes the map slightly (tests/test_perception_gpu.py states by how much).
     threads: CPU threads for torch (default: the usable cores).
     unit: "m" for metric checkpoints, "relative255" for relative ones (see the module: inverted-minmax).
     """
@@ -255,6 +260,7 @@ class DepthAnythingV2:
         *,
         input_size: int = INPUT_SIZE,
         device: str = "cpu",
+        precision: Precision = "auto",
         threads: int | None = None,
     ) -> None:
         if not isinstance(input_size, int) or input_size < 14:
@@ -270,6 +276,7 @@ class DepthAnythingV2:
         self.input_size = input_size
         self.patch_size = int(self._config.get("patch_size", 14))
         self.device = torch_device(device, threads)
+        self.dtype = compute_dtype(self.device, precision)
         self.model = _load_model(self.folder, self._config, self.device)
 
     @cached_property
@@ -294,6 +301,7 @@ class DepthAnythingV2:
             "unit": self.unit,
             "conversion": "none-metres" if self.metric else RELATIVE_CONVERSION,
             "device": str(self.device),
+            **({} if self.dtype == "float32" else {"precision": f"autocast-{self.dtype}"}),
         }
 
     def predict_raw(self, image: np.ndarray) -> np.ndarray:
@@ -301,8 +309,9 @@ class DepthAnythingV2:
         torch = import_torch()
         height, width = image.shape[:2]
         pixels = torch.from_numpy(preprocess(image, self.input_size, self.patch_size)).to(self.device)
+        with inference(self.device, self.dtype):
+            predicted = self.model(pixel_values=pixels).predicted_depth.float()
         with torch.inference_mode():
-            predicted = self.model(pixel_values=pixels).predicted_depth
             full = torch.nn.functional.interpolate(
                 predicted[:, None], (height, width), mode="bilinear", align_corners=True
             )

@@ -17,7 +17,11 @@ The image path reproduces the package's SAM2ImagePredictor (box prompts, one ima
   of the last frame is cached under a hash of its pixels, so prompting the detections and then the
   tracks' predicted boxes on the same frame costs one encoder pass.
 - Each x1, y1, x2, y2 box becomes two corner points (labels 2 and 3) scaled to the square input, then the
-  prompt encoder and the mask decoder, boxes batched in chunks.
+  prompt encoder and the mask decoder, boxes batched in chunks (on CUDA all of a call's boxes at once: the
+  detections of a frame in one batch, the tracker's box prompts on it in another, against the one
+  cached image encoding).
+- Precision: "auto" runs the encoder and decoder under float16 autocast on CUDA, float32 on the CPU;
+  the logits come back as float32 either way.
 - Multimask rule: the single-mask output (multimask_output=False, SAM 2's choice for box prompts) with the
   stability fallback the package's builder switches on by default: where that mask's stability score
   (IoU of its logits > +0.05 and > -0.05) is below 0.98, the multimask output with the highest predicted
@@ -47,9 +51,12 @@ from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.torch_runtime import (
     USER_CACHE_DIR,
+    Precision,
+    compute_dtype,
     file_sha256,
     hf_cache_file,
     import_torch,
+    inference,
     model_search_dirs,
     torch_device,
 )
@@ -63,6 +70,8 @@ INSTALL = "pip install 'grasp-viewer[models]' && pip install --no-deps efficient
 
 _IMAGENET_MEAN = (0.485, 0.456, 0.406)
 _IMAGENET_STD = (0.229, 0.224, 0.225)
+CPU_BOXES_PER_BATCH = 16
+"""Boxes decoded together on the CPU unless told otherwise (bounds the decoder's memory)."""
 _STABILITY = {
     "dynamic_multimask_via_stability": True,
     "dynamic_multimask_stability_delta": 0.05,
@@ -314,8 +323,10 @@ class EfficientTAMSegmenter:
         ~/.cache/grasp-viewer/models, else the local Hugging Face cache of yunyangx/efficient-track-anything).
     arch: a variant in ARCHITECTURES (default "efficienttam_s", the paper's ViT-S) or an EfficientTAMArch.
     mask_threshold: logit above which a pixel belongs to the mask (0.0, the package's).
-    boxes_per_batch: boxes decoded together (16); bounds the decoder's memory, not its result.
+    boxes_per_batch: boxes decoded together (None: 16 on the CPU, all of a call's boxes on CUDA); bounds
+        the decoder's memory, not its result (tested within float32 rounding).
     device: torch device, "cpu" (default), "cuda" or "cuda:N"; threads: CPU threads (default: usable cores).
+    precision: "auto" (float16 autocast on CUDA, float32 on the CPU), "float32", "float16", "bfloat16".
     """
 
     def __init__(
@@ -324,15 +335,16 @@ class EfficientTAMSegmenter:
         *,
         arch: str | EfficientTAMArch = DEFAULT_ARCH,
         mask_threshold: float = 0.0,
-        boxes_per_batch: int = 16,
+        boxes_per_batch: int | None = None,
         device: str = "cpu",
+        precision: Precision = "auto",
         threads: int | None = None,
     ) -> None:
         if isinstance(arch, str):
             if arch not in ARCHITECTURES:
                 raise InputError(f"unknown EfficientTAM variant {arch!r}; known: {', '.join(ARCHITECTURES)}")
             arch = ARCHITECTURES[arch]
-        if boxes_per_batch < 1:
+        if boxes_per_batch is not None and boxes_per_batch < 1:
             raise InputError(f"boxes_per_batch must be at least 1, got {boxes_per_batch}")
         self.arch = arch
         if checkpoint is None:
@@ -345,8 +357,9 @@ class EfficientTAMSegmenter:
             checkpoint = found
         self.checkpoint = Path(checkpoint).expanduser()
         self.mask_threshold = float(mask_threshold)
-        self.boxes_per_batch = boxes_per_batch
         self.device = torch_device(device, threads)
+        self.dtype = compute_dtype(self.device, precision)
+        self.boxes_per_batch = boxes_per_batch or (CPU_BOXES_PER_BATCH if self.device.type == "cpu" else None)
         self.model = load_model(self.checkpoint, arch, self.device)
         self._embedding: tuple[bytes, Any] | None = None
 
@@ -367,6 +380,7 @@ class EfficientTAMSegmenter:
             "mask_upsample": "bilinear-align-corners-false",
             "mask_threshold": self.mask_threshold,
             "device": str(self.device),
+            **({} if self.dtype == "float32" else {"precision": f"autocast-{self.dtype}"}),
         }
 
     def image_embedding(self, image: np.ndarray) -> Any:
@@ -379,7 +393,7 @@ class EfficientTAMSegmenter:
         torch = import_torch()
         functional = torch.nn.functional
         size = self.arch.image_size
-        with torch.inference_mode(), _quiet_sdp_deprecation():
+        with inference(self.device, self.dtype), _quiet_sdp_deprecation():
             pixels = torch.from_numpy(np.ascontiguousarray(image)).to(self.device)
             pixels = pixels.permute(2, 0, 1)[None].float() / 255.0
             pixels = functional.interpolate(
@@ -401,10 +415,11 @@ class EfficientTAMSegmenter:
         corners = boxes.reshape(-1, 2, 2) * np.array([size / width, size / height])
         prompt_encoder, decoder = self.model.sam_prompt_encoder, self.model.sam_mask_decoder
         chunks = []
-        with torch.inference_mode(), _quiet_sdp_deprecation():
+        batch = self.boxes_per_batch or len(corners)
+        with inference(self.device, self.dtype), _quiet_sdp_deprecation():
             dense_pe = prompt_encoder.get_dense_pe()
-            for start in range(0, len(corners), self.boxes_per_batch):
-                points = torch.as_tensor(corners[start : start + self.boxes_per_batch], dtype=torch.float32)
+            for start in range(0, len(corners), batch):
+                points = torch.as_tensor(corners[start : start + batch], dtype=torch.float32)
                 points = points.to(self.device)
                 labels = torch.tensor([[2, 3]], dtype=torch.int, device=self.device).repeat(len(points), 1)
                 sparse, dense = prompt_encoder(points=(points, labels), boxes=None, masks=None)

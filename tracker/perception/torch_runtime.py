@@ -8,11 +8,13 @@ what HF_HUB_OFFLINE=1 loading would see, without importing huggingface_hub.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Literal
 
 from tracker.errors import InputError
 
@@ -25,9 +27,16 @@ __all__ = [
     "hf_cache_dir",
     "hf_cache_file",
     "import_torch",
+    "inference",
     "model_search_dirs",
     "torch_device",
 ]
+
+Precision = Literal["auto", "float32", "float16", "bfloat16"]
+PRECISIONS: tuple[Precision, ...] = ("auto", "float32", "float16", "bfloat16")
+"""What the torch adapters compute in. "auto": float16 on CUDA (the ViTs and SAM heads run in half
+precision under autocast, softmax and norms stay float32), float32 on the CPU, where half precision is
+slower and the CPU path is the reference the GPU path is checked against."""
 
 
 def import_torch() -> ModuleType:
@@ -88,3 +97,26 @@ def hf_cache_file(repo_id: str, filename: str) -> tuple[Path, Path | None]:
     candidates = [path / filename for path in snapshots.iterdir()] if snapshots.is_dir() else []
     existing = sorted((p for p in candidates if p.exists()), key=lambda p: p.parent.stat().st_mtime)
     return repo_dir, existing[-1] if existing else None
+
+
+def compute_dtype(device: Any, precision: Precision) -> str:
+    """ "float32", "float16" or "bfloat16": what `precision` means on `device` (InputError if unusable)."""
+    if precision not in PRECISIONS:
+        raise InputError(f"unknown precision {precision!r}; use {', '.join(PRECISIONS)}")
+    if precision == "auto":
+        return "float16" if device.type == "cuda" else "float32"
+    if precision == "float16" and device.type != "cuda":
+        raise InputError("float16 needs a CUDA device; on the CPU use float32 or bfloat16")
+    return precision
+
+
+@contextlib.contextmanager
+def inference(device: Any, dtype: str) -> Iterator[None]:
+    """torch.inference_mode, with autocast to `dtype` unless it is float32."""
+    torch = import_torch()
+    with torch.inference_mode():
+        if dtype == "float32":
+            yield
+        else:
+            with torch.autocast(device_type=device.type, dtype=getattr(torch, dtype)):
+                yield
