@@ -110,6 +110,10 @@ def test_one_encoder_pass_per_frame(checkpoint: Path) -> None:
     assert passes == [(1, 3, 256, 256)]
     segmenter.segment(frame_of(random_image(4), 6), BOXES[:1])
     assert len(passes) == 2
+    # The next frame's detections segmented ahead, then the tracker's prompts on this one: no new pass.
+    segmenter.segment(frame_of(random_image(4), 6), BOXES[1:])
+    segmenter.segment(frame_of(image, 5), BOXES[:1])
+    assert len(passes) == 2
 
 
 def test_preprocessing_squares_and_normalises_without_torchvision(

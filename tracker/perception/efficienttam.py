@@ -13,9 +13,10 @@ The image path reproduces the package's SAM2ImagePredictor (box prompts, one ima
 - RGB / 255, resized to the model's square input (1024 x 1024; the aspect ratio is not kept, as the
   package does) bilinearly with antialiasing by torch.nn.functional.interpolate, which is the very call
   torchvision's Resize makes on tensors; then ImageNet mean/std.
-- One image-encoder pass per frame, plus the no-memory embedding (the single-image path). The embedding
-  of the last frame is cached under a hash of its pixels, so prompting the detections and then the
-  tracks' predicted boxes on the same frame costs one encoder pass.
+- One image-encoder pass per frame, plus the no-memory embedding (the single-image path). The embeddings
+  of the last two frames are cached under a hash of their pixels, so prompting the detections and then
+  the tracks' predicted boxes on the same frame costs one encoder pass, also while the next frame's
+  detections are segmented ahead (see pipeline).
 - Each x1, y1, x2, y2 box becomes two corner points (labels 2 and 3) scaled to the square input, then the
   prompt encoder and the mask decoder, boxes batched in chunks (on CUDA all of a call's boxes at once: the
   detections of a frame in one batch, the tracker's box prompts on it in another, against the one
@@ -35,7 +36,9 @@ The image path reproduces the package's SAM2ImagePredictor (box prompts, one ima
 from __future__ import annotations
 
 import hashlib
+import threading
 import warnings
+from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
@@ -70,6 +73,8 @@ INSTALL = "pip install 'grasp-viewer[models]' && pip install --no-deps efficient
 
 _IMAGENET_MEAN = (0.485, 0.456, 0.406)
 _IMAGENET_STD = (0.229, 0.224, 0.225)
+EMBEDDINGS_KEPT = 2
+"""Image embeddings kept: the frame the tracker prompts on and the next one, perceived ahead."""
 CPU_BOXES_PER_BATCH = 16
 """Boxes decoded together on the CPU unless told otherwise (bounds the decoder's memory)."""
 _STABILITY = {
@@ -361,7 +366,8 @@ class EfficientTAMSegmenter:
         self.dtype = compute_dtype(self.device, precision)
         self.boxes_per_batch = boxes_per_batch or (CPU_BOXES_PER_BATCH if self.device.type == "cpu" else None)
         self.model = load_model(self.checkpoint, arch, self.device)
-        self._embedding: tuple[bytes, Any] | None = None
+        self._embeddings: OrderedDict[bytes, Any] = OrderedDict()
+        self._embeddings_lock = threading.Lock()
 
     @cached_property
     def _checkpoint_sha256(self) -> str:
@@ -384,12 +390,14 @@ class EfficientTAMSegmenter:
         }
 
     def image_embedding(self, image: np.ndarray) -> Any:
-        """The (1, C, S/16, S/16) image embedding with the no-memory embedding added; the last image's is
-        kept, keyed by a hash of its pixels."""
+        """The (1, C, S/16, S/16) image embedding with the no-memory embedding added; the last
+        EMBEDDINGS_KEPT images' are kept, keyed by a hash of their pixels."""
         key = hashlib.blake2b(np.ascontiguousarray(image).data, digest_size=16)
         key.update(repr(image.shape).encode())
-        if self._embedding is not None and self._embedding[0] == key.digest():
-            return self._embedding[1]
+        digest = key.digest()
+        with self._embeddings_lock:
+            if digest in self._embeddings:
+                return self._embeddings[digest]
         torch = import_torch()
         functional = torch.nn.functional
         size = self.arch.image_size
@@ -403,7 +411,10 @@ class EfficientTAMSegmenter:
             std = torch.tensor(_IMAGENET_STD, device=self.device).view(1, 3, 1, 1)
             features = self.model.forward_image((pixels - mean) / std)["backbone_fpn"][-1]
             embedding = features + self.model.no_mem_embed.view(1, -1, 1, 1)
-        self._embedding = (key.digest(), embedding)
+        with self._embeddings_lock:
+            self._embeddings[digest] = embedding
+            while len(self._embeddings) > EMBEDDINGS_KEPT:
+                self._embeddings.popitem(last=False)
         return embedding
 
     def mask_logits(self, image: np.ndarray, boxes: np.ndarray) -> np.ndarray:

@@ -8,6 +8,13 @@ detections file) checks the whole sequence before the first frame.
 
 A sequence with image_fingerprints() (MotSequence) has them compared with the cache's: the frames whose
 images changed are recomputed, with one InputWarning naming them and the components recomputed.
+
+Such a sequence of image files is also perceived one frame ahead: while the tracker works on frame t
+(and has its box prompts segmented on the worker pool), a background thread reads frame t + 1's image
+and computes its detections, depth, masks and embeddings, so the cores stay busy between the per-box
+batches. Each frame's perception depends on that frame alone, so the frames are those of a run without
+it, in the same order; an error surfaces when its frame is reached. Synthetic and video sequences are
+perceived in line (their renderer and reader keep state that one thread at a time may use).
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import functools
 import time
 import warnings
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -170,16 +178,36 @@ class Perception:
             return self.camera_source.camera(sequence.info)
         return sequence.camera
 
-    def frames(self, sequence: Sequence, first: int = 1, last: int | None = None) -> Iterator[PerceivedFrame]:
-        """Frames first..last (default: the whole sequence) in order, perceived or read from the cache."""
+    def frames(
+        self, sequence: Sequence, first: int = 1, last: int | None = None, ahead: bool | None = None
+    ) -> Iterator[PerceivedFrame]:
+        """Frames first..last (default: the whole sequence) in order, perceived or read from the cache;
+        one frame ahead when `ahead` (default: for a sequence of image files, see the module)."""
         last = sequence.info.length if last is None else last
         self.detector.check_sequence(sequence.info)
         camera = self.camera_for(sequence)
         caches = self._open_caches(sequence)
+
+        def perceive(index: int) -> PerceivedFrame:
+            return self._perceive(FrameContext(sequence, index), camera, caches, last)
+
+        if ahead is None:
+            # Image files are read independently of each other, so two threads may read them at once.
+            ahead = sequence.image_fingerprints() is not None
+        background = ThreadPoolExecutor(1, "perception-ahead") if ahead else None
+        pending: Future[PerceivedFrame] | None = None
         try:
             for index in range(first, last + 1):
-                yield self._perceive(FrameContext(sequence, index), camera, caches, last)
+                if background is None:
+                    yield perceive(index)
+                    continue
+                current = pending.result() if pending is not None else perceive(index)
+                pending = background.submit(perceive, index + 1) if index < last else None
+                yield current
         finally:
+            if background is not None:
+                # A frame being perceived finishes (its results are kept); one not started is dropped.
+                background.shutdown(wait=True, cancel_futures=True)
             # Also when the consumer stops early (Ctrl-C): what was computed stays computed.
             for cache in caches.values():
                 if cache is not None:
