@@ -9,24 +9,41 @@ Baselines run in the same process, and every figure is also given as a ratio to 
   depth its height implies), so the tracker back-projects clouds and runs voxel IoU in every stage;
   ratio against `ocsort` on the same detections;
 - the voxel IoU matrix of 50 x 50 clouds of 2,000 points, pair grid and global grid, against Python
-  sets of voxel tuples (the definition written out).
+  sets of voxel tuples (the definition written out);
+- the voxel IoU matrix of full-resolution person clouds (every mask pixel) in a realistic scene: the
+  `crowd` plaza rendered at 1920 x 1080 with 50 and with 150 people (MOT20 density), detections' clouds
+  on one frame against the same people two frames later, at 0.2 m (the metric default) and 0.4 m;
+  against Python sets of voxel tuples over the candidate pairs (all others are 0 by their bounds);
+- the tracker on the `demo` and `crowd` scenarios (exact synthetic perception, clouds from every mask
+  pixel, perception computed beforehand): frames/s, against the same tracker with 2D IoU association
+  (no clouds) in the same process.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from tracker.clouds import CloudSet, measure_objects
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.frame import FrameInputs, InstanceMask
 from tracker.geometry import Camera
 from tracker.grasptrack import GraspTracker
 from tracker.io.mot import read_detections, read_seqinfo
-from tracker.voxels import voxel_iou_matrix
+from tracker.io.sequence import FrameContext
+from tracker.io.sources import open_sequences
+from tracker.io.synthetic.paths import frame_times, make_walker, polyline_walk
+from tracker.io.synthetic.render import Renderer
+from tracker.io.synthetic.scenarios import FRAME_RATE, PLAZA_RIG, random_look
+from tracker.io.synthetic.scene import Scene
+from tracker.perception.synthetic import SyntheticPerception
+from tracker.voxels import candidate_pairs, voxel_iou_matrix
 
 PERSON_HEIGHT_M = 1.7
 REFERENCE_OCSORT_FPS = 780.0
@@ -101,6 +118,81 @@ def python_sets_iou(a: list[np.ndarray], b: list[np.ndarray], size: float) -> np
     return out
 
 
+def plaza_1080p(people: int) -> Scene:
+    """The `crowd` scenario's plaza (its layout rule) seen by a 1920 x 1080 camera of the same view."""
+    rng = np.random.default_rng(103)
+    rig = dataclasses.replace(PLAZA_RIG, width=1920, height=1080, focal_px=2 * PLAZA_RIG.focal_px)
+    times = frame_times(3, FRAME_RATE)
+    walkers = []
+    for i in range(people):
+        forward = float(rng.uniform(6.0, 26.0))
+        start = np.array([rng.uniform(-0.55 * forward, 0.55 * forward), forward])
+        angle = float(rng.uniform(-math.pi, math.pi))
+        direction = np.array([math.cos(angle), 0.5 * math.sin(angle)])
+        path = polyline_walk(np.array([start, start + 10.0 * direction]), float(rng.uniform(0.8, 1.7)), times)
+        walkers.append(make_walker(i + 1, random_look(rng, i), path))
+    return Scene("plaza-1080p", rig, tuple(walkers), FRAME_RATE, 3)
+
+
+def full_resolution_clouds(people: int) -> tuple[CloudSet, CloudSet]:
+    """Every visible pixel of each person back-projected, on frame 1 and on frame 3."""
+    scene = plaza_1080p(people)
+    renderer = Renderer(scene, 0)
+
+    def clouds(index: int) -> CloudSet:
+        frame = renderer.render(index, shade=False)
+        masks = [frame.mask(int(i)) for i in frame.annotations.ids]
+        boxes = frame.annotations.boxes
+        _, cloud_set = measure_objects(frame.depth, "m", scene.rig.camera, boxes, masks, build_clouds=True)
+        assert cloud_set is not None
+        return cloud_set
+
+    return clouds(1), clouds(3)
+
+
+def python_sets_candidates(a: CloudSet, b: CloudSet, size: float) -> np.ndarray:
+    """The definition written out, over the pairs whose bounds can overlap (all others are 0)."""
+    ia, ib = candidate_pairs(a, b, size)
+    out = np.zeros((len(a), len(b)))
+    out[ia, ib] = python_sets_iou([a.cloud(i) for i in ia], [b.cloud(j) for j in ib], size).diagonal()
+    return out
+
+
+def scenario_inputs(name: str) -> list[FrameInputs]:
+    """A scenario's frames as the tracker gets them from `run` (exact synthetic perception), with the box
+    prompts answered beforehand: the tracker's time alone is timed."""
+    (sequence,) = open_sequences(name)
+    providers = SyntheticPerception.for_sequence(sequence)
+    camera = providers.camera.camera(sequence.info)
+    frames = []
+    for index in range(1, sequence.info.length + 1):
+        context = FrameContext(sequence, index)
+        detections = providers.detector.detect(context)
+        answers: dict[tuple[float, ...], InstanceMask] = {}
+
+        def segment(boxes: np.ndarray, context=context, answers=answers) -> list[InstanceMask]:
+            missing = [b for b in boxes if tuple(b) not in answers]
+            if missing:
+                for box, mask in zip(
+                    missing, providers.segmenter.segment(context, np.array(missing)), strict=True
+                ):
+                    answers[tuple(box)] = mask
+            return [answers[tuple(b)] for b in boxes]
+
+        frames.append(
+            FrameInputs(
+                detections,
+                providers.depth.estimate(context, detections),
+                "m",
+                providers.segmenter.segment(context, detections[:, :4]),
+                providers.embedder.embed(context, detections[:, :4]),
+                camera,
+                segment,
+            )
+        )
+    return frames
+
+
 def timed_ms(function, repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
@@ -143,6 +235,34 @@ def main() -> None:
     ):
         fps = best_fps(config, frames, max(1, args.repeats // 2))
         print(f"  {label:30s} {fps:7.0f} frames/s  ({fps / ocsort_fps['TUD-Stadtmitte']:.2f}x ocsort)")
+
+    print("tracker on scenarios, clouds from every mask pixel (perception computed beforehand)")
+    for name in ("demo", "crowd"):
+        frames = scenario_inputs(name)
+        voxel = best_fps(GRASPTRACK, frames, max(1, args.repeats // 2))
+        boxes_only = best_fps(GRASPTRACK.replace(association="iou2d"), frames, max(1, args.repeats // 2))
+        print(
+            f"  {name:6s} grasptrack {voxel:6.0f} frames/s, with 2D IoU association {boxes_only:6.0f} "
+            f"({voxel / boxes_only:.2f}x)"
+        )
+
+    print("voxel IoU matrix, full-resolution person clouds of the crowd plaza at 1920x1080")
+    for people in (50, 150):
+        dets, tracks = full_resolution_clouds(people)
+        points = int(np.median(np.concatenate([dets.sizes, tracks.sizes])))
+        for size in (0.2, 0.4):
+            pairs = candidate_pairs(dets, tracks, size)[0].size
+            baseline = timed_ms(lambda d=dets, t=tracks, s=size: python_sets_candidates(d, t, s), 1)
+            pair = timed_ms(lambda d=dets, t=tracks, s=size: voxel_iou_matrix(d, t, s, "pair"), args.repeats)
+            global_ = timed_ms(
+                lambda d=dets, t=tracks, s=size: voxel_iou_matrix(d, t, s, "global"), args.repeats
+            )
+            print(
+                f"  {len(dets)} x {len(tracks)} ({points} points median, {pairs} candidate pairs), "
+                f"voxel {size} m: "
+                f"pair grid {pair:6.1f} ms, global grid {global_:6.1f} ms, python sets {baseline:7.0f} ms "
+                f"({baseline / pair:.0f}x / {baseline / global_:.0f}x slower)"
+            )
 
     print("voxel IoU matrix, 50 x 50 person-like clouds of 2,000 points, voxel 0.4 m")
     rng = np.random.default_rng(0)
