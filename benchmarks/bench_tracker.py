@@ -154,7 +154,8 @@ def python_sets_candidates(a: CloudSet, b: CloudSet, size: float) -> np.ndarray:
     """The definition written out, over the pairs whose bounds can overlap (all others are 0)."""
     ia, ib = candidate_pairs(a, b, size)
     out = np.zeros((len(a), len(b)))
-    out[ia, ib] = python_sets_iou([a.cloud(i) for i in ia], [b.cloud(j) for j in ib], size).diagonal()
+    for i, j in zip(ia, ib, strict=True):
+        out[i, j] = python_sets_iou([a.cloud(i)], [b.cloud(j)], size)[0, 0]
     return out
 
 

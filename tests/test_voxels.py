@@ -114,6 +114,25 @@ def test_chunking_gives_the_same_answer(monkeypatch: pytest.MonkeyPatch) -> None
     np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.2), whole)
 
 
+@pytest.mark.parametrize("path", ["occupancy", "representatives", "sort"])
+def test_each_path_matches_brute_force(monkeypatch: pytest.MonkeyPatch, path: str) -> None:
+    """Forcing every pair through one path (sweep, representatives, sort) gives the definition's values."""
+    if path == "representatives":
+        monkeypatch.setattr("tracker.voxels.CELLS_PER_POINT", 0)
+    elif path == "sort":
+        monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 1)
+    else:
+        monkeypatch.setattr("tracker.voxels.CELLS_PER_POINT", 1 << 40)
+    rng = np.random.default_rng(11)
+    a = [
+        rng.uniform(0, 2.0, (200, 3)).astype(np.float32) + rng.uniform(-1, 1, 3).astype(np.float32)
+        for _ in range(5)
+    ]
+    b = [c + rng.normal(0, 0.1, c.shape).astype(np.float32) for c in a]
+    expected = np.array([[brute_force_iou(x, y, 0.25, "pair") for y in b] for x in a])
+    np.testing.assert_allclose(voxel_iou_matrix(a, b, 0.25), expected, atol=1e-12)
+
+
 def test_voxel_indices_are_unique_global_cells() -> None:
     cloud = np.array([[0.05, 0.05, 0.05], [0.1, 0.2, 0.3], [0.45, 0.0, -0.1]], np.float32)
     # The first two points share voxel (0, 0, 0); the third lies below z = 0 and right of x = 0.4.
@@ -130,8 +149,8 @@ def test_occupancy_and_sort_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None
     np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.3), expected)
 
 
-def test_a_far_outlier_takes_the_sort_path_with_the_same_answer() -> None:
-    """One point 40 m away makes a pair's grid mostly empty cells: it is sorted, not swept."""
+def test_a_far_outlier_takes_the_representatives_path_with_the_same_answer() -> None:
+    """One point 40 m away makes a pair's grid mostly empty cells: it is not swept."""
     rng = np.random.default_rng(3)
     person = rng.uniform(0, 1, (500, 3)).astype(np.float32) * np.float32([0.5, 1.7, 0.3])
     outlier = np.vstack([person, [[40.0, 40.0, 40.0]]]).astype(np.float32)

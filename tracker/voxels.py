@@ -11,8 +11,11 @@ Python loops over points or pairs: every pair owns a block of a flat occupancy a
 of its grid, which for person-sized clouds has far fewer cells than points), each point marks its cell,
 and the counts and the intersection are sums over the blocks. Coordinates are read per axis from the
 clouds' (3, P) columns, and chunks of about 2**17 points keep the arrays in the CPU's cache. A pair whose
-grid has many more cells than points (far outliers) takes packed integer keys and a sort instead. Both
-give exactly the counts of the definition (tests compare them with Python sets of voxels).
+grid has many more cells than points (a mask that strays onto the background far behind the person)
+is not swept: each point writes its number into its cell and the one that reads it back represents the
+cell, O(points), touching only the memory pages points land in. A grid too large to address at all
+takes packed integer keys and a sort. All three give exactly the counts of the definition (tests
+compare each with Python sets of voxels).
 
 Left out, with the figures behind it: voxelising a cloud once and reusing it across its pairs. On the
 `crowd` scenario's tracker calls a point is in 1.16 candidate pairs on average (1.43 in a 1080p
@@ -146,13 +149,16 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     cells = shape.prod(axis=1)
     points = a.sizes[ia] + b.sizes[ib]
     out = np.empty(ia.size)
-    # A grid much larger than its points (far outliers) is cheaper sorted than swept.
-    sparse = (cells > MAX_CELLS_PER_CHUNK) | (cells > CELLS_PER_POINT * points)
-    chosen = np.flatnonzero(~sparse)
-    for part in _chunks(points[chosen], POINTS_PER_CHUNK):
-        pairs = chosen[part]
-        out[pairs] = _occupancy_pairs(a, b, ia[pairs], ib[pairs], origin[pairs], shape[pairs], size)
-    sorted_pairs = np.flatnonzero(sparse)
+    huge = cells > MAX_CELLS_PER_CHUNK
+    # A grid much larger than its points (outliers far from the person) is not swept: its points
+    # find their cells' representatives instead, touching only the cells they land in.
+    sparse = ~huge & (cells > CELLS_PER_POINT * points)
+    for method, which in ((_occupancy_pairs, ~huge & ~sparse), (_representative_pairs, sparse)):
+        chosen = np.flatnonzero(which)
+        for part in _chunks(points[chosen], POINTS_PER_CHUNK, cells[chosen], MAX_CELLS_PER_CHUNK):
+            pairs = chosen[part]
+            out[pairs] = method(a, b, ia[pairs], ib[pairs], origin[pairs], shape[pairs], size)
+    sorted_pairs = np.flatnonzero(huge)
     if sorted_pairs.size:
         out[sorted_pairs] = _sorted_pairs(
             a, b, ia[sorted_pairs], ib[sorted_pairs], origin[sorted_pairs], size
@@ -160,12 +166,15 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     return out
 
 
-def _chunks(weights: np.ndarray, budget: int) -> list[slice]:
-    """Consecutive slices whose weights add up to at most budget (at least one item each)."""
+def _chunks(points: np.ndarray, point_budget: int, cells: np.ndarray, cell_budget: int) -> list[slice]:
+    """Consecutive slices whose points and cells add up to at most the budgets (at least one item each)."""
     slices, start = [], 0
-    while start < weights.size:
-        total = np.cumsum(weights[start:])
-        stop = start + max(1, int(np.searchsorted(total, budget, side="right")))
+    while start < points.size:
+        fit = min(
+            np.searchsorted(np.cumsum(points[start:]), point_budget, side="right"),
+            np.searchsorted(np.cumsum(cells[start:]), cell_budget, side="right"),
+        )
+        stop = start + max(1, int(fit))
         slices.append(slice(start, stop))
         start = stop
     return slices
@@ -193,29 +202,73 @@ def _occupancy_pairs(
     voxel_size: np.float32,
 ) -> np.ndarray:
     """Each pair's grid as a block of a flat occupancy array per side; counts are sums over blocks."""
-    cells = shape.prod(axis=1)
-    # Cell numbers of a chunk stay below MAX_CELLS_PER_CHUNK (2**25): int32 throughout.
-    starts = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int32)
-    strides = np.stack([np.ones_like(cells), shape[:, 0], shape[:, 0] * shape[:, 1]]).astype(np.int32)
+    total = int(shape.prod(axis=1).sum())
 
-    def occupancy(clouds: CloudSet, which: np.ndarray) -> np.ndarray:
-        indices, sizes = _pair_axis_indices(clouds, which, origin, voxel_size)
-        flat = np.repeat(starts, sizes)
-        flat += indices[0]
-        for axis in (1, 2):
-            indices[axis] *= np.repeat(strides[axis], sizes)
-            flat += indices[axis]
-        grid = np.zeros(int(cells.sum()), np.uint8)
+    def occupancy(clouds: CloudSet, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        flat, _, starts = _pair_cells(clouds, which, origin, shape, voxel_size)
+        grid = np.zeros(total, np.uint8)
         grid[flat] = 1
-        return grid
+        return grid, starts
 
-    grid_a = occupancy(a, ia)
-    grid_b = occupancy(b, ib)
+    grid_a, starts = occupancy(a, ia)
+    grid_b, _ = occupancy(b, ib)
     count_a = np.add.reduceat(grid_a, starts, dtype=np.int64)
     count_b = np.add.reduceat(grid_b, starts, dtype=np.int64)
     grid_a &= grid_b
     inter = np.add.reduceat(grid_a, starts, dtype=np.int64)
     return inter / (count_a + count_b - inter)
+
+
+def _pair_cells(
+    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, shape: np.ndarray, voxel_size: np.float32
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each point's cell in its pair's block of a flat array of all the pairs' cells (int32), each
+    pair's point count, and each block's first cell."""
+    cells = shape.prod(axis=1)
+    # Cell numbers of a chunk stay below MAX_CELLS_PER_CHUNK (2**25): int32 throughout.
+    starts = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int32)
+    strides = np.stack([np.ones_like(cells), shape[:, 0], shape[:, 0] * shape[:, 1]]).astype(np.int32)
+    indices, sizes = _pair_axis_indices(clouds, which, origin, voxel_size)
+    flat = np.repeat(starts, sizes)
+    flat += indices[0]
+    for axis in (1, 2):
+        indices[axis] *= np.repeat(strides[axis], sizes)
+        flat += indices[axis]
+    return flat, sizes, starts
+
+
+def _representative_pairs(
+    a: CloudSet,
+    b: CloudSet,
+    ia: np.ndarray,
+    ib: np.ndarray,
+    origin: np.ndarray,
+    shape: np.ndarray,
+    voxel_size: np.float32,
+) -> np.ndarray:
+    """For mostly empty grids: every point writes its number into its cell (the last writer wins), so one
+    point per occupied cell reads its own number back. O(points): the cell array is allocated zeroed by
+    the OS and only the pages that points land in are touched."""
+    count = ia.size
+    total = int(shape.prod(axis=1).sum())
+    flat_a, sizes_a, _ = _pair_cells(a, ia, origin, shape, voxel_size)
+    flat_b, sizes_b, _ = _pair_cells(b, ib, origin, shape, voxel_size)
+    pair_a = np.repeat(np.arange(count), sizes_a)
+    pair_b = np.repeat(np.arange(count), sizes_b)
+    grid_a, grid_b = np.zeros(total, np.int32), np.zeros(total, np.int32)
+    reps_a, reps_b = _representatives(flat_a, grid_a), _representatives(flat_b, grid_b)
+    count_a = np.bincount(pair_a[reps_a], minlength=count)
+    count_b = np.bincount(pair_b[reps_b], minlength=count)
+    shared = grid_b[flat_a[reps_a]] != 0
+    inter = np.bincount(pair_a[reps_a][shared], minlength=count)
+    return inter / (count_a + count_b - inter)
+
+
+def _representatives(flat: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Indices of one point per distinct cell: each point writes its number, the last writer wins."""
+    number = np.arange(1, flat.size + 1, dtype=np.int32)
+    grid[flat] = number
+    return np.flatnonzero(grid[flat] == number)
 
 
 def _sorted_pairs(
