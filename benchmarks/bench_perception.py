@@ -1,5 +1,7 @@
 """Perception speed on TUD-Stadtmitte (640x480), printed (not asserted): YOLOX-nano ms/frame, OSNet x0.25
-ReID ms/crop, GrabCut ms/box, and the box-height prior ms/frame.
+ReID ms/crop, GrabCut ms/box, and the box-height prior ms/frame. ReID and GrabCut run on the perception
+worker pool (one thread per usable core) and again on one worker in the same process: the ratio is the
+pool's speed-up (the masks and embeddings are the same, see the tests).
 
     python benchmarks/bench_perception.py [--shared ../shared] [--frames 20]
 
@@ -26,6 +28,7 @@ from tracker.perception.grabcut import GrabCutSegmenter
 from tracker.perception.intrinsics import FovCamera
 from tracker.perception.onnx_models import cpu_threads
 from tracker.perception.reid import OnnxReidEmbedder
+from tracker.perception.workers import worker_count
 from tracker.perception.yolox import YoloxDetector
 
 
@@ -65,28 +68,37 @@ def main() -> int:
     detector = YoloxDetector(yolox_path)
     embedder = OnnxReidEmbedder(reid_path)
     segmenter = GrabCutSegmenter()
+    one_embedder = OnnxReidEmbedder(reid_path, workers=1)
+    one_segmenter = GrabCutSegmenter(workers=1)
     prior = BoxHeightDepth(FovCamera())
     detector.detect(frames[0])  # first runs allocate onnxruntime's buffers
     embedder.embed(frames[0], boxes[frames[0].index][:1])
 
-    yolox_ms, reid_ms, grabcut_ms, prior_ms, detections = [], [], [], [], []
+    yolox_ms, prior_ms, detections = [], [], []
+    reid_ms, grabcut_ms, one_reid_ms, one_grabcut_ms = [], [], [], []
     for frame in frames:
         yolox_ms.append(timed_ms(lambda f=frame: detections.append(detector.detect(f))))
         truth = boxes.get(frame.index, np.empty((0, 4)))
         if len(truth):
             reid_ms.append(timed_ms(lambda f=frame, b=truth: embedder.embed(f, b)) / len(truth))
+            one_reid_ms.append(timed_ms(lambda f=frame, b=truth: one_embedder.embed(f, b)) / len(truth))
             grabcut_ms.append(timed_ms(lambda f=frame, b=truth: segmenter.segment(f, b)) / len(truth))
+            one_grabcut_ms.append(timed_ms(lambda f=frame, b=truth: one_segmenter.segment(f, b)) / len(truth))
         prior_ms.append(timed_ms(lambda f=frame: prior.estimate(f, detections[-1])))
 
     people = sum(len(boxes.get(f.index, ())) for f in frames)
+    workers = worker_count()
     print(f"TUD-Stadtmitte 640x480, {len(frames)} frames, {people} GT boxes, {cpu_threads()} CPU threads")
     print(f"  YOLOX-nano 416x416      {statistics.median(yolox_ms):7.1f} ms/frame")
-    print(
-        f"  OSNet x0.25 ReID        {statistics.median(reid_ms):7.1f} ms/crop (batch-1 graph: a run per crop)"
-    )
-    print(
-        f"  GrabCut (3 iterations)  {statistics.median(grabcut_ms):7.1f} ms/box (crops downscaled to 128 px)"
-    )
+    for name, pooled, one, note in (
+        ("OSNet x0.25 ReID", reid_ms, one_reid_ms, "ms/crop (batch-1 graph: a run per crop)"),
+        ("GrabCut (3 iterations)", grabcut_ms, one_grabcut_ms, "ms/box (crops downscaled to 128 px)"),
+    ):
+        pool, single = statistics.median(pooled), statistics.median(one)
+        print(
+            f"  {name:22s}  {pool:7.1f} {note}, {workers} workers; one worker {single:7.1f} "
+            f"({single / pool:.2f}x)"
+        )
     print(f"  box-height depth prior  {statistics.median(prior_ms):7.2f} ms/frame")
     return 0
 
