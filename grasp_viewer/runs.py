@@ -1,11 +1,17 @@
 """A run: one sequence through perception, the tracker and its sinks, evaluated against ground truth.
 
 The application service behind `run`, `replay --rerun-tracker`, `diff SEQ`, `ablate` and `tune`:
-`track()` builds the perception (or takes the caller's), runs the tracker over the frames
+`track()` checks that its outputs can be written and claims them against other runs, checks the ground
+truth, builds the perception (or takes the caller's), runs the tracker over the frames
 (`run_sequence`), hands every frame's trace to the sinks (the recording, a diff's digest), writes the
-MOT results file and evaluates the run when the sequence has ground truth. The results file is written
-atomically at the end, also after Ctrl-C (with the frames done), and the recording is closed whatever
-happens (RecordingWriter is a context manager), so an interrupted run leaves outputs that open.
+MOT results file and evaluates the run when the sequence has ground truth. Whatever would make a run
+fail at its end (an output that cannot be written, another run writing the same output, ground truth
+that cannot be evaluated) fails it before the first frame, in one line.
+
+Ctrl-C: a frame goes into the results and into the sinks with SIGINT held (interrupts.py), so an
+interrupt lands between frames; the results file is then written atomically with the frames done, and
+the recording is closed with the same frames (RecordingWriter is a context manager), so an interrupted
+run leaves outputs that open and agree.
 """
 
 from __future__ import annotations
@@ -20,15 +26,18 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from grasp_viewer.interrupts import held_interrupts
 from grasp_viewer.progress import progress_bar, stderr
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.config import TrackerConfig
 from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import CloudCounts
+from tracker.frame import CloudStats
 from tracker.grasptrack import GraspTracker
+from tracker.io.atomic import remove_stale_temporaries
 from tracker.io.mot import TrackResults, format_results, write_atomic
+from tracker.io.outputs import reserve_outputs
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
@@ -98,7 +107,7 @@ class RunOutcome:
     metrics: SequenceMetrics | None = None
     """TrackEval-identical metrics when the sequence has ground truth and the run was evaluated."""
     recording_path: Path | None = None
-    clouds: CloudCounts | None = None
+    clouds: CloudStats | None = None
     """Empty-cloud counts summed over the frames (None when the decisions used no clouds)."""
     voxel_size: float | None = None
     """The voxel edge the tracker used, in depth_unit (None without clouds)."""
@@ -166,7 +175,41 @@ def track(
     perception: the providers to use (default: built from `choice` for this config; diff shares one
     between its two runs).
     """
-    perception = perception if perception is not None else build_perception(sequence, choice, config)
+    outputs = (results_path, None if recording is None else recording.path)
+    with reserve_outputs(*outputs):
+        for folder in {path.parent for path in outputs if path is not None}:
+            remove_stale_temporaries(folder)  # what a killed run left behind
+        check_ground_truth_of(sequence, benchmark)
+        return _track(
+            sequence,
+            config,
+            choice,
+            perception if perception is not None else build_perception(sequence, choice, config),
+            last_frame=last_frame,
+            benchmark=benchmark,
+            results_path=results_path,
+            recording=recording,
+            sinks=sinks,
+            label=label,
+            progress=progress,
+        )
+
+
+def _track(
+    sequence: Sequence,
+    config: TrackerConfig,
+    choice: PerceptionChoice,
+    perception: Perception,
+    *,
+    last_frame: int | None,
+    benchmark: str | None,
+    results_path: Path | None,
+    recording: RecordingTarget | None,
+    sinks: tuple[FrameSink, ...],
+    label: str,
+    progress: bool,
+) -> RunOutcome:
+    """track() once its outputs are claimed."""
     note = camera_note(sequence, perception)
 
     def tracked(frame_sinks: tuple[FrameSink, ...]) -> RunOutcome:
@@ -192,7 +235,7 @@ def track(
             writer.log_id_switches(outcome.metrics.id_switches)
             writer.log_property("metrics", dict(outcome.metrics))
         if outcome.clouds is not None:
-            writer.log_property("clouds", dataclasses.asdict(outcome.clouds))
+            writer.log_property("clouds", outcome.clouds.summary())
         if outcome.interrupted:
             # run_sequence caught the Ctrl-C and kept the frames done, so the block ends normally.
             writer.close(status="interrupted")
@@ -291,7 +334,7 @@ def run_sequence(
     there are sinks, which get each frame's trace."""
     tracker = GraspTracker(config, trace=bool(sinks))
     rows: list[tuple[int, int, np.ndarray, float]] = []
-    clouds: CloudCounts | None = None
+    clouds: CloudStats | None = None
     frames_done = 0
     tracker_seconds = 0.0
     sink_seconds = 0.0
@@ -320,24 +363,26 @@ def run_sequence(
                 tracker_seconds += (
                     time.perf_counter() - tick - (perception.stats["prompts"].seconds - prompts)
                 )
-                # A frame counts as done once tracked, before the sinks: Ctrl-C while it is being recorded
-                # still leaves results and frame count in agreement.
-                frames_done += 1
-                rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
-                if result.clouds is not None:
-                    clouds = result.clouds if clouds is None else clouds + result.clouds
-                if result.trace is not None:
-                    tick = time.perf_counter()
-                    for sink in sinks:
-                        sink(frame, result.trace)
-                    sink_seconds += time.perf_counter() - tick
+                # The frame goes into the results and every sink, or (Ctrl-C before it was tracked) into
+                # none: a Ctrl-C meanwhile is raised once the frame is in all of them.
+                with held_interrupts():
+                    frames_done += 1
+                    rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
+                    if result.clouds is not None:
+                        clouds = result.clouds if clouds is None else clouds + result.clouds
+                    if result.trace is not None:
+                        tick = time.perf_counter()
+                        for sink in sinks:
+                            sink(frame, result.trace)
+                        sink_seconds += time.perf_counter() - tick
                 advance()
     except KeyboardInterrupt:
         interrupted = True
         stderr.print(f"[yellow]interrupted after {frames_done} frames; keeping what was done[/yellow]")
     results = _as_results(rows)
     if results_path is not None:
-        write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
+        with held_interrupts():  # a second Ctrl-C waits for the results to be written
+            write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
     return RunOutcome(
         sequence=sequence,
         config=config,
@@ -370,6 +415,15 @@ def camera_note(sequence: Sequence, perception: Perception) -> str:
     )
 
 
+def check_ground_truth_of(sequence: Sequence, benchmark: str | None) -> None:
+    """InputError (file and line) for ground truth that evaluating the run would refuse, so that it is
+    refused before the run tracks, not after."""
+    from tracker.metrics import check_ground_truth
+
+    if sequence.ground_truth is not None:
+        check_ground_truth(sequence.ground_truth, sequence.info, benchmark)
+
+
 def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | None:
     """TrackEval-identical metrics of a run when its sequence has ground truth (None otherwise); a run
     that stopped early is evaluated on the frames it tracked."""
@@ -379,8 +433,7 @@ def evaluate(outcome: RunOutcome, benchmark: str | None) -> SequenceMetrics | No
     if gt is None or outcome.frames_done == 0:
         return None
     info = outcome.sequence.info
-    # Ctrl-C can land between counting a frame and keeping its rows; the rows decide the length then.
-    done = max(outcome.frames_done, int(outcome.results.frames.max(initial=0)))
+    done = outcome.frames_done
     if done < info.length:
         info = dataclasses.replace(info, length=done)
         gt = gt.until(done)

@@ -13,6 +13,7 @@ from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.decisions import decisions
+from grasp_viewer.interrupts import INTERRUPTED
 from grasp_viewer.options import ShowProgress, expand_options
 from grasp_viewer.output_files import write_text
 from grasp_viewer.providers import PerceptionChoice
@@ -22,6 +23,7 @@ from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.mot import format_results
+from tracker.io.outputs import check_output
 from tracker.trace import (
     DETECTION_TIER_DROPPED,
     DETECTION_TIER_HIGH,
@@ -84,6 +86,8 @@ def replay(
     tracker: TrackerChoice,
 ) -> None:
     """Summarise a recording; with options, one frame's decisions, the results, or a re-run."""
+    if export is not None:
+        check_output(export)  # before anything is read or re-run
     rec = open_recording(recording)
     if frame is not None:
         print_frame(rec, frame)
@@ -254,6 +258,8 @@ def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str
     print_metrics(
         [outcome], title=f"{tracker.run_name} on {sequence_spec.source} (re-run of {rec.path.name})"
     )
+    if outcome.interrupted:
+        raise typer.Exit(INTERRUPTED)
 
 
 def register(app: typer.Typer) -> None:
