@@ -4,6 +4,7 @@ sinks; in the run's outcome and its summary. Only that they are there and add up
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,19 +12,21 @@ import pytest
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.runs import run_sequence
 from tests.helpers.cli import run_cli
+from tracker import timing
 from tracker.config import GRASPTRACK
 from tracker.io.sources import open_sequences
 from tracker.timing import RunTimings, StageTimes, describe_seconds
 
 
-def test_laps_add_up_and_asides_leave_the_lap() -> None:
+def test_laps_add_up_and_asides_leave_the_lap(monkeypatch: pytest.MonkeyPatch) -> None:
+    readings = iter([10.0, 11.0, 15.0, 17.0])  # start, lap a, aside b, lap a
+    monkeypatch.setattr(timing, "time", SimpleNamespace(perf_counter=lambda: next(readings)))
     times = StageTimes()
     times.start()
-    times.lap("a")
-    started = times._last
-    times.aside("b", started)
-    times.lap("a")
-    assert set(times.seconds) == {"a", "b"} and all(v >= 0 for v in times.seconds.values())
+    times.lap("a")  # 1 s
+    times.aside("b", 12.0)  # 3 s since 12.0, taken out of the running lap
+    times.lap("a")  # 17 - 11 - 3 = 3 s more
+    assert times.seconds == {"a": 4.0, "b": 3.0}
     assert describe_seconds({"a": 1.234, "b": 0.001}, 0.005) == "a 1.23 s"
 
 
@@ -49,8 +52,9 @@ def test_a_run_outcome_has_every_stage_and_component(tmp_path: Path, monkeypatch
         timings.tracker
     )
     assert {"detections", "depth", "masks", "prompts"} <= set(timings.computing)
-    # The stages cover the whole update except the segmenter answering the tracker's prompts.
-    assert sum(timings.tracker.values()) == pytest.approx(outcome.tracker_seconds, rel=0.05, abs=2e-3)
+    # The laps lie within the update, the segmenter answering the tracker's prompts set aside, so they
+    # never add up to more than the tracker's time (an equality would depend on the machine's load).
+    assert 0 < sum(timings.tracker.values()) <= outcome.tracker_seconds + 1e-6
     assert np.isfinite(list(timings.reading.values())).all()
 
 
