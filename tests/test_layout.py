@@ -36,3 +36,50 @@ def test_the_readme_lists_every_application_module() -> None:
     listed = {name.removesuffix(".py") for name in re.findall(r"\b([a-z_]+\.py|commands/)", layout)}
     present = {p.stem for p in APP.glob("*.py") if p.stem != "__init__"} | {"commands/"}
     assert listed == present
+
+
+def _runtime_imports(path: Path) -> set[str]:
+    """Modules imported anywhere in the file (inside functions too), except under `if TYPE_CHECKING:`."""
+    tree = ast.parse(path.read_text())
+    typing_only = {
+        id(inner)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")
+        for inner in ast.walk(node)
+    }
+    modules = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.ImportFrom) and node.module:
+            modules.add(node.module)
+            modules.update(f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            modules.update(alias.name for alias in node.names)
+    return modules
+
+
+def test_the_tracker_library_has_no_import_cycle() -> None:
+    library = REPO / "tracker"
+    names = {
+        ".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in library.rglob("*.py")
+    }
+    graph = {
+        name: sorted(m for m in _runtime_imports(path) if m in names and m != name)
+        for name, path in names.items()
+    }
+    state: dict[str, str] = {}
+
+    def visit(name: str, path: list[str]) -> None:
+        state[name] = "open"
+        for other in graph[name]:
+            assert state.get(other) != "open", f"import cycle: {' -> '.join([*path, name, other])}"
+            if other not in state:
+                visit(other, [*path, name])
+        state[name] = "done"
+
+    for name in sorted(graph):
+        if name not in state:
+            visit(name, [])
+    assert len(graph) > 40  # the walk saw the library
