@@ -49,16 +49,17 @@ def frame(boxes: list[list[int]], masks: list[InstanceMask]) -> FrameInputs:
 
 
 def occupied(mask: InstanceMask, size: float) -> int:
-    """Voxels of the mask's valid pixels, counted with a set of cells, one pixel at a time."""
+    """Voxels of the mask's valid pixels on the cloud's own grid (anchored at its min corner, as voxel
+    IoU's pair grids are), counted with a set of cells, one point at a time in float32 as the clouds."""
     depth = depth_map()
-    cells = set()
+    points = []
     for r, c in zip(*np.nonzero(mask.to_full((HEIGHT, WIDTH))), strict=True):
         z = float(depth[r, c])
-        if not math.isfinite(z):
-            continue
-        x, y = (c + 0.5 - CAMERA.cx) * z / CAMERA.fx, (r + 0.5 - CAMERA.cy) * z / CAMERA.fy
-        cells.add((math.floor(np.float32(x) / size), math.floor(np.float32(y) / size), math.floor(z / size)))
-    return len(cells)
+        if math.isfinite(z):
+            x, y = (c + 0.5 - CAMERA.cx) * z / CAMERA.fx, (r + 0.5 - CAMERA.cy) * z / CAMERA.fy
+            points.append(np.array([x, y, z], np.float32))
+    low = np.min(points, axis=0)
+    return len({tuple(int(v) for v in (p - low) / np.float32(size)) for p in points})
 
 
 def test_the_diagnostic_counts_a_hand_built_scene() -> None:

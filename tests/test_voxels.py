@@ -8,7 +8,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tracker.clouds import CloudSet
-from tracker.voxels import POINTS_PER_CHUNK, candidate_pairs, voxel_indices, voxel_iou_matrix
+from tracker.voxels import (
+    POINTS_PER_CHUNK,
+    candidate_pairs,
+    occupied_voxel_counts,
+    voxel_indices,
+    voxel_iou_matrix,
+)
 
 
 def brute_force_iou(a: np.ndarray, b: np.ndarray, size: float, grid: str) -> float:
@@ -193,3 +199,23 @@ def test_tracker_like_clouds_match_brute_force(spec) -> None:
     m = voxel_iou_matrix(CloudSet.from_list(dets), CloudSet.from_list(tracks), size)
     expected = np.array([[brute_force_iou(d, t, size, "pair") for t in tracks] for d in dets])
     np.testing.assert_allclose(m, expected, atol=1e-12)
+
+
+def own_grid_voxels(cloud: np.ndarray, size: float) -> int:
+    """The definition written out: cells of floor((p - min corner) / size), float32 as the clouds."""
+    if cloud.shape[0] == 0:
+        return 0
+    points = cloud.astype(np.float32)
+    low = points.min(axis=0)
+    return len({tuple(int(v) for v in (p - low) / np.float32(size)) for p in points})
+
+
+@pytest.mark.parametrize("size", [0.02, 0.2, 0.4])
+def test_occupied_voxel_counts_match_the_definition_on_both_paths(size: float) -> None:
+    rng = np.random.default_rng(7)
+    person = rng.normal([0, 0, 8], [0.2, 0.5, 0.1], (3000, 3))
+    strayed = np.vstack([person[:500], [[0.0, 0.0, 60.0]]])  # a point far behind: the sort path
+    clouds = [person, np.empty((0, 3)), strayed, rng.normal([1, 0, 5], 0.05, (40, 3))]
+    counts = occupied_voxel_counts(CloudSet.from_list([c.astype(np.float32) for c in clouds]), size)
+    assert counts.tolist() == [own_grid_voxels(c, size) for c in clouds]
+    assert counts[1] == 0 and counts[2] > 0

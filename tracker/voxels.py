@@ -62,12 +62,30 @@ def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
 
 
 def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
-    """(N,) voxels each cloud occupies on the global grid (0 for an empty cloud), all clouds at once."""
+    """(N,) voxels each cloud occupies on its own grid, anchored at its min corner as voxel IoU's pair
+    grids are (0 for an empty cloud); all clouds at once, by the pair grid's occupancy sweep."""
     cloud_set = as_cloud_set(clouds)
-    if not len(cloud_set):
-        return np.zeros(0, np.int64)
-    owner, _ = _cloud_voxels(cloud_set, voxel_size)
-    return np.bincount(owner, minlength=len(cloud_set))
+    counts = np.zeros(len(cloud_set), np.int64)
+    which = np.flatnonzero(cloud_set.sizes > 0)
+    if not which.size:
+        return counts
+    size = np.float32(voxel_size)
+    origin = cloud_set.lows[which].astype(np.float32)
+    shape = ((cloud_set.highs[which].astype(np.float32) - origin) / size).astype(np.int64) + 1
+    cells, points = shape.prod(axis=1), cloud_set.sizes[which]
+    swept = np.flatnonzero((cells <= MAX_CELLS_PER_CHUNK) & (cells <= CELLS_PER_POINT * points))
+    for part in _chunks(points[swept], POINTS_PER_CHUNK, cells[swept], MAX_CELLS_PER_CHUNK):
+        chosen = swept[part]
+        grid, starts = _occupied_blocks(cloud_set, which[chosen], origin[chosen], shape[chosen], size)
+        counts[which[chosen]] = np.add.reduceat(grid, starts, dtype=np.int64)
+    # A grid far larger than its points (a stray point far behind the person): sort its points instead.
+    sorted_clouds = np.setdiff1d(np.arange(which.size), swept)
+    if sorted_clouds.size:
+        indices, sizes = _pair_axis_indices(cloud_set, which[sorted_clouds], origin[sorted_clouds], size)
+        owner = np.repeat(np.arange(sorted_clouds.size), sizes)
+        unique = np.unique(_pack(indices.T.astype(np.int64), owner)) >> (3 * AXIS_BITS)
+        counts[which[sorted_clouds]] = np.bincount(unique, minlength=sorted_clouds.size)
+    return counts
 
 
 def _pack(ijk: np.ndarray, group: np.ndarray | None) -> np.ndarray:
@@ -211,21 +229,24 @@ def _occupancy_pairs(
     voxel_size: np.float32,
 ) -> np.ndarray:
     """Each pair's grid as a block of a flat occupancy array per side; counts are sums over blocks."""
-    total = int(shape.prod(axis=1).sum())
-
-    def occupancy(clouds: CloudSet, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        flat, _, starts = _pair_cells(clouds, which, origin, shape, voxel_size)
-        grid = np.zeros(total, np.uint8)
-        grid[flat] = 1
-        return grid, starts
-
-    grid_a, starts = occupancy(a, ia)
-    grid_b, _ = occupancy(b, ib)
+    grid_a, starts = _occupied_blocks(a, ia, origin, shape, voxel_size)
+    grid_b, _ = _occupied_blocks(b, ib, origin, shape, voxel_size)
     count_a = np.add.reduceat(grid_a, starts, dtype=np.int64)
     count_b = np.add.reduceat(grid_b, starts, dtype=np.int64)
     grid_a &= grid_b
     inter = np.add.reduceat(grid_a, starts, dtype=np.int64)
     return inter / (count_a + count_b - inter)
+
+
+def _occupied_blocks(
+    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, shape: np.ndarray, voxel_size: np.float32
+) -> tuple[np.ndarray, np.ndarray]:
+    """One byte per cell of each grid k (origin[k], shape[k]), laid end to end, set where a point of
+    clouds[which[k]] lands; and each grid's first cell."""
+    flat, _, starts = _pair_cells(clouds, which, origin, shape, voxel_size)
+    grid = np.zeros(int(shape.prod(axis=1).sum()), np.uint8)
+    grid[flat] = 1
+    return grid, starts
 
 
 def _pair_cells(
