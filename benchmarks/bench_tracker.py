@@ -26,6 +26,7 @@ import dataclasses
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -51,13 +52,16 @@ REFERENCE_OCSORT_FPS = 780.0
 
 
 def best_fps(config: TrackerConfig, frames: list[FrameInputs], repeats: int) -> float:
+    """Frames/s of the best of `repeats` runs, after one untimed run that answers (and memoises) the
+    tracker's box prompts, as `run` takes them from the perception cache: the tracker alone is timed."""
     best = float("inf")
-    for _ in range(repeats):
+    for repeat in range(repeats + 1):
         tracker = GraspTracker(config)
         started = time.perf_counter()
         for inputs in frames:
             tracker.update(inputs)
-        best = min(best, time.perf_counter() - started)
+        if repeat:
+            best = min(best, time.perf_counter() - started)
     return len(frames) / best
 
 
@@ -91,9 +95,8 @@ def grasptrack_frames(sequence: Path) -> list[FrameInputs]:
         boxes = dets.frame(index)
         depth, masks = synthetic_perception(boxes, camera, (info.height, info.width))
 
-        def segment(prompts: np.ndarray, shape=(info.height, info.width)) -> list[InstanceMask]:
-            return [ellipse_mask(p, shape) for p in prompts]
-
+        shape = (info.height, info.width)
+        segment = memoised(lambda prompts, shape=shape: [ellipse_mask(p, shape) for p in prompts])
         frames.append(FrameInputs(boxes, depth, "m", masks, None, camera, segment))
     return frames
 
@@ -143,7 +146,8 @@ def full_resolution_clouds(people: int) -> tuple[CloudSet, CloudSet]:
         frame = renderer.render(index, shade=False)
         masks = [frame.mask(int(i)) for i in frame.annotations.ids]
         boxes = frame.annotations.boxes
-        _, cloud_set = measure_objects(frame.depth, "m", scene.rig.camera, boxes, masks, build_clouds=True)
+        measured = measure_objects(frame.depth, "m", scene.rig.camera, boxes, masks, build_clouds=True)
+        cloud_set = measured.clouds
         assert cloud_set is not None
         return cloud_set
 
@@ -159,6 +163,22 @@ def python_sets_candidates(a: CloudSet, b: CloudSet, size: float) -> np.ndarray:
     return out
 
 
+def memoised(
+    segment: Callable[[np.ndarray], list[InstanceMask]],
+) -> Callable[[np.ndarray], list[InstanceMask]]:
+    """A frame's box-prompted segmenter that answers each box once (the perception cache's role in `run`)."""
+    answers: dict[tuple[float, ...], InstanceMask] = {}
+
+    def answer(boxes: np.ndarray) -> list[InstanceMask]:
+        missing = [b for b in boxes if tuple(b) not in answers]
+        if missing:
+            for box, mask in zip(missing, segment(np.array(missing)), strict=True):
+                answers[tuple(box)] = mask
+        return [answers[tuple(b)] for b in boxes]
+
+    return answer
+
+
 def scenario_inputs(name: str) -> list[FrameInputs]:
     """A scenario's frames as the tracker gets them from `run` (exact synthetic perception), with the box
     prompts answered beforehand: the tracker's time alone is timed."""
@@ -169,17 +189,7 @@ def scenario_inputs(name: str) -> list[FrameInputs]:
     for index in range(1, sequence.info.length + 1):
         context = FrameContext(sequence, index)
         detections = providers.detector.detect(context)
-        answers: dict[tuple[float, ...], InstanceMask] = {}
-
-        def segment(boxes: np.ndarray, context=context, answers=answers) -> list[InstanceMask]:
-            missing = [b for b in boxes if tuple(b) not in answers]
-            if missing:
-                for box, mask in zip(
-                    missing, providers.segmenter.segment(context, np.array(missing)), strict=True
-                ):
-                    answers[tuple(box)] = mask
-            return [answers[tuple(b)] for b in boxes]
-
+        segment = memoised(lambda boxes, context=context: providers.segmenter.segment(context, boxes))
         frames.append(
             FrameInputs(
                 detections,
