@@ -34,6 +34,9 @@ def print_outcome(outcome: RunOutcome) -> None:
         console.print(f"  voxels    {outcome.voxel_size:g} {unit}{default}{clouds}")
         if outcome.clouds is not None and outcome.clouds.degenerate():
             console.print(f"  [yellow]{degenerate_warning(outcome)}[/yellow]")
+    if outcome.timings is not None:
+        for label, text in outcome.timings.lines():
+            console.print(f"  {label:<9} {text}")
     if outcome.results_path is not None:
         console.print(f"  results   {outcome.results_path}")
     if outcome.recording_path is not None:

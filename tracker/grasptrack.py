@@ -15,6 +15,7 @@ reported and deleted by OC-SORT's rules. With the `ocsort` preset every step is 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ from tracker.cues import (
 from tracker.frame import CloudStats, FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
 from tracker.masks import InstanceMask
+from tracker.timing import StageTimes
 from tracker.trace import (
     DETECTION_TIER_HIGH,
     DETECTION_TIER_LOW,
@@ -71,6 +73,8 @@ class GraspTracker:
     def __init__(self, config: TrackerConfig = GRASPTRACK, trace: bool = False) -> None:
         self.config = config
         self.trace_enabled = trace
+        self.stage_times = StageTimes()
+        """Seconds per stage over all updates (the box-prompted segmenter's under "prompts")."""
         self._depth_noise = (
             DepthNoise(
                 p0=config.kf_depth_p0,
@@ -93,6 +97,8 @@ class GraspTracker:
     # --- the frame loop -----------------------------------------------------------------------------
     def update(self, inputs: FrameInputs) -> FrameResult:
         cfg = self.config
+        times = self.stage_times
+        times.start()
         self.frame_count += 1
         boxes = inputs.detections
         scores = boxes[:, 4]
@@ -104,6 +110,7 @@ class GraspTracker:
             # A detection without a cloud takes no part in this frame: no match, no birth.
             has_cloud = dets.clouds.sizes > 0
             high_rows, low_rows = high_rows[has_cloud[high_rows]], low_rows[has_cloud[low_rows]]
+        times.lap("measure")
         tracing = self.trace_enabled
         events: list[TrackEvent] = []
         stages: list[StageTrace] = []
@@ -118,10 +125,12 @@ class GraspTracker:
         track_traces = (
             [self._trace_track(t, box) for t, box in zip(tracks, predicted, strict=True)] if tracing else []
         )
+        times.lap("predict")
         track_clouds = self._track_clouds(
             inputs, predicted, bool(high_rows.size or (cfg.use_byte and low_rows.size))
         )
         last_boxes = np.array([t.last_observation for t in tracks]).reshape(-1, 5)
+        times.lap("track clouds")
 
         # Stage 1: high-score detections vs predicted tracks.
         stage1, stage1_cues = self._first_stage(dets, high_rows, predicted, track_clouds)
@@ -135,6 +144,7 @@ class GraspTracker:
                     "high", high_rows, tracks, stage1_cues, stage1.matches, stage1.rejected, stage1.shortcut
                 )
             )
+        times.lap("high")
 
         # Stage 2 (BYTE): low-score detections vs the predicted boxes of the unmatched tracks.
         if cfg.use_byte and low_rows.size and unmatched_trks.size:
@@ -155,6 +165,7 @@ class GraspTracker:
                 )
             if geometric.max() > cfg.iou_threshold:
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
+        times.lap("low")
 
         # Stage 3 (OCR): leftover high detections vs the tracks' last observations.
         if unmatched_dets.size and unmatched_trks.size:
@@ -190,6 +201,7 @@ class GraspTracker:
             if geometric.max() > cfg.iou_threshold:
                 unmatched_dets = np.setdiff1d(unmatched_dets, unmatched_dets[kept[:, 0]])
                 unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
+        times.lap("ocr")
 
         if cfg.danc and cfg.depth_state and unmatched_trks.size:
             self._occlude_missed_tracks(
@@ -211,6 +223,7 @@ class GraspTracker:
         clouds = self._cloud_stats(
             dets, np.union1d(high_rows, low_rows), high_rows, track_clouds, stage1_cues
         )
+        times.lap("births and deaths")
         trace = None
         if tracing:
             self._finish_track_traces(track_traces, track_clouds)
@@ -225,6 +238,7 @@ class GraspTracker:
                 events=events,
                 outputs=outputs,
             )
+            times.lap("trace")
         return FrameResult(self.frame_count, outputs, trace, clouds)
 
     # --- measurement --------------------------------------------------------------------------------
@@ -268,11 +282,7 @@ class GraspTracker:
         depths[rows] = row_depths
         pixels[rows] = row_pixels
         if row_clouds is not None:
-            # rows are ascending, so spreading their sizes over all rows keeps the points in place.
-            sizes = np.zeros(count, np.int64)
-            sizes[rows] = row_clouds.sizes
-            offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-            clouds = CloudSet.from_arrays(row_clouds.points, offsets)
+            clouds = row_clouds.placed(rows, count)
         if cfg.danc and rows.size:
             if cfg.occlusion_test == "voxel":
                 assert clouds is not None
@@ -310,7 +320,9 @@ class GraspTracker:
                 raise ValueError(
                     "track_cloud 'predicted_box_mask' needs a box-prompted segmenter (segment_boxes)"
                 )
+            started = time.perf_counter()
             masks = list(inputs.segment_boxes(boxes[:, :4]))
+            self.stage_times.aside("prompts", started)
             if len(masks) != boxes.shape[0]:
                 raise ValueError(f"segmenter returned {len(masks)} masks for {boxes.shape[0]} boxes")
         _, clouds, _ = measure_objects(
