@@ -26,13 +26,15 @@ import logging
 import multiprocessing
 import os
 import shutil
+import signal
 import socket
 import tempfile
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from types import FrameType
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -52,6 +54,8 @@ BACKENDS: tuple[Backend, ...] = ("process", "ray")
 SearchKind = Literal["random", "grid"]
 RAY_MISSING = '--backend ray needs Ray, which is not installed: pip install "grasp-viewer[ray]"'
 OBJECTIVE = "HOTA"
+T = TypeVar("T")
+R = TypeVar("R")
 SCORES = ("HOTA", "AssA", "IDF1")
 """The scores a sweep's tables, CSV and plots show for each row or trial (in percent)."""
 
@@ -247,46 +251,115 @@ def run_jobs(
     description: str = "runs",
 ) -> list[JobResult]:
     """Every job's result, in the order of `jobs`, whatever order they finish in."""
+    results = dict(
+        finished_tasks(
+            run_job,
+            jobs,
+            backend=backend,
+            workers=workers,
+            address=address,
+            progress=progress,
+            description=description,
+        )
+    )
+    return [results[i] for i in range(len(jobs))]
+
+
+def finished_tasks(
+    function: Callable[[T], R],
+    items: list[T],
+    *,
+    backend: Backend = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+    description: str = "runs",
+    unit: str = "runs",
+) -> Iterator[tuple[int, R]]:
+    """(index of the item, function(item)) as each task finishes, on the backend; `function` and the
+    items must pickle (a module-level function, plain data).
+
+    Ctrl-C: tasks not started are cancelled; on the process pool the running ones end first (a
+    terminal's Ctrl-C reaches the workers too, which stop their runs as a run stops) and those that
+    ended with a result are yielded before KeyboardInterrupt is raised here, so a caller that keeps
+    results keeps every finished one."""
     workers = max(1, workers or os.cpu_count() or 1)
-    with progress_bar(description, len(jobs), progress, unit="runs") as advance:
+    with progress_bar(description, len(items), progress, unit=unit) as advance:
         if backend == "ray":
-            return _run_on_ray(jobs, workers, address, advance)
-        if workers == 1 or len(jobs) <= 1:
-            results = []
-            for job in jobs:
-                results.append(run_job(job))
+            yield from _run_on_ray(function, items, workers, address, advance)
+        elif workers == 1 or len(items) <= 1:
+            for index, item in enumerate(items):
+                yield index, function(item)
                 advance()
-            return results
-        return _run_on_pool(jobs, workers, advance)
+        else:
+            yield from _run_on_pool(function, items, workers, advance)
 
 
-def _run_on_pool(jobs: list[Job], workers: int, advance: Callable[[], None]) -> list[JobResult]:
+_busy = False
+"""In a pool worker: whether it is running a task (SIGINT stops a task, not an idle worker)."""
+
+
+def _start_worker() -> None:
+    # An idle worker that Ctrl-C reached would die with a traceback inside the pool's own loop; a busy
+    # one gets KeyboardInterrupt, which stops its run at a frame boundary as in the main process.
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        if _busy:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+
+
+def _in_worker(function: Callable[[T], R], item: T) -> R:
+    global _busy
+    _busy = True
+    try:
+        return function(item)
+    finally:
+        _busy = False
+
+
+def _run_on_pool(
+    function: Callable[[T], R], items: list[T], workers: int, advance: Callable[[], None]
+) -> Iterator[tuple[int, R]]:
     # forkserver: workers fork from a clean process (not from this one, which may hold model threads)
     # that has imported the tracker once for all of them.
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload([__name__])
-    results: dict[int, JobResult] = {}
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
-        pending: dict[Future[JobResult], int] = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(items)), mp_context=context, initializer=_start_worker
+    ) as pool:
+        pending: dict[Future[R], int] = {
+            pool.submit(_in_worker, function, item): i for i, item in enumerate(items)
+        }
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
-                    results[pending.pop(future)] = future.result()
+                    index = pending.pop(future)
+                    result = future.result()
                     advance()
+                    yield index, result
+        except KeyboardInterrupt:
+            pool.shutdown(wait=True, cancel_futures=True)
+            for future, index in pending.items():
+                if future.done() and not future.cancelled() and future.exception() is None:
+                    yield index, future.result()
+            raise
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
             raise
-    return [results[i] for i in range(len(jobs))]
 
 
 def _run_on_ray(
-    jobs: list[Job], workers: int, address: str | None, advance: Callable[[], None]
-) -> list[JobResult]:
+    function: Callable[[T], R],
+    items: list[T],
+    workers: int,
+    address: str | None,
+    advance: Callable[[], None],
+) -> Iterator[tuple[int, R]]:
     with ray_session(address, workers) as ray:
-        task = ray.remote(num_cpus=1, max_retries=0)(run_job)
-        pending = {task.remote(job): i for i, job in enumerate(jobs)}
-        results: dict[int, JobResult] = {}
+        task = ray.remote(num_cpus=1, max_retries=0)(function)
+        pending = {task.remote(item): i for i, item in enumerate(items)}
         try:
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
@@ -294,13 +367,13 @@ def _run_on_ray(
                     # Out of `pending` before ray.get: a job that raised is finished, and cancelling a
                     # finished task below crashes Ray's core worker.
                     index = pending.pop(ref)
-                    results[index] = _ray_result(ray, ref)
+                    result = _ray_result(ray, ref)
                     advance()
+                    yield index, result
         except BaseException:
             for ref in pending:
                 ray.cancel(ref)
             raise
-    return [results[i] for i in range(len(jobs))]
 
 
 def _ray_result(ray: Any, ref: Any) -> Any:

@@ -1,6 +1,7 @@
-"""`grasp-viewer diff SEQ` and `grasp-viewer diff A.rrd B.rrd`: the ID switches one run makes and the other
-does not, and why (grasp_viewer.diff_runs gets the runs, grasp_viewer.diff compares them, diff_console
-prints and report writes the HTML)."""
+"""`grasp-viewer diff SEQ`, `grasp-viewer diff SPLIT_DIR` and `grasp-viewer diff A.rrd B.rrd`: the ID
+switches one run makes and the other does not, and why (grasp_viewer.diff_runs gets the runs,
+grasp_viewer.diff compares them, diff_console prints and report writes the HTML; split_diff runs a
+split's sequences and split_report writes their index)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,9 @@ from grasp_viewer.recording import recording_file
 from grasp_viewer.report import write_report
 from grasp_viewer.runs import DEFAULT_OUT, record_mode
 from grasp_viewer.serve import serve_report
+from grasp_viewer.split_diff import diff_split, is_split, split_outputs, split_tasks
+from grasp_viewer.split_report import print_index, write_index
+from grasp_viewer.sweep import check_backend
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.outputs import reserve_outputs
@@ -31,8 +35,9 @@ def diff_command(
     targets: Annotated[
         list[str] | None,
         typer.Argument(
-            help="A sequence (scenario name, MOT folder or video, as for `run`) to track twice, or two "
-            "recordings A.rrd B.rrd to compare. Default: demo.",
+            help="A sequence (scenario name, MOT folder or video, as for `run`) to track twice, a split "
+            "folder of MOT sequences (each tracked twice, one index report), or two recordings A.rrd "
+            "B.rrd to compare. Default: demo.",
             show_default=False,
         ),
     ] = None,
@@ -62,7 +67,8 @@ def diff_command(
         typer.Option(
             "--report",
             help="HTML failure report. Default: <out>/<SEQ>__diff.html (for two recordings: "
-            "<A>__vs__<B>.html).",
+            "<A>__vs__<B>.html; for a split, its index: <out>/<SPLIT>__diff-index.html, each sequence's "
+            "report <out>/<SEQ>__diff.html).",
             show_default=False,
         ),
     ] = None,
@@ -77,6 +83,34 @@ def diff_command(
     serve_port: Annotated[
         int, typer.Option("--serve-port", help="HTTP port of the served report (0 picks a free one).")
     ] = 8765,
+    backend: Annotated[
+        str,
+        typer.Option(
+            "--backend",
+            help="For a split folder, where its sequences run, one task each: `process` (a local process "
+            "pool) or `ray` (Ray, as for `ablate`; a cluster's nodes need the split, the output folder and "
+            "the perception cache on a shared filesystem).",
+        ),
+    ] = "process",
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            min=1,
+            help="For a split folder, sequences diffed at once: pool processes, or CPUs of the local Ray "
+            "(1 = one after another in this process). (default: the number of CPUs)",
+            show_default=False,
+        ),
+    ] = None,
+    address: Annotated[
+        str | None,
+        typer.Option(
+            "--address",
+            help="For a split folder with --backend ray, the Ray cluster's address (e.g. ray://head:10001 "
+            "or auto). (default: start a local Ray, shut it down afterwards)",
+            show_default=False,
+        ),
+    ] = None,
     options: RunOptions,
     tracker: TrackerChoice,
     perception: PerceptionChoice,
@@ -105,6 +139,35 @@ def diff_command(
         raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
     mode = record_mode(record)
     folder = out if out is not None else DEFAULT_OUT
+    runs_on = check_backend(backend, address)
+    if is_split(given[0]):
+        if serve:
+            raise InputError(
+                "--serve serves one sequence's report: diff the split, then `grasp-viewer report "
+                "<out>/<SEQ>__diff.html --serve`"
+            )
+        tasks = split_tasks(given[0], tracker, perception, folder=folder, mode=mode, options=options)
+        split = Path(given[0]).resolve().name
+        index = report_path or folder / f"{split}__diff-index.html"
+        # Every sequence's outputs and the index, checked and claimed before the first run.
+        with reserve_outputs(*split_outputs(tasks, (index, json_path))):
+            result = diff_split(
+                tasks, split, backend=runs_on, workers=workers, address=address, progress=options.progress
+            )
+            print_index(result, Console())
+            write_index(index, result)
+            if json_path is not None:
+                write_text(json_path, json.dumps(result.to_json(), indent=1))
+        Console().print(f"  index     {index}", markup=False)
+        if json_path is not None:
+            Console().print(f"  json      {json_path}", markup=False)
+        if result.interrupted:
+            Console(stderr=True).print(
+                f"[yellow]interrupted: {len(result.finished)} of {len(tasks)} sequences compared; "
+                "the index lists them[/yellow]"
+            )
+            raise typer.Exit(INTERRUPTED)
+        return
     sequence = one_sequence(given[0], options)
     stem = output_stem(sequence.info.name, tracker)
     recording = folder / f"{stem}.rrd"

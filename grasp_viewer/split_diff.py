@@ -1,0 +1,234 @@
+"""`grasp-viewer diff SPLIT_DIR`: both associations on every sequence of a benchmark split.
+
+Each sequence is one task (sweep.finished_tasks: the process pool, or Ray) that does what `diff SEQ`
+does (diff_runs.diff_sequence on the sequence's own cached perception) and writes the sequence's
+side-by-side recording and report; it sends back a SequenceDiff, the sequence's row of the index report
+(split_report). Every output is checked and claimed here before the first task starts. Ctrl-C keeps the
+sequences that finished: their files stay, and the index lists them and names the others.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from grasp_viewer.diff_runs import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
+from grasp_viewer.options import RunOptions
+from grasp_viewer.providers import PerceptionChoice
+from grasp_viewer.report import write_report
+from grasp_viewer.runs import RecordMode, SequenceSpec, check_ground_truth_of
+from grasp_viewer.sweep import Backend, expand_sequences, finished_tasks
+from grasp_viewer.switch_causes import cause_counts
+from grasp_viewer.tracker_flags import TrackerChoice
+from tracker.errors import InputError
+from tracker.io.mot_sequence import is_mot_sequence
+from tracker.metrics import Benchmark
+from tracker.perception.cache import default_cache_root
+
+
+def is_split(spec: str) -> bool:
+    """A folder that is not itself a sequence: a split (open_sequences says which, if it is neither)."""
+    path = Path(spec)
+    return path.is_dir() and not is_mot_sequence(path)
+
+
+@dataclass(frozen=True)
+class SplitTask:
+    """One sequence's diff, as plain data for a worker."""
+
+    name: str
+    sequence: SequenceSpec
+    tracker: TrackerChoice
+    perception: PerceptionChoice
+    recording: Path
+    """The side-by-side recording (not written when mode is None)."""
+    report: Path
+    mode: RecordMode | None
+    benchmark: Benchmark | None
+
+
+@dataclass(frozen=True)
+class SequenceDiff:
+    """A finished sequence as the index shows it."""
+
+    name: str
+    report: Path
+    recording: Path | None
+    frames: int
+    idsw: dict[str, int | None]
+    """Run -> its ID switches (None without ground truth)."""
+    only_in: dict[str, int]
+    """Run -> the ID switches only it makes."""
+    causes: dict[str, dict[str, int]]
+    """Run -> cause id -> switches it explains."""
+
+    @property
+    def difference(self) -> int | None:
+        """ID switches of iou2d minus those of voxel: positive where voxel IoU avoids switches."""
+        first, second = (self.idsw[name] for name in RUN_NAMES)
+        return None if first is None or second is None else first - second
+
+    @classmethod
+    def of(cls, task: SplitTask, compared: ComparedRuns) -> SequenceDiff:
+        diff = compared.report
+        return cls(
+            task.name,
+            task.report,
+            compared.recording,
+            diff.frames_compared,
+            {name: run.idsw for name, run in diff.runs.items()},
+            {name: len(events) for name, events in diff.only_in.items()},
+            {name: dict(cause_counts(run.events)) for name, run in diff.runs.items()},
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        values = dataclasses.asdict(self)
+        values.update(
+            report=str(self.report),
+            recording=None if self.recording is None else str(self.recording),
+            difference=self.difference,
+        )
+        return values
+
+
+@dataclass(frozen=True)
+class SplitDiff:
+    """What the split's runs gave: the finished sequences (in the split's order) and the others."""
+
+    split: str
+    finished: list[SequenceDiff]
+    unfinished: list[str] = field(default_factory=list)
+
+    @property
+    def interrupted(self) -> bool:
+        return bool(self.unfinished)
+
+    def ranked(self) -> list[SequenceDiff]:
+        """Largest ID-switch difference (either sign) first; sequences without GT last; then by name."""
+        return sorted(
+            self.finished,
+            key=lambda s: (s.difference is None, -abs(s.difference or 0), s.name),
+        )
+
+    def totals(self) -> dict[str, dict[str, int]]:
+        """Run -> IDSW, only-in and each cause, summed over the finished sequences."""
+        out: dict[str, dict[str, int]] = {}
+        for name in RUN_NAMES:
+            total = {"idsw": 0, "only_in": 0}
+            for s in self.finished:
+                total["idsw"] += s.idsw[name] or 0
+                total["only_in"] += s.only_in[name]
+                for cause, count in s.causes[name].items():
+                    total[cause] = total.get(cause, 0) + count
+            out[name] = total
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "split": self.split,
+            "runs": list(RUN_NAMES),
+            "sequences": [s.to_json() for s in self.ranked()],
+            "unfinished": self.unfinished,
+            "totals": self.totals(),
+        }
+
+
+def diff_task(task: SplitTask) -> SequenceDiff:
+    """In a worker: both runs on one sequence, its recording and report written; KeyboardInterrupt when
+    Ctrl-C stopped a run (then nothing of the sequence is written)."""
+    options = RunOptions(frames=task.sequence.frames, benchmark=task.benchmark, progress=False)
+    compared = diff_sequence(
+        task.sequence.open(),
+        task.tracker,
+        task.perception,
+        recording_path=task.recording,
+        mode=task.mode,
+        options=options,
+    )
+    if compared is None:
+        raise KeyboardInterrupt  # the run kept its frames; a sequence's diff of part of it is not shown
+    write_report(
+        task.report, compared.report, compared.frames, compared.no_images, compared.linked_recordings
+    )
+    return SequenceDiff.of(task, compared)
+
+
+def split_tasks(
+    spec: str,
+    tracker: TrackerChoice,
+    choice: PerceptionChoice,
+    *,
+    folder: Path,
+    mode: RecordMode | None,
+    options: RunOptions,
+) -> list[SplitTask]:
+    """One task per sequence, outputs named as `diff SEQ` names them in `folder`; InputError (before
+    any run) for tracker flags diff refuses or ground truth evaluation would refuse."""
+    if "association" in tracker.changes:
+        raise InputError("diff runs both associations itself; leave out --association")
+    if not choice.no_cache:
+        # Workers (Ray's above all) may run in another folder: the cache is named absolutely.
+        cache = Path(choice.cache_dir or default_cache_root()).resolve()
+        choice = dataclasses.replace(choice, cache_dir=cache)
+    tasks = []
+    for sequence_spec, sequence in expand_sequences([spec], options.seed, options.frames):
+        check_ground_truth_of(sequence, options.benchmark)
+        stem = output_stem(sequence.info.name, tracker)
+        tasks.append(
+            SplitTask(
+                sequence.info.name,
+                sequence_spec,
+                tracker,
+                choice,
+                folder / f"{stem}.rrd",
+                folder / f"{stem}.html",
+                mode,
+                options.benchmark,
+            )
+        )
+    return tasks
+
+
+def split_outputs(tasks: list[SplitTask], index: tuple[Path | None, ...]) -> list[Path]:
+    """Every file the split's diff writes: each sequence's recording and report, then `index` (the
+    index report, its JSON); InputError when an index file is also a sequence's."""
+    outputs = [p for t in tasks for p in (None if t.mode is None else t.recording, t.report) if p is not None]
+    for path in index:
+        if path is not None and path in outputs:
+            raise InputError(f"{path}: is also a sequence's output; choose another --report or --json")
+    return outputs + [p for p in index if p is not None]
+
+
+def diff_split(
+    tasks: list[SplitTask],
+    split: str,
+    *,
+    backend: Backend,
+    workers: int | None,
+    address: str | None,
+    progress: bool,
+) -> SplitDiff:
+    """Every task on the backend (their outputs claimed by the caller, split_outputs): what finished,
+    and, when Ctrl-C stopped it, what did not."""
+    finished: dict[int, SequenceDiff] = {}
+    try:
+        for i, result in finished_tasks(
+            diff_task,
+            tasks,
+            backend=backend,
+            workers=workers,
+            address=address,
+            progress=progress,
+            description=f"diff {split}",
+            unit="sequences",
+        ):
+            finished[i] = result
+    except KeyboardInterrupt:
+        pass  # the finished sequences are kept; the index names the others
+    return SplitDiff(
+        split,
+        [finished[i] for i in sorted(finished)],
+        [t.name for i, t in enumerate(tasks) if i not in finished],
+    )

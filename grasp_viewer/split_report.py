@@ -1,0 +1,166 @@
+"""The index report of `grasp-viewer diff SPLIT_DIR`: the sequences ranked by the difference in ID
+switches between the runs, the totals per run and per cause, and links into each sequence's report and
+side-by-side recording (files beside the index, linked by relative URLs so the folder can move); the same
+ranking printed as a table. An interrupted split's index lists what finished and names the rest.
+"""
+
+from __future__ import annotations
+
+import html
+import urllib.parse
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from grasp_viewer.diff_runs import RUN_NAMES
+from grasp_viewer.output_files import write_text
+from grasp_viewer.split_diff import SequenceDiff, SplitDiff
+from grasp_viewer.switch_causes import CAUSES
+from grasp_viewer.viewer_links import view_command_line
+
+STYLE = """
+body { font: 14px/1.4 system-ui, sans-serif; margin: 24px; color: #222; max-width: 1500px; }
+h1 { font-size: 22px; } h2 { font-size: 18px; margin-top: 28px; }
+table { border-collapse: collapse; margin: 6px 0 12px; }
+td, th { border: 1px solid #ccc; padding: 2px 7px; text-align: right; font-variant-numeric: tabular-nums; }
+th { background: #f2f2f2; } td.name, th.name { text-align: left; } tr.total td { font-weight: bold; }
+.note { color: #8a5300; } code { font-size: 12px; }
+"""
+
+
+def _e(value: object) -> str:
+    return html.escape(str(value))
+
+
+def _count(value: int | None) -> str:
+    return "no GT" if value is None else str(value)
+
+
+def _signed(value: int | None) -> str:
+    return "–" if value is None else f"{value:+d}"
+
+
+def _href(target: Path, folder: Path) -> str:
+    """A relative link from the index's folder (the outputs share it; else an absolute file URL)."""
+    if target.parent.resolve() == folder.resolve():
+        return urllib.parse.quote(target.name)
+    return target.resolve().as_uri()
+
+
+def _cause_ids(split: SplitDiff) -> list[str]:
+    totals = split.totals()
+    return [c for c in [*CAUSES, "?"] if any(totals[name].get(c) for name in RUN_NAMES)]
+
+
+def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
+    report = f'<a class="report" href="{_e(_href(s.report, folder))}">{_e(s.name)}</a>'
+    if s.recording is None:
+        recording = "–"
+    else:
+        command = _e(view_command_line(s.recording, None))
+        recording = (
+            f'<a class="recording" href="{_e(_href(s.recording, folder))}">{_e(s.recording.name)}</a>'
+            f"<br><code>{command}</code>"
+        )
+    cells = [
+        str(rank),
+        f'<td class="name">{report}</td>',
+        str(s.frames),
+        *(_count(s.idsw[name]) for name in RUN_NAMES),
+        _signed(s.difference),
+        *(str(s.only_in[name]) for name in RUN_NAMES),
+        f'<td class="name">{recording}</td>',
+    ]
+    body = "".join(c if c.startswith("<td") else f"<td>{c}</td>" for c in cells)
+    attributes = f'class="sequence" data-sequence="{_e(s.name)}" data-difference="{_signed(s.difference)}"'
+    return f"<tr {attributes}>{body}</tr>"
+
+
+def render_index(split: SplitDiff, folder: Path) -> str:
+    """The index as one HTML document (no scripts, no external resources) for a file in `folder`."""
+    first, second = RUN_NAMES
+    title = f"ID switches: {first} vs {second} on {split.split}"
+    header = ["#", '<th class="name">sequence (report)</th>', "frames"]
+    header += [f"IDSW {_e(n)}" for n in RUN_NAMES]
+    header += [f"difference ({_e(first)} − {_e(second)})"]
+    header += [f"only in {_e(n)}" for n in RUN_NAMES]
+    header += ['<th class="name">side-by-side recording</th>']
+    head = "".join(h if h.startswith("<th") else f"<th>{h}</th>" for h in header)
+    rows = [_sequence_row(k, s, folder) for k, s in enumerate(split.ranked(), start=1)]
+    totals = split.totals()
+    difference = totals[first]["idsw"] - totals[second]["idsw"]
+    total_cells = ["", '<td class="name">total</td>', str(sum(s.frames for s in split.finished))]
+    total_cells += [f'<td data-total-idsw="{_e(n)}">{totals[n]["idsw"]}</td>' for n in RUN_NAMES]
+    total_cells += [_signed(difference), *(str(totals[n]["only_in"]) for n in RUN_NAMES), ""]
+    rows.append(
+        '<tr class="total">'
+        + "".join(c if c.startswith("<td") else f"<td>{c}</td>" for c in total_cells)
+        + "</tr>"
+    )
+    body = [
+        f"<h1>{_e(title)}</h1>",
+        f"<p>{len(split.finished)} of {len(split.finished) + len(split.unfinished)} sequences compared, "
+        f"ranked by the difference in ID switches (either sign, largest first); each name opens the "
+        f"sequence's report. Serve a report to open its switches in the web viewer: "
+        f"<code>grasp-viewer report REPORT.html --serve</code>.</p>",
+    ]
+    if split.unfinished:
+        missing = _e(", ".join(split.unfinished))
+        body.append(f'<p class="note" id="unfinished">Interrupted: not compared: {missing}.</p>')
+    body.append(f'<table id="sequences"><tr>{head}</tr>{"".join(rows)}</table>')
+    causes = _cause_ids(split)
+    if causes:
+        cause_rows = "".join(
+            f'<tr><td class="name">{_e(CAUSES.get(c, c))}</td>'
+            + "".join(
+                f'<td data-cause-run="{_e(n)}" data-cause="{c}">{totals[n].get(c, 0)}</td>' for n in RUN_NAMES
+            )
+            + "</tr>"
+            for c in causes
+        )
+        cause_head = '<th class="name">cause</th>' + "".join(f"<th>{_e(n)}</th>" for n in RUN_NAMES)
+        body += [
+            "<h2>Causes of the ID switches, over the split (README: Causes of ID switches)</h2>",
+            f'<table id="causes"><tr>{cause_head}</tr>{cause_rows}</table>',
+        ]
+    return (
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{_e(title)}</title>'
+        f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
+    )
+
+
+def write_index(path: Path, split: SplitDiff) -> None:
+    """Render the index and write it atomically."""
+    write_text(path, render_index(split, path.parent))
+
+
+def print_index(split: SplitDiff, console: Console) -> None:
+    """The ranking and the cause totals as terminal tables."""
+    first, second = RUN_NAMES
+    table = Table(title=f"ID switches on {split.split}: {first} vs {second}", title_justify="left")
+    for column in ("sequence", "frames", *(f"IDSW {n}" for n in RUN_NAMES), f"{first} − {second}"):
+        table.add_column(column, justify="left" if column == "sequence" else "right")
+    for s in split.ranked():
+        idsw = (_count(s.idsw[n]) for n in RUN_NAMES)
+        table.add_row(s.name, str(s.frames), *idsw, _signed(s.difference))
+    totals = split.totals()
+    table.add_row(
+        "total",
+        str(sum(s.frames for s in split.finished)),
+        *(str(totals[n]["idsw"]) for n in RUN_NAMES),
+        _signed(totals[first]["idsw"] - totals[second]["idsw"]),
+        style="bold",
+    )
+    console.print(table)
+    causes = _cause_ids(split)
+    if causes:
+        cause_table = Table(title="causes of the ID switches, over the split", title_justify="left")
+        cause_table.add_column("cause", justify="left")
+        for name in RUN_NAMES:
+            cause_table.add_column(name, justify="right")
+        for c in causes:
+            cause_table.add_row(CAUSES.get(c, c), *(str(totals[n].get(c, 0)) for n in RUN_NAMES))
+        console.print(cause_table)
+    if split.unfinished:
+        console.print(f"  not compared (interrupted): {', '.join(split.unfinished)}", markup=False)
