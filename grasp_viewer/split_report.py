@@ -155,7 +155,7 @@ def print_index(split: SplitDiff, console: Console) -> None:
     console.print(table)
     causes = _cause_ids(split)
     if causes:
-        cause_table = Table(title="causes of the ID switches, over the split", title_justify="left")
+        cause_table = Table(title="causes over the split", title_justify="left")
         cause_table.add_column("cause", justify="left")
         for name in RUN_NAMES:
             cause_table.add_column(name, justify="right")

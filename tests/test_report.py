@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import base64
 import io
-import re
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +12,10 @@ from PIL import Image
 
 from grasp_viewer.diff_runs import ComparedRuns, diff_recordings
 from grasp_viewer.report import CROP_HEIGHT, FrameView, crop_region, render_crop, render_report, write_report
+from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, traced_scene
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
 IMAGES_PER_CARD = 2 * len(RUNS) + 1
 """Before and switch crops of each run, and the depth crop."""
 
@@ -71,28 +68,9 @@ def test_every_image_is_an_embedded_jpeg(report: Path) -> None:
         assert image.height == CROP_HEIGHT and image.width > 0
 
 
-@pytest.mark.skipif(
-    CHROMIUM is None, reason="no chromium binary (CI installs it: apt-get install -y chromium)"
-)
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
 def test_headless_chromium_loads_every_image(report: Path, tmp_path: Path) -> None:
-    # A copy with a script that, once the page has loaded, counts the images the browser decoded.
-    check = (
-        "<script>window.addEventListener('load', () => { const images = [...document.images];"
-        " const broken = images.filter(i => !(i.complete && i.naturalWidth > 0)).length;"
-        " document.body.setAttribute('data-images', images.length + ':' + broken); });</script>"
-    )
-    page = tmp_path / "page.html"
-    page.write_text(report.read_text().replace("</body>", check + "</body>"))
-    assert CHROMIUM is not None
-    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
-    command += ["--disable-component-update", "--disable-sync", "--no-first-run"]
-    command += [f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000", "--dump-dom"]
-    dom = subprocess.run(
-        [*command, page.as_uri()], capture_output=True, text=True, timeout=120, check=True
-    ).stdout
-    found = re.search(r'data-images="(\d+):(\d+)"', dom)
-    assert found is not None, "the page's load handler did not run"
-    assert (int(found.group(1)), int(found.group(2))) == (len(parse(report.read_text()).images), 0)
+    assert loaded_images(report, tmp_path) == (len(parse(report.read_text()).images), 0)
 
 
 def test_without_images_the_report_says_why(compared: ComparedRuns) -> None:

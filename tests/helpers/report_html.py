@@ -45,3 +45,48 @@ def parse(text: str) -> ReportParser:
     parser = ReportParser()
     parser.feed(text)
     return parser
+
+
+class IndexParser(HTMLParser):
+    """A split's index report: its sequence rows (in order, with their links), totals and cause counts."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[dict[str, str]] = []
+        self.links: list[str] = []
+        self.counts: dict[tuple[str, str], str] = {}
+        self.unfinished = ""
+        self._count: tuple[str, str] | None = None
+        self._in_unfinished = False
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        values = {k: v or "" for k, v in attrs}
+        if tag == "tr" and values.get("class") == "sequence":
+            self.rows.append(values)
+        elif tag == "a":
+            self.links.append(values["href"])
+            if self.rows and values.get("class") in ("report", "recording"):
+                self.rows[-1][values["class"]] = values["href"]
+        elif tag == "td" and "data-total-idsw" in values:
+            self._count = ("idsw", values["data-total-idsw"])
+        elif tag == "td" and "data-cause-run" in values:
+            self._count = (f"cause:{values['data-cause']}", values["data-cause-run"])
+        elif tag == "p" and values.get("id") == "unfinished":
+            self._in_unfinished = True
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "p":
+            self._in_unfinished = False
+
+    def handle_data(self, data: str) -> None:
+        if self._count is not None:
+            self.counts[self._count] = data.strip()
+            self._count = None
+        if self._in_unfinished:
+            self.unfinished += data
+
+
+def parse_index(text: str) -> IndexParser:
+    parser = IndexParser()
+    parser.feed(text)
+    return parser
