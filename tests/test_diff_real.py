@@ -1,0 +1,91 @@
+"""The whole diff flow on real footage: TUD-Stadtmitte with the offline perception (public Faster R-CNN
+detections, box-height depth, GrabCut masks, OSNet ReID) on its first frames: the causes are printed,
+the report opens in headless Chromium with every image loaded, and each link answers when served."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+from grasp_viewer.serve import ViewerServices, linked_recordings, report_server
+from grasp_viewer.switch_causes import CAUSES
+from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
+from tests.helpers.report_html import parse
+from tests.helpers.shared_data import MODELS, MOT15
+
+pytestmark = [pytest.mark.slow, pytest.mark.shared("mot15", "TUD-Stadtmitte")]
+
+SEQUENCE = MOT15 / "TUD-Stadtmitte"
+FRAMES = 45
+"""GrabCut is slow (about 0.25 s a frame here); the first ID switches (both runs) are at frame 43."""
+
+
+@pytest.fixture(scope="module")
+def diffed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """(the report, stdout) of `diff TUD-Stadtmitte` with the offline perception."""
+    out = tmp_path_factory.mktemp("tud")
+    command = [sys.executable, "-m", "grasp_viewer", "diff", str(SEQUENCE), "--frames", str(FRAMES)]
+    command += ["--out", str(out), "--json", str(out / "diff.json"), "--no-progress"]
+    command += ["--detector", "file", "--detections", str(SEQUENCE / "det" / "det_sort_frcnn.txt")]
+    command += ["--depth", "box-height", "--masks", "grabcut", "--reid", "onnx"]
+    command += ["--reid-model", str(MODELS / "reid" / "osnet_x0_25_msmt17.onnx")]
+    env = {**os.environ, "RERUN_ANALYTICS": "0", "COLUMNS": "160"}
+    env["GRASP_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    return out / "TUD-Stadtmitte__diff.html", done.stdout
+
+
+def test_the_causes_are_printed(diffed: tuple[Path, str]) -> None:
+    report, stdout = diffed
+    runs = json.loads((report.parent / "diff.json").read_text())["runs"]
+    causes = {e["cause"]["cause"] for run in runs.values() for e in run["events"]}
+    assert causes, f"no ID switch in {FRAMES} frames: nothing to explain"
+    assert "causes of the ID switches" in stdout
+    for cause in causes:
+        assert CAUSES[cause] in stdout
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+def test_headless_chromium_loads_every_image(diffed: tuple[Path, str], tmp_path: Path) -> None:
+    report, _ = diffed
+    assert loaded_images(report, tmp_path) == (len(parse(report.read_text()).images), 0)
+
+
+def test_every_link_answers_when_served(diffed: tuple[Path, str]) -> None:
+    report, _ = diffed
+    html = report.read_text()
+    links = parse(html).events
+    assert links, "no switch rows to link"
+    recordings = linked_recordings(html, report.parent)
+    assert [p.name for p in recordings] == ["TUD-Stadtmitte__diff.rrd"]
+    services = ViewerServices(recordings)
+    with services.running():
+        server = report_server(report, services, 0)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        try:
+            port = int(server.server_address[1])
+            for event in links:
+                path = f"/open?recording=TUD-Stadtmitte__diff.rrd&frame={event['data-frame']}"
+                assert path.replace("&", "&amp;")[1:] in html
+                answer = get(port, path)
+                assert answer.status == 302
+                target = answer.getheader("Location")
+                assert target == services.url("TUD-Stadtmitte__diff.rrd", int(event["data-frame"]))
+            assert get(services.viewer_port, "/").status == 200
+        finally:
+            server.shutdown()
+            server.server_close()
+
+
+def get(port: int, path: str) -> http.client.HTTPResponse:
+    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    connection.request("GET", path)
+    return connection.getresponse()
