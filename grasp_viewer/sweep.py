@@ -13,6 +13,9 @@ Backends:
 
 The tracker is deterministic, so both backends return the same metrics (only the timings differ).
 
+finished_tasks runs any picklable function over items on the same backends (a split's diff is one
+task per sequence) and yields each result as it finishes, so a caller keeps what finished on Ctrl-C.
+
 Searches (search_trials, run_search) draw the trials here, seeded (random) or as a grid, and evaluate them
 on the process pool or through Ray Tune (the same trials as points_to_evaluate), HOTA the objective.
 """
