@@ -13,6 +13,7 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,20 +36,31 @@ from tracker.perception.pipeline import Perception
 
 RUN_NAMES = ("iou2d", "voxel")
 """The two runs of `diff SEQ`, named by their association."""
+VIEWS_KEPT = 8
+"""Frame views (image, depth, masks) the report's frame source keeps at once."""
 
 
 # --- images for the report, from recordings ------------------------------------------------------------
 class RecordedFrames:
-    """The report's FrameSource: each run's frames as its recording holds them."""
+    """The report's FrameSource: each run's frames as its recording holds them.
 
-    def __init__(self, recordings: dict[str, Recording]) -> None:
+    The last few views are kept (a switch's card shows the same frames several times); keeping every
+    view would hold images, depth and masks of every switch's frames at once (GBs at 1080p).
+    """
+
+    def __init__(self, recordings: dict[str, Recording], kept: int = VIEWS_KEPT) -> None:
         self.recordings = recordings
-        self._views: dict[tuple[str, int], FrameView | None] = {}
+        self.kept = kept
+        self._views: OrderedDict[tuple[str, int], FrameView | None] = OrderedDict()
 
     def view(self, run: str, frame: int) -> FrameView | None:
         key = (run, frame)
-        if key not in self._views:
+        if key in self._views:
+            self._views.move_to_end(key)
+        else:
             self._views[key] = self._read(self.recordings[run], frame)
+            while len(self._views) > self.kept:
+                self._views.popitem(last=False)
         return self._views[key]
 
     @staticmethod

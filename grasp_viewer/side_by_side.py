@@ -21,6 +21,9 @@ from grasp_viewer.blueprint import DIFF_LOG, TIMELINE, run_root, side_by_side_bl
 from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, PARTIAL_SUFFIX, TOOL
 from tracker.io.atomic import create_temporary
 
+CHUNKS_PER_FLUSH = 64
+"""Chunks copied into the side-by-side recording between flushes to its file."""
+
 
 @dataclass(frozen=True)
 class DiffNote:
@@ -68,8 +71,12 @@ def write_side_by_side(
         for name, source in runs.items():
             root = run_root(name)
             # The chunks move as they are (no decoding); "/" (the annotation context) becomes the root.
-            chunks = rr.chunk.RrdReader(source).store().stream()
-            rec.send_chunks(c.with_entity_path(root + c.entity_path.rstrip("/")) for c in chunks)
+            # Read as a stream and flushed every few chunks, so memory stays that of a few chunks (a
+            # store, or one send of all chunks, holds the whole run: 4x the file here).
+            for count, chunk in enumerate(rr.chunk.RrdReader(source).stream(), start=1):
+                rec.send_chunks([chunk.with_entity_path(root + chunk.entity_path.rstrip("/"))])
+                if count % CHUNKS_PER_FLUSH == 0:
+                    rec.flush()
         for note in notes:
             rec.set_time(TIMELINE, sequence=note.frame)
             rec.log(DIFF_LOG, rr.TextLog(note.text, level=note.level))

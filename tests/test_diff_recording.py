@@ -99,3 +99,15 @@ def test_the_diff_of_two_recordings_finds_what_the_diff_of_the_traces_found(
     assert diff.divergence_basis == "tracks" and traced.divergence_basis == "ground truth"
     view = frames.view("voxel", 30)
     assert view is not None and view.rgb is not None and view.masks is not None and view.depth is not None
+
+
+def test_the_reports_frame_source_keeps_only_the_last_views(monkeypatch: pytest.MonkeyPatch) -> None:
+    from grasp_viewer.diff_runs import RecordedFrames
+
+    reads: list[int] = []
+    monkeypatch.setattr(RecordedFrames, "_read", staticmethod(lambda _, frame: reads.append(frame) or frame))
+    frames = RecordedFrames({"a": None}, kept=2)  # _read is replaced: no recording is opened
+    for frame in (1, 1, 2, 1, 3, 2):
+        assert frames.view("a", frame) == frame
+    # 1 was used again before 3 came, so 2 was the one let go, and is read again.
+    assert reads == [1, 2, 3, 2]
