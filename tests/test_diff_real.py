@@ -23,8 +23,9 @@ from tests.helpers.shared_data import MODELS, MOT15
 pytestmark = [pytest.mark.slow, pytest.mark.shared("mot15", "TUD-Stadtmitte")]
 
 SEQUENCE = MOT15 / "TUD-Stadtmitte"
-FRAMES = 45
-"""GrabCut is slow (about 0.25 s a frame here); the first ID switches (both runs) are at frame 43."""
+FRAMES = 90
+"""GrabCut is slow (about 0.25 s a frame here). The first ID switches (both runs) are at frame 43; the
+first that only one run makes (a card with images) at frame 86."""
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +57,9 @@ def test_the_causes_are_printed(diffed: tuple[Path, str]) -> None:
 @pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
 def test_headless_chromium_loads_every_image(diffed: tuple[Path, str], tmp_path: Path) -> None:
     report, _ = diffed
-    assert loaded_images(report, tmp_path) == (len(parse(report.read_text()).images), 0)
+    images = len(parse(report.read_text()).images)
+    assert images > 0, f"the report of {FRAMES} frames has no images: the check would prove nothing"
+    assert loaded_images(report, tmp_path) == (images, 0)
 
 
 def test_every_link_answers_when_served(diffed: tuple[Path, str]) -> None:
