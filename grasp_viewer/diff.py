@@ -37,11 +37,12 @@ from grasp_viewer.decisions import Decisions, decisions
 from tracker.cues import iou2d
 from tracker.frame import CloudStats
 from tracker.io.mot import GroundTruth
-from tracker.metrics import IdSwitchEvent
+from tracker.metrics import FragmentEvent, IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 
 if TYPE_CHECKING:
+    from grasp_viewer.fragment_causes import ExplainedFragment
     from grasp_viewer.switch_causes import SwitchCause
 
 GT_MATCH_IOU = 0.5
@@ -88,6 +89,10 @@ class FrameDigest:
     """Which track took each detection, and what decided it."""
     voxel_size: float = math.nan
     """The voxel edge of the frame, in its depth unit (FrameTrace.voxel_size)."""
+    tiers: np.ndarray = field(default_factory=lambda: np.empty(0, np.int8))
+    """(N,) each detection's tier (DetectionTrace.tier: 2 high, 1 low, 0 dropped)."""
+    reported: np.ndarray = field(default_factory=lambda: np.empty((0, 5)))
+    """(M, 5) the tracks the tracker reported this frame: x1, y1, x2, y2, track id."""
 
     @classmethod
     def from_trace(cls, frame: int, trace: FrameTrace) -> FrameDigest:
@@ -106,6 +111,8 @@ class FrameDigest:
             tracks,
             decisions(trace),
             trace.voxel_size,
+            dets.tier,
+            trace.outputs[:, :5],
         )
 
 
@@ -123,6 +130,8 @@ class RunDigest:
     frames: dict[int, FrameDigest] = field(default_factory=dict)
     switches: Sequence[IdSwitchEvent] | None = None
     """CLEAR's ID switches of the run (None without ground truth)."""
+    fragmentations: Sequence[FragmentEvent] | None = None
+    """CLEAR's fragmentations of the run (None without ground truth, or read from a recording)."""
     clouds: CloudStats | None = None
     """The depth-quality figures summed over the frames (None for a run without clouds)."""
 
@@ -241,6 +250,8 @@ class RunSummary:
     events: tuple[SwitchEvent, ...]
     clouds: CloudStats | None = None
     """The run's depth-quality figures (None for a run without clouds)."""
+    fragments: tuple[ExplainedFragment, ...] | None = None
+    """The run's fragmentations with their causes (grasp_viewer.fragment_causes; None when unknown)."""
 
 
 @dataclass(frozen=True)
@@ -287,6 +298,12 @@ class DiffReport:
                         "config": dict(run.config),
                         "events": [asdict(e) for e in run.events],
                         "depth_quality": None if run.clouds is None else run.clouds.summary(),
+                        "fragmentations": None
+                        if run.fragments is None
+                        else [
+                            {**asdict(f.event), "gap": f.gap, "cause": f.cause, "reasons": dict(f.reasons)}
+                            for f in run.fragments
+                        ],
                     }
                     for name, run in self.runs.items()
                 },

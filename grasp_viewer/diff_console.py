@@ -8,6 +8,7 @@ from rich.console import Console
 from rich.table import Table
 
 from grasp_viewer.diff import CUE_LABELS, DiffReport, SwitchEvent
+from grasp_viewer.fragment_causes import REASONS, fragment_counts
 from grasp_viewer.switch_causes import CAUSES, cause_counts
 
 MAX_TABLE_ROWS = 100
@@ -40,6 +41,7 @@ def print_diff(diff: DiffReport, console: Console) -> None:
         for run in diff.runs.values():
             _print_events(console, run.name, run.events)
         print_cause_counts(console, {name: run.events for name, run in diff.runs.items()})
+        print_fragment_counts(console, diff)
         _print_only_in(console, diff)
     divergence = (
         f"assignments diverge on {len(diff.divergence_frames)} of {diff.frames_compared} frames, first at "
@@ -146,6 +148,23 @@ def print_cause_counts(console: Console, events: dict[str, tuple[SwitchEvent, ..
         table.add_column(name, justify="right")
     for cause in shown:
         table.add_row(CAUSES.get(cause, cause), *(str(n[cause]) for n in counts.values()))
+    console.print(table)
+
+
+def print_fragment_counts(console: Console, diff: DiffReport) -> None:
+    """One row per cause, one column per run: how many of the run's fragmentations (CLEAR's Frag) it
+    explains; nothing when the runs' fragmentations are not known."""
+    runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
+    if not runs:
+        return
+    counts = {name: fragment_counts(fragments) for name, fragments in runs.items()}
+    table = Table(title="causes of the fragmentations", title_justify="left")
+    table.add_column("cause", justify="left")
+    for name, fragments in runs.items():
+        table.add_column(f"{name} ({len(fragments)})", justify="right")
+    for reason, label in REASONS.items():
+        if any(reason in n for n in counts.values()):
+            table.add_row(label, *(str(n[reason]) for n in counts.values()))
     console.print(table)
 
 

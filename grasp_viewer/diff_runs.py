@@ -19,6 +19,7 @@ from pathlib import Path
 
 from grasp_viewer.decisions import decisions
 from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.fragment_causes import explain_diff_fragments
 from grasp_viewer.options import RunOptions
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.reader import Recording, open_recording
@@ -158,6 +159,7 @@ def _run_once(
     )
     if outcome.metrics is not None:
         digest.switches = list(outcome.metrics.id_switches)
+        digest.fragmentations = list(outcome.metrics.fragmentations)
     return digest, outcome.interrupted
 
 
@@ -214,6 +216,8 @@ def diff_sequence(
         diff = explain_switches(
             compare_runs(*digests, sequence=sequence.info.name, objects=objects), digests, objects
         )
+        if objects is not None and sequence.ground_truth is not None:
+            diff = explain_diff_fragments(diff, digests, objects, sequence.ground_truth)
         if mode is None:
             return ComparedRuns(diff, None)
         write_side_by_side(

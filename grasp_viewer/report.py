@@ -26,6 +26,7 @@ import numpy as np
 from PIL import Image
 
 from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
+from grasp_viewer.fragment_causes import REASONS, fragment_counts
 from grasp_viewer.output_files import write_text
 from grasp_viewer.recording import UNMATCHED_DETECTION_ID
 from grasp_viewer.scene_geometry import track_colors
@@ -283,6 +284,20 @@ def _causes_table(diff: DiffReport) -> str:
     return _table(header, rows) if rows else ""
 
 
+def _fragments_table(diff: DiffReport) -> str:
+    """Cause x run: how many of each run's fragmentations each cause explains ("" when unknown)."""
+    runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
+    counts = {name: fragment_counts(fragments) for name, fragments in runs.items()}
+    header = ['<th class="name">cause</th>', *(f"{_e(name)} ({len(runs[name])})" for name in counts)]
+    rows = [
+        [f'<td class="name">{_e(label)}</td>']
+        + [f'<td data-fragment-run="{_e(name)}" data-cause="{r}">{n[r]}</td>' for name, n in counts.items()]
+        for r, label in REASONS.items()
+        if any(r in n for n in counts.values())
+    ]
+    return _table(header, rows) if rows else ""
+
+
 def _divergence_table(diff: DiffReport) -> str:
     names = list(diff.runs)
     header = ["first frame", "last frame", "frames", *(f"{_e(n)} track" for n in names)]
@@ -477,6 +492,9 @@ def render_report(
     body += ["<h2>ID switches</h2>", _events_table(diff, recordings or {}, folder)]
     if diff.has_gt:
         body += ["<h3>Causes (README: Causes of ID switches)</h3>", _causes_table(diff)]
+        fragments = _fragments_table(diff)
+        if fragments:
+            body += ["<h3>Fragmentations and their causes (README: Causes of fragmentations)</h3>", fragments]
     if cards:
         body += ["<h2>Switches only one run makes</h2>", cards]
     elif diff.has_gt:

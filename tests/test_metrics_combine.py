@@ -91,7 +91,9 @@ def test_combining_one_sequence_gives_itself(gt_rows: list, result_rows: list) -
     for name, values in metrics.per_alpha.items():
         np.testing.assert_allclose(combined.per_alpha[name], values, atol=1e-12, err_msg=name)
     assert combined.id_switches == metrics.id_switches
+    assert combined.fragmentations == metrics.fragmentations
     assert len(metrics.id_switches) == metrics["IDSW"]
+    assert len(metrics.fragmentations) == metrics["Frag"]
 
 
 @settings(max_examples=30, deadline=None)
@@ -101,3 +103,19 @@ def test_combination_is_order_free(first: tuple, second: tuple) -> None:
     forward, backward = combine_sequences([a, b]), combine_sequences([b, a])
     for name in forward:
         assert forward[name] == pytest.approx(backward[name], abs=1e-12), name
+
+
+def test_a_fragmentation_event_names_the_gap_and_both_tracks() -> None:
+    # GT 1 in frames 1-5: tracked by 7 in 1-2, missed in 3 (track 9 is elsewhere: a frame without any
+    # result would not count, as in TrackEval), tracked by 8 in 4-5 (an ID switch with it).
+    results = [(f, 7 if f < 3 else 8, *BOX) for f in (1, 2, 4, 5)] + [(3, 9, 50, 50, 10, 10)]
+    metrics = evaluate([(f, 1, *BOX) for f in range(1, 6)], results, 5)
+    assert (metrics["Frag"], metrics["IDSW"]) == (1, 1)
+    (event,) = metrics.fragmentations
+    assert (event.frame, event.gt_id, event.tracker_id, event.prev_tracker_id, event.prev_match_frame) == (
+        4,
+        1,
+        8,
+        7,
+        2,
+    )

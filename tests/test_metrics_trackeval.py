@@ -195,4 +195,7 @@ def test_every_field_equals_trackeval_on_random_cases(sequences: list[dict[str, 
     assert sorted(ours.per_sequence) == sorted(name for name in theirs if name != COMBINED)
     for name, metrics in ours.per_sequence.items():
         assert_same(metrics, theirs[name], name)
+        # The events behind TrackEval's counts: one per ID switch and one per fragmentation.
+        assert (len(metrics.id_switches), len(metrics.fragmentations)) == (metrics["IDSW"], metrics["Frag"])
     assert_same(ours.combined, theirs[COMBINED], COMBINED)
+    assert len(ours.combined.fragmentations) == ours.combined["Frag"]

@@ -1,4 +1,5 @@
-"""TrackEval-identical multi-object-tracking metrics: HOTA, CLEAR (with ID-switch events), Identity, Count.
+"""TrackEval-identical multi-object-tracking metrics: HOTA, CLEAR (with ID-switch and fragmentation
+events), Identity, Count.
 
 evaluate_sequence() preprocesses one sequence as TrackEval's MotChallenge2DBox does for the benchmark and
 computes every metric; combine_sequences() gives TrackEval's COMBINED_SEQ; id_switch_events() lists the
@@ -7,7 +8,7 @@ evaluate_layout() evaluate a results folder against a ground-truth root as Track
 check_ground_truth() checks ground truth before a run tracks.
 """
 
-from tracker.metrics.clear import IdSwitchEvent
+from tracker.metrics.clear import FragmentEvent, IdSwitchEvent
 from tracker.metrics.combine import combine_sequences
 from tracker.metrics.evaluate import SequenceMetrics, evaluate_sequence, id_switch_events
 from tracker.metrics.folders import (
@@ -28,6 +29,7 @@ __all__ = [
     "Benchmark",
     "EvaluationLayout",
     "FolderMetrics",
+    "FragmentEvent",
     "IdSwitchEvent",
     "SequenceFiles",
     "SequenceMetrics",

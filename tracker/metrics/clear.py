@@ -9,7 +9,7 @@ than the one it was last matched to, at any earlier frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -40,9 +40,25 @@ class IdSwitchEvent:
 
 
 @dataclass(frozen=True)
+class FragmentEvent:
+    """One fragmentation as CLEAR counts it (Frag): gt_id tracked again after frames untracked."""
+
+    frame: int
+    """The frame where gt_id is tracked again."""
+    gt_id: int
+    tracker_id: int
+    """The track that has it now."""
+    prev_tracker_id: int
+    """The track that had it before the gap (the same one when no ID switch came with the gap)."""
+    prev_match_frame: int
+    """The last frame it was tracked before the gap."""
+
+
+@dataclass(frozen=True)
 class ClearResult:
     fields: dict[str, float]
     id_switches: list[IdSwitchEvent]
+    fragmentations: list[FragmentEvent] = field(default_factory=list)
 
 
 def clear(data: EvalData) -> ClearResult:
@@ -60,6 +76,7 @@ def clear(data: EvalData) -> ClearResult:
     tp = fn = fp = 0
     motp_sum = 0.0
     switches: list[IdSwitchEvent] = []
+    fragmentations: list[FragmentEvent] = []
 
     for frame, gt_ids, tracker_ids, similarity in zip(
         data.frames, data.gt_ids, data.tracker_ids, data.similarity, strict=True
@@ -97,6 +114,20 @@ def clear(data: EvalData) -> ClearResult:
 
         frames_present[gt_ids] += 1
         frames_matched[matched_gt] += 1
+        # A start after the first is a fragmentation (Frag counts every start but each object's first).
+        resumed = (previous_step_tracker[matched_gt] < 0) & (track_starts[matched_gt] > 0)
+        fragmentations.extend(
+            FragmentEvent(
+                frame=int(frame),
+                gt_id=int(data.gt_id_values[gt]),
+                tracker_id=int(data.tracker_id_values[new]),
+                prev_tracker_id=int(data.tracker_id_values[old]),
+                prev_match_frame=int(last_match_frame[gt]),
+            )
+            for gt, old, new in zip(
+                matched_gt[resumed], last_tracker[matched_gt][resumed], matched_tracker[resumed], strict=True
+            )
+        )
         was_untracked = previous_step_tracker < 0
         last_tracker[matched_gt] = matched_tracker
         last_match_frame[matched_gt] = frame
@@ -124,7 +155,7 @@ def clear(data: EvalData) -> ClearResult:
         "CLR_Frames": len(data.frames),
         "MOTP_sum": motp_sum,
     }
-    return ClearResult(clear_from_counts(counts), switches)
+    return ClearResult(clear_from_counts(counts), switches, fragmentations)
 
 
 def _without_matches(data: EvalData) -> dict[str, float]:

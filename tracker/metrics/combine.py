@@ -20,14 +20,16 @@ from tracker.metrics.identity import identity_from_counts
 
 
 def combine_sequences(sequences: Sequence[SequenceMetrics]) -> SequenceMetrics:
-    """COMBINED_SEQ of the given sequences; its id_switches are theirs, concatenated in the given order."""
+    """COMBINED_SEQ of the given sequences; its id_switches and fragmentations are theirs, concatenated in
+    the given order."""
     per_alpha = _combine_hota(sequences)
     clear_fields = clear_from_counts({name: _sum(sequences, name) for name in SUMMED_FIELDS})
     identity_fields = identity_from_counts(*(_sum(sequences, name) for name in ("IDTP", "IDFN", "IDFP")))
     count_fields = {name: _sum(sequences, name) for name in COUNT_FIELDS}
     fields = {**hota_summary(per_alpha), **clear_fields, **identity_fields, **count_fields}
     switches = tuple(event for sequence in sequences for event in sequence.id_switches)
-    return SequenceMetrics(fields, per_alpha, switches)
+    fragmentations = tuple(event for sequence in sequences for event in sequence.fragmentations)
+    return SequenceMetrics(fields, per_alpha, switches, fragmentations)
 
 
 def _combine_hota(sequences: Sequence[SequenceMetrics]) -> dict[str, np.ndarray]:
