@@ -190,3 +190,21 @@ def test_provider_output_is_checked(tmp_path: Path) -> None:
     providers[1].estimate = lambda frame, dets: np.zeros((10, 10), np.float32)  # type: ignore[method-assign]
     with pytest.raises(InputError, match=r"memory:tiny: frame 1: depth map is 10x10, image is 32x24"):
         collect(p, sequence)
+
+
+def test_reading_in_order_keeps_a_chunk_or_two_in_memory_whatever_the_length(tmp_path: Path) -> None:
+    from tracker.perception.cache import CHUNK_FRAMES, ComponentCache
+
+    length = 5 * CHUNK_FRAMES["depth"]
+    maps = {f: np.full((4, 6), float(f), np.float32) for f in range(1, length + 1)}
+    writer = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    for frame in range(1, length + 1):
+        writer.get(frame, lambda frame=frame: maps[frame], length)
+    reader = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    held = []
+    for frame in range(1, length + 1):
+        np.testing.assert_allclose(reader.get(frame, lambda: pytest.fail("cached"), length), maps[frame])
+        held.append(len(reader._loaded))
+    assert max(held) == 1 and reader.hits == length
+    # A frame behind is read back from its file, not lost.
+    np.testing.assert_allclose(reader.peek(1), maps[1])

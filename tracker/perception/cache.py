@@ -224,9 +224,7 @@ class ComponentCache:
     def get(self, frame: int, compute: Callable[[], Any], last_frame: int) -> Any:
         """The cached value of a frame, or compute it, remember it, and write its chunk once complete."""
         start = self._chunk_start(frame)
-        if start not in self._loaded:
-            self._loaded[start] = self._read_chunk(start)
-        chunk = self._loaded[start]
+        chunk = self._chunk(start)
         if frame in chunk:
             self.hits += 1
             return chunk[frame]
@@ -242,20 +240,27 @@ class ComponentCache:
 
     def peek(self, frame: int) -> Any | None:
         """The cached value of a frame, or None (nothing is computed)."""
-        start = self._chunk_start(frame)
-        if start not in self._loaded:
-            self._loaded[start] = self._read_chunk(start)
-        return self._loaded[start].get(frame)
+        return self._chunk(self._chunk_start(frame)).get(frame)
 
     def put(self, frame: int, value: Any) -> None:
         """Set a frame's value (for values that grow, like prompt answers); chunks behind it are saved."""
         start = self._chunk_start(frame)
-        if start not in self._loaded:
-            self._loaded[start] = self._read_chunk(start)
-        self._loaded[start][frame] = value
+        self._chunk(start)[frame] = value
         self._unsaved.add(start)
         for behind in sorted(s for s in self._unsaved if s < start):
             self._write_chunk(behind, self._loaded[behind])
+
+    def _chunk(self, start: int) -> dict[int, Any]:
+        """The chunk starting at `start`, read on first use. A run reads frames in order, so reading a
+        chunk lets go of the saved ones behind it: memory holds a chunk or two, whatever the length."""
+        if start not in self._loaded:
+            self._loaded[start] = self._read_chunk(start)
+            self._forget_behind(start)
+        return self._loaded[start]
+
+    def _forget_behind(self, start: int) -> None:
+        for old in [s for s in self._loaded if s < start and s not in self._unsaved]:
+            del self._loaded[old]
 
     def flush(self) -> None:
         """Write every chunk that holds unsaved frames, complete or not (an interrupted run keeps them)."""
@@ -299,9 +304,7 @@ class ComponentCache:
         except OSError as error:
             raise _unwritable(self.folder, error) from None
         self._unsaved.discard(start)
-        # Saved chunks behind the reader are not needed in memory any more.
-        for old in [s for s in self._loaded if s < start and s not in self._unsaved]:
-            del self._loaded[old]
+        self._forget_behind(start)
 
 
 def _changed_frames(cached: Any, current: list[str]) -> list[int]:
