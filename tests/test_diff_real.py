@@ -4,20 +4,19 @@ the report opens in headless Chromium with every image loaded, and each link ans
 
 from __future__ import annotations
 
-import http.client
 import json
 import os
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import pytest
 
-from grasp_viewer.serve import ViewerServices, linked_recordings, report_server
+from grasp_viewer.serve import linked_recordings
 from grasp_viewer.switch_causes import CAUSES
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse
+from tests.helpers.served_report import get, served
 from tests.helpers.shared_data import MODELS, MOT15
 
 pytestmark = [pytest.mark.slow, pytest.mark.shared("mot15", "TUD-Stadtmitte")]
@@ -69,26 +68,12 @@ def test_every_link_answers_when_served(diffed: tuple[Path, str]) -> None:
     assert links, "no switch rows to link"
     recordings = linked_recordings(html, report.parent)
     assert [p.name for p in recordings] == ["TUD-Stadtmitte__diff.rrd"]
-    services = ViewerServices(recordings)
-    with services.running():
-        server = report_server(report, services, 0)
-        threading.Thread(target=server.serve_forever, daemon=True).start()
-        try:
-            port = int(server.server_address[1])
-            for event in links:
-                path = f"/open?recording=TUD-Stadtmitte__diff.rrd&frame={event['data-frame']}"
-                assert path.replace("&", "&amp;")[1:] in html
-                answer = get(port, path)
-                assert answer.status == 302
-                target = answer.getheader("Location")
-                assert target == services.url("TUD-Stadtmitte__diff.rrd", int(event["data-frame"]))
-            assert get(services.viewer_port, "/").status == 200
-        finally:
-            server.shutdown()
-            server.server_close()
-
-
-def get(port: int, path: str) -> http.client.HTTPResponse:
-    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-    connection.request("GET", path)
-    return connection.getresponse()
+    with served(report) as (port, services):
+        for event in links:
+            path = f"/open?recording=TUD-Stadtmitte__diff.rrd&frame={event['data-frame']}"
+            assert path.replace("&", "&amp;")[1:] in html
+            answer = get(port, path)
+            assert answer.status == 302
+            target = answer.getheader("Location")
+            assert target == services.url("TUD-Stadtmitte__diff.rrd", int(event["data-frame"]))
+        assert get(services.viewer_port, "/").status == 200

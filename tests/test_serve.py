@@ -3,20 +3,17 @@ web viewer at the recording's segment and frame, and the viewer URLs are built a
 
 from __future__ import annotations
 
-import contextlib
-import http.client
 import socket
-import threading
 import urllib.parse
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from grasp_viewer.diff_runs import diff_recordings
 from grasp_viewer.report import write_report
-from grasp_viewer.serve import ViewerServices, linked_recordings, report_link, report_server
+from grasp_viewer.serve import linked_recordings, report_link
 from grasp_viewer.viewer_links import segment_url, time_fragment, view_command_line, web_viewer_url
+from tests.helpers.served_report import get, served
 from tests.helpers.turnback import RUNS, record_scene, traced_scene
 
 
@@ -52,26 +49,6 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = folder / "turnback__diff.html"
     write_report(path, compared.report, compared.frames, compared.no_images, compared.linked_recordings)
     return path
-
-
-@contextlib.contextmanager
-def served(report: Path) -> Iterator[tuple[int, ViewerServices]]:
-    services = ViewerServices(linked_recordings(report.read_text(), report.parent))
-    with services.running():
-        server = report_server(report, services, 0)
-        thread = threading.Thread(target=server.serve_forever, daemon=True)
-        thread.start()
-        try:
-            yield int(server.server_address[1]), services
-        finally:
-            server.shutdown()
-            server.server_close()
-
-
-def get(port: int, path: str) -> http.client.HTTPResponse:
-    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-    connection.request("GET", path)
-    return connection.getresponse()
 
 
 def test_the_served_report_links_each_switch_to_the_viewer_at_its_frame(report: Path) -> None:
