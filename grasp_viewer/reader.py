@@ -26,6 +26,7 @@ import io
 import json
 import typing
 import warnings
+from collections import deque
 from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -72,6 +73,9 @@ from tracker.trace import (
     TrackEvent,
     TrackTrace,
 )
+
+CURSOR_CHUNKS_KEPT = 4
+"""Chunks of an image entity a reader keeps behind its cursor (a report looks a frame or two back)."""
 
 _CHANNEL_DTYPES = {
     6: np.uint8,
@@ -248,6 +252,36 @@ class _Table:
         return flat, lengths
 
 
+class _ChunkCursor:
+    """A forward pass over one entity's chunks that keeps the last CURSOR_CHUNKS_KEPT it read."""
+
+    def __init__(self, chunks: Iterator[rr.chunk.Chunk], components: Sequence[str]) -> None:
+        self._chunks = chunks
+        self._components = components
+        self._recent: deque[pa.RecordBatch] = deque(maxlen=CURSOR_CHUNKS_KEPT)
+
+    def find(self, frame: int) -> dict[str, pa.Scalar] | None:
+        """The first row at `frame` among the kept chunks or those ahead (None once they are used up)."""
+        for batch in self._recent:
+            found = self._row(batch, frame)
+            if found is not None:
+                return found
+        for chunk in self._chunks:
+            batch = chunk.to_record_batch()
+            self._recent.append(batch)
+            found = self._row(batch, frame)
+            if found is not None:
+                return found
+        return None
+
+    def _row(self, batch: pa.RecordBatch, frame: int) -> dict[str, pa.Scalar] | None:
+        hits = np.flatnonzero(batch.column(TIMELINE).to_numpy() == frame)
+        if not hits.size:
+            return None
+        names = [c for c in self._components if c in batch.schema.names]
+        return {name: batch.column(name)[int(hits[0])] for name in names}
+
+
 class Recording:
     """A GRASPTrack recording opened for reading; see the module docstring for the access model."""
 
@@ -271,6 +305,7 @@ class Recording:
         self._reader = reader
         self._store = store
         self._tables: dict[tuple[str, tuple[str, ...]], _Table] = {}
+        self._cursors: dict[tuple[str, tuple[str, ...]], _ChunkCursor] = {}
         self._series: dict[int, TrackSeries | None] = {}
 
     # --- access -------------------------------------------------------------------------------------
@@ -310,15 +345,20 @@ class Recording:
         return self._tables[key]
 
     def _cell_at(self, entity: str, components: Sequence[str], frame: int) -> dict[str, pa.Scalar] | None:
-        """The components of the first row at `frame`, scanning chunks until found (for big data)."""
-        for chunk in self._chunks(entity, components, static=False):
-            batch = chunk.to_record_batch()
-            hits = np.flatnonzero(batch.column(TIMELINE).to_numpy() == frame)
-            if hits.size:
-                row = int(hits[0])
-                names = [c for c in components if c in batch.schema.names]
-                return {name: batch.column(name)[row] for name in names}
-        return None
+        """The components of the first row at `frame` (for big data: images, depth, masks).
+
+        A cursor per entity goes on through the chunks from where the last look-up stopped and keeps the
+        last few chunks it read, so frames asked for in order (a report's switches, replay) cost one pass
+        over the recording, not one pass each; a frame it cannot find ahead is looked for from the start.
+        """
+        key = (entity, tuple(components))
+        cursor = self._cursors.get(key)
+        if cursor is not None:
+            found = cursor.find(frame)
+            if found is not None:
+                return found
+        cursor = self._cursors[key] = _ChunkCursor(self._chunks(entity, components, static=False), components)
+        return cursor.find(frame)
 
     # --- recording-level ----------------------------------------------------------------------------
     @cached_property

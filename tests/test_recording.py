@@ -346,3 +346,15 @@ def test_batched_tensor_column_is_what_rr_tensor_builds() -> None:
         reference = rr.Tensor(matrix, dim_names=("detection", "track")).as_component_batches()[0]
         assert column.component_descriptor() == reference.component_descriptor()
         assert ours.slice(i, 1).equals(reference.as_arrow_array())
+
+
+def test_big_data_reads_the_same_in_any_order(run: TracedRun, full: Recording) -> None:
+    """The reader's chunk cursor goes forward and keeps a few chunks: frames in order, backwards, jumping
+    about and missing must read exactly as each frame read on its own from a freshly opened file."""
+    frames = [f.index for f in run.frames]
+    alone = {f: open_recording(full.path).masks(f) for f in frames}
+    again = open_recording(full.path)
+    for order in (frames, frames[::-1], [frames[3], frames[1], frames[-1], frames[0], frames[2]]):
+        for frame in order:
+            np.testing.assert_array_equal(again.masks(frame), alone[frame])
+    assert again.masks(max(frames) + 5) is None and again.depth(frames[0]) is not None
