@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_viewer.diff_runs import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
+from grasp_viewer.fragment_causes import fragment_counts
 from grasp_viewer.options import RunOptions
 from grasp_viewer.providers import PerceptionChoice
 from grasp_viewer.report import write_report
@@ -63,6 +64,8 @@ class SequenceDiff:
     """Run -> the ID switches only it makes."""
     causes: dict[str, dict[str, int]]
     """Run -> cause id -> switches it explains."""
+    fragments: dict[str, dict[str, int]] = field(default_factory=dict)
+    """Run -> fragmentation cause id -> fragmentations it explains (empty without ground truth)."""
 
     @property
     def difference(self) -> int | None:
@@ -81,6 +84,11 @@ class SequenceDiff:
             {name: run.idsw for name, run in diff.runs.items()},
             {name: len(events) for name, events in diff.only_in.items()},
             {name: dict(cause_counts(run.events)) for name, run in diff.runs.items()},
+            {
+                name: dict(fragment_counts(run.fragments))
+                for name, run in diff.runs.items()
+                if run.fragments is not None
+            },
         )
 
     def to_json(self) -> dict[str, Any]:
@@ -123,6 +131,15 @@ class SplitDiff:
                 for cause, count in s.causes[name].items():
                     total[cause] = total.get(cause, 0) + count
             out[name] = total
+        return out
+
+    def fragment_totals(self) -> dict[str, dict[str, int]]:
+        """Run -> fragmentation cause -> fragmentations it explains, over the finished sequences."""
+        out: dict[str, dict[str, int]] = {name: {} for name in RUN_NAMES}
+        for s in self.finished:
+            for name, counts in s.fragments.items():
+                for cause, count in counts.items():
+                    out[name][cause] = out[name].get(cause, 0) + count
         return out
 
     def to_json(self) -> dict[str, Any]:

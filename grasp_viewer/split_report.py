@@ -14,6 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from grasp_viewer.diff_runs import RUN_NAMES
+from grasp_viewer.fragment_causes import REASONS
 from grasp_viewer.output_files import write_text
 from grasp_viewer.split_diff import SequenceDiff, SplitDiff
 from grasp_viewer.switch_causes import CAUSES
@@ -124,6 +125,23 @@ def render_index(split: SplitDiff, folder: Path) -> str:
             "<h2>Causes of the ID switches, over the split (README: Causes of ID switches)</h2>",
             f'<table id="causes"><tr>{cause_head}</tr>{cause_rows}</table>',
         ]
+    fragments = split.fragment_totals()
+    reasons = [r for r in REASONS if any(fragments[n].get(r) for n in RUN_NAMES)]
+    if reasons:
+        fragment_rows = "".join(
+            f'<tr><td class="name">{_e(REASONS[r])}</td>'
+            + "".join(
+                f'<td data-fragment-run="{_e(n)}" data-cause="{r}">{fragments[n].get(r, 0)}</td>'
+                for n in RUN_NAMES
+            )
+            + "</tr>"
+            for r in reasons
+        )
+        fragment_head = '<th class="name">cause</th>' + "".join(f"<th>{_e(n)}</th>" for n in RUN_NAMES)
+        body += [
+            "<h2>Causes of the fragmentations, over the split (README: Causes of fragmentations)</h2>",
+            f'<table id="fragmentations"><tr>{fragment_head}</tr>{fragment_rows}</table>',
+        ]
     return (
         f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{_e(title)}</title>'
         f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
@@ -162,5 +180,15 @@ def print_index(split: SplitDiff, console: Console) -> None:
         for c in causes:
             cause_table.add_row(CAUSES.get(c, c), *(str(totals[n].get(c, 0)) for n in RUN_NAMES))
         console.print(cause_table)
+    fragments = split.fragment_totals()
+    reasons = [r for r in REASONS if any(fragments[n].get(r) for n in RUN_NAMES)]
+    if reasons:
+        fragment_table = Table(title="causes of the fragmentations over the split", title_justify="left")
+        fragment_table.add_column("cause", justify="left")
+        for name in RUN_NAMES:
+            fragment_table.add_column(name, justify="right")
+        for r in reasons:
+            fragment_table.add_row(REASONS[r], *(str(fragments[n].get(r, 0)) for n in RUN_NAMES))
+        console.print(fragment_table)
     if split.unfinished:
         console.print(f"  not compared (interrupted): {', '.join(split.unfinished)}", markup=False)

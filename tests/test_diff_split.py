@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from grasp_viewer.fragment_causes import REASONS
 from grasp_viewer.switch_causes import CAUSES
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.cli import run_cli
@@ -84,16 +85,18 @@ def test_every_sequence_has_its_report_and_recording_and_the_index_ranks_them(
         for run in RUNS:
             totals[run] += idsw[run]
         for (kind, run), value in report.counts.items():
-            if kind.startswith("cause:"):
+            if kind.startswith(("cause:", "fragment:")):
                 causes[(kind, run)] = causes.get((kind, run), 0) + int(value)
     assert differences == sorted(differences, reverse=True)
     assert sum(totals.values()) > 0, "the split makes no ID switch: nothing is ranked or explained"
     assert {run: int(index.counts[("idsw", run)]) for run in RUNS} == totals
-    shown = {k: int(v) for k, v in index.counts.items() if k[0].startswith("cause:")}
+    shown = {k: int(v) for k, v in index.counts.items() if k[0].startswith(("cause:", "fragment:"))}
     assert {k: v for k, v in shown.items() if v} == {k: v for k, v in causes.items() if v}
-    assert "causes over the split" in stdout
+    assert any(k[0].startswith("fragment:") and v for k, v in shown.items()), "no fragmentation counted"
+    assert "causes over the split" in stdout and "causes of the fragmentations over the split" in stdout
     for kind, _ in causes:
-        assert CAUSES[kind.removeprefix("cause:")] in stdout
+        label = CAUSES.get(kind.removeprefix("cause:")) or REASONS[kind.removeprefix("fragment:")]
+        assert label in stdout
     payload = json.loads((out / "index.json").read_text())
     assert [s["name"] for s in payload["sequences"]] == [r["data-sequence"] for r in index.rows]
     assert payload["unfinished"] == []

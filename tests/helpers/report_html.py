@@ -34,6 +34,8 @@ class ReportParser(HTMLParser):
                     self._count = (kind, values[f"data-{kind}-run"])
             if "data-cause-run" in values:
                 self._count = (f"cause:{values['data-cause']}", values["data-cause-run"])
+            if "data-fragment-run" in values:
+                self._count = (f"fragment:{values['data-cause']}", values["data-fragment-run"])
 
     def handle_data(self, data: str) -> None:
         if self._count is not None:
@@ -71,6 +73,8 @@ class IndexParser(HTMLParser):
             self._count = ("idsw", values["data-total-idsw"])
         elif tag == "td" and "data-cause-run" in values:
             self._count = (f"cause:{values['data-cause']}", values["data-cause-run"])
+        elif tag == "td" and "data-fragment-run" in values:
+            self._count = (f"fragment:{values['data-cause']}", values["data-fragment-run"])
         elif tag == "p" and values.get("id") == "unfinished":
             self._in_unfinished = True
 
