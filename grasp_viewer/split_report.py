@@ -49,9 +49,50 @@ def _href(target: Path, folder: Path) -> str:
     return target.resolve().as_uri()
 
 
-def _cause_ids(split: SplitDiff) -> list[str]:
-    totals = split.totals()
-    return [c for c in [*CAUSES, "?"] if any(totals[name].get(c) for name in RUN_NAMES)]
+SWITCH_CAUSES = {**CAUSES, "?": "?"}
+"""ID-switch cause id -> its name, the unclassified ('?') last."""
+
+Totals = dict[str, dict[str, int]]
+"""Run -> cause id -> count."""
+
+
+def _shown(labels: dict[str, str], totals: Totals) -> list[str]:
+    """The cause ids (in the labels' order) that some run counts."""
+    return [c for c in labels if any(totals[name].get(c) for name in RUN_NAMES)]
+
+
+def _html_counts(
+    table_id: str, heading: str, attribute: str, labels: dict[str, str], totals: Totals
+) -> list[str]:
+    """A cause x run table of counts under its heading (nothing when no run counts any cause); each cell
+    carries data-<attribute>="run" and data-cause="id" for readers."""
+    shown = _shown(labels, totals)
+    if not shown:
+        return []
+    rows = "".join(
+        f'<tr><td class="name">{_e(labels[c])}</td>'
+        + "".join(
+            f'<td data-{attribute}="{_e(n)}" data-cause="{c}">{totals[n].get(c, 0)}</td>' for n in RUN_NAMES
+        )
+        + "</tr>"
+        for c in shown
+    )
+    head = '<th class="name">cause</th>' + "".join(f"<th>{_e(n)}</th>" for n in RUN_NAMES)
+    return [f"<h2>{heading}</h2>", f'<table id="{table_id}"><tr>{head}</tr>{rows}</table>']
+
+
+def _print_counts(console: Console, title: str, labels: dict[str, str], totals: Totals) -> None:
+    """The same table in the terminal."""
+    shown = _shown(labels, totals)
+    if not shown:
+        return
+    table = Table(title=title, title_justify="left")
+    table.add_column("cause", justify="left")
+    for name in RUN_NAMES:
+        table.add_column(name, justify="right")
+    for c in shown:
+        table.add_row(labels[c], *(str(totals[n].get(c, 0)) for n in RUN_NAMES))
+    console.print(table)
 
 
 def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
@@ -110,38 +151,20 @@ def render_index(split: SplitDiff, folder: Path) -> str:
         missing = _e(", ".join(split.unfinished))
         body.append(f'<p class="note" id="unfinished">Interrupted: not compared: {missing}.</p>')
     body.append(f'<table id="sequences"><tr>{head}</tr>{"".join(rows)}</table>')
-    causes = _cause_ids(split)
-    if causes:
-        cause_rows = "".join(
-            f'<tr><td class="name">{_e(CAUSES.get(c, c))}</td>'
-            + "".join(
-                f'<td data-cause-run="{_e(n)}" data-cause="{c}">{totals[n].get(c, 0)}</td>' for n in RUN_NAMES
-            )
-            + "</tr>"
-            for c in causes
-        )
-        cause_head = '<th class="name">cause</th>' + "".join(f"<th>{_e(n)}</th>" for n in RUN_NAMES)
-        body += [
-            "<h2>Causes of the ID switches, over the split (README: Causes of ID switches)</h2>",
-            f'<table id="causes"><tr>{cause_head}</tr>{cause_rows}</table>',
-        ]
-    fragments = split.fragment_totals()
-    reasons = [r for r in REASONS if any(fragments[n].get(r) for n in RUN_NAMES)]
-    if reasons:
-        fragment_rows = "".join(
-            f'<tr><td class="name">{_e(REASONS[r])}</td>'
-            + "".join(
-                f'<td data-fragment-run="{_e(n)}" data-cause="{r}">{fragments[n].get(r, 0)}</td>'
-                for n in RUN_NAMES
-            )
-            + "</tr>"
-            for r in reasons
-        )
-        fragment_head = '<th class="name">cause</th>' + "".join(f"<th>{_e(n)}</th>" for n in RUN_NAMES)
-        body += [
-            "<h2>Causes of the fragmentations, over the split (README: Causes of fragmentations)</h2>",
-            f'<table id="fragmentations"><tr>{fragment_head}</tr>{fragment_rows}</table>',
-        ]
+    body += _html_counts(
+        "causes",
+        "Causes of the ID switches, over the split (README: Causes of ID switches)",
+        "cause-run",
+        SWITCH_CAUSES,
+        totals,
+    )
+    body += _html_counts(
+        "fragmentations",
+        "Causes of the fragmentations, over the split (README: Causes of fragmentations)",
+        "fragment-run",
+        REASONS,
+        split.fragment_totals(),
+    )
     return (
         f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{_e(title)}</title>'
         f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
@@ -171,24 +194,7 @@ def print_index(split: SplitDiff, console: Console) -> None:
         style="bold",
     )
     console.print(table)
-    causes = _cause_ids(split)
-    if causes:
-        cause_table = Table(title="causes over the split", title_justify="left")
-        cause_table.add_column("cause", justify="left")
-        for name in RUN_NAMES:
-            cause_table.add_column(name, justify="right")
-        for c in causes:
-            cause_table.add_row(CAUSES.get(c, c), *(str(totals[n].get(c, 0)) for n in RUN_NAMES))
-        console.print(cause_table)
-    fragments = split.fragment_totals()
-    reasons = [r for r in REASONS if any(fragments[n].get(r) for n in RUN_NAMES)]
-    if reasons:
-        fragment_table = Table(title="causes of the fragmentations over the split", title_justify="left")
-        fragment_table.add_column("cause", justify="left")
-        for name in RUN_NAMES:
-            fragment_table.add_column(name, justify="right")
-        for r in reasons:
-            fragment_table.add_row(REASONS[r], *(str(fragments[n].get(r, 0)) for n in RUN_NAMES))
-        console.print(fragment_table)
+    _print_counts(console, "causes over the split", SWITCH_CAUSES, totals)
+    _print_counts(console, "causes of the fragmentations over the split", REASONS, split.fragment_totals())
     if split.unfinished:
         console.print(f"  not compared (interrupted): {', '.join(split.unfinished)}", markup=False)

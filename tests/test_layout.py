@@ -10,9 +10,22 @@ REPO = Path(__file__).resolve().parents[1]
 APP = REPO / "grasp_viewer"
 
 
-def imported_modules(path: Path) -> set[str]:
+def imported_modules(path: Path, runtime_only: bool = False) -> set[str]:
+    """Modules imported anywhere in the file (inside functions too); with runtime_only, not those under
+    `if TYPE_CHECKING:`."""
+    tree = ast.parse(path.read_text())
+    typing_only = {
+        id(inner)
+        for node in ast.walk(tree)
+        if runtime_only
+        and isinstance(node, ast.If)
+        and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")
+        for inner in ast.walk(node)
+    }
     modules = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.ImportFrom) and node.module:
             modules.add(node.module)
             modules.update(f"{node.module}.{alias.name}" for alias in node.names)
@@ -38,27 +51,6 @@ def test_the_readme_lists_every_application_module() -> None:
     assert listed == present
 
 
-def _runtime_imports(path: Path) -> set[str]:
-    """Modules imported anywhere in the file (inside functions too), except under `if TYPE_CHECKING:`."""
-    tree = ast.parse(path.read_text())
-    typing_only = {
-        id(inner)
-        for node in ast.walk(tree)
-        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")
-        for inner in ast.walk(node)
-    }
-    modules = set()
-    for node in ast.walk(tree):
-        if id(node) in typing_only:
-            continue
-        if isinstance(node, ast.ImportFrom) and node.module:
-            modules.add(node.module)
-            modules.update(f"{node.module}.{alias.name}" for alias in node.names)
-        elif isinstance(node, ast.Import):
-            modules.update(alias.name for alias in node.names)
-    return modules
-
-
 def test_the_tracker_library_has_no_import_cycle() -> None:
     library = REPO / "tracker"
     names = {
@@ -66,7 +58,7 @@ def test_the_tracker_library_has_no_import_cycle() -> None:
         for p in library.rglob("*.py")
     }
     graph = {
-        name: sorted(m for m in _runtime_imports(path) if m in names and m != name)
+        name: sorted(m for m in imported_modules(path, runtime_only=True) if m in names and m != name)
         for name, path in names.items()
     }
     state: dict[str, str] = {}
