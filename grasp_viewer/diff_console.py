@@ -4,6 +4,8 @@ the report hold everything."""
 
 from __future__ import annotations
 
+from collections import Counter
+
 from rich.console import Console
 from rich.table import Table
 
@@ -139,32 +141,30 @@ def _print_only_in(console: Console, diff: DiffReport) -> None:
 def print_cause_counts(console: Console, events: dict[str, tuple[SwitchEvent, ...]]) -> None:
     """One row per cause, one column per run: how many of the run's ID switches it explains."""
     counts = {name: cause_counts(run_events) for name, run_events in events.items()}
-    shown = [c for c in [*CAUSES, "?"] if any(c in n for n in counts.values())]
-    if not shown:
-        return
-    table = Table(title="causes of the ID switches", title_justify="left")
-    table.add_column("cause", justify="left")
-    for name in counts:
-        table.add_column(name, justify="right")
-    for cause in shown:
-        table.add_row(CAUSES.get(cause, cause), *(str(n[cause]) for n in counts.values()))
-    console.print(table)
+    _print_count_table(console, "causes of the ID switches", {**CAUSES, "?": "?"}, counts)
 
 
 def print_fragment_counts(console: Console, diff: DiffReport) -> None:
     """One row per cause, one column per run: how many of the run's fragmentations (CLEAR's Frag) it
     explains; nothing when the runs' fragmentations are not known."""
     runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
-    if not runs:
+    counts = {f"{name} ({len(fragments)})": fragment_counts(fragments) for name, fragments in runs.items()}
+    _print_count_table(console, "causes of the fragmentations", REASONS, counts)
+
+
+def _print_count_table(
+    console: Console, title: str, labels: dict[str, str], counts: dict[str, Counter[str]]
+) -> None:
+    """Cause x column (a run) of counts, the causes some column counts, in the labels' order."""
+    shown = [c for c in labels if any(c in n for n in counts.values())]
+    if not shown:
         return
-    counts = {name: fragment_counts(fragments) for name, fragments in runs.items()}
-    table = Table(title="causes of the fragmentations", title_justify="left")
+    table = Table(title=title, title_justify="left")
     table.add_column("cause", justify="left")
-    for name, fragments in runs.items():
-        table.add_column(f"{name} ({len(fragments)})", justify="right")
-    for reason, label in REASONS.items():
-        if any(reason in n for n in counts.values()):
-            table.add_row(label, *(str(n[reason]) for n in counts.values()))
+    for column in counts:
+        table.add_column(column, justify="right")
+    for cause in shown:
+        table.add_row(labels[cause], *(str(n[cause]) for n in counts.values()))
     console.print(table)
 
 

@@ -16,6 +16,7 @@ import base64
 import html
 import io
 import math
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -273,27 +274,29 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
 
 def _causes_table(diff: DiffReport) -> str:
     """Cause x run: how many of each run's ID switches each cause explains."""
-    counts = {name: cause_counts(run.events) for name, run in diff.runs.items()}
-    shown = [c for c in [*CAUSES, "?"] if any(c in n for n in counts.values())]
-    header = ['<th class="name">cause</th>', *(_e(name) for name in counts)]
-    rows = [
-        [f'<td class="name">{_e(CAUSES.get(c, c))}</td>']
-        + [f'<td data-cause-run="{_e(name)}" data-cause="{c}">{n[c]}</td>' for name, n in counts.items()]
-        for c in shown
-    ]
-    return _table(header, rows) if rows else ""
+    counts = {name: (name, cause_counts(run.events)) for name, run in diff.runs.items()}
+    return _count_table({**CAUSES, "?": "?"}, counts, "cause-run")
 
 
 def _fragments_table(diff: DiffReport) -> str:
     """Cause x run: how many of each run's fragmentations each cause explains ("" when unknown)."""
     runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
-    counts = {name: fragment_counts(fragments) for name, fragments in runs.items()}
-    header = ['<th class="name">cause</th>', *(f"{_e(name)} ({len(runs[name])})" for name in counts)]
+    counts = {name: (f"{name} ({len(f)})", fragment_counts(f)) for name, f in runs.items()}
+    return _count_table(REASONS, counts, "fragment-run")
+
+
+def _count_table(labels: dict[str, str], counts: dict[str, tuple[str, Counter[str]]], attribute: str) -> str:
+    """Cause x run (run -> its column header and counts); cells carry data-<attribute>="run" and
+    data-cause="id". The causes some run counts, in the labels' order; "" when none."""
+    header = ['<th class="name">cause</th>', *(_e(title) for title, _ in counts.values())]
     rows = [
-        [f'<td class="name">{_e(label)}</td>']
-        + [f'<td data-fragment-run="{_e(name)}" data-cause="{r}">{n[r]}</td>' for name, n in counts.items()]
-        for r, label in REASONS.items()
-        if any(r in n for n in counts.values())
+        [f'<td class="name">{_e(labels[c])}</td>']
+        + [
+            f'<td data-{attribute}="{_e(name)}" data-cause="{c}">{n[c]}</td>'
+            for name, (_, n) in counts.items()
+        ]
+        for c in labels
+        if any(c in n for _, n in counts.values())
     ]
     return _table(header, rows) if rows else ""
 
