@@ -1,12 +1,17 @@
 """Serving a report with the web viewer beside it, on 127.0.0.1 only: a click on an event opens its
-recording in the web viewer with the time cursor at the event's frame.
+recording in the web viewer with the time cursor at the event's frame, in the recording's own layout.
 
 Three local servers, each bound to 127.0.0.1 on a free port (or the one asked for):
-- a Rerun catalog server (`rerun server`) with the linked recordings as one dataset: in Rerun 0.41 only
-  a dataset segment URL takes the `#when=frame@N` fragment (viewer_links);
+- a Rerun catalog server (`rerun server`) with each linked recording as a dataset of its own: in Rerun
+  0.41 only a dataset segment URL takes the `#when=frame@N` fragment (viewer_links);
 - the Rerun web viewer (`rerun --serve-web`);
 - the report itself (http.server): `/` and `/<report>.html` serve the page, `/open?recording=NAME&frame=N`
   redirects to the web viewer at that segment and frame. Nothing else is served.
+
+The catalog server keeps a recording's data but not the blueprint embedded in it, so the web viewer
+would show Rerun's automatic layout (tried in headless Chromium). Each recording's blueprint is therefore
+copied out to an .rbl and registered as its dataset's default blueprint: one dataset per recording, since
+a dataset has one default and the runs of a report have layouts of their own (their cues differ).
 
 The catalog server reads a folder of .rrd files and follows no symbolic links, so the recordings are
 hard-linked (copied across file systems) into a temporary folder that is removed at the end.
@@ -28,12 +33,18 @@ import time
 import urllib.parse
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
+
+import rerun as rr
+from rerun import bindings
+from rerun.catalog import DatasetEntry
+from rerun_bindings import CatalogClientInternal
 
 from grasp_viewer.reader import open_recording
 from grasp_viewer.viewer_links import LOCALHOST, rerun_binary, segment_url, web_viewer_url
 from tracker.errors import InputError
 
-DATASET = "recordings"
+DATASET_PREFIX = "recording"
 STARTUP_SECONDS = 60.0
 """How long the catalog server may take to load the recordings."""
 OPEN_ROUTE = "open"
@@ -73,6 +84,27 @@ def _link_or_copy(source: Path, target: Path) -> None:
         shutil.copy2(source, target)
 
 
+def extract_blueprint(recording: Path, target: Path) -> bool:
+    """Write the blueprint embedded in `recording` to `target` (.rbl); False when it holds none."""
+    reader = rr.chunk.RrdReader(recording)
+    stores = reader.blueprints()
+    if not stores:
+        return False
+    # What rerun.blueprint.Blueprint.save does, fed with the recorded blueprint's chunks instead of a
+    # Blueprint object: the public API builds blueprint streams only from Blueprint objects.
+    stream = rr.RecordingStream._from_native(
+        bindings.new_blueprint(
+            application_id=stores[0].application_id,
+            make_default=False,
+            make_thread_default=False,
+            default_enabled=True,
+        )
+    )
+    stream.send_chunks(reader.stream(store=stores[0]))
+    bindings.save_blueprint(str(target), stream.to_native())
+    return True
+
+
 class ViewerServices:
     """The catalog server and the web viewer for some recordings; a context manager."""
 
@@ -85,7 +117,8 @@ class ViewerServices:
         self._processes: list[subprocess.Popen] = []
         self.catalog_port = free_port()
         self.viewer_port = free_port()
-        self.dataset_id = ""
+        self.dataset_ids: dict[str, str] = {}
+        """Recording file name -> the entry id of its dataset, once running."""
 
     @property
     def viewer(self) -> str:
@@ -98,7 +131,7 @@ class ViewerServices:
     def url(self, name: str, frame: int | None) -> str:
         """The web viewer at the named recording (a file name), at the frame when given."""
         return web_viewer_url(
-            self.viewer, segment_url(self.catalog, self.dataset_id, self.segments[name], frame)
+            self.viewer, segment_url(self.catalog, self.dataset_ids[name], self.segments[name], frame)
         )
 
     def _start(self, *arguments: str) -> None:
@@ -108,15 +141,25 @@ class ViewerServices:
             )
         )
 
+    def _dataset(self, index: int) -> str:
+        return f"{DATASET_PREFIX}-{index}"
+
     @contextlib.contextmanager
     def running(self) -> Iterator[ViewerServices]:
         with tempfile.TemporaryDirectory(prefix="grasp-serve-") as folder:
-            for path in self.recordings:
-                _link_or_copy(path, Path(folder) / path.name)
+            datasets: list[str] = []
+            blueprints: dict[str, Path] = {}
+            for index, path in enumerate(self.recordings):
+                name = self._dataset(index)
+                (Path(folder) / name).mkdir()
+                _link_or_copy(path, Path(folder) / name / path.name)
+                datasets += ["-d", f"{name}={Path(folder) / name}"]
+                # Beside the dataset folders, so the catalog server does not load it as a recording.
+                blueprint = Path(folder) / f"{name}.rbl"
+                if extract_blueprint(path, blueprint):
+                    blueprints[name] = blueprint
             try:
-                self._start(
-                    "server", "--host", LOCALHOST, "-p", str(self.catalog_port), "-d", f"{DATASET}={folder}"
-                )
+                self._start("server", "--host", LOCALHOST, "-p", str(self.catalog_port), *datasets)
                 # The web viewer's own gRPC proxy is not used, but it starts one: keep it local too.
                 grpc = str(free_port())
                 self._start(
@@ -128,7 +171,13 @@ class ViewerServices:
                     "--port",
                     grpc,
                 )
-                self.dataset_id = self._wait_for_dataset()
+                entries = self._wait_for_datasets()
+                for index, path in enumerate(self.recordings):
+                    entry = entries[self._dataset(index)]
+                    self.dataset_ids[path.name] = str(entry.entry_details().id)
+                    blueprint = blueprints.get(self._dataset(index))
+                    if blueprint is not None:
+                        DatasetEntry(entry).register_blueprint(blueprint.as_uri())
                 yield self
             finally:
                 for process in self._processes:
@@ -140,18 +189,18 @@ class ViewerServices:
                         process.kill()
                 self._processes.clear()
 
-    def _wait_for_dataset(self) -> str:
-        """The dataset's entry id, once every recording is loaded."""
-        # The public catalog client needs the [catalog] extra (DataFusion); its binding does not.
-        from rerun_bindings import CatalogClientInternal
-
+    def _wait_for_datasets(self) -> dict[str, Any]:
+        """Dataset name -> its catalog entry (the binding's), once every recording is loaded."""
+        wanted = {self._dataset(i): self.segments[p.name] for i, p in enumerate(self.recordings)}
         deadline = time.monotonic() + STARTUP_SECONDS
         while time.monotonic() < deadline:
             if _answers(self.catalog_port) and _answers(self.viewer_port):
                 with contextlib.suppress(Exception):
-                    datasets = CatalogClientInternal(self.catalog).datasets(False)
-                    if datasets and set(datasets[0].segment_ids()) >= set(self.segments.values()):
-                        return str(datasets[0].entry_details().id)
+                    # The public catalog client needs the [catalog] extra (DataFusion); its binding does not.
+                    listed = CatalogClientInternal(self.catalog).datasets(False)
+                    found = {d.entry_details().name: d for d in listed}
+                    if all(n in found and s in found[n].segment_ids() for n, s in wanted.items()):
+                        return {n: found[n] for n in wanted}
             time.sleep(0.2)
         raise InputError(
             f"the Rerun catalog server did not load the recordings within {STARTUP_SECONDS:.0f} s"

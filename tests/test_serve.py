@@ -8,13 +8,23 @@ import urllib.parse
 from pathlib import Path
 
 import pytest
+import rerun as rr
 
 from grasp_viewer.diff_runs import diff_recordings
 from grasp_viewer.report import write_report
 from grasp_viewer.serve import linked_recordings, report_link
 from grasp_viewer.viewer_links import segment_url, time_fragment, view_command_line, web_viewer_url
+from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM
 from tests.helpers.served_report import get, served
 from tests.helpers.turnback import RUNS, record_scene, traced_scene
+from tests.helpers.web_viewer import (
+    BLUEPRINT_DATASET,
+    HAS_PLAYWRIGHT,
+    NO_BLUEPRINT,
+    NO_PLAYWRIGHT,
+    RECORDING_STREAMED,
+    click_into_viewer,
+)
 
 
 def test_urls_for_a_frame() -> None:
@@ -67,7 +77,8 @@ def test_the_served_report_links_each_switch_to_the_viewer_at_its_frame(report: 
             target = answer.getheader("Location")
             assert target == services.url(f"turnback__{run}.rrd", switch.frame)
             data = urllib.parse.parse_qs(urllib.parse.urlsplit(target).query)["url"][0]
-            assert data.startswith(f"{services.catalog}/dataset/{services.dataset_id}?segment_id=")
+            dataset = services.dataset_ids[f"turnback__{run}.rrd"]
+            assert data.startswith(f"{services.catalog}/dataset/{dataset}?segment_id=")
             assert data.endswith(f"#when=frame@{switch.frame}")
         viewer = get(services.viewer_port, "/")
         assert viewer.status == 200 and b"re_viewer" in viewer.read()
@@ -78,3 +89,27 @@ def test_the_served_report_links_each_switch_to_the_viewer_at_its_frame(report: 
             for listening in (port, services.viewer_port, services.catalog_port):
                 with pytest.raises(OSError), socket.create_connection((address, listening), timeout=2):
                     pass
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+@pytest.mark.skipif(not HAS_PLAYWRIGHT, reason=NO_PLAYWRIGHT)
+def test_a_click_in_headless_chromium_opens_the_web_viewer_at_the_switch_with_the_recordings_layout(
+    report: Path,
+) -> None:
+    run, switch = next((n, s) for n in RUNS for s in traced_scene()[n].switches)
+    with served(report) as (port, services):
+        landing = click_into_viewer(f"http://127.0.0.1:{port}/")
+        segment = services.url(f"turnback__{run}.rrd", switch.frame)
+    assert landing.link == report_link(report.parent / f"turnback__{run}.rrd", switch.frame)
+    assert landing.url == segment  # the browser followed the redirect to the web viewer page
+    data = urllib.parse.parse_qs(urllib.parse.urlsplit(segment).query)["url"][0]
+    assert landing.said(f"Opening URL: RedapDataset({data})"), "the viewer did not open the segment"
+    # The recording's own blueprint (the layout RecordingWriter embeds) reaches the web viewer as its
+    # dataset's default blueprint: without it the catalog server sends none and the viewer lays out
+    # the views itself.
+    assert landing.said(BLUEPRINT_DATASET) and not landing.said(NO_BLUEPRINT)
+    reader = rr.chunk.RrdReader(report.parent / f"turnback__{run}.rrd")
+    embedded = sum(1 for _ in reader.stream(store=reader.blueprints()[0]))
+    assert landing.blueprint_chunks() == embedded
+    assert landing.said(RECORDING_STREAMED), "the viewer streamed no recording"
