@@ -115,6 +115,33 @@ def test_tune_ray_equals_process(capsys, local_ray: None, tmp_path: Path) -> Non
     assert tables[0] == tables[1]
 
 
+def test_diff_of_a_split_on_ray_equals_the_process_pool(capsys, local_ray: None, tmp_path: Path) -> None:
+    split = tmp_path / "synthetic-train"
+    for scene in ("approach", "crossing"):
+        code, _, err = run_cli(
+            capsys, "scenarios", "export", scene, split, "--frames", FRAMES, "--no-progress"
+        )
+        assert code == 0, err
+    indexes = {}
+    for backend in ("process", "ray"):
+        out = tmp_path / backend
+        code, _, err = run_cli(
+            capsys, "diff", split, "--out", out, "--backend", backend, "--workers", 2, "--record", "light",
+            "--json", out / "index.json", "--no-progress",
+            "--detector", "public", "--depth", "box-height", "--masks", "box", "--reid", "none",
+        )  # fmt: skip
+        assert code == 0, err
+        index = json.loads((out / "index.json").read_text())
+        for sequence in index["sequences"]:
+            for kind in ("report", "recording"):
+                assert Path(sequence[kind]).parent == out and Path(sequence[kind]).is_file()
+                sequence[kind] = Path(sequence[kind]).name
+        indexes[backend] = index
+    assert indexes["ray"] == indexes["process"]
+    assert sum(s["idsw"]["iou2d"] + s["idsw"]["voxel"] for s in indexes["ray"]["sequences"]) > 0
+    assert ray.is_initialized()
+
+
 def test_a_workers_input_error_stays_one_line(local_ray: None, tmp_path: Path) -> None:
     """A job failing on bad input in a Ray worker raises the InputError itself, without Ray's remote
     traceback (here: a sequence without ground truth, which the commands reject before the fan-out)."""
