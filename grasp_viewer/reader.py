@@ -328,9 +328,11 @@ class Recording:
         return None
 
     def _chunks(
-        self, content: str, components: Sequence[str] | None, static: bool
+        self, content: str, components: Sequence[str] | None, static: bool, linear: bool = False
     ) -> Iterator[rr.chunk.Chunk]:
-        stream = self._store.stream() if self._store is not None else self._reader.stream()
+        """The chunks of an entity, from the store (its manifest finds them at once) or, when `linear` or
+        when there is no footer, by a pass over the file."""
+        stream = self._store.stream() if self._store is not None and not linear else self._reader.stream()
         try:
             yield from stream.filter(content=self._root + content, is_static=static, components=components)
         except (RuntimeError, ValueError) as error:
@@ -344,8 +346,14 @@ class Recording:
             self._tables[key] = _Table(batches)
         return self._tables[key]
 
-    def _cell_at(self, entity: str, components: Sequence[str], frame: int) -> dict[str, pa.Scalar] | None:
+    def _cell_at(
+        self, entity: str, components: Sequence[str], frame: int, raw: bool = False
+    ) -> dict[str, pa.Scalar] | None:
         """The components of the first row at `frame` (for big data: images, depth, masks).
+
+        `raw` images (masks, depth stored raw) are read by a pass over the file, not from the store: the
+        store's stream reads ahead a fixed amount of the file, and a raw 1080p mask is 31 KiB on disk
+        (LZ4) but 4 MiB in memory, so that read-ahead held about 200 frames of masks (0.9 GB) at once.
 
         A cursor per entity goes on through the chunks from where the last look-up stopped and keeps the
         last few chunks it read, so frames asked for in order (a report's switches, replay) cost one pass
@@ -357,7 +365,8 @@ class Recording:
             found = cursor.find(frame)
             if found is not None:
                 return found
-        cursor = self._cursors[key] = _ChunkCursor(self._chunks(entity, components, static=False), components)
+        chunks = self._chunks(entity, components, static=False, linear=raw)
+        cursor = self._cursors[key] = _ChunkCursor(chunks, components)
         return cursor.find(frame)
 
     # --- recording-level ----------------------------------------------------------------------------
@@ -708,7 +717,7 @@ class Recording:
             if stored is None:
                 raise InputError(f"{self.path}: corrupt depth image at frame {frame}")
         else:
-            cells = self._cell_at(DEPTH, ["DepthImage:buffer", "DepthImage:format"], frame)
+            cells = self._cell_at(DEPTH, ["DepthImage:buffer", "DepthImage:format"], frame, raw=True)
             if cells is None:
                 return None
             stored = _image(cells["DepthImage:buffer"], cells["DepthImage:format"])
@@ -722,7 +731,7 @@ class Recording:
     def masks(self, frame: int) -> np.ndarray | None:
         """The segmentation image (H, W) uint16: track ids, 0 background, 65535 unmatched (full mode)."""
         names = ["SegmentationImage:buffer", "SegmentationImage:format"]
-        cells = self._cell_at(MASKS, names, frame)
+        cells = self._cell_at(MASKS, names, frame, raw=True)
         if cells is None:
             return None
         return _image(cells[names[0]], cells[names[1]])

@@ -162,3 +162,20 @@ def test_frames_and_events_the_recording_lacks_are_one_line(
     assert isinstance(result.exception, InputError)
     assert message in str(result.exception) and "\n" not in str(result.exception)
     assert launched == []
+
+
+def test_a_headless_viewer_that_cannot_start_is_one_line(
+    app: typer.Typer, recording: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """Without a Vulkan or OpenGL driver the headless viewer exits at once; --screenshot says so."""
+    from rerun.experimental import ViewerClient
+
+    def no_renderer(**_: object) -> None:
+        raise ConnectionError("transport error")
+
+    monkeypatch.setattr(ViewerClient, "spawn", no_renderer)
+    target = tmp_path / "shot.png"
+    result = CliRunner().invoke(app, ["view", str(recording), "--screenshot", str(target)])
+    assert isinstance(result.exception, InputError)
+    assert "headless Rerun viewer did not start" in str(result.exception)
+    assert "\n" not in str(result.exception) and not target.exists()

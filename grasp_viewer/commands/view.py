@@ -72,9 +72,16 @@ def screenshot(recording: Path, frame: int, target: Path) -> None:
     """A PNG of the headless native viewer showing the recording at the frame."""
     from rerun.experimental import ViewerClient
 
-    viewer = ViewerClient.spawn(
-        headless=True, port=free_port(), hide_welcome_screen=True, executable_path=str(rerun_binary())
-    )
+    try:
+        viewer = ViewerClient.spawn(
+            headless=True, port=free_port(), hide_welcome_screen=True, executable_path=str(rerun_binary())
+        )
+    except ConnectionError:
+        # The viewer exits at once when it finds no renderer; its own output above says why.
+        raise InputError(
+            "--screenshot: the headless Rerun viewer did not start (it needs a Vulkan or OpenGL driver; "
+            "on Debian: apt-get install mesa-vulkan-drivers)"
+        ) from None
     try:
         viewer.open(str(recording.resolve()))
         seek(viewer.url, recording, frame, time.monotonic() + CONTROL_SECONDS)
