@@ -36,11 +36,7 @@ def export(folder: Path, people: int, frames: int) -> Path:
     from tracker.io.synthetic.scenarios import ScenarioSpec
     from tracker.io.synthetic.sequence import SyntheticSequence
 
-    # Legs of 10 m at up to 1.7 m/s: enough of them that nobody walks off for good.
-    legs = max(1, int(frames / 30.0 * 1.7 / 10.0) + 1)
-    spec = ScenarioSpec(
-        "plaza-1080p", "the crowd plaza at 1080p", frames, lambda n: plaza_1080p(people, n, legs)
-    )
+    spec = ScenarioSpec("plaza-1080p", "the crowd plaza at 1080p", frames, lambda n: plaza_1080p(people, n))
     return export_mot_folder(SyntheticSequence(spec, frames=frames), folder)
 
 

@@ -121,9 +121,9 @@ def python_sets_iou(a: list[np.ndarray], b: list[np.ndarray], size: float) -> np
     return out
 
 
-def plaza_1080p(people: int, frames: int = 3, legs: int = 1) -> Scene:
-    """The `crowd` scenario's plaza (its layout rule) seen by a 1920 x 1080 camera of the same view;
-    each person walks `legs` 10 m legs back and forth (several keep a long sequence's people in view)."""
+def plaza_1080p(people: int, frames: int = 3) -> Scene:
+    """The `crowd` scenario's plaza (its layout rule) seen by a 1920 x 1080 camera of the same view; each
+    person walks back and forth along one line, as often as it takes to stay on it for `frames`."""
     rng = np.random.default_rng(103)
     rig = dataclasses.replace(PLAZA_RIG, width=1920, height=1080, focal_px=2 * PLAZA_RIG.focal_px)
     times = frame_times(frames, FRAME_RATE)
@@ -133,11 +133,12 @@ def plaza_1080p(people: int, frames: int = 3, legs: int = 1) -> Scene:
         start = np.array([rng.uniform(-0.55 * forward, 0.55 * forward), forward])
         angle = float(rng.uniform(-math.pi, math.pi))
         direction = np.array([math.cos(angle), 0.5 * math.sin(angle)])
+        speed = float(rng.uniform(0.8, 1.7))
+        legs = max(1, math.ceil(speed * times[-1] / (10.0 * np.linalg.norm(direction))))
         if legs > 1 and forward + 10.0 * direction[1] < 5.0:
-            direction[1] = -direction[1]  # a long walk towards the camera would end in front of its lens
+            direction[1] = -direction[1]  # walking back and forth towards the camera would reach its lens
         corners = np.array([start + 10.0 * direction * (leg % 2) for leg in range(legs + 1)])
-        path = polyline_walk(corners, float(rng.uniform(0.8, 1.7)), times)
-        walkers.append(make_walker(i + 1, random_look(rng, i), path))
+        walkers.append(make_walker(i + 1, random_look(rng, i), polyline_walk(corners, speed, times)))
     return Scene("plaza-1080p", rig, tuple(walkers), FRAME_RATE, frames)
 
 

@@ -404,6 +404,11 @@ def _facts(event: SwitchEvent) -> str:
     return _table(["what", "value"], ([_e(a), _e(b)] for a, b in rows), classes="facts")
 
 
+def _before_frame(event: SwitchEvent) -> int:
+    """The frame a card shows as `before`: where the GT object was last matched, else the one before."""
+    return event.prev_match_frame if event.prev_match_frame > 0 else event.frame - 1
+
+
 def _figures(
     event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str | None
 ) -> str:
@@ -411,9 +416,10 @@ def _figures(
     missing = f'<p class="note">{_e(no_images or "no images recorded at this frame")}</p>'
     if frames is None:
         return missing
-    before_frame = event.prev_match_frame if event.prev_match_frame > 0 else event.frame - 1
-    after = {run: frames.view(run, event.frame) for run in runs}
+    before_frame = _before_frame(event)
+    # Earlier frame first: the recordings are read forwards (see render_report).
     before = {run: frames.view(run, before_frame) if before_frame >= 1 else None for run in runs}
+    after = {run: frames.view(run, event.frame) for run in runs}
     shown = after[event.run]
     if shown is None or shown.rgb is None:
         return missing
@@ -488,7 +494,14 @@ def render_report(
     those in the report's `folder` at the event's frame)."""
     runs = list(diff.runs)
     title = f"ID switches: {' vs '.join(runs)} on {diff.sequence}"
-    cards = "".join(_card(e, runs, frames, no_images) for name in runs for e in diff.only_in[name])
+    events = [e for name in runs for e in diff.only_in[name]]
+    # Rendered in the order of the frames they show and listed in the report's: a recording's raw
+    # images are read by a forward pass, and a frame behind the pass costs a new pass from the start.
+    rendered = {
+        i: _card(events[i], runs, frames, no_images)
+        for i in sorted(range(len(events)), key=lambda i: (_before_frame(events[i]), events[i].frame))
+    }
+    cards = "".join(rendered[i] for i in range(len(events)))
     body = [f"<h1>{_e(title)}</h1>", _summary(diff)]
     if no_images:
         body.append(f'<p class="note">{_e(no_images)}</p>')

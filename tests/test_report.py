@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
 import io
 from pathlib import Path
 
@@ -11,7 +12,15 @@ import pytest
 from PIL import Image
 
 from grasp_viewer.diff_runs import ComparedRuns, diff_recordings
-from grasp_viewer.report import CROP_HEIGHT, FrameView, crop_region, render_crop, render_report, write_report
+from grasp_viewer.report import (
+    CROP_HEIGHT,
+    FrameSource,
+    FrameView,
+    crop_region,
+    render_crop,
+    render_report,
+    write_report,
+)
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, traced_scene
@@ -55,6 +64,36 @@ def test_the_report_agrees_with_the_diff(compared: ComparedRuns, report: Path) -
         assert parsed.counts[("idsw", name)] == str(diff.runs[name].idsw)
         assert parsed.counts[("only", name)] == str(len(diff.only_in[name]))
     assert parsed.card_images == [IMAGES_PER_CARD] * len(cards)
+
+
+class LoggedFrames:
+    """A FrameSource that notes the frames asked of it (first asks only: a repeat is the LRU's)."""
+
+    def __init__(self, frames: FrameSource) -> None:
+        self.frames = frames
+        self.asked: list[tuple[str, int]] = []
+
+    def view(self, run: str, frame: int) -> FrameView | None:
+        if (run, frame) not in self.asked:
+            self.asked.append((run, frame))
+        return self.frames.view(run, frame)
+
+
+def test_cards_are_rendered_reading_each_recording_forwards(compared: ComparedRuns) -> None:
+    """Listed in the report's order, but read in frame order: here the first card's switch (frame 34)
+    is later than the second's (30), and reading it first would send every cursor back to the start."""
+    diff = compared.report
+    late, early = diff.only_in["voxel"][0], diff.only_in["iou2d"][0]
+    assert late.frame > early.frame
+    swapped = dataclasses.replace(diff, only_in={"iou2d": (late,), "voxel": (early,)})
+    logged = LoggedFrames(compared.frames)
+    html = render_report(swapped, logged)
+    for run in RUNS:
+        frames = [frame for name, frame in logged.asked if name == run]
+        assert frames == sorted(frames) and len(frames) == 3  # before (shared), both switches
+    cards = [(c["data-run"], int(c["data-frame"])) for c in parse(html).cards]
+    assert cards == [(late.run, late.frame), (early.run, early.frame)]
+    assert html == render_report(swapped, compared.frames)
 
 
 def test_every_image_is_an_embedded_jpeg(report: Path) -> None:
