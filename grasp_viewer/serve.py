@@ -33,12 +33,11 @@ import time
 import urllib.parse
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
 
 import rerun as rr
 from rerun import bindings
 from rerun.catalog import DatasetEntry
-from rerun_bindings import CatalogClientInternal
+from rerun_bindings import CatalogClientInternal, DatasetEntryInternal
 
 from grasp_viewer.reader import open_recording
 from grasp_viewer.viewer_links import LOCALHOST, rerun_binary, segment_url, web_viewer_url
@@ -189,8 +188,8 @@ class ViewerServices:
                         process.kill()
                 self._processes.clear()
 
-    def _wait_for_datasets(self) -> dict[str, Any]:
-        """Dataset name -> its catalog entry (the binding's), once every recording is loaded."""
+    def _wait_for_datasets(self) -> dict[str, DatasetEntryInternal]:
+        """Dataset name -> its catalog entry, once every recording is loaded."""
         wanted = {self._dataset(i): self.segments[p.name] for i, p in enumerate(self.recordings)}
         deadline = time.monotonic() + STARTUP_SECONDS
         while time.monotonic() < deadline:
