@@ -113,6 +113,8 @@ class ViewerServices:
         self.segments = {p.name: open_recording(p).recording_id for p in self.recordings}
         if len(set(self.segments.values())) != len(self.segments):
             raise InputError("the linked recordings share a Rerun recording id; serve them one at a time")
+        self._datasets = {p.name: f"{DATASET_PREFIX}-{i}" for i, p in enumerate(self.recordings)}
+        """Recording file name -> the name of its dataset on the catalog server."""
         self._processes: list[subprocess.Popen] = []
         self.catalog_port = free_port()
         self.viewer_port = free_port()
@@ -140,23 +142,20 @@ class ViewerServices:
             )
         )
 
-    def _dataset(self, index: int) -> str:
-        return f"{DATASET_PREFIX}-{index}"
-
     @contextlib.contextmanager
     def running(self) -> Iterator[ViewerServices]:
         with tempfile.TemporaryDirectory(prefix="grasp-serve-") as folder:
             datasets: list[str] = []
             blueprints: dict[str, Path] = {}
-            for index, path in enumerate(self.recordings):
-                name = self._dataset(index)
+            for path in self.recordings:
+                name = self._datasets[path.name]
                 (Path(folder) / name).mkdir()
                 _link_or_copy(path, Path(folder) / name / path.name)
                 datasets += ["-d", f"{name}={Path(folder) / name}"]
                 # Beside the dataset folders, so the catalog server does not load it as a recording.
                 blueprint = Path(folder) / f"{name}.rbl"
                 if extract_blueprint(path, blueprint):
-                    blueprints[name] = blueprint
+                    blueprints[path.name] = blueprint
             try:
                 self._start("server", "--host", LOCALHOST, "-p", str(self.catalog_port), *datasets)
                 # The web viewer's own gRPC proxy is not used, but it starts one: keep it local too.
@@ -171,10 +170,10 @@ class ViewerServices:
                     grpc,
                 )
                 entries = self._wait_for_datasets()
-                for index, path in enumerate(self.recordings):
-                    entry = entries[self._dataset(index)]
+                for path in self.recordings:
+                    entry = entries[self._datasets[path.name]]
                     self.dataset_ids[path.name] = str(entry.entry_details().id)
-                    blueprint = blueprints.get(self._dataset(index))
+                    blueprint = blueprints.get(path.name)
                     if blueprint is not None:
                         DatasetEntry(entry).register_blueprint(blueprint.as_uri())
                 yield self
@@ -190,7 +189,7 @@ class ViewerServices:
 
     def _wait_for_datasets(self) -> dict[str, DatasetEntryInternal]:
         """Dataset name -> its catalog entry, once every recording is loaded."""
-        wanted = {self._dataset(i): self.segments[p.name] for i, p in enumerate(self.recordings)}
+        wanted = {self._datasets[name]: segment for name, segment in self.segments.items()}
         deadline = time.monotonic() + STARTUP_SECONDS
         while time.monotonic() < deadline:
             if _answers(self.catalog_port) and _answers(self.viewer_port):

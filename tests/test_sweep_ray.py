@@ -21,6 +21,8 @@ from grasp_viewer.providers import PerceptionChoice  # noqa: E402
 from grasp_viewer.runs import SequenceSpec  # noqa: E402
 from grasp_viewer.sweep import Job, ray_session, run_jobs  # noqa: E402
 from tests.helpers.cli import run_cli  # noqa: E402
+from tests.test_diff_split import PERCEPTION as SPLIT_PERCEPTION  # noqa: E402
+from tests.test_diff_split import SCENES as SPLIT_SCENES  # noqa: E402
 from tracker.config import OCSORT  # noqa: E402
 from tracker.errors import InputError  # noqa: E402
 
@@ -117,7 +119,7 @@ def test_tune_ray_equals_process(capsys, local_ray: None, tmp_path: Path) -> Non
 
 def test_diff_of_a_split_on_ray_equals_the_process_pool(capsys, local_ray: None, tmp_path: Path) -> None:
     split = tmp_path / "synthetic-train"
-    for scene in ("approach", "crossing"):
+    for scene in SPLIT_SCENES:
         code, _, err = run_cli(
             capsys, "scenarios", "export", scene, split, "--frames", FRAMES, "--no-progress"
         )
@@ -127,8 +129,7 @@ def test_diff_of_a_split_on_ray_equals_the_process_pool(capsys, local_ray: None,
         out = tmp_path / backend
         code, _, err = run_cli(
             capsys, "diff", split, "--out", out, "--backend", backend, "--workers", 2, "--record", "light",
-            "--json", out / "index.json", "--no-progress",
-            "--detector", "public", "--depth", "box-height", "--masks", "box", "--reid", "none",
+            "--json", out / "index.json", "--no-progress", *SPLIT_PERCEPTION,
         )  # fmt: skip
         assert code == 0, err
         index = json.loads((out / "index.json").read_text())

@@ -24,8 +24,12 @@ NO_PLAYWRIGHT = "no playwright (pip install playwright; it drives the system Chr
 HAS_PLAYWRIGHT = importlib.util.find_spec("playwright") is not None
 
 # WebGL through SwiftShader: a headless machine has no GPU, and the viewer needs WebGL2 or WebGPU.
-_ARGUMENTS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
-_ARGUMENTS += ["--ignore-gpu-blocklist"]
+_ARGUMENTS = [
+    "--no-sandbox",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--ignore-gpu-blocklist",
+]
 # What the 0.41 web viewer logs (its console runs at debug level) as it streams a segment: the dataset's
 # blueprint (or "No blueprint dataset found", and then Rerun's automatic layout), then the recording.
 BLUEPRINT_DATASET = "Streaming blueprint dataset"
@@ -76,14 +80,14 @@ def click_into_viewer(
             # The page the redirect led to (the viewer rewrites its address bar as it loads).
             with page.expect_navigation() as navigation:
                 link.click()
-            landed = str(navigation.value.url)
+            landing = Landing(link=href, url=str(navigation.value.url), console=console)
             deadline = time.monotonic() + timeout_s
-            while time.monotonic() < deadline and not any(RECORDING_STREAMED in line for line in console):
+            while time.monotonic() < deadline and not landing.said(RECORDING_STREAMED):
                 page.wait_for_timeout(500)
             if screenshot is not None:
                 page.wait_for_timeout(30_000)  # the software rasteriser draws the first frames slowly
                 page.screenshot(path=str(screenshot))
-            return Landing(link=href, url=landed, console=list(console))
+            return Landing(link=landing.link, url=landing.url, console=list(console))
         finally:
             browser.close()
 
