@@ -9,7 +9,6 @@ from hypothesis import strategies as st
 
 from tracker.clouds import CloudSet
 from tracker.voxels import (
-    POINTS_PER_CHUNK,
     candidate_pairs,
     occupied_voxel_counts,
     voxel_indices,
@@ -105,30 +104,16 @@ def test_matches_brute_force_and_is_symmetric_in_unit_interval(a, b, size, grid)
     assert ((m >= 0) & (m <= 1)).all()
 
 
-def test_chunking_gives_the_same_answer(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Splitting candidate pairs across cache-sized chunks changes nothing."""
-    rng = np.random.default_rng(5)
-    a = [
-        rng.normal(0, 0.6, (400, 3)).astype(np.float32) + rng.normal(0, 0.3, 3).astype(np.float32)
-        for _ in range(6)
-    ]
-    b = [c + rng.normal(0, 0.05, c.shape).astype(np.float32) for c in a]
-    whole = voxel_iou_matrix(a, b, 0.2)
-    points = 1000  # more than any one pair's points here, fewer than all of them together
-    monkeypatch.setattr("tracker.voxels.POINTS_PER_CHUNK", points)
-    assert points < POINTS_PER_CHUNK
-    np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.2), whole)
-
-
-@pytest.mark.parametrize("path", ["occupancy", "representatives", "sort"])
+@pytest.mark.parametrize("path", ["swept", "by points", "sort"])
 def test_each_path_matches_brute_force(monkeypatch: pytest.MonkeyPatch, path: str) -> None:
-    """Forcing every pair through one path (sweep, representatives, sort) gives the definition's values."""
-    if path == "representatives":
-        monkeypatch.setattr("tracker.voxels.CELLS_PER_POINT", 0)
+    """Forcing every pair through one way of counting (the grid swept, read at the points' cells, or the
+    points' cells sorted) gives the definition's values."""
+    if path == "by points":
+        monkeypatch.setattr("tracker.voxels.SWEPT_CELLS_PER_POINT", 0)
     elif path == "sort":
-        monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 1)
+        monkeypatch.setattr("tracker.voxels.MAX_GRID_CELLS", 1)
     else:
-        monkeypatch.setattr("tracker.voxels.CELLS_PER_POINT", 1 << 40)
+        monkeypatch.setattr("tracker.voxels.SWEPT_CELLS_PER_POINT", 1 << 40)
     rng = np.random.default_rng(11)
     a = [
         rng.uniform(0, 2.0, (200, 3)).astype(np.float32) + rng.uniform(-1, 1, 3).astype(np.float32)
@@ -151,12 +136,13 @@ def test_occupancy_and_sort_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None
     a = [rng.uniform(0, 2.5, (300, 3)).astype(np.float32) for _ in range(4)]
     b = [c + rng.normal(0, 0.1, c.shape).astype(np.float32) for c in a]
     expected = voxel_iou_matrix(a, b, 0.3)
-    monkeypatch.setattr("tracker.voxels.MAX_CELLS_PER_CHUNK", 1)
+    monkeypatch.setattr("tracker.voxels.MAX_GRID_CELLS", 1)
     np.testing.assert_array_equal(voxel_iou_matrix(a, b, 0.3), expected)
 
 
-def test_a_far_outlier_takes_the_representatives_path_with_the_same_answer() -> None:
-    """One point 40 m away makes a pair's grid mostly empty cells: it is not swept."""
+def test_a_far_outlier_is_counted_at_the_points_cells_with_the_same_answer() -> None:
+    """One point 40 m away makes a pair's grid mostly empty cells (8 M for 1,000 points): it is not
+    swept but read at its points' cells."""
     rng = np.random.default_rng(3)
     person = rng.uniform(0, 1, (500, 3)).astype(np.float32) * np.float32([0.5, 1.7, 0.3])
     outlier = np.vstack([person, [[40.0, 40.0, 40.0]]]).astype(np.float32)

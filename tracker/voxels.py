@@ -5,17 +5,10 @@ the min corner of both clouds (`grid="pair"`); `grid="global"` voxelises every c
 anchored at the origin (faster, slightly different at voxel borders). Pairs whose bounds, grown by one
 voxel, do not overlap cannot share a voxel and are 0 without being voxelised.
 
-On the pair grid a point's voxel depends on the pair's origin, so each candidate pair voxelises both
-of its clouds; that work is what is kept small. All pairs of a chunk are evaluated at once, without
-Python loops over points or pairs: every pair owns a block of a flat occupancy array (one byte per cell
-of its grid, which for person-sized clouds has far fewer cells than points), each point marks its cell,
-and the counts and the intersection are sums over the blocks. Coordinates are read per axis from the
-clouds' (3, P) columns, and chunks of about 2**17 points keep the arrays in the CPU's cache. A pair whose
-grid has many more cells than points (a mask that strays onto the background far behind the person)
-is not swept: each point writes its number into its cell and the one that reads it back represents the
-cell, O(points), touching only the memory pages points land in. A grid too large to address at all
-takes packed integer keys and a sort. All three give exactly the counts of the definition (tests
-compare each with Python sets of voxels).
+On the pair grid a point's voxel depends on the pair's origin, so each candidate pair voxelises both of
+its clouds: one visit per point per pair, which compiled loops do (`tracker.voxel_kernels`, about 3x
+faster than the fifteen or so whole-array numpy passes it replaced). Here the pairs' grids are set up,
+vectorised over pairs; the kernels count.
 
 Left out, with the figures behind it: voxelising a cloud once and reusing it across its pairs. On the
 `crowd` scenario's tracker calls a point is in 1.16 candidate pairs on average (1.43 in a 1080p
@@ -32,16 +25,16 @@ from typing import Literal
 import numpy as np
 import scipy.sparse as sp
 
-from tracker.clouds import CloudSet, point_indices
+from tracker.clouds import CloudSet
 
-MAX_CELLS_PER_CHUNK = 1 << 25
-"""The most cells one pair's grid may have (one byte each); a pair with more takes the sort path."""
-POINTS_PER_CHUNK = 1 << 17
-"""Points (of both clouds of all pairs) handled at once: small enough that a chunk's arrays stay in the
-CPU's cache, large enough that the per-call cost of numpy vanishes (about 3x faster than one chunk)."""
-CELLS_PER_POINT = 8
-"""A pair whose grid has more cells than this per point takes the sort path: sweeping its cells would
-cost more than sorting its points."""
+MAX_GRID_CELLS = 1 << 25
+"""The most cells a pair's occupancy grid may have (one byte each, two grids); a pair with more sorts
+its points' cell numbers instead."""
+SWEPT_CELLS_PER_POINT = 2
+"""A grid with at most this many cells per point of its pair is read back cell by cell; a sparser one
+(a stray point far behind the person) is read at its points' cells, touching nothing else."""
+AXIS_CELLS_LIMIT = 1 << 21
+"""The most cells a pair grid may have on one axis, so that a flat cell number fits in int64."""
 AXIS_BITS = 16
 """Bits per axis in packed voxel keys: +-32767 voxels per axis (13 km at 0.4 m voxels)."""
 AXIS_LIMIT = (1 << (AXIS_BITS - 1)) - 1
@@ -63,28 +56,19 @@ def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
 
 def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
     """(N,) voxels each cloud occupies on its own grid, anchored at its min corner as voxel IoU's pair
-    grids are (0 for an empty cloud); all clouds at once, by the pair grid's occupancy sweep."""
+    grids are (0 for an empty cloud); all clouds in one compiled call."""
+    from tracker import voxel_kernels  # numba loads in about 0.5 s: only when clouds are compared
+
     cloud_set = as_cloud_set(clouds)
     counts = np.zeros(len(cloud_set), np.int64)
     which = np.flatnonzero(cloud_set.sizes > 0)
     if not which.size:
         return counts
     size = np.float32(voxel_size)
-    origin = cloud_set.lows[which].astype(np.float32)
-    shape = ((cloud_set.highs[which].astype(np.float32) - origin) / size).astype(np.int64) + 1
-    cells, points = shape.prod(axis=1), cloud_set.sizes[which]
-    swept = np.flatnonzero((cells <= MAX_CELLS_PER_CHUNK) & (cells <= CELLS_PER_POINT * points))
-    for part in _chunks(points[swept], POINTS_PER_CHUNK, cells[swept], MAX_CELLS_PER_CHUNK):
-        chosen = swept[part]
-        grid, starts = _occupied_blocks(cloud_set, which[chosen], origin[chosen], shape[chosen], size)
-        counts[which[chosen]] = np.add.reduceat(grid, starts, dtype=np.int64)
-    # A grid far larger than its points (a stray point far behind the person): sort its points instead.
-    sorted_clouds = np.setdiff1d(np.arange(which.size), swept)
-    if sorted_clouds.size:
-        indices, sizes = _pair_axis_indices(cloud_set, which[sorted_clouds], origin[sorted_clouds], size)
-        owner = np.repeat(np.arange(sorted_clouds.size), sizes)
-        unique = np.unique(_pack(indices.T.astype(np.int64), owner)) >> (3 * AXIS_BITS)
-        counts[which[sorted_clouds]] = np.bincount(unique, minlength=sorted_clouds.size)
+    origin, shape = _grids(cloud_set.lows[which], cloud_set.highs[which], size)
+    counts[which] = voxel_kernels.own_grid_counts(
+        *_kernel_clouds(cloud_set), which, origin, shape, size, SWEPT_CELLS_PER_POINT, MAX_GRID_CELLS
+    )
     return counts
 
 
@@ -168,154 +152,37 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     Voxel indices are floor((p - origin) / voxel_size) in float32, the points' own precision: the
     origin is a point coordinate, so p - origin is non-negative and truncation is the floor.
     """
+    from tracker import voxel_kernels  # numba loads in about 0.5 s: only when clouds are compared
+
     size = np.float32(voxel_size)
-    origin = np.minimum(a.lows[ia], b.lows[ib]).astype(np.float32)
-    top = np.maximum(a.highs[ia], b.highs[ib]).astype(np.float32)
+    origin, shape = _grids(np.minimum(a.lows[ia], b.lows[ib]), np.maximum(a.highs[ia], b.highs[ib]), size)
+    count_a, count_b, both = voxel_kernels.pair_grid_counts(
+        *_kernel_clouds(a),
+        *_kernel_clouds(b),
+        ia.astype(np.int64),
+        ib.astype(np.int64),
+        origin,
+        shape,
+        size,
+        SWEPT_CELLS_PER_POINT,
+        MAX_GRID_CELLS,
+    )
+    return both / (count_a + count_b - both)
+
+
+def _grids(lows: np.ndarray, highs: np.ndarray, size: np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) float32 origins and int64 cell counts of the grids spanning lows..highs."""
+    origin = np.ascontiguousarray(lows, np.float32)
     # The same float32 arithmetic as the points' indices, so no point's index reaches `shape`.
-    shape = ((top - origin) / size).astype(np.int64) + 1
-    cells = shape.prod(axis=1)
-    points = a.sizes[ia] + b.sizes[ib]
-    out = np.empty(ia.size)
-    huge = cells > MAX_CELLS_PER_CHUNK
-    # A grid much larger than its points (outliers far from the person) is not swept: its points
-    # find their cells' representatives instead, touching only the cells they land in.
-    sparse = ~huge & (cells > CELLS_PER_POINT * points)
-    for method, which in ((_occupancy_pairs, ~huge & ~sparse), (_representative_pairs, sparse)):
-        chosen = np.flatnonzero(which)
-        for part in _chunks(points[chosen], POINTS_PER_CHUNK, cells[chosen], MAX_CELLS_PER_CHUNK):
-            pairs = chosen[part]
-            out[pairs] = method(a, b, ia[pairs], ib[pairs], origin[pairs], shape[pairs], size)
-    sorted_pairs = np.flatnonzero(huge)
-    if sorted_pairs.size:
-        out[sorted_pairs] = _sorted_pairs(
-            a, b, ia[sorted_pairs], ib[sorted_pairs], origin[sorted_pairs], size
+    shape = ((highs.astype(np.float32) - origin) / size).astype(np.int64) + 1
+    if shape.max(initial=0) > AXIS_CELLS_LIMIT:
+        raise ValueError(
+            f"clouds span more than {AXIS_CELLS_LIMIT} voxels on an axis; is the voxel size right?"
         )
-    return out
+    return origin, shape
 
 
-def _chunks(points: np.ndarray, point_budget: int, cells: np.ndarray, cell_budget: int) -> list[slice]:
-    """Consecutive slices whose points and cells add up to at most the budgets (at least one item each)."""
-    slices, start = [], 0
-    while start < points.size:
-        fit = min(
-            np.searchsorted(np.cumsum(points[start:]), point_budget, side="right"),
-            np.searchsorted(np.cumsum(cells[start:]), cell_budget, side="right"),
-        )
-        stop = start + max(1, int(fit))
-        slices.append(slice(start, stop))
-        start = stop
-    return slices
-
-
-def _pair_axis_indices(
-    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, voxel_size: np.float32
-) -> tuple[np.ndarray, np.ndarray]:
-    """(3, n) int32 voxel indices of the points of clouds[which[k]] on pair k's grid, pair by pair,
-    and each pair's point count, computed on the clouds' coordinate columns."""
-    sizes = clouds.sizes[which]
-    relative = clouds.columns.take(point_indices(clouds.offsets[which], sizes), axis=1)
-    relative -= np.repeat(origin.T, sizes, axis=1)
-    relative /= voxel_size
-    return relative.astype(np.int32), sizes
-
-
-def _occupancy_pairs(
-    a: CloudSet,
-    b: CloudSet,
-    ia: np.ndarray,
-    ib: np.ndarray,
-    origin: np.ndarray,
-    shape: np.ndarray,
-    voxel_size: np.float32,
-) -> np.ndarray:
-    """Each pair's grid as a block of a flat occupancy array per side; counts are sums over blocks."""
-    grid_a, starts = _occupied_blocks(a, ia, origin, shape, voxel_size)
-    grid_b, _ = _occupied_blocks(b, ib, origin, shape, voxel_size)
-    count_a = np.add.reduceat(grid_a, starts, dtype=np.int64)
-    count_b = np.add.reduceat(grid_b, starts, dtype=np.int64)
-    grid_a &= grid_b
-    inter = np.add.reduceat(grid_a, starts, dtype=np.int64)
-    return inter / (count_a + count_b - inter)
-
-
-def _occupied_blocks(
-    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, shape: np.ndarray, voxel_size: np.float32
-) -> tuple[np.ndarray, np.ndarray]:
-    """One byte per cell of each grid k (origin[k], shape[k]), laid end to end, set where a point of
-    clouds[which[k]] lands; and each grid's first cell."""
-    flat, _, starts = _pair_cells(clouds, which, origin, shape, voxel_size)
-    grid = np.zeros(int(shape.prod(axis=1).sum()), np.uint8)
-    grid[flat] = 1
-    return grid, starts
-
-
-def _pair_cells(
-    clouds: CloudSet, which: np.ndarray, origin: np.ndarray, shape: np.ndarray, voxel_size: np.float32
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each point's cell in its pair's block of a flat array of all the pairs' cells (int32), each
-    pair's point count, and each block's first cell."""
-    cells = shape.prod(axis=1)
-    # Cell numbers of a chunk stay below MAX_CELLS_PER_CHUNK (2**25): int32 throughout.
-    starts = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int32)
-    strides = np.stack([np.ones_like(cells), shape[:, 0], shape[:, 0] * shape[:, 1]]).astype(np.int32)
-    indices, sizes = _pair_axis_indices(clouds, which, origin, voxel_size)
-    flat = np.repeat(starts, sizes)
-    flat += indices[0]
-    for axis in (1, 2):
-        indices[axis] *= np.repeat(strides[axis], sizes)
-        flat += indices[axis]
-    return flat, sizes, starts
-
-
-def _representative_pairs(
-    a: CloudSet,
-    b: CloudSet,
-    ia: np.ndarray,
-    ib: np.ndarray,
-    origin: np.ndarray,
-    shape: np.ndarray,
-    voxel_size: np.float32,
-) -> np.ndarray:
-    """For mostly empty grids: every point writes its number into its cell (the last writer wins), so one
-    point per occupied cell reads its own number back. O(points): the cell array is allocated zeroed by
-    the OS and only the pages that points land in are touched."""
-    count = ia.size
-    total = int(shape.prod(axis=1).sum())
-    flat_a, sizes_a, _ = _pair_cells(a, ia, origin, shape, voxel_size)
-    flat_b, sizes_b, _ = _pair_cells(b, ib, origin, shape, voxel_size)
-    pair_a = np.repeat(np.arange(count), sizes_a)
-    pair_b = np.repeat(np.arange(count), sizes_b)
-    grid_a, grid_b = np.zeros(total, np.int32), np.zeros(total, np.int32)
-    reps_a, reps_b = _representatives(flat_a, grid_a), _representatives(flat_b, grid_b)
-    count_a = np.bincount(pair_a[reps_a], minlength=count)
-    count_b = np.bincount(pair_b[reps_b], minlength=count)
-    shared = grid_b[flat_a[reps_a]] != 0
-    inter = np.bincount(pair_a[reps_a][shared], minlength=count)
-    return inter / (count_a + count_b - inter)
-
-
-def _representatives(flat: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Indices of one point per distinct cell: each point writes its number, the last writer wins."""
-    number = np.arange(1, flat.size + 1, dtype=np.int32)
-    grid[flat] = number
-    return np.flatnonzero(grid[flat] == number)
-
-
-def _sorted_pairs(
-    a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, origin: np.ndarray, voxel_size: np.float32
-) -> np.ndarray:
-    """Packed (pair, voxel) keys and a sort, for pairs whose grids are too large to sweep."""
-    count = ia.size
-
-    def keys(clouds: CloudSet, which: np.ndarray) -> np.ndarray:
-        indices, sizes = _pair_axis_indices(clouds, which, origin, voxel_size)
-        pair = np.repeat(np.arange(count), sizes)
-        return np.unique(_pack(indices.T.astype(np.int64), pair))
-
-    keys_a, keys_b = keys(a, ia), keys(b, ib)
-    shared = np.intersect1d(keys_a, keys_b, assume_unique=True)
-    shift = 3 * AXIS_BITS
-    count_a = np.bincount(keys_a >> shift, minlength=count)
-    count_b = np.bincount(keys_b >> shift, minlength=count)
-    inter = np.bincount(shared >> shift, minlength=count)
-    return inter / (count_a + count_b - inter)
+def _kernel_clouds(clouds: CloudSet) -> tuple[np.ndarray, np.ndarray]:
+    """The (3, P) float32 coordinate rows and int64 offsets the kernels read, in the dtypes they were
+    compiled for (one compiled version)."""
+    return np.ascontiguousarray(clouds.columns, np.float32), clouds.offsets.astype(np.int64, copy=False)
