@@ -82,7 +82,8 @@ class TrackerConfig:
     """Voxel edge length in the depth's unit; None: the unit's default, 0.4 for relative [0, 255] depth
     (the paper) and 0.2 for metres (measured, tracker.depth_units.DEFAULT_VOXEL_SIZE)."""
     voxel_grid: VoxelGrid = "pair"
-    """Voxel grid anchor: per pair at the min corner of both clouds (paper), or one global grid (faster)."""
+    """Voxel grid anchor: per pair at the min corner of both clouds (paper), or one global grid (each cloud
+    voxelised once: faster only where most pairs overlap)."""
     cloud_stride: int = 1
     """Pixels of a cloud (and of its mean depth): every cloud_stride-th image row and column, on one lattice
     from pixel (0, 0) shared by all objects of all frames; 1 = every valid mask pixel (the paper)."""

@@ -2,13 +2,15 @@
 
 IoU = |A and B| / |A or B| over the sets of occupied voxels. The paper's grid is anchored per pair at
 the min corner of both clouds (`grid="pair"`); `grid="global"` voxelises every cloud once on the grid
-anchored at the origin (faster, slightly different at voxel borders). Pairs whose bounds, grown by one
-voxel, do not overlap cannot share a voxel and are 0 without being voxelised.
+anchored at the origin (slightly different at voxel borders; faster only where most pairs overlap).
+Pairs whose bounds, grown by one voxel, do not overlap cannot share a voxel and are 0 without being
+voxelised.
 
 On the pair grid a point's voxel depends on the pair's origin, so each candidate pair voxelises both of
-its clouds: one visit per point per pair, which compiled loops do (`tracker.voxel_kernels`, about 3x
-faster than the fifteen or so whole-array numpy passes it replaced). Here the pairs' grids are set up,
-vectorised over pairs; the kernels count.
+its clouds: one visit per point per pair, which compiled loops do (`tracker.voxel_kernels`; 6x faster
+than the fifteen or so whole-array numpy passes they replaced: 20.6 -> 3.1 ms for 50 x 50
+full-resolution person clouds). Here the pairs' grids are set up, vectorised over pairs; the kernels
+count.
 
 Left out, with the figures behind it: voxelising a cloud once and reusing it across its pairs. On the
 `crowd` scenario's tracker calls a point is in 1.16 candidate pairs on average (1.43 in a 1080p
