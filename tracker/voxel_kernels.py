@@ -70,43 +70,6 @@ def pair_grid_counts(
 
 
 @numba.njit(cache=True, nogil=True)
-def own_grid_counts(
-    columns: np.ndarray,
-    offsets: np.ndarray,
-    which: np.ndarray,
-    origin: np.ndarray,
-    shape: np.ndarray,
-    voxel_size: np.float32,
-    swept_cells_per_point: int,
-    max_grid_cells: int,
-) -> np.ndarray:
-    """(n,) occupied voxels of cloud which[k] on grid k: a pair grid whose second cloud is empty."""
-    grid_cells, most_points = 0, 0
-    for k in range(which.size):
-        cells = shape[k, 0] * shape[k, 1] * shape[k, 2]
-        if cells <= max_grid_cells:
-            grid_cells = max(grid_cells, cells)
-        most_points = max(most_points, offsets[which[k] + 1] - offsets[which[k]])
-    scratch = _scratch(grid_cells, most_points)
-    counts = np.zeros(which.size, np.int64)
-    for k in range(which.size):
-        own = (offsets[which[k]], offsets[which[k] + 1])
-        counts[k] = _count_pair(
-            scratch,
-            columns,
-            own,
-            columns,
-            (own[0], own[0]),
-            origin[k],
-            shape[k],
-            voxel_size,
-            swept_cells_per_point,
-            max_grid_cells,
-        )[0]
-    return counts
-
-
-@numba.njit(cache=True, nogil=True)
 def _scratch(grid_cells: int, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Zeroed occupancy grids for both clouds (left zeroed after every pair) and their cell buffers,
     sized for the largest pair of a call."""

@@ -68,9 +68,22 @@ def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
         return counts
     size = np.float32(voxel_size)
     origin, shape = _grids(cloud_set.lows[which], cloud_set.highs[which], size)
-    counts[which] = voxel_kernels.own_grid_counts(
-        *_kernel_clouds(cloud_set), which, origin, shape, size, SWEPT_CELLS_PER_POINT, MAX_GRID_CELLS
+    columns, offsets = _kernel_clouds(cloud_set)
+    # Each cloud paired with an empty one (all-zero offsets) on its own grid: the first count is its own.
+    own, _, _ = voxel_kernels.pair_grid_counts(
+        columns,
+        offsets,
+        columns,
+        np.zeros_like(offsets),
+        which,
+        which,
+        origin,
+        shape,
+        size,
+        SWEPT_CELLS_PER_POINT,
+        MAX_GRID_CELLS,
     )
+    counts[which] = own
     return counts
 
 
