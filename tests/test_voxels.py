@@ -205,3 +205,17 @@ def test_occupied_voxel_counts_match_the_definition_on_both_paths(size: float) -
     counts = occupied_voxel_counts(CloudSet.from_list([c.astype(np.float32) for c in clouds]), size)
     assert counts.tolist() == [own_grid_voxels(c, size) for c in clouds]
     assert counts[1] == 0 and counts[2] > 0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_point_is_refused_before_the_compiled_loops(bad: float) -> None:
+    """The kernels index their grids unchecked, so a cloud whose bounds are not finite never reaches them."""
+    cloud = np.array([[0.0, 0.0, 5.0], [0.1, 0.2, 5.1], [0.0, bad, 5.0]], np.float32)
+    person = np.array([[0.0, 0.0, 5.0], [0.3, 0.2, 5.2]], np.float32)
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        occupied_voxel_counts(CloudSet.from_list([person, cloud]), 0.2)
+    if np.isinf(bad):  # infinite bounds overlap every cloud's; NaN bounds overlap none (IoU 0)
+        with pytest.raises(ValueError, match="NaN or infinite"):
+            voxel_iou_matrix([cloud], [person], 0.2)
+    else:
+        assert voxel_iou_matrix([cloud], [person], 0.2)[0, 0] == 0.0

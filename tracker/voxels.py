@@ -187,6 +187,9 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
 
 def _grids(lows: np.ndarray, highs: np.ndarray, size: np.float32) -> tuple[np.ndarray, np.ndarray]:
     """(n, 3) float32 origins and int64 cell counts of the grids spanning lows..highs."""
+    if not (np.isfinite(lows).all() and np.isfinite(highs).all()):
+        # The kernels index their grids without bounds checks: a NaN or infinite point has no cell.
+        raise ValueError("a cloud has a NaN or infinite coordinate; clouds must be finite points")
     origin = np.ascontiguousarray(lows, np.float32)
     # The same float32 arithmetic as the points' indices, so no point's index reaches `shape`.
     shape = ((highs.astype(np.float32) - origin) / size).astype(np.int64) + 1
