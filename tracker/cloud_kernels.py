@@ -55,7 +55,7 @@ def measure_windows(
                 sums[k] += z
                 if build_clouds:
                     z64 = np.float64(z)
-                    # The order of numpy's pixels_to_points: (u + 0.5 - cx) * z / fx, rounded to float32.
+                    # The order of geometry.backproject: (u + 0.5 - cx) * z / fx, rounded to float32.
                     columns[0, point] = np.float32(
                         (np.float64(col0 + c * stride) + 0.5 - cx) * z64 / focal[0]
                     )

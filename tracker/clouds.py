@@ -179,7 +179,7 @@ def measure_objects(
         bits,
         windows,
         stride,
-        int(np.count_nonzero(bits)) + int(windows[windows[:, 4] < 0, 2:4].prod(axis=1).sum()),
+        _pixel_bound(bits, windows) if build_clouds else 0,
         (float(camera.fx), float(camera.fy)) if camera is not None else (1.0, 1.0),
         centres,
         build_clouds,
@@ -190,3 +190,8 @@ def measure_objects(
     if not build_clouds:
         return Measured(depths, None, pixels)
     return Measured(depths, CloudSet.from_columns(columns, offsets), pixels)
+
+
+def _pixel_bound(bits: np.ndarray, windows: np.ndarray) -> int:
+    """How many pixels the windows can hold: the masks' set bits and the whole boxes' cells."""
+    return int(np.count_nonzero(bits)) + int(windows[windows[:, 4] < 0, 2:4].prod(axis=1).sum())

@@ -49,23 +49,6 @@ class Camera:
         return np.stack([self.fx * points[:, 0] / z + self.cx, self.fy * points[:, 1] / z + self.cy], axis=1)
 
 
-def pixels_to_points(
-    rows: np.ndarray,
-    cols: np.ndarray,
-    z: np.ndarray,
-    camera: Camera,
-    cx: float | np.ndarray,
-    cy: float | np.ndarray,
-) -> np.ndarray:
-    """Back-project pixel centres (col + 0.5, row + 0.5) at depth z to camera-frame points (M, 3) float32."""
-    z64 = z.astype(np.float64)
-    points = np.empty((z.size, 3), np.float32)
-    points[:, 0] = (cols + 0.5 - cx) * z64 / camera.fx
-    points[:, 1] = (rows + 0.5 - cy) * z64 / camera.fy
-    points[:, 2] = z64
-    return points
-
-
 def backproject(
     depth: np.ndarray,
     rows: np.ndarray,
@@ -80,5 +63,11 @@ def backproject(
     """
     z = depth[rows, cols]
     keep = valid_depth(z, unit)
+    rows, cols, z64 = rows[keep], cols[keep], z[keep].astype(np.float64)
     cx, cy = (camera.cx, camera.cy) if principal_point is None else principal_point
-    return pixels_to_points(rows[keep], cols[keep], z[keep], camera, cx, cy)
+    # Pixel centres (col + 0.5, row + 0.5); tracker.cloud_kernels does the same arithmetic per pixel.
+    points = np.empty((z64.size, 3), np.float32)
+    points[:, 0] = (cols + 0.5 - cx) * z64 / camera.fx
+    points[:, 1] = (rows + 0.5 - cy) * z64 / camera.fy
+    points[:, 2] = z64
+    return points
