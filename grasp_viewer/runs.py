@@ -30,6 +30,7 @@ from grasp_viewer.interrupts import held_interrupts
 from grasp_viewer.progress import progress_bar, stderr
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.tracker_flags import TrackerChoice
+from tracker.compiled import load_kernels
 from tracker.config import TrackerConfig
 from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
@@ -342,6 +343,10 @@ def run_sequence(
     started = time.perf_counter()
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
     unit: DepthUnit | None = perception.depth.unit if perception.depth is not None else None
+    start_up = {}
+    if config.needs_depth or (sinks and unit is not None):
+        # Once per process, before the first frame: otherwise it would be counted as that frame's.
+        start_up["kernels"] = load_kernels()
     try:
         frames = perception.frames(sequence, last=length)
         # closing(): on Ctrl-C the generator's cleanup runs now, saving the perception computed so far.
@@ -397,7 +402,7 @@ def run_sequence(
         clouds=clouds,
         voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
         depth_unit=unit,
-        timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds),
+        timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds, start_up),
     )
 
 

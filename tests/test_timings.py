@@ -13,7 +13,7 @@ from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.runs import run_sequence
 from tests.helpers.cli import run_cli
 from tracker import timing
-from tracker.config import GRASPTRACK
+from tracker.config import GRASPTRACK, OCSORT
 from tracker.io.sources import open_sequences
 from tracker.timing import RunTimings, StageTimes, describe_seconds
 
@@ -56,6 +56,16 @@ def test_a_run_outcome_has_every_stage_and_component(tmp_path: Path, monkeypatch
     # never add up to more than the tracker's time (an equality would depend on the machine's load).
     assert 0 < sum(timings.tracker.values()) <= outcome.tracker_seconds + 1e-6
     assert np.isfinite(list(timings.reading.values())).all()
+    # The compiled kernels load before the first frame, outside the tracker's time.
+    assert set(timings.start_up) == {"kernels"} and timings.start_up["kernels"] > 0
+
+
+def test_a_run_without_depth_loads_no_kernels(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    (sequence,) = open_sequences("demo", frames=3)
+    perception = build_perception(sequence, PerceptionChoice(), OCSORT)
+    outcome = run_sequence(sequence, OCSORT, perception, results_path=None, show_progress=False)
+    assert outcome.timings is not None and outcome.timings.start_up == {}
 
 
 def test_run_prints_the_time_per_stage(capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -55,10 +55,16 @@ class RunTimings:
     """Seconds per tracker stage, the segmenter answering its prompts left out (that is perception)."""
     sinks: float = 0.0
     """Seconds handing the traces to the sinks (the recording, a diff's digest)."""
+    start_up: dict[str, float] = field(default_factory=dict)
+    """Seconds spent once before the first frame (loading the compiled kernels), outside frames/s."""
 
     @classmethod
     def of(
-        cls, perception: Mapping[str, tuple[float, float]], stages: Mapping[str, float], sinks: float
+        cls,
+        perception: Mapping[str, tuple[float, float]],
+        stages: Mapping[str, float],
+        sinks: float,
+        start_up: Mapping[str, float] | None = None,
     ) -> RunTimings:
         """From (computing, reading) seconds per perception component and the tracker's StageTimes; the
         tracker's "prompts" stage (asking the prompt cache and segmenting) less the segmenting is the
@@ -68,12 +74,13 @@ class RunTimings:
         if "prompts" in stages:
             reading["prompts"] = max(0.0, stages["prompts"] - computing.get("prompts", 0.0))
         tracker = {name: value for name, value in stages.items() if name != "prompts"}
-        return cls(computing, reading, tracker, sinks)
+        return cls(computing, reading, tracker, sinks, dict(start_up or {}))
 
     def lines(self, minimum: float = 0.005) -> list[tuple[str, str]]:
         """(label, text) rows for a run's summary, the empty ones left out (entries under `minimum` s). The
         computing seconds are not among them: a run's first line gives those."""
         rows = [
+            ("start-up", describe_seconds(self.start_up, minimum)),
             ("cache", describe_seconds(self.reading, minimum)),
             ("tracker", describe_seconds(self.tracker, minimum)),
             ("sinks", describe_seconds({"recording": self.sinks}, minimum)),

@@ -174,8 +174,9 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     count_a, count_b, both = voxel_kernels.pair_grid_counts(
         *_kernel_clouds(a),
         *_kernel_clouds(b),
-        ia.astype(np.int64, copy=False),
-        ib.astype(np.int64, copy=False),
+        # Contiguous, as the kernel was compiled for: a strided view would load a second version.
+        np.ascontiguousarray(ia, np.int64),
+        np.ascontiguousarray(ib, np.int64),
         origin,
         shape,
         size,

@@ -1,0 +1,45 @@
+"""The compiled kernels a run loads before its first frame are the versions the tracker calls: a frame
+that reached a kernel with other argument types (a strided view, another dtype) would load a second
+version in the middle of the run, and its time would be counted as that frame's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from grasp_viewer.providers import PerceptionChoice, build_perception
+from grasp_viewer.runs import run_sequence
+from tracker import cloud_kernels, voxel_kernels
+from tracker.compiled import load_kernels
+from tracker.config import GRASPTRACK
+from tracker.io.sources import open_sequences
+
+CONFIGS = {
+    "paper": GRASPTRACK,
+    "iou2d": GRASPTRACK.replace(association="iou2d"),
+    "voxel occlusion": GRASPTRACK.replace(occlusion_test="voxel"),
+    "box projection, stride 3": GRASPTRACK.replace(projection="box", cloud_stride=3),
+    "box-centre principal point": GRASPTRACK.replace(principal_point="box_center"),
+    "ocr on the last box's mask": GRASPTRACK.replace(ocr_track_cloud="last_box_mask"),
+}
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_the_tracker_calls_only_the_kernels_loaded_up_front(
+    name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    assert load_kernels() > 0
+    loaded = {k: list(k.signatures) for k in (cloud_kernels.measure_windows, voxel_kernels.pair_grid_counts)}
+    assert all(len(signatures) == 1 for signatures in loaded.values())
+    (sequence,) = open_sequences("demo", frames=12)
+    config = CONFIGS[name]
+    perception = build_perception(sequence, PerceptionChoice(), config)
+    # A sink makes the run traced, which compares clouds for the trace as well as for the decisions.
+    outcome = run_sequence(
+        sequence, config, perception, results_path=None, sinks=(lambda *_: None,), show_progress=False
+    )
+    assert outcome.frames_done == 12
+    for kernel, signatures in loaded.items():
+        assert kernel.signatures == signatures, f"{kernel.__name__} was called with other argument types"
