@@ -214,6 +214,23 @@ def test_grabcut_pool_matches_one_worker_on_real_frames() -> None:
         assert_same_masks(GrabCutSegmenter(workers=2).segment(frame, boxes), serial)
 
 
+@pytest.mark.shared("mot15", "TUD-Stadtmitte")
+def test_grabcut_masks_do_not_depend_on_opencvs_own_threads() -> None:
+    """The segmenter turns OpenCV's threads off (the pool fills the cores): that must not change a mask."""
+    detector = DetectionFileDetector(MOT15 / "TUD-Stadtmitte" / "det" / "det_sort_frcnn.txt")
+    image = cv2.imread(str(MOT15 / "TUD-Stadtmitte" / "img1" / "000040.jpg"))
+    frame = frame_of(image, 40)
+    boxes = detector.detect(frame)[:, :4]
+    segmenter = GrabCutSegmenter(workers=1)
+    assert cv2.getNumThreads() == 1
+    single = segmenter.segment(frame, boxes)
+    cv2.setNumThreads(2)
+    try:
+        assert_same_masks(segmenter.segment(frame, boxes), single)
+    finally:
+        cv2.setNumThreads(1)
+
+
 def test_grabcut_degenerate_boxes_fall_back() -> None:
     image, _ = figure_scene()
     frame = frame_of(image)

@@ -25,6 +25,7 @@ the background inside the box. The mask never leaves the box.
   so a box's mask does not depend on the other boxes or on the call order.
 - Every core: a frame's boxes are segmented on the perception worker pool (`workers`, default the usable
   cores, `GRASP_WORKERS` overrides); OpenCV's RNG is per thread, so the masks are those of one worker.
+  OpenCV's own threads are turned off: the pool fills the cores.
 """
 
 from __future__ import annotations
@@ -89,6 +90,11 @@ class GrabCutSegmenter:
         self.seed = seed
         self.torso_seed = torso_seed
         self.workers = workers
+        # Several GrabCuts run at once (the worker pool, the perception-ahead thread): OpenCV's own
+        # threads inside each (k-means' parallel loops) would oversubscribe the cores. Measured on 2
+        # cores, 40 TUD-Stadtmitte frames on 2 workers: 3.56 s with them, 3.03 s without; the masks are
+        # the same either way. The setting is OpenCV's, for the whole process.
+        cv2.setNumThreads(1)
 
     def describe(self) -> dict[str, Any]:
         return {
