@@ -1,6 +1,7 @@
 """The `grasp-viewer` executable (also `python -m grasp_viewer`): starts the CLI so that Ctrl-C while it
-is still being imported (a second or two: Typer, Rerun, numpy, the tracker) ends it as Ctrl-C ends a
-command later, with exit code 130 and no traceback."""
+is still being imported (Typer, numpy, the tracker; the command's own modules are imported in
+`cli.main`, which does the same) ends it as Ctrl-C ends a command later, with exit code 130 and no
+traceback."""
 
 from __future__ import annotations
 

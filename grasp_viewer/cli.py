@@ -25,31 +25,41 @@ try:  # Typer 0.2x carries its own copy of Click, whose exceptions the parser ra
 except ImportError:  # older Typer parses with Click itself
     from click import exceptions as parser_errors
 
-COMMAND_MODULES = (
-    "grasp_viewer.commands.run",
-    "grasp_viewer.commands.replay",
-    "grasp_viewer.commands.diff",
-    "grasp_viewer.commands.eval",
-    "grasp_viewer.commands.models",
-    "grasp_viewer.commands.view",
-    "grasp_viewer.commands.report",
-    "grasp_viewer.commands.scenarios",
-    "grasp_viewer.commands.ablate",
-    "grasp_viewer.commands.tune",
+COMMANDS = ("run", "replay", "diff", "eval", "models", "view", "report", "scenarios", "ablate", "tune")
+"""The commands, each defined by grasp_viewer.commands.<name>."""
+
+HELP = (
+    "GRASPTrack tracker and visual debugger: run sequences, record every intermediate to Rerun, "
+    "replay recordings and explain identity switches."
 )
 
-app = typer.Typer(
-    name="grasp-viewer",
-    help="GRASPTrack tracker and visual debugger: run sequences, record every intermediate to Rerun, "
-    "replay recordings and explain identity switches.",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode="rich",
-)
 
-for _module in COMMAND_MODULES:
-    importlib.import_module(_module).register(app)
+def build_app(commands: Sequence[str] = COMMANDS) -> typer.Typer:
+    """The Typer app with these commands (their modules imported now)."""
+    app = typer.Typer(
+        name="grasp-viewer",
+        help=HELP,
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        rich_markup_mode="rich",
+    )
+
+    # With one command registered, Typer would make it the program itself; a callback keeps the group.
+    @app.callback()
+    def _group() -> None:
+        pass
+
+    for name in commands:
+        importlib.import_module(f"grasp_viewer.commands.{name}").register(app)
+    return app
+
+
+def commands_for(args: Sequence[str]) -> Sequence[str]:
+    """The command the arguments invoke, alone, when the first one names it: a command imports only what
+    it runs on (the viewer's modules bring rerun and pandas, about 0.5 s, which `run` does not need).
+    Anything else (the top-level help, an unknown command) gets every command, to list them."""
+    return (args[0],) if args and args[0] in COMMANDS else COMMANDS
 
 
 def _one_line_warning(message: Warning | str, *args: object, **kwargs: object) -> None:
@@ -67,9 +77,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         try:
             # standalone_mode=False: the parser's errors come here instead of into Typer's box; an exit
             # code (typer.Exit, Ctrl-C's 130) comes back as the return value.
-            code = typer.main.get_command(app).main(
-                args=list(argv) if argv is not None else None, prog_name="grasp-viewer", standalone_mode=False
-            )
+            args = list(argv) if argv is not None else sys.argv[1:]
+            try:
+                command = typer.main.get_command(build_app(commands_for(args)))
+            except KeyboardInterrupt:  # while the command's modules are imported, as Ctrl-C later
+                sys.exit(INTERRUPTED)
+            code = command.main(args=args, prog_name="grasp-viewer", standalone_mode=False)
         except InputError as error:
             fail(str(error))
         except parser_errors.NoArgsIsHelpError as error:

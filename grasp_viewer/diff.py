@@ -31,11 +31,11 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from grasp_viewer.decisions import Decisions, decisions
 from tracker.cues import iou2d
 from tracker.frame import CloudStats
+from tracker.hungarian import linear_sum_assignment
 from tracker.io.mot import GroundTruth
 from tracker.metrics import FragmentEvent, IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark

@@ -10,7 +10,6 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from tracker.frame import InstanceMask
 from tracker.geometry import Camera
@@ -52,6 +51,8 @@ def camera_ellipsoids(
     eigenvectors[:, :, 2] *= np.sign(np.linalg.det(eigenvectors))[:, None]
     centres = np.stack([(x - camera.cx) * d / camera.fx, (y - camera.cy) * d / camera.fy, d], axis=1)
     half_sizes = sigmas * np.sqrt(np.maximum(eigenvalues, 0.0))
+    from scipy.spatial.transform import Rotation  # 0.2 s to import: only when a recording logs ellipsoids
+
     return centres, half_sizes, Rotation.from_matrix(eigenvectors).as_quat()
 
 

@@ -25,7 +25,6 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
-import scipy.sparse as sp
 
 from tracker.clouds import CloudSet
 
@@ -147,6 +146,8 @@ def _global_grid_iou(
     a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, voxel_size: float
 ) -> np.ndarray:
     """IoU on the global grid for the candidate pairs, via an (object x voxel) incidence product."""
+    import scipy.sparse as sp  # an ablation option: not worth its 0.2 s import in every command
+
     owner_a, voxels_a = _cloud_voxels(a, voxel_size)
     owner_b, voxels_b = _cloud_voxels(b, voxel_size)
     _, column = np.unique(np.concatenate([voxels_a, voxels_b]), return_inverse=True)

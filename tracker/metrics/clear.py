@@ -12,8 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
+from tracker.hungarian import linear_sum_assignment
 from tracker.metrics.preprocess import EvalData
 from tracker.metrics.similarity import EPS
 

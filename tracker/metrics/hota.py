@@ -9,8 +9,8 @@ then thresholded at each alpha: a matched pair with IoU >= alpha - eps is a TP a
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
+from tracker.hungarian import linear_sum_assignment
 from tracker.metrics.preprocess import EvalData
 from tracker.metrics.similarity import EPS
 

@@ -9,8 +9,8 @@ assignment, the same optimum is a maximum-weight matching on the pair overlap co
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
+from tracker.hungarian import linear_sum_assignment
 from tracker.metrics.preprocess import EvalData
 
 THRESHOLD = 0.5

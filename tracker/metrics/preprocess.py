@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from tracker.errors import InputError
+from tracker.hungarian import linear_sum_assignment
 from tracker.io.mot import GroundTruth, SequenceInfo, TrackResults
 from tracker.metrics.similarity import EPS, box_iou
 
