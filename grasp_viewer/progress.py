@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import threading
 from collections.abc import Callable, Iterator
 
 from rich.console import Console
@@ -37,3 +38,19 @@ def progress_bar(
     with Progress(*columns, console=stderr, transient=False) as progress:
         task = progress.add_task(description, total=total)
         yield lambda: progress.advance(task)
+
+
+@contextlib.contextmanager
+def note_if_slow(message: str, after_seconds: float = 2.0, enabled: bool = True) -> Iterator[None]:
+    """Print `message` on stderr if the block is still running after `after_seconds`: a wait that is
+    usually short (loading) but sometimes long (compiling) is explained, and otherwise not mentioned."""
+    if not enabled:
+        yield
+        return
+    timer = threading.Timer(after_seconds, lambda: stderr.print(f"[dim]{message}[/dim]"))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()

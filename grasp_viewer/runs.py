@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from grasp_viewer.interrupts import held_interrupts
-from grasp_viewer.progress import progress_bar, stderr
+from grasp_viewer.progress import note_if_slow, progress_bar, stderr
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.compiled import load_kernels
@@ -346,7 +346,11 @@ def run_sequence(
     start_up = {}
     if config.needs_depth or (sinks and unit is not None):
         # Once per process, before the first frame: otherwise it would be counted as that frame's.
-        start_up["kernels"] = load_kernels()
+        with note_if_slow(
+            "compiling the tracker's kernels (numba; once per installation, about 10 s)",
+            enabled=show_progress,
+        ):
+            start_up["kernels"] = load_kernels()
     try:
         frames = perception.frames(sequence, last=length)
         # closing(): on Ctrl-C the generator's cleanup runs now, saving the perception computed so far.

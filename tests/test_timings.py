@@ -3,12 +3,14 @@ sinks; in the run's outcome and its summary. Only that they are there and add up
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from grasp_viewer import progress
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.runs import run_sequence
 from tests.helpers.cli import run_cli
@@ -76,3 +78,21 @@ def test_run_prints_the_time_per_stage(capsys, tmp_path: Path, monkeypatch: pyte
         assert code == 0, err
         text = " ".join(out.split())
         assert "tracker measure " in text and " high " in text and "cache " in text
+
+
+def test_a_slow_start_up_is_explained_and_a_quick_one_is_not(monkeypatch: pytest.MonkeyPatch) -> None:
+    printed: list[str] = []
+    said = threading.Event()
+
+    def say(message: str) -> None:
+        printed.append(message)
+        said.set()
+
+    monkeypatch.setattr(progress.stderr, "print", say)
+    with progress.note_if_slow("quick", after_seconds=60.0):
+        pass
+    with progress.note_if_slow("slow", after_seconds=0.0):
+        assert said.wait(30.0)  # the block is still running when the note comes
+    with progress.note_if_slow("not asked for", after_seconds=0.0, enabled=False):
+        pass
+    assert len(printed) == 1 and "slow" in printed[0]
