@@ -343,7 +343,7 @@ def run_sequence(
     started = time.perf_counter()
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
     unit: DepthUnit | None = perception.depth.unit if perception.depth is not None else None
-    start_up = {}
+    start_up: dict[str, float] = {}
     if config.needs_depth or (sinks and unit is not None):
         # Once per process, before the first frame: otherwise it would be counted as that frame's.
         with note_if_slow(

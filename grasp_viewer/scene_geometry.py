@@ -36,6 +36,8 @@ def camera_ellipsoids(
     [0, d/fy, (y-cy)/fy], [0, 0, 1]], Sigma_cam = J Sigma_xyd J^T. Its eigenvectors give the rotation,
     sigmas * sqrt(eigenvalues) the half-axes. Needs the 9-d state [x, y, s, r, d, ...].
     """
+    from scipy.spatial.transform import Rotation  # 0.2 s to import: only when a recording logs ellipsoids
+
     x, y, d = states[:, 0], states[:, 1], states[:, 4]
     picked = [0, 1, 4]
     sigma_xyd = covariances[:, picked][:, :, picked]
@@ -51,8 +53,6 @@ def camera_ellipsoids(
     eigenvectors[:, :, 2] *= np.sign(np.linalg.det(eigenvectors))[:, None]
     centres = np.stack([(x - camera.cx) * d / camera.fx, (y - camera.cy) * d / camera.fy, d], axis=1)
     half_sizes = sigmas * np.sqrt(np.maximum(eigenvalues, 0.0))
-    from scipy.spatial.transform import Rotation  # 0.2 s to import: only when a recording logs ellipsoids
-
     return centres, half_sizes, Rotation.from_matrix(eigenvectors).as_quat()
 
 
