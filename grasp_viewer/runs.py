@@ -347,7 +347,7 @@ def run_sequence(
     if config.needs_depth or (sinks and unit is not None):
         # Once per process, before the first frame: otherwise it would be counted as that frame's.
         with note_if_slow(
-            "compiling the tracker's kernels (numba; once per installation, about 10 s)",
+            "compiling the tracker's kernels (numba; once per installation, several seconds)",
             enabled=show_progress,
         ):
             start_up["kernels"] = load_kernels()

@@ -1,6 +1,6 @@
 """Loading the tracker's compiled kernels before the first frame, so that a run's frames/s times frames.
 
-numba compiles `cloud_kernels` and `voxel_kernels` on a fresh checkout (about 10 s) and later processes
+numba compiles `cloud_kernels` and `voxel_kernels` on a fresh checkout (about 7 s) and later processes
 load them from its cache (about 0.7 s, most of it importing numba). Left to the first call, that time
 would land in the first frame's stages and in the tracker's frames/s; a run loads them up front and
 reports it as start-up. Each kernel is reached through the public function that calls it, on a tiny

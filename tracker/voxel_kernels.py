@@ -6,12 +6,13 @@ about fifteen whole-array passes on that (indices per axis, flat cell numbers, o
 compiled, a pair takes three: one branch-free loop that LLVM turns into SIMD divisions gives each
 point its cell, one loop of stores marks the cells, and one pass reads the counts back.
 
-Three ways to read the counts back, all exact:
+Two ways to read the counts back, both exact:
 - swept: a grid with few cells per point (a person's cloud at 0.2-0.4 m has about 80 cells for
   thousands of points) is summed cell by cell and cleared in the same pass;
 - by points: a grid with many more cells than points (a mask that strays onto the background far
-  behind the person) is read and cleared at the points' own cells, so only they are touched;
-- sorted: a grid too large to allocate takes each cloud's sorted cell numbers and merges the two.
+  behind the person) is read and cleared at the points' own cells, so only they are touched.
+A grid too large to allocate (more than max_grid_cells) is left to the caller (tracker.voxels sorts its
+cells with numpy): compiling a sort here took about 3 s of a fresh checkout's first run.
 
 The scratch grids and cell buffers are allocated once per call for the largest pair. Voxel indices are
 computed as numpy would, (p - origin) / size in float32 truncated to an integer, so the counts are
@@ -39,7 +40,8 @@ def pair_grid_counts(
     max_grid_cells: int,
 ) -> np.ndarray:
     """(3, n) occupied voxels of cloud a[ia[k]], of cloud b[ib[k]] and of both, on grid k (origin[k],
-    shape[k]). Clouds are (3, P) float32 coordinate rows with int64 offsets."""
+    shape[k]); -1 for a pair whose grid has more than max_grid_cells cells. Clouds are (3, P) float32
+    coordinate rows with int64 offsets."""
     count = ia.size
     grid_cells, most_points = 0, 0
     for pair in range(count):
@@ -97,9 +99,7 @@ def _count_pair(
     """Occupied voxels of points a_range of columns_a, of b_range of columns_b, and of both."""
     cells = shape[0] * shape[1] * shape[2]
     if cells > max_grid_cells:
-        keys_a = np.sort(_cell_numbers(columns_a, a_range, origin, shape, voxel_size))
-        keys_b = np.sort(_cell_numbers(columns_b, b_range, origin, shape, voxel_size))
-        return _merged_counts(keys_a, keys_b)
+        return -1, -1, -1
     grid_a, grid_b, buffer_a, buffer_b = scratch
     points_a, points_b = a_range[1] - a_range[0], b_range[1] - b_range[0]
     cells_a, cells_b = buffer_a[:points_a], buffer_b[:points_b]
@@ -145,37 +145,3 @@ def _cells_into(
             + stride_y * np.int32((ys[start + p] - origin[1]) / size)
             + stride_z * np.int32((zs[start + p] - origin[2]) / size)
         )
-
-
-@numba.njit(cache=True, nogil=True)
-def _cell_numbers(
-    columns: np.ndarray, points: tuple[int, int], origin: np.ndarray, shape: np.ndarray, size: np.float32
-) -> np.ndarray:
-    """int64 flat cells of a grid too large for int32 (the caller caps each axis at 2**21 cells)."""
-    out = np.empty(points[1] - points[0], np.int64)
-    for p in range(out.size):
-        point = points[0] + p
-        i = np.int64((columns[0, point] - origin[0]) / size)
-        j = np.int64((columns[1, point] - origin[1]) / size)
-        k = np.int64((columns[2, point] - origin[2]) / size)
-        out[p] = i + shape[0] * (j + shape[1] * k)
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _merged_counts(keys_a: np.ndarray, keys_b: np.ndarray) -> tuple[int, int, int]:
-    """Distinct keys of each sorted array and of both, by one merge."""
-    count_a, count_b, both = 0, 0, 0
-    x, y = 0, 0
-    while x < keys_a.size or y < keys_b.size:
-        take_a = y == keys_b.size or (x < keys_a.size and keys_a[x] <= keys_b[y])
-        take_b = x == keys_a.size or (y < keys_b.size and keys_b[y] <= keys_a[x])
-        key = keys_a[x] if take_a else keys_b[y]
-        count_a += take_a
-        count_b += take_b
-        both += take_a and take_b
-        while x < keys_a.size and keys_a[x] == key:
-            x += 1
-        while y < keys_b.size and keys_b[y] == key:
-            y += 1
-    return count_a, count_b, both

@@ -58,8 +58,6 @@ def voxel_indices(cloud: np.ndarray, voxel_size: float) -> np.ndarray:
 def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
     """(N,) voxels each cloud occupies on its own grid, anchored at its min corner as voxel IoU's pair
     grids are (0 for an empty cloud); all clouds in one compiled call."""
-    from tracker import voxel_kernels  # numba loads in about 0.5 s: only when clouds are compared
-
     cloud_set = as_cloud_set(clouds)
     counts = np.zeros(len(cloud_set), np.int64)
     which = np.flatnonzero(cloud_set.sizes > 0)
@@ -69,18 +67,8 @@ def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
     origin, shape = _grids(cloud_set.lows[which], cloud_set.highs[which], size)
     columns, offsets = _kernel_clouds(cloud_set)
     # Each cloud paired with an empty one (all-zero offsets) on its own grid: the first count is its own.
-    own, _, _ = voxel_kernels.pair_grid_counts(
-        columns,
-        offsets,
-        columns,
-        np.zeros_like(offsets),
-        which,
-        which,
-        origin,
-        shape,
-        size,
-        SWEPT_CELLS_PER_POINT,
-        MAX_GRID_CELLS,
+    own, _, _ = _pair_counts(
+        columns, offsets, columns, np.zeros_like(offsets), which, which, origin, shape, size
     )
     counts[which] = own
     return counts
@@ -168,23 +156,63 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     Voxel indices are floor((p - origin) / voxel_size) in float32, the points' own precision: the
     origin is a point coordinate, so p - origin is non-negative and truncation is the floor.
     """
-    from tracker import voxel_kernels  # numba loads in about 0.5 s: only when clouds are compared
-
     size = np.float32(voxel_size)
     origin, shape = _grids(np.minimum(a.lows[ia], b.lows[ib]), np.maximum(a.highs[ia], b.highs[ib]), size)
-    count_a, count_b, both = voxel_kernels.pair_grid_counts(
-        *_kernel_clouds(a),
-        *_kernel_clouds(b),
-        # Contiguous, as the kernel was compiled for: a strided view would load a second version.
-        np.ascontiguousarray(ia, np.int64),
-        np.ascontiguousarray(ib, np.int64),
+    count_a, count_b, both = _pair_counts(*_kernel_clouds(a), *_kernel_clouds(b), ia, ib, origin, shape, size)
+    return both / (count_a + count_b - both)
+
+
+def _pair_counts(
+    columns_a: np.ndarray,
+    offsets_a: np.ndarray,
+    columns_b: np.ndarray,
+    offsets_b: np.ndarray,
+    ia: np.ndarray,
+    ib: np.ndarray,
+    origin: np.ndarray,
+    shape: np.ndarray,
+    size: np.float32,
+) -> np.ndarray:
+    """(3, n) occupied voxels of a[ia[k]], of b[ib[k]] and of both on grid k: the compiled kernel, and
+    numpy's sort for the pairs whose grid is too large to allocate."""
+    from tracker import voxel_kernels  # numba loads in about 0.5 s: only when clouds are compared
+
+    # Contiguous, as the kernel was compiled for: a strided view would load a second version.
+    ia, ib = np.ascontiguousarray(ia, np.int64), np.ascontiguousarray(ib, np.int64)
+    counts = voxel_kernels.pair_grid_counts(
+        columns_a,
+        offsets_a,
+        columns_b,
+        offsets_b,
+        ia,
+        ib,
         origin,
         shape,
         size,
         SWEPT_CELLS_PER_POINT,
         MAX_GRID_CELLS,
     )
-    return both / (count_a + count_b - both)
+    for pair in np.flatnonzero(counts[0] < 0):  # pairs, not points: rare (a point metres astray)
+        cells_a = _cell_numbers(
+            columns_a[:, offsets_a[ia[pair]] : offsets_a[ia[pair] + 1]], origin[pair], shape[pair], size
+        )
+        cells_b = _cell_numbers(
+            columns_b[:, offsets_b[ib[pair]] : offsets_b[ib[pair] + 1]], origin[pair], shape[pair], size
+        )
+        unique_a, unique_b = np.unique(cells_a), np.unique(cells_b)
+        counts[:, pair] = (
+            unique_a.size,
+            unique_b.size,
+            np.intersect1d(unique_a, unique_b, assume_unique=True).size,
+        )
+    return counts
+
+
+def _cell_numbers(columns: np.ndarray, origin: np.ndarray, shape: np.ndarray, size: np.float32) -> np.ndarray:
+    """int64 flat cells of (3, n) float32 points on a grid too large for the kernel's int32 cells: the
+    kernel's arithmetic, (p - origin) / size in float32 truncated (the caller caps each axis at 2**21)."""
+    i, j, k = ((columns - origin[:, None]) / size).astype(np.int64)
+    return i + shape[0] * (j + shape[1] * k)
 
 
 def _grids(lows: np.ndarray, highs: np.ndarray, size: np.float32) -> tuple[np.ndarray, np.ndarray]:
