@@ -64,12 +64,10 @@ def occupied_voxel_counts(clouds: Clouds, voxel_size: float) -> np.ndarray:
     if not which.size:
         return counts
     size = np.float32(voxel_size)
-    origin, shape = _grids(cloud_set.lows[which], cloud_set.highs[which], size)
+    grids = _grids(cloud_set.lows[which], cloud_set.highs[which], size)
     columns, offsets = _kernel_clouds(cloud_set)
     # Each cloud paired with an empty one (all-zero offsets) on its own grid: the first count is its own.
-    own, _, _ = _pair_counts(
-        columns, offsets, columns, np.zeros_like(offsets), which, which, origin, shape, size
-    )
+    own, _, _ = _pair_counts((columns, offsets), (columns, np.zeros_like(offsets)), which, which, grids, size)
     counts[which] = own
     return counts
 
@@ -157,40 +155,29 @@ def _pair_grid_iou(a: CloudSet, b: CloudSet, ia: np.ndarray, ib: np.ndarray, vox
     origin is a point coordinate, so p - origin is non-negative and truncation is the floor.
     """
     size = np.float32(voxel_size)
-    origin, shape = _grids(np.minimum(a.lows[ia], b.lows[ib]), np.maximum(a.highs[ia], b.highs[ib]), size)
-    count_a, count_b, both = _pair_counts(*_kernel_clouds(a), *_kernel_clouds(b), ia, ib, origin, shape, size)
+    grids = _grids(np.minimum(a.lows[ia], b.lows[ib]), np.maximum(a.highs[ia], b.highs[ib]), size)
+    count_a, count_b, both = _pair_counts(_kernel_clouds(a), _kernel_clouds(b), ia, ib, grids, size)
     return both / (count_a + count_b - both)
 
 
 def _pair_counts(
-    columns_a: np.ndarray,
-    offsets_a: np.ndarray,
-    columns_b: np.ndarray,
-    offsets_b: np.ndarray,
+    a: tuple[np.ndarray, np.ndarray],
+    b: tuple[np.ndarray, np.ndarray],
     ia: np.ndarray,
     ib: np.ndarray,
-    origin: np.ndarray,
-    shape: np.ndarray,
+    grids: tuple[np.ndarray, np.ndarray],
     size: np.float32,
 ) -> np.ndarray:
-    """(3, n) occupied voxels of a[ia[k]], of b[ib[k]] and of both on grid k: the compiled kernel, and
-    numpy's sort for the pairs whose grid is too large to allocate."""
+    """(3, n) occupied voxels of a[ia[k]], of b[ib[k]] and of both on grid k (origin, shape), for clouds
+    given as the kernels read them: the compiled kernel, and numpy's sort for the pairs whose grid is too
+    large to allocate."""
     from tracker import voxel_kernels  # numba loads in about 0.5 s: only when clouds are compared
 
+    (columns_a, offsets_a), (columns_b, offsets_b), (origin, shape) = a, b, grids
     # Contiguous, as the kernel was compiled for: a strided view would load a second version.
     ia, ib = np.ascontiguousarray(ia, np.int64), np.ascontiguousarray(ib, np.int64)
     counts = voxel_kernels.pair_grid_counts(
-        columns_a,
-        offsets_a,
-        columns_b,
-        offsets_b,
-        ia,
-        ib,
-        origin,
-        shape,
-        size,
-        SWEPT_CELLS_PER_POINT,
-        MAX_GRID_CELLS,
+        *a, *b, ia, ib, origin, shape, size, SWEPT_CELLS_PER_POINT, MAX_GRID_CELLS
     )
     for pair in np.flatnonzero(counts[0] < 0):  # pairs, not points: rare (a point metres astray)
         cells_a = _cell_numbers(
