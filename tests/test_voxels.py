@@ -196,11 +196,17 @@ def own_grid_voxels(cloud: np.ndarray, size: float) -> int:
     return len({tuple(int(v) for v in (p - low) / np.float32(size)) for p in points})
 
 
+@pytest.mark.parametrize("sort", [False, True])
 @pytest.mark.parametrize("size", [0.02, 0.2, 0.4])
-def test_occupied_voxel_counts_match_the_definition_on_both_paths(size: float) -> None:
+def test_occupied_voxel_counts_match_the_definition_on_every_path(
+    size: float, sort: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Swept grids, a sparse one read at its points' cells, and (forced) every grid's cells sorted."""
+    if sort:
+        monkeypatch.setattr("tracker.voxels.MAX_GRID_CELLS", 1)
     rng = np.random.default_rng(7)
     person = rng.normal([0, 0, 8], [0.2, 0.5, 0.1], (3000, 3))
-    strayed = np.vstack([person[:500], [[0.0, 0.0, 60.0]]])  # a point far behind: the sort path
+    strayed = np.vstack([person[:500], [[0.0, 0.0, 60.0]]])  # a point far behind: a sparse grid
     clouds = [person, np.empty((0, 3)), strayed, rng.normal([1, 0, 5], 0.05, (40, 3))]
     counts = occupied_voxel_counts(CloudSet.from_list([c.astype(np.float32) for c in clouds]), size)
     assert counts.tolist() == [own_grid_voxels(c, size) for c in clouds]

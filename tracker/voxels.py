@@ -10,7 +10,7 @@ On the pair grid a point's voxel depends on the pair's origin, so each candidate
 its clouds: one visit per point per pair, which compiled loops do (`tracker.voxel_kernels`; 6x faster
 than the fifteen or so whole-array numpy passes they replaced: 20.6 -> 3.1 ms for 50 x 50
 full-resolution person clouds). Here the pairs' grids are set up, vectorised over pairs; the kernels
-count.
+count, and numpy sorts the cells of the rare pair whose grid is too large to allocate.
 
 Left out, with the figures behind it: voxelising a cloud once and reusing it across its pairs. On the
 `crowd` scenario's tracker calls a point is in 1.16 candidate pairs on average (1.43 in a 1080p
