@@ -18,19 +18,23 @@ DECIMALS = 3
 BELOW_GATE = "·"
 
 
-def _cells(stage: StageTrace, values: np.ndarray) -> np.ndarray:
-    """(R, C) strings: the values with the decision marks."""
-    text = np.char.mod(f"%.{DECIMALS}f", values)
-    # Object strings: the marks below would be cut to a fixed-width numpy string's length.
-    text = np.where(stage.gate, text, np.char.add(text, BELOW_GATE)).astype(object)
+def _row_templates(stage: StageTrace) -> list[str]:
+    """Per detection row, its table line as a printf template of the row's values: each cell `%.3f`
+    with the decision marks, the same for every cue of the stage (the gate and decisions are the
+    stage's). Python's % fills a whole row in one call, where formatting cell by cell would cost ~1 µs a
+    cell: a stage at MOT20 density has 150 x 150 cells per cue."""
+    cell = f"%.{DECIMALS}f"
+    formats = np.where(stage.gate, cell, cell + BELOW_GATE).astype(object)
     rows = {int(d): i for i, d in enumerate(stage.det_rows)}
     cols = {int(t): j for j, t in enumerate(stage.track_ids)}
     for pairs, left, right in ((stage.matches, "**", "**"), (stage.rejected, "~~", "~~")):
         for det, track in pairs.tolist():
             if det in rows and track in cols:
                 i, j = rows[det], cols[track]
-                text[i, j] = f"{left}{text[i, j]}{right}"
-    return text
+                formats[i, j] = f"{left}{formats[i, j]}{right}"
+    return [
+        f"| d{int(d)} | " + " | ".join(row) + " |" for d, row in zip(stage.det_rows, formats, strict=True)
+    ]
 
 
 def stage_markdown(stage: StageTrace) -> str:
@@ -43,16 +47,15 @@ def stage_markdown(stage: StageTrace) -> str:
     ]
     header = "| det | " + " | ".join(f"t{int(t)}" for t in stage.track_ids) + " |"
     rule = "|---:|" + "---:|" * stage.track_ids.size
+    templates: list[str] | None = None
     for cue, values in stage.cues.items():
         lines += ["", f"**{cue}**", ""]
         if values.size == 0:
             lines.append("(no pairs)")
             continue
-        cells = _cells(stage, values)
+        templates = templates or _row_templates(stage)
         lines += [header, rule]
-        lines += [
-            f"| d{int(d)} | " + " | ".join(row) + " |" for d, row in zip(stage.det_rows, cells, strict=True)
-        ]
+        lines += [template % tuple(row) for template, row in zip(templates, values.tolist(), strict=True)]
     return "\n".join(lines) + "\n"
 
 

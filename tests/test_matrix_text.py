@@ -11,6 +11,7 @@ import pytest
 from grasp_viewer.matrix_text import BELOW_GATE, read_markdown, stage_markdown
 from grasp_viewer.reader import open_recording
 from tests.helpers.turnback import record_scene, traced_scene
+from tracker.trace import StageTrace
 
 
 @pytest.fixture(scope="module")
@@ -48,3 +49,56 @@ def test_matches_rejections_and_the_gate_are_marked() -> None:
     cell = lines[f"d{det}"].strip().strip("|").split("|")[column + 1].strip()
     assert cell.startswith("**") and cell.endswith("**")
     assert text.count(BELOW_GATE) >= int((~stage.gate).sum()) * len(stage.cues)
+
+
+def cell_by_cell(stage: StageTrace) -> str:
+    """stage_markdown's tables written out one cell at a time, as the module docstring defines them."""
+    matched = {tuple(pair) for pair in stage.matches.tolist()}
+    rejected = {tuple(pair) for pair in stage.rejected.tolist()}
+    tables = []
+    for cue, values in stage.cues.items():
+        if not values.size:
+            tables.append(f"**{cue}**\n\n(no pairs)")
+            continue
+        lines = [f"**{cue}**", "", "| det | " + " | ".join(f"t{t}" for t in stage.track_ids.tolist()) + " |"]
+        lines.append("|---:|" + "---:|" * stage.track_ids.size)
+        for i, det in enumerate(stage.det_rows.tolist()):
+            cells = []
+            for j, track in enumerate(stage.track_ids.tolist()):
+                text = f"{values[i, j]:.3f}" + ("" if stage.gate[i, j] else BELOW_GATE)
+                if (det, track) in matched:
+                    text = f"**{text}**"
+                elif (det, track) in rejected:
+                    text = f"~~{text}~~"
+                cells.append(text)
+            lines.append(f"| d{det} | " + " | ".join(cells) + " |")
+        tables.append("\n".join(lines))
+    return "\n\n".join(tables) + "\n"
+
+
+def body(text: str) -> str:
+    """The tables, without the first line (the stage's summary sentence)."""
+    return text.split("\n", 2)[2]
+
+
+def test_the_tables_are_the_cells_formatted_one_by_one() -> None:
+    stages = [s for f in traced_scene()["voxel"].frames for s in f.trace.stages]
+    assert any(len(s.matches) and not s.gate.all() for s in stages)
+    rng = np.random.default_rng(7)
+    values = rng.normal(0.0, 3.0, (4, 5))
+    values[0, :3] = [np.nan, np.inf, -np.inf]
+    values[1, 1] = 0.0005  # halfway in decimal, not in binary: %.3f rounds the binary value
+    values[2, 2] = -1e-9  # "-0.000"
+    odd = StageTrace(
+        name="high",
+        det_rows=np.array([3, 0, 7, 2]),
+        track_ids=np.array([11, 4, 9, 1, 30]),
+        cues={"iou2d": values, "voxel_iou": values[::-1].copy(), "appearance": np.empty((4, 0))},
+        geometric_cue="iou2d",
+        gate=rng.random((4, 5)) > 0.5,
+        shortcut=False,
+        matches=np.array([[3, 4], [7, 9]]),
+        rejected=np.array([[0, 30]]),
+    )
+    for stage in [*stages, odd]:
+        assert body(stage_markdown(stage)) == cell_by_cell(stage)
