@@ -167,7 +167,6 @@ class TrackSeries:
             time_since_update=int(self.time_since_update[i]),
             last_observation=self.last_observation[i],
             cloud=np.empty((0, 3), np.float32),
-            voxels=np.empty((0, 3), np.int32),
             posterior_state=None if deleted else self.posterior_state[i],
             posterior_covariance=None if deleted else self.posterior_covariance[i],
         )

@@ -36,9 +36,10 @@ Light mode drops the images (rgb, depth, masks) and the clouds and voxels; every
 Everything but the images (boxes, cue matrices, decisions, KF values and plots, ellipsoids, clouds,
 voxels, events, summary) is buffered and sent as columns (send_columns: one call per entity per flush
 instead of one rr.log per entity per frame, which costs 0.1-0.3 ms each in the SDK's Python layer).
-Buffers are flushed every FLUSH_FRAMES frames or FLUSH_SECONDS seconds and on close, the summary last:
-a frame the reader lists had all its rows sent. A killed process therefore loses up to that many
-frames (their images, logged at once, stay in the file but the frames are not listed).
+Buffers are flushed every FLUSH_FRAMES frames or FLUSH_SECONDS seconds (longer when sending is slow:
+SEND_SHARE) and on close, the summary last: a frame the reader lists had all its rows sent. A killed
+process therefore loses up to that many frames (their images, logged at once, stay in the file but the
+frames are not listed).
 
 The file is written to `<path>.<pid>-<token>.partial`, a name of this process alone, created exclusively
 (tracker.io.atomic), and renamed on close; so a concurrent writer of the same path never renames a file
@@ -114,6 +115,7 @@ from tracker.io.atomic import create_temporary, temporary_target
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
+from tracker.voxels import voxel_indices
 
 RecordMode = Literal["full", "light"]
 DepthEncoding = Literal["png", "raw"]
@@ -143,6 +145,11 @@ RESERVED_PROPERTIES = frozenset({"grasp_viewer", "config", "sequence", "camera",
 
 FLUSH_FRAMES = 60
 FLUSH_SECONDS = 1.0
+SEND_SHARE = 0.1
+"""Sending may take at most about this share of a run's time: a flush also waits 1 / SEND_SHARE times
+as long as the last one took. A send costs about the same whatever the rows it carries (a call per
+entity, and a crowd has hundreds of track entities), so at 150 people, where a send takes ~1 s, a
+flush by FLUSH_SECONDS alone would send every other frame and triple the run's time."""
 
 _ANNOTATION_START_CAPACITY = 256
 
@@ -236,6 +243,8 @@ class _ColumnBuffer:
         self._rows: dict[tuple[str, str], tuple[list[int], dict[Cell, list[np.ndarray]]]] = {}
         self.frames = 0
         self.since = time.monotonic()
+        self.last_send_seconds = 0.0
+        """How long the last flush took (the writer's whole send, the tracks' entities included)."""
 
     def add(self, path: str, frame: int, cells: Mapping[Cell, np.ndarray], tag: str = "") -> None:
         """One row; every row of a (path, tag) must carry the same cells."""
@@ -245,7 +254,10 @@ class _ColumnBuffer:
             columns.setdefault(cell, []).append(value)
 
     def due(self) -> bool:
-        return self.frames >= FLUSH_FRAMES or time.monotonic() - self.since >= FLUSH_SECONDS
+        waited = time.monotonic() - self.since
+        return self.frames >= FLUSH_FRAMES or waited >= max(
+            FLUSH_SECONDS, self.last_send_seconds / SEND_SHARE
+        )
 
     def send(self, rec: rr.RecordingStream) -> None:
         # The summary goes last, so that a frame the reader lists had all its rows sent.
@@ -572,7 +584,8 @@ class RecordingWriter:
     def _add_cloud(self, frame: int, track: TrackTrace, voxel_size: float) -> None:
         base = track_path(track.track_id)
         self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): track.cloud})
-        centres = (track.voxels.astype(np.float64) + 0.5) * voxel_size
+        voxels = voxel_indices(track.cloud, voxel_size)
+        centres = (voxels.astype(np.float64) + 0.5) * voxel_size
         self._buffer.add(f"{base}/voxels", frame, {(rr.Boxes3D, "centers"): centres})
 
     def _add_boxes(self, frame: int, trace: FrameTrace, det_ids: np.ndarray) -> None:
@@ -795,8 +808,10 @@ class RecordingWriter:
     # --- end ----------------------------------------------------------------------------------------
     def _send(self) -> None:
         """Send everything buffered; the per-frame buffer (and so the summary) goes last."""
+        started = time.monotonic()
         self._send_tracks()
         self._buffer.send(self._rec)
+        self._buffer.last_send_seconds = time.monotonic() - started
 
     def close(self, status: CloseStatus = "complete", detail: str = "") -> None:
         """Send what is buffered, write the footer, and publish the file (see the module docstring)."""

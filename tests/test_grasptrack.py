@@ -84,11 +84,10 @@ def test_grasptrack_fills_every_trace_field() -> None:
     assert dets.boxes.shape == (3, 5) and dets.tier.tolist() == [2, 2, 2]
     assert np.isfinite(dets.depth).all() and dets.occlusion.shape == (3,) and dets.occluder.shape == (3,)
     assert len(dets.clouds) == 3 and all(c.shape[0] > 100 for c in dets.clouds)
-    assert all(v.shape[0] > 0 and v.dtype == np.int32 for v in dets.voxels)
     assert len(t.tracks) == 3
     for track in t.tracks:
         assert track.state.shape == (9,) and track.covariance.shape == (9, 9)
-        assert track.cloud.shape[0] > 0 and track.voxels.shape[0] > 0
+        assert track.cloud.shape[0] > 0
         assert track.posterior_state is not None and track.posterior_covariance is not None
         assert track.noise_scale >= 1.0 and track.age > 0
     stage = t.stage("high")
@@ -150,7 +149,8 @@ def test_tracing_off_builds_no_trace(monkeypatch: pytest.MonkeyPatch) -> None:
     def forbidden(*args, **kwargs):
         raise AssertionError("tracing work with trace=False")
 
-    monkeypatch.setattr("tracker.grasptrack.voxel_indices", forbidden)
+    for builder in ("_trace_track", "_finish_track_traces", "_trace_detections", "_stage_trace"):
+        monkeypatch.setattr(GraspTracker, builder, forbidden)
     tracker = GraspTracker(GRASPTRACK, trace=False)
     for frame in range(10):
         assert tracker.update(frame_inputs(WALKERS, frame)).trace is None

@@ -12,6 +12,7 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from grasp_viewer import recording as recording_module
 from grasp_viewer.arrow_tensor import tensor_column
 from grasp_viewer.decisions import decisions
 from grasp_viewer.reader import Recording, open_recording
@@ -22,6 +23,7 @@ from tracker.config import TrackerConfig
 from tracker.io.mot import format_results
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import StageTrace
+from tracker.voxels import voxel_indices
 
 RERUN = Path(sys.executable).with_name("rerun")
 METRICS = {"HOTA": 0.61, "IDSW": 3, "per_alpha": [0.5, 0.7], "note": None}
@@ -206,7 +208,8 @@ def test_clouds_and_voxels_equal_the_trace(run: TracedRun, full: Recording) -> N
             points = full.points(frame.index, track.track_id)
             assert points.dtype == np.float32
             np.testing.assert_array_equal(points, track.cloud)
-            np.testing.assert_array_equal(full.voxels(frame.index, track.track_id), track.voxels)
+            shown = full.voxels(frame.index, track.track_id)
+            np.testing.assert_array_equal(shown, voxel_indices(track.cloud, frame.result.trace.voxel_size))
 
 
 def test_covariance_ellipsoid_is_the_kf_uncertainty_in_camera_space(run: TracedRun, full: Recording) -> None:
@@ -286,7 +289,7 @@ def test_tracks_and_detections(run: TracedRun, full: Recording) -> None:
         np.testing.assert_array_equal(record.tier, dets.tier)
         np.testing.assert_array_equal(record.depth, dets.depth)
         np.testing.assert_array_equal(record.occlusion, dets.occlusion)
-        assert record.clouds == [] and record.voxels == []
+        assert record.clouds == []
 
 
 def test_a_dead_track_is_cleared_in_the_3d_view(full: Recording) -> None:
@@ -358,3 +361,44 @@ def test_big_data_reads_the_same_in_any_order(run: TracedRun, full: Recording) -
         for frame in order:
             np.testing.assert_array_equal(again.masks(frame), alone[frame])
     assert again.masks(max(frames) + 5) is None and again.depth(frames[0]) is not None
+
+
+class Clock:
+    """A stand-in for the recording module's `time`: it moves only when the test moves it."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def monotonic(self) -> float:
+        return self.now
+
+
+@pytest.mark.parametrize(("send_seconds", "flushed"), [(0.0, [4] * 7), (0.5, [4, 20])])
+def test_a_slow_send_spaces_the_flushes_out(
+    run: TracedRun,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    send_seconds: float,
+    flushed: list[int],
+) -> None:
+    """Frames of 0.25 s: FLUSH_SECONDS (1 s) flushes every 4th of the 30 frames, unless a send takes
+    0.5 s: then the next waits 0.5 / SEND_SHARE = 5 s (20 frames). The close sends the rest."""
+    clock = Clock()
+    monkeypatch.setattr(recording_module, "time", clock)
+    sent: list[int] = []
+    buffer_send = recording_module._ColumnBuffer.send
+
+    def timed_send(buffer: recording_module._ColumnBuffer, rec: rr.RecordingStream) -> None:
+        sent.append(buffer.frames)
+        clock.now += send_seconds
+        buffer_send(buffer, rec)
+
+    monkeypatch.setattr(recording_module._ColumnBuffer, "send", timed_send)
+    path = tmp_path / "slow.rrd"
+    with RecordingWriter(path, sequence=run.sequence, config=run.config.to_dict(), mode="light") as writer:
+        for frame in run.frames:
+            clock.now += 0.25
+            writer.log_frame(frame.index, frame.result.trace)
+        assert sent == flushed  # frames per flush before the close
+    assert sum(sent) == len(run.frames)
+    assert open_recording(path).frames.tolist() == [f.index for f in run.frames]

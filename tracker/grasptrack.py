@@ -47,7 +47,7 @@ from tracker.trace import (
     TrackTrace,
 )
 from tracker.track import Track
-from tracker.voxels import occupied_voxel_counts, voxel_indices, voxel_iou_matrix
+from tracker.voxels import occupied_voxel_counts, voxel_iou_matrix
 
 EMPTY_CLOUD = np.empty((0, 3), np.float32)
 
@@ -634,7 +634,6 @@ class GraspTracker:
             time_since_update=track.time_since_update,
             last_observation=track.last_observation.copy(),
             cloud=EMPTY_CLOUD,
-            voxels=np.empty((0, 3), np.int32),
         )
 
     def _finish_track_traces(self, traces: list[TrackTrace], clouds: CloudSet | None) -> None:
@@ -642,7 +641,6 @@ class GraspTracker:
         for i, trace in enumerate(traces):
             if clouds is not None:
                 trace.cloud = clouds.cloud(i)
-                trace.voxels = voxel_indices(trace.cloud, self._voxel_size)
             track = alive.get(trace.track_id)
             if track is not None:
                 trace.posterior_state = track.kf.x.copy()
@@ -662,7 +660,6 @@ class GraspTracker:
             occlusion=dets.occlusion.copy(),
             occluder=dets.occluder.copy(),
             clouds=list(clouds),
-            voxels=[voxel_indices(c, self._voxel_size) for c in clouds],
         )
 
     def _stage_trace(

@@ -41,9 +41,9 @@ class DetectionTrace:
     occluder: np.ndarray
     """(N,) input row of the nearer detection that gives the occlusion score, -1 if none."""
     clouds: list[np.ndarray] = field(default_factory=list)
-    """Per row: (n, 3) float32 camera-frame point cloud (empty list when clouds are not built)."""
-    voxels: list[np.ndarray] = field(default_factory=list)
-    """Per row: (m, 3) int32 occupied voxels on the global display grid, centre (ijk + 0.5) * size."""
+    """Per row: (n, 3) float32 camera-frame point cloud (empty list when clouds are not built). Its
+    occupied voxels on the display grid are tracker.voxels.voxel_indices(cloud, voxel_size), computed
+    where they are shown (a full recording), not for every traced frame."""
 
 
 @dataclass
@@ -68,9 +68,8 @@ class TrackTrace:
     last_observation: np.ndarray
     """(5,) last matched detection x1, y1, x2, y2, score (all -1 before the first match)."""
     cloud: np.ndarray
-    """(n, 3) cloud used for the track in stages 1-2 (empty when not built)."""
-    voxels: np.ndarray
-    """(m, 3) int32 global-grid voxels of that cloud."""
+    """(n, 3) cloud used for the track in stages 1-2 (empty when not built); its voxels: see
+    DetectionTrace.clouds."""
     posterior_state: np.ndarray | None = None
     """State after this frame's update (None when the track was deleted this frame)."""
     posterior_covariance: np.ndarray | None = None
