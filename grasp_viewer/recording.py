@@ -61,7 +61,7 @@ import os
 import platform
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from importlib import metadata
 from pathlib import Path
 from types import TracebackType
@@ -152,6 +152,7 @@ entity, and a crowd has hundreds of track entities), so at 150 people, where a s
 flush by FLUSH_SECONDS alone would send every other frame and triple the run's time."""
 
 _ANNOTATION_START_CAPACITY = 256
+NO_CLOUD = np.empty((0, 3), np.float32)
 
 
 @dataclass(frozen=True)
@@ -300,7 +301,9 @@ def _values(**fields: Any) -> dict[Cell, np.ndarray]:
 @dataclass
 class _TrackRow:
     """One frame of a track, kept until the next send: its filter and its ellipsoid (centre, half sizes,
-    rotation), None where it has no camera-space form."""
+    rotation), None where it has no camera-space form. The track is kept without its cloud (a full
+    recording sent that already): at 150 people 1080p the clouds of one frame are ~10 MB, and a slow
+    send (SEND_SHARE) leaves many frames between two sends."""
 
     frame: int
     track: TrackTrace
@@ -644,7 +647,8 @@ class RecordingWriter:
                 for i in range(len(trace.tracks))
             ]
         for track, ellipsoid in zip(trace.tracks, ellipsoids, strict=True):
-            self._track_rows.setdefault(track.track_id, []).append(_TrackRow(frame, track, ellipsoid))
+            row = _TrackRow(frame, replace(track, cloud=NO_CLOUD), ellipsoid)
+            self._track_rows.setdefault(track.track_id, []).append(row)
 
     def _send_tracks(self) -> None:
         """Each track's buffered frames as columns: KF values, plot series, covariance ellipsoid."""
@@ -714,8 +718,9 @@ class RecordingWriter:
             self._association_paths.add(path)
         if self.matrix_tables:
             path = association_path(stage.name, MATRIX_TABLE)
+            # An object array holds the Python string (a byte per character), not numpy's 4 per character.
             text = {
-                (rr.TextDocument, "text"): np.array([stage_markdown(stage)], dtype=str),
+                (rr.TextDocument, "text"): np.array([stage_markdown(stage)], dtype=object),
                 (rr.TextDocument, "media_type"): np.array(["text/markdown"], dtype=str),
             }
             self._buffer.add(path, frame, text)

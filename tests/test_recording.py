@@ -402,3 +402,15 @@ def test_a_slow_send_spaces_the_flushes_out(
         assert sent == flushed  # frames per flush before the close
     assert sum(sent) == len(run.frames)
     assert open_recording(path).frames.tolist() == [f.index for f in run.frames]
+
+
+def test_frames_waiting_to_be_sent_do_not_keep_the_clouds(run: TracedRun, tmp_path: Path) -> None:
+    """A slow send leaves many frames buffered: what waits must not hold each track's cloud (at 150
+    people 1080p, ~10 MB a frame)."""
+    path = tmp_path / "buffered.rrd"
+    with RecordingWriter(path, sequence=run.sequence, config=run.config.to_dict(), mode="full") as writer:
+        for frame in run.frames[:6]:
+            writer.log_frame(frame.index, frame.result.trace)
+        waiting = [row.track for rows in writer._track_rows.values() for row in rows]
+        assert waiting and all(track.cloud.size == 0 for track in waiting)
+    assert any(track.cloud.size for frame in run.frames[:6] for track in frame.result.trace.tracks)
