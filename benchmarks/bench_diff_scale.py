@@ -16,8 +16,6 @@ that stays bounded whatever the length has a ratio near 1.
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -25,6 +23,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from processes import measured  # noqa: E402
 
 REPORT_SECONDS = "report seconds: "
 
@@ -63,24 +63,18 @@ def measured_diff(sequence: Path, frames: int, out: Path) -> dict[str, float]:
         "--detector", "public", "--depth", "precomputed", "--depth-dir", str(sequence / "depth"),
         "--masks", "precomputed", "--masks-dir", str(sequence / "masks"), "--reid", "none",
     ]  # fmt: skip
-    env = {**os.environ, "RERUN_ANALYTICS": "0", "GRASP_CACHE_DIR": str(out / "cache")}
     out.mkdir(parents=True)
-    log = out / "diff.log"
-    started = time.perf_counter()
-    with log.open("w") as handle:
-        command = [sys.executable, __file__, "--child", *arguments]
-        process = subprocess.Popen(command, stdout=handle, stderr=subprocess.STDOUT, env=env)
-        # wait4, not wait: it returns the process's own resource use, peak memory included.
-        _, status, usage = os.wait4(process.pid, 0)
-    wall = time.perf_counter() - started
-    output = log.read_text()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"diff of {frames} frames failed:\n{output[-3000:]}")
-    report = next(float(line.split(": ")[1]) for line in output.splitlines() if REPORT_SECONDS in line)
+    run = measured(
+        [sys.executable, __file__, "--child", *arguments],
+        out / "diff.log",
+        env={"GRASP_CACHE_DIR": str(out / "cache")},
+        what=f"diff of {frames} frames",
+    )
+    report = next(float(line.split(": ")[1]) for line in run.output.splitlines() if REPORT_SECONDS in line)
     recording = next(out.glob("*__diff.rrd"))
     return {
-        "wall_s": wall,
-        "peak_mib": usage.ru_maxrss / 1024,  # KiB on Linux
+        "wall_s": run.wall_s,
+        "peak_mib": run.peak_mib,
         "report_s": report,
         "mib_per_frame": recording.stat().st_size / 2**20 / frames,
     }
