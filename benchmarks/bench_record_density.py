@@ -11,8 +11,9 @@ Two scenes, each tracked by `grasp-viewer run` in a process of its own:
 
 Each scene runs with `--record off` (the baseline, after an untimed run that fills the perception
 cache), then `--record light` and `--record full`: the run's wall time and peak memory, as ratios to the
-baseline; the recording's MiB per frame; and frames/s written, the frames over the recording sink's
-seconds in the run's summary (the tracker's and the perception's time left out). Then `grasp-viewer
+baseline; the recording's MiB per frame; and frames/s written, the frames over the seconds spent in
+RecordingWriter.log_frame and close (timed inside the run: the tracker's and the perception's time, and
+the rendering or reading of the images it is given, left out). Then `grasp-viewer
 view REC --frame LAST --screenshot` opens each recording in the headless native viewer (it needs a
 Vulkan driver, e.g. Mesa's lavapipe; --no-viewer leaves it out): the seconds to load it, seek to the
 last frame and save the picture, and the peak memory, the viewer's included. Aim (issue 13): `light`
@@ -22,7 +23,6 @@ under 1 MiB per frame at MOT20 density.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import tempfile
 import time
@@ -32,8 +32,34 @@ from bench_diff_scale import export
 from processes import Measured, measured
 
 GRASP_VIEWER = [sys.executable, "-m", "grasp_viewer"]
-SINKS = re.compile(r"^\s*sinks\s+recording ([0-9.]+) s", re.MULTILINE)
+WRITER_SECONDS = "recording writer seconds: "
 MODES = ("light", "full")
+
+
+def child(arguments: list[str]) -> None:
+    """`grasp-viewer run ARGUMENTS` with the recording writer's own time measured and printed."""
+    from grasp_viewer import recording
+    from grasp_viewer.__main__ import main
+
+    spent = [0.0]
+
+    def timed(method):
+        def call(*args, **kwargs):
+            started = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                spent[0] += time.perf_counter() - started
+
+        return call
+
+    recording.RecordingWriter.log_frame = timed(recording.RecordingWriter.log_frame)
+    recording.RecordingWriter.close = timed(recording.RecordingWriter.close)
+    sys.argv = ["grasp-viewer", "run", *arguments]
+    try:
+        main()
+    finally:
+        print(f"{WRITER_SECONDS}{spent[0]:.3f}", flush=True)
 
 
 def tracked(
@@ -42,9 +68,9 @@ def tracked(
     """`grasp-viewer run ARGUMENTS --record MODE` in out/SCENE-MODE (or out/RUN_NAME), through the
     perception cache out/cache; its measurement and its recording."""
     folder = out / (run_name or f"{scene}-{mode}")
-    command = [*GRASP_VIEWER, "run", *arguments, "--record", mode, "--no-progress", "--out", str(folder)]
-    # A wide console keeps the summary's lines whole for SINKS.
-    env = {"GRASP_CACHE_DIR": str(out / "cache"), "COLUMNS": "300"}
+    command = [sys.executable, __file__, "--child", *arguments, "--record", mode, "--no-progress"]
+    command += ["--out", str(folder)]
+    env = {"GRASP_CACHE_DIR": str(out / "cache")}
     run = measured(command, folder / "run.log", env=env, what=f"run {scene} --record {mode}")
     recordings = list(folder.glob("*.rrd"))
     return run, recordings[0] if recordings else None
@@ -64,10 +90,10 @@ def bench_scene(title: str, scene: str, arguments: list[str], frames: int, out: 
     for mode in MODES:
         run, recording = tracked(scene, arguments, mode, out)
         assert recording is not None, f"run {scene} --record {mode} wrote no recording"
-        sink = SINKS.search(run.output)
-        written = (
-            f"{frames / float(sink.group(1)):6.1f} frames/s written" if sink else "sink time not printed"
+        writer = next(
+            float(line.split(": ")[1]) for line in run.output.splitlines() if WRITER_SECONDS in line
         )
+        written = f"{frames / writer:6.1f} frames/s written" if writer else "nothing written"
         mib = recording.stat().st_size / 2**20 / frames
         line = (
             f"  --record {mode:<6} run {run.wall_s:6.1f} s ({run.wall_s / baseline.wall_s:4.2f}x), "
@@ -83,6 +109,9 @@ def bench_scene(title: str, scene: str, arguments: list[str], frames: int, out: 
 
 
 def main() -> None:
+    if sys.argv[1:2] == ["--child"]:
+        child(sys.argv[2:])
+        return
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )

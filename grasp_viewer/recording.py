@@ -36,10 +36,10 @@ Light mode drops the images (rgb, depth, masks) and the clouds and voxels; every
 Everything but the images (boxes, cue matrices, decisions, KF values and plots, ellipsoids, clouds,
 voxels, events, summary) is buffered and sent as columns (send_columns: one call per entity per flush
 instead of one rr.log per entity per frame, which costs 0.1-0.3 ms each in the SDK's Python layer).
-Buffers are flushed every FLUSH_FRAMES frames or FLUSH_SECONDS seconds (longer when sending is slow:
-SEND_SHARE) and on close, the summary last: a frame the reader lists had all its rows sent. A killed
-process therefore loses up to that many frames (their images, logged at once, stay in the file but the
-frames are not listed).
+Buffers are flushed every FLUSH_FRAMES frames, FLUSH_BYTES bytes or FLUSH_SECONDS seconds (longer
+when sending is slow: SEND_SHARE) and on close, the summary last: a frame the reader lists had all its
+rows sent. A killed process therefore loses up to that many frames (their images, logged at once, stay
+in the file but the frames are not listed).
 
 The file is written to `<path>.<pid>-<token>.partial`, a name of this process alone, created exclusively
 (tracker.io.atomic), and renamed on close; so a concurrent writer of the same path never renames a file
@@ -150,6 +150,9 @@ SEND_SHARE = 0.1
 as long as the last one took. A send costs about the same whatever the rows it carries (a call per
 entity, and a crowd has hundreds of track entities), so at 150 people, where a send takes ~1 s, a
 flush by FLUSH_SECONDS alone would send every other frame and triple the run's time."""
+FLUSH_BYTES = 128 * 2**20
+"""A flush is also due once the buffered rows hold this many bytes (full mode's clouds, ~10 MB a frame
+at 150 people 1080p), so that the wait SEND_SHARE asks for cannot pile up memory."""
 
 _ANNOTATION_START_CAPACITY = 256
 NO_CLOUD = np.empty((0, 3), np.float32)
@@ -243,6 +246,7 @@ class _ColumnBuffer:
     def __init__(self) -> None:
         self._rows: dict[tuple[str, str], tuple[list[int], dict[Cell, list[np.ndarray]]]] = {}
         self.frames = 0
+        self.bytes = 0
         self.since = time.monotonic()
         self.last_send_seconds = 0.0
         """How long the last flush took (the writer's whole send, the tracks' entities included)."""
@@ -253,11 +257,14 @@ class _ColumnBuffer:
         frames.append(frame)
         for cell, value in cells.items():
             columns.setdefault(cell, []).append(value)
+            self.bytes += value.nbytes
 
     def due(self) -> bool:
         waited = time.monotonic() - self.since
-        return self.frames >= FLUSH_FRAMES or waited >= max(
-            FLUSH_SECONDS, self.last_send_seconds / SEND_SHARE
+        return (
+            self.frames >= FLUSH_FRAMES
+            or self.bytes >= FLUSH_BYTES
+            or waited >= max(FLUSH_SECONDS, self.last_send_seconds / SEND_SHARE)
         )
 
     def send(self, rec: rr.RecordingStream) -> None:
@@ -270,6 +277,7 @@ class _ColumnBuffer:
                 rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, sequence=frames)], columns=built)
         self._rows.clear()
         self.frames = 0
+        self.bytes = 0
         self.since = time.monotonic()
 
 

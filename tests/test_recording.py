@@ -414,3 +414,17 @@ def test_frames_waiting_to_be_sent_do_not_keep_the_clouds(run: TracedRun, tmp_pa
         waiting = [row.track for rows in writer._track_rows.values() for row in rows]
         assert waiting and all(track.cloud.size == 0 for track in waiting)
     assert any(track.cloud.size for frame in run.frames[:6] for track in frame.result.trace.tracks)
+
+
+def test_a_flush_is_due_once_the_buffered_rows_hold_flush_bytes(monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = Clock()
+    monkeypatch.setattr(recording_module, "time", clock)
+    buffer = recording_module._ColumnBuffer()
+    buffer.last_send_seconds = 100.0  # a slow send: only the bytes can make the flush due
+    monkeypatch.setattr(recording_module, "FLUSH_BYTES", 2 * 1000 * 3 * 8)  # two clouds of 1000 points
+    cloud = np.zeros((1000, 3), np.float64)
+    buffer.add("/a", 1, {(rr.Points3D, "positions"): cloud})
+    buffer.add("/a", 2, {(rr.Points3D, "positions"): cloud[:999]})
+    assert not buffer.due()
+    buffer.add("/a", 3, {(rr.Points3D, "positions"): cloud[:1]})
+    assert buffer.due()
