@@ -24,7 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from processes import measured  # noqa: E402
+from processes import child_command, measured, ran_as_child  # noqa: E402
 
 REPORT_SECONDS = "report seconds: "
 
@@ -65,7 +65,7 @@ def measured_diff(sequence: Path, frames: int, out: Path) -> dict[str, float]:
     ]  # fmt: skip
     out.mkdir(parents=True)
     run = measured(
-        [sys.executable, __file__, "--child", *arguments],
+        child_command(__file__, arguments),
         out / "diff.log",
         env={"GRASP_CACHE_DIR": str(out / "cache")},
         what=f"diff of {frames} frames",
@@ -81,8 +81,7 @@ def measured_diff(sequence: Path, frames: int, out: Path) -> dict[str, float]:
 
 
 def main() -> None:
-    if sys.argv[1:2] == ["--child"]:
-        child(sys.argv[2:])
+    if ran_as_child(child):
         return
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter

@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from bench_diff_scale import export
-from processes import Measured, measured
+from processes import Measured, child_command, measured, ran_as_child
 
 GRASP_VIEWER = [sys.executable, "-m", "grasp_viewer"]
 WRITER_SECONDS = "recording writer seconds: "
@@ -68,8 +68,9 @@ def tracked(
     """`grasp-viewer run ARGUMENTS --record MODE` in out/SCENE-MODE (or out/RUN_NAME), through the
     perception cache out/cache; its measurement and its recording."""
     folder = out / (run_name or f"{scene}-{mode}")
-    command = [sys.executable, __file__, "--child", *arguments, "--record", mode, "--no-progress"]
-    command += ["--out", str(folder)]
+    arguments = [*arguments, "--record", mode, "--no-progress", "--out", str(folder)]
+    # The baseline runs as users run it: the child imports the writer (and Rerun) to time it.
+    command = [*GRASP_VIEWER, "run", *arguments] if mode == "off" else child_command(__file__, arguments)
     env = {"GRASP_CACHE_DIR": str(out / "cache")}
     run = measured(command, folder / "run.log", env=env, what=f"run {scene} --record {mode}")
     recordings = list(folder.glob("*.rrd"))
@@ -109,8 +110,7 @@ def bench_scene(title: str, scene: str, arguments: list[str], frames: int, out: 
 
 
 def main() -> None:
-    if sys.argv[1:2] == ["--child"]:
-        child(sys.argv[2:])
+    if ran_as_child(child):
         return
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter

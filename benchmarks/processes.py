@@ -8,10 +8,27 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+CHILD = "--child"
+"""First argument of a benchmark script started as its own measured child (child_command)."""
+
+
+def child_command(script: str, arguments: Sequence[str]) -> list[str]:
+    """The command that runs `script` as a child of itself: its main() calls ran_as_child first."""
+    return [sys.executable, script, CHILD, *arguments]
+
+
+def ran_as_child(child: Callable[[list[str]], None]) -> bool:
+    """When this process is a child_command, run `child` on its arguments and return True."""
+    if sys.argv[1:2] != [CHILD]:
+        return False
+    child(sys.argv[2:])
+    return True
 
 
 @dataclass(frozen=True)
