@@ -231,7 +231,10 @@ def _track(
     if recording is None:
         return tracked(sinks)
     with _open_writer(recording, sequence, config, choice, perception, last_frame) as writer:
-        outcome = tracked((*sinks, _recording_sink(writer, recording.mode)))
+        images = _ImageSeconds()
+        outcome = tracked((*sinks, _recording_sink(writer, recording.mode, images)))
+        if outcome.timings is not None:
+            outcome.timings.sink_images = images.seconds
         if outcome.metrics is not None:
             writer.log_id_switches(outcome.metrics.id_switches)
             writer.log_property("metrics", dict(outcome.metrics))
@@ -305,14 +308,26 @@ def _open_writer(
     )
 
 
-def _recording_sink(writer: RecordingWriter, mode: RecordMode) -> FrameSink:
+@dataclass
+class _ImageSeconds:
+    """Seconds a recording sink spent reading (or rendering) the frames' images it logs."""
+
+    seconds: float = 0.0
+
+
+def _recording_sink(writer: RecordingWriter, mode: RecordMode, images: _ImageSeconds) -> FrameSink:
     full = mode == "full"
 
     def record(frame: PerceivedFrame, trace: FrameTrace) -> None:
+        image = None
+        if full:
+            started = time.perf_counter()
+            image = frame.context.image
+            images.seconds += time.perf_counter() - started
         writer.log_frame(
             frame.index,
             trace,
-            image=frame.context.image if full else None,
+            image=image,
             depth=frame.depth if full else None,
             masks=frame.masks if full else None,
         )

@@ -3,6 +3,7 @@ sinks; in the run's outcome and its summary. Only that they are there and add up
 
 from __future__ import annotations
 
+import re
 import threading
 from pathlib import Path
 from types import SimpleNamespace
@@ -96,3 +97,21 @@ def test_a_slow_start_up_is_explained_and_a_quick_one_is_not(monkeypatch: pytest
     with progress.note_if_slow("not asked for", after_seconds=0.0, enabled=False):
         pass
     assert len(printed) == 1 and "slow" in printed[0]
+
+
+def test_the_recordings_images_are_counted_apart_from_writing_it() -> None:
+    timings = RunTimings.of({}, {}, 2.0)
+    timings.sink_images = 1.5
+    assert dict(timings.lines())["sinks"] == "recording 0.50 s, its images 1.50 s"
+
+
+def test_a_full_recording_says_how_long_its_images_took(
+    capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    args = ("run", "demo", "--frames", "4", "--record", "full", "--no-progress", "--out", tmp_path)
+    for _ in range(2):  # the second run reads the perception from the cache
+        code, out, err = run_cli(capsys, *args)
+        assert code == 0, err
+    # With the perception cached, the scenario's images are rendered for the recording alone.
+    assert re.search(r"sinks +recording [0-9.]+ s, its images [0-9.]+ s", " ".join(out.split()))

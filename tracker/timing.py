@@ -57,6 +57,9 @@ class RunTimings:
     """Seconds handing the traces to the sinks (the recording, a diff's digest)."""
     start_up: dict[str, float] = field(default_factory=dict)
     """Seconds spent once before the first frame (loading the compiled kernels), outside frames/s."""
+    sink_images: float = 0.0
+    """Of `sinks`, the seconds reading or rendering the frames' images for them (a full recording's): on
+    a synthetic scene with cached perception, rendering its images is most of a full recording's time."""
 
     @classmethod
     def of(
@@ -83,6 +86,11 @@ class RunTimings:
             ("start-up", describe_seconds(self.start_up, minimum)),
             ("cache", describe_seconds(self.reading, minimum)),
             ("tracker", describe_seconds(self.tracker, minimum)),
-            ("sinks", describe_seconds({"recording": self.sinks}, minimum)),
+            (
+                "sinks",
+                describe_seconds(
+                    {"recording": self.sinks - self.sink_images, "its images": self.sink_images}, minimum
+                ),
+            ),
         ]
         return [(label, text) for label, text in rows if text]
