@@ -151,8 +151,10 @@ as long as the last one took. A send costs about the same whatever the rows it c
 entity, and a crowd has hundreds of track entities), so at 150 people, where a send takes ~1 s, a
 flush by FLUSH_SECONDS alone would send every other frame and triple the run's time."""
 FLUSH_BYTES = 128 * 2**20
-"""A flush is also due once the buffered rows hold this many bytes (full mode's clouds, ~10 MB a frame
-at 150 people 1080p), so that the wait SEND_SHARE asks for cannot pile up memory."""
+"""A flush is also due once the buffered rows' arrays hold this many bytes (full mode's clouds, ~10 MB a
+frame at 150 people 1080p), so that the wait SEND_SHARE asks for cannot pile up clouds. A cue table's
+text is held as a Python string and counted as its reference only: up to ~1 MB a stage at 150 people,
+bounded by FLUSH_FRAMES."""
 
 _ANNOTATION_START_CAPACITY = 256
 NO_CLOUD = np.empty((0, 3), np.float32)
