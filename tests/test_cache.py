@@ -208,3 +208,67 @@ def test_reading_in_order_keeps_a_chunk_or_two_in_memory_whatever_the_length(tmp
     assert max(held) == 1 and reader.hits == length
     # A frame behind is read back from its file, not lost.
     np.testing.assert_allclose(reader.peek(1), maps[1])
+
+
+def test_a_frame_computed_while_another_chunk_is_read_is_kept(tmp_path: Path) -> None:
+    """Frames perceived side by side: frame 3 is computed while frame 5's lookup reads the next chunk,
+    which lets go of the first (it held nothing unsaved then). Frame 3 must land in the chunk that is
+    kept, and be written: storing it into the dropped copy would lose it (and flush would fail)."""
+    import threading
+
+    from tracker.perception.cache import CHUNK_FRAMES, ComponentCache
+
+    chunk = CHUNK_FRAMES["depth"]
+    length = 2 * chunk
+    maps = {f: np.full((2, 3), float(f), np.float32) for f in range(1, length + 1)}
+    folder = tmp_path / "depth"
+    filled = ComponentCache(folder, {"kind": "test"}, "depth", depth_unit="m")
+    for frame in (1, 2):  # an interrupted run: the first chunk holds frames 1 and 2
+        filled.get(frame, lambda frame=frame: maps[frame], length)
+    filled.flush()
+
+    cache = ComponentCache(folder, {"kind": "test"}, "depth", depth_unit="m")
+    computing, read = threading.Event(), threading.Event()
+
+    def compute_frame_3() -> np.ndarray:
+        computing.set()
+        assert read.wait(10), "the other lookup never ran"
+        return maps[3]
+
+    thread = threading.Thread(target=lambda: cache.get(3, compute_frame_3, length))
+    thread.start()
+    assert computing.wait(10)
+    next_start = chunk + 1
+    np.testing.assert_allclose(cache.get(next_start, lambda: maps[next_start], length), maps[next_start])
+    assert 1 not in cache._loaded  # the first chunk was let go while frame 3 was computed
+    read.set()
+    thread.join()
+    cache.flush()
+
+    reread = ComponentCache(folder, {"kind": "test"}, "depth", depth_unit="m")
+    for frame in (1, 2, 3, next_start):
+        np.testing.assert_allclose(reread.get(frame, lambda: pytest.fail("not kept"), length), maps[frame])
+
+
+def test_frames_got_by_many_threads_at_once_are_each_computed_once_and_kept(tmp_path: Path) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tracker.perception.cache import CHUNK_FRAMES, ComponentCache
+
+    length = 4 * CHUNK_FRAMES["depth"] + 3
+    maps = {f: np.full((2, 3), float(f), np.float32) for f in range(1, length + 1)}
+    computed: list[int] = []
+    cache = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+
+    def get(frame: int) -> np.ndarray:
+        return cache.get(frame, lambda: computed.append(frame) or maps[frame], length)
+
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(get, range(1, length + 1)))
+    cache.flush()
+    assert sorted(computed) == list(range(1, length + 1)) and cache.misses == length
+    for frame, value in zip(range(1, length + 1), got, strict=True):
+        np.testing.assert_allclose(value, maps[frame])
+    reread = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    for frame in range(1, length + 1):
+        np.testing.assert_allclose(reread.get(frame, lambda: pytest.fail("not kept"), length), maps[frame])

@@ -26,6 +26,7 @@ import hashlib
 import json
 import os
 import re
+import threading
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -188,6 +189,7 @@ class ComponentCache:
         self.codec = _codec(component, depth_unit)
         self._loaded: dict[int, dict[int, Any]] = {}
         self._unsaved: set[int] = set()
+        self._lock = threading.Lock()
         self.hits = 0
         self.misses = 0
         self.changed_frames: list[int] = []
@@ -222,33 +224,42 @@ class ComponentCache:
         return self.folder / f"chunk-{start:06d}.npz"
 
     def get(self, frame: int, compute: Callable[[], Any], last_frame: int) -> Any:
-        """The cached value of a frame, or compute it, remember it, and write its chunk once complete."""
+        """The cached value of a frame, or compute it, remember it, and write its chunk once complete.
+
+        Threads may get different frames at once (frames perceived side by side): the chunks are read
+        and written under the lock, and `compute` runs outside it."""
         start = self._chunk_start(frame)
-        chunk = self._chunk(start)
-        if frame in chunk:
-            self.hits += 1
-            return chunk[frame]
-        self.misses += 1
+        with self._lock:
+            chunk = self._chunk(start)
+            if frame in chunk:
+                self.hits += 1
+                return chunk[frame]
+            self.misses += 1
         # Round-trip through the encoding so fresh and cached values are the same values.
         value = self.codec.unpack(self.codec.pack([compute()]))[0]
-        chunk[frame] = value
-        self._unsaved.add(start)
-        expected = range(start, min(start + self.chunk_frames, last_frame + 1))
-        if all(f in chunk for f in expected):
-            self._write_chunk(start, chunk)
+        with self._lock:
+            # Read again: another frame's chunk may have let this one go meanwhile (it held no new frame).
+            chunk = self._chunk(start)
+            chunk[frame] = value
+            self._unsaved.add(start)
+            expected = range(start, min(start + self.chunk_frames, last_frame + 1))
+            if all(f in chunk for f in expected):
+                self._write_chunk(start, chunk)
         return value
 
     def peek(self, frame: int) -> Any | None:
         """The cached value of a frame, or None (nothing is computed)."""
-        return self._chunk(self._chunk_start(frame)).get(frame)
+        with self._lock:
+            return self._chunk(self._chunk_start(frame)).get(frame)
 
     def put(self, frame: int, value: Any) -> None:
         """Set a frame's value (for values that grow, like prompt answers); chunks behind it are saved."""
         start = self._chunk_start(frame)
-        self._chunk(start)[frame] = value
-        self._unsaved.add(start)
-        for behind in sorted(s for s in self._unsaved if s < start):
-            self._write_chunk(behind, self._loaded[behind])
+        with self._lock:
+            self._chunk(start)[frame] = value
+            self._unsaved.add(start)
+            for behind in sorted(s for s in self._unsaved if s < start):
+                self._write_chunk(behind, self._loaded[behind])
 
     def _chunk(self, start: int) -> dict[int, Any]:
         """The chunk starting at `start`, read on first use. A run reads frames in order, so reading a
@@ -264,8 +275,9 @@ class ComponentCache:
 
     def flush(self) -> None:
         """Write every chunk that holds unsaved frames, complete or not (an interrupted run keeps them)."""
-        for start in sorted(self._unsaved):
-            self._write_chunk(start, self._loaded[start])
+        with self._lock:
+            for start in sorted(self._unsaved):
+                self._write_chunk(start, self._loaded[start])
 
     def _read_chunk(self, start: int) -> dict[int, Any]:
         path = self._chunk_path(start)

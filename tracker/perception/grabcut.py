@@ -90,7 +90,7 @@ class GrabCutSegmenter:
         self.seed = seed
         self.torso_seed = torso_seed
         self.workers = workers
-        # Several GrabCuts run at once (the worker pool, the perception-ahead thread): OpenCV's own
+        # Several GrabCuts run at once (the worker pool, the perception-ahead threads): OpenCV's own
         # threads inside each (k-means' parallel loops) would oversubscribe the cores. Measured on 2
         # cores, 40 TUD-Stadtmitte frames on 2 workers: 3.56 s with them, 3.03 s without; the masks are
         # the same either way. The setting is OpenCV's, for the whole process.

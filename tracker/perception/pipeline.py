@@ -9,9 +9,9 @@ detections file) checks the whole sequence before the first frame.
 A sequence with image_fingerprints() (MotSequence) has them compared with the cache's: the frames whose
 images changed are recomputed, with one InputWarning naming them and the components recomputed.
 
-Such a sequence of image files is also perceived one frame ahead: while the tracker works on frame t
-(and has its box prompts segmented on the worker pool), a background thread reads frame t + 1's image
-and computes its detections, depth, masks and embeddings, so the cores stay busy between the per-box
+Such a sequence of image files is also perceived ahead: while the tracker works on frame t (and has
+its box prompts segmented on the worker pool), background threads read frames t + 1 and t + 2 (AHEAD_FRAMES)
+and compute their detections, depth, masks and embeddings, so the cores stay busy between the per-box
 batches. Each frame's perception depends on that frame alone, so the frames are those of a run without
 it, in the same order; an error surfaces when its frame is reached. Synthetic and video sequences are
 perceived in line (their renderer and reader keep state that one thread at a time may use).
@@ -20,6 +20,7 @@ perceived in line (their renderer and reader keep state that one thread at a tim
 from __future__ import annotations
 
 import functools
+import threading
 import time
 import warnings
 from collections.abc import Iterator
@@ -36,6 +37,14 @@ from tracker.io.box_limits import image_limit, outside_image
 from tracker.io.sequence import FrameContext, Sequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.cache import ComponentCache, PerceptionCache, settings_key
+from tracker.perception.workers import worker_count
+
+AHEAD_FRAMES = 2
+"""Frames perceived ahead at once (fewer with fewer workers). With one, the pool idled whenever the tracker
+waited for the next frame and that frame was down to its last box or its own serial work (reading the
+image, cropping): TUD-Stadtmitte with GrabCut and OSNet on 2 cores kept 1.81 of them busy; with two,
+whose boxes share the pool, 1.98. Not more: each frame's per-frame models (YOLOX, depth) already spread
+one call over every core, and frames side by side would multiply their threads."""
 
 
 @dataclass
@@ -158,6 +167,7 @@ class Perception:
         self.camera_source = camera
         self.cache = cache
         self.stats: dict[str, ComponentStats] = {}
+        self._stats_lock = threading.Lock()
 
     def seconds(self) -> dict[str, tuple[float, float]]:
         """(computing, reading the cache) seconds per component since the frames began."""
@@ -182,7 +192,7 @@ class Perception:
         self, sequence: Sequence, first: int = 1, last: int | None = None, ahead: bool | None = None
     ) -> Iterator[PerceivedFrame]:
         """Frames first..last (default: the whole sequence) in order, perceived or read from the cache;
-        one frame ahead when `ahead` (default: for a sequence of image files, see the module)."""
+        perceived ahead when `ahead` (default: for a sequence of image files, see the module)."""
         last = sequence.info.length if last is None else last
         self.detector.check_sequence(sequence.info)
         camera = self.camera_for(sequence)
@@ -192,21 +202,25 @@ class Perception:
             return self._perceive(FrameContext(sequence, index), camera, caches, last)
 
         if ahead is None:
-            # Image files are read independently of each other, so two threads may read them at once.
+            # Image files are read independently of each other, so several threads may read them at once.
             ahead = sequence.image_fingerprints() is not None
-        background = ThreadPoolExecutor(1, "perception-ahead") if ahead else None
-        pending: Future[PerceivedFrame] | None = None
+        frames_ahead = min(AHEAD_FRAMES, worker_count()) if ahead else 0
+        background = ThreadPoolExecutor(frames_ahead, "perception-ahead") if frames_ahead else None
+        pending: dict[int, Future[PerceivedFrame]] = {}
         try:
             for index in range(first, last + 1):
                 if background is None:
                     yield perceive(index)
                     continue
-                current = pending.result() if pending is not None else perceive(index)
-                pending = background.submit(perceive, index + 1) if index < last else None
-                yield current
+                # This frame (submitted already, except the first) and the next frames_ahead: while the
+                # tracker holds this one, that many are perceived.
+                for later in range(index, min(index + frames_ahead, last) + 1):
+                    if later not in pending:
+                        pending[later] = background.submit(perceive, later)
+                yield pending.pop(index).result()
         finally:
             if background is not None:
-                # A frame being perceived finishes (its results are kept); one not started is dropped.
+                # Frames being perceived finish (their results are kept); those not started are dropped.
                 background.shutdown(wait=True, cancel_futures=True)
             # Also when the consumer stops early (Ctrl-C): what was computed stays computed.
             for cache in caches.values():
@@ -251,24 +265,29 @@ class Perception:
     def _cached(
         self, name: str, caches: dict[str, ComponentCache | None], frame: int, last: int, compute: Any
     ) -> Any:
-        stats = self.stats[name]
+        """The component's value on `frame`, computed or from its cache, its seconds counted. Frames are
+        perceived side by side, so each call times itself and adds to the stats under the lock."""
         cache = caches[name]
+        computing: list[float] = []
 
         def timed() -> Any:
             started = time.perf_counter()
             value = compute()
-            stats.seconds += time.perf_counter() - started
-            stats.computed += 1
+            computing.append(time.perf_counter() - started)
             return value
 
-        if cache is None:
-            return timed()
-        before, computing = cache.misses, stats.seconds
         started = time.perf_counter()
-        value = cache.get(frame, timed, last)
-        stats.read_seconds += time.perf_counter() - started - (stats.seconds - computing)
-        if cache.misses == before:
-            stats.cached += 1
+        value = timed() if cache is None else cache.get(frame, timed, last)
+        elapsed = time.perf_counter() - started
+        with self._stats_lock:
+            stats = self.stats[name]
+            if computing:
+                stats.computed += 1
+                stats.seconds += computing[0]
+            else:
+                stats.cached += 1
+            if cache is not None:
+                stats.read_seconds += elapsed - sum(computing)
         return value
 
     def _perceive(
