@@ -128,7 +128,8 @@ def test_a_damaged_chunk_is_recomputed_rewritten_and_said(
     assert str(warning.message).startswith(f"{chunk}: damaged cache chunk (")
     assert reason in str(warning.message)
     assert str(warning.message).endswith("); recomputing depth of frames 9..16")
-    assert depth.frames == list(range(9, 17)) and detector.frames == []
+    # Frames are perceived two at a time, so in no set order: which frames, not when.
+    assert sorted(depth.frames) == list(range(9, 17)) and detector.frames == []
     assert all(np.array_equal(a[1], b[1]) for a, b in zip(first, again, strict=True))
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # rewritten: the next run reads it without a word
@@ -154,7 +155,8 @@ def test_frames_whose_images_changed_in_place_are_recomputed_and_named(
         "for them"
     ]
     # Detections are chunked by 256 frames, depth by 8: the chunks that hold frame 12.
-    assert detector.frames == list(range(1, LENGTH + 1)) and depth.frames == list(range(9, 17))
+    assert sorted(detector.frames) == list(range(1, LENGTH + 1))
+    assert sorted(depth.frames) == list(range(9, 17))
     assert changed[11][0][0, 4] == pytest.approx(1.0) and first[11][0][0, 4] == pytest.approx(120 / 255)
     assert changed[11][1][0, 0] == pytest.approx(2.0, abs=1e-3)
     for unchanged in (0, 5, 16):
