@@ -136,12 +136,16 @@ def _cells_into(
 ) -> None:
     """out[p] = flat cell of point start + p on the grid (origin, shape); int32, since a swept grid has
     at most max_grid_cells (< 2**31) cells. No branches, so the divisions run as SIMD."""
-    xs, ys, zs = columns[0], columns[1], columns[2]
+    # The cloud's own slices, indexed from 0, and the origin as scalars: with `start + p` as the index
+    # and origin[i] read in the loop, LLVM kept the loop's divisions but not its pace (15 % slower).
+    stop = start + out.size
+    xs, ys, zs = columns[0, start:stop], columns[1, start:stop], columns[2, start:stop]
+    origin_x, origin_y, origin_z = origin[0], origin[1], origin[2]
     stride_y, stride_z = np.int32(shape[0]), np.int32(shape[0] * shape[1])
     for p in range(out.size):
         # (p - origin) >= 0 since the origin is the pair's min corner, so truncation is the floor.
         out[p] = (
-            np.int32((xs[start + p] - origin[0]) / size)
-            + stride_y * np.int32((ys[start + p] - origin[1]) / size)
-            + stride_z * np.int32((zs[start + p] - origin[2]) / size)
+            np.int32((xs[p] - origin_x) / size)
+            + stride_y * np.int32((ys[p] - origin_y) / size)
+            + stride_z * np.int32((zs[p] - origin_z) / size)
         )
