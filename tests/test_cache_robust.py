@@ -203,3 +203,19 @@ def test_fingerprinting_tud_stadtmitte() -> None:
     print(f"\nTUD-Stadtmitte image fingerprints: {1e6 * per_frame:.2f} us per frame")
     assert len(fingerprints) == 179 and "missing" not in fingerprints
     assert len(set(fingerprints)) > 1  # sizes differ from frame to frame
+
+
+def test_one_folder_named_three_ways_shares_one_cache(
+    sequence: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Absolute, relative to the working directory, through a link: the same images, the same cache."""
+    root = tmp_path / "cache"
+    first, _, _ = run(sequence, root)
+    link = tmp_path / "link"
+    link.symlink_to(sequence, target_is_directory=True)
+    monkeypatch.chdir(sequence.parent)
+    for named in (Path(sequence.name), link):
+        again, detector, depth = run(named, root)
+        assert detector.frames == [] and depth.frames == [], named
+        assert all(np.array_equal(a[1], b[1]) for a, b in zip(first, again, strict=True))
+    assert len(list(root.iterdir())) == 1

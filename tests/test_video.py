@@ -44,6 +44,18 @@ def test_frames_come_back_in_order_with_random_access(tmp_path: Path) -> None:
         video.image(11)
 
 
+def test_one_video_named_two_ways_has_one_cache_identity(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tracker.perception.pipeline import sequence_identity
+
+    path = write_video(tmp_path / "clip.avi", numbered_frames(3))
+    monkeypatch.chdir(tmp_path)
+    relative, absolute = VideoSequence(Path("clip.avi")), VideoSequence(path)
+    assert relative.source == "clip.avi"  # messages name it as the user did
+    assert sequence_identity(relative) == sequence_identity(absolute)
+
+
 def test_sources_open_videos_and_refuse_other_files(tmp_path: Path) -> None:
     path = write_video(tmp_path / "clip.avi", numbered_frames(3))
     assert isinstance(open_sequences(str(path))[0], VideoSequence)

@@ -71,7 +71,9 @@ class MotSequence:
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
     def describe(self) -> dict[str, Any]:
-        return {}
+        # The folder itself, however it was named (relative to some directory, absolute, through a link),
+        # so that one folder has one perception cache.
+        return {"source": str(self.folder.resolve())}
 
     def image_fingerprints(self) -> list[str]:
         """Per frame 1..length, `size:mtime_ns` of its image file ("missing" when absent).

@@ -31,7 +31,8 @@ class Sequence(Protocol):
 
     def describe(self) -> dict[str, Any]:
         """What identifies the sequence's content beyond its source, name and size (a scenario's seed
-        and scene); perception caches key on it. Empty where the source says it all."""
+        and scene); perception caches key on it. A sequence read from files gives their resolved path
+        as "source" (it replaces the source as named)."""
         ...
 
     def image_fingerprints(self) -> list[str] | None:

@@ -55,7 +55,8 @@ class VideoSequence:
         self._recent: OrderedDict[int, np.ndarray] = OrderedDict()
 
     def describe(self) -> dict[str, Any]:
-        return {}
+        # The file itself, however it was named, so that one video has one perception cache.
+        return {"source": str(self.path.resolve())}
 
     def image_fingerprints(self) -> list[str]:
         """The video file's size and modification time for every frame: a video replaced in place

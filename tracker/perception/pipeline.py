@@ -58,7 +58,8 @@ class ComponentStats:
 
 
 def sequence_identity(sequence: Sequence) -> dict[str, Any]:
-    """What makes a sequence the same sequence for caching: source, name, size, length (+ its own id)."""
+    """What makes a sequence the same sequence for caching: source, name, size, length, and what its
+    describe() adds or replaces (a scenario's seed, a folder's resolved path)."""
     info = sequence.info
     identity: dict[str, Any] = {
         "name": info.name,
