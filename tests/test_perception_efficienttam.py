@@ -116,6 +116,23 @@ def test_one_encoder_pass_per_frame(checkpoint: Path) -> None:
     assert len(passes) == 2
 
 
+def test_the_frame_in_hand_and_the_frames_ahead_keep_their_encodings(checkpoint: Path) -> None:
+    """Frames t+1..t+AHEAD_FRAMES are perceived (their detections segmented) before the tracker prompts
+    on frame t: t's encoding must still be there."""
+    from tracker.perception.pipeline import AHEAD_FRAMES
+
+    segmenter = et.EfficientTAMSegmenter(checkpoint, arch=TINY)
+    passes: list[tuple[int, ...]] = []
+    segmenter.model.image_encoder.register_forward_hook(
+        lambda module, args, output: passes.append(args[0].shape)
+    )
+    images = [random_image(10 + i) for i in range(AHEAD_FRAMES + 1)]
+    for index, image in enumerate(images, 1):
+        segmenter.segment(frame_of(image, index), BOXES[:1])
+    segmenter.segment(frame_of(images[0], 1), BOXES[1:2])  # the tracker's prompts on frame t
+    assert len(passes) == len(images)
+
+
 def test_preprocessing_squares_and_normalises_without_torchvision(
     segmenter: et.EfficientTAMSegmenter,
 ) -> None:

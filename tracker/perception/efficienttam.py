@@ -52,6 +52,7 @@ from tracker.errors import InputError
 from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
+from tracker.perception.pipeline import AHEAD_FRAMES
 from tracker.perception.torch_runtime import (
     USER_CACHE_DIR,
     Precision,
@@ -73,8 +74,9 @@ INSTALL = "pip install 'grasp-viewer[models]' && pip install --no-deps efficient
 
 _IMAGENET_MEAN = (0.485, 0.456, 0.406)
 _IMAGENET_STD = (0.229, 0.224, 0.225)
-EMBEDDINGS_KEPT = 2
-"""Image embeddings kept: the frame the tracker prompts on and the next one, perceived ahead."""
+EMBEDDINGS_KEPT = AHEAD_FRAMES + 1
+"""Image embeddings kept: the frame the tracker prompts on and those perceived ahead meanwhile (with
+fewer, the frames ahead could push out the frame in hand's before its prompts, encoding it twice)."""
 CPU_BOXES_PER_BATCH = 16
 """Boxes decoded together on the CPU unless told otherwise (bounds the decoder's memory)."""
 _STABILITY = {
