@@ -44,6 +44,19 @@ def test_frames_come_back_in_order_with_random_access(tmp_path: Path) -> None:
         video.image(11)
 
 
+def test_frames_asked_for_from_several_threads_at_once_are_the_right_frames(tmp_path: Path) -> None:
+    """Frames perceived side by side read the one capture at once; each gets its own frame."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    path = write_video(tmp_path / "clip.avi", numbered_frames(12))
+    for _ in range(5):
+        video = VideoSequence(path)
+        with ThreadPoolExecutor(4) as pool:
+            images = list(pool.map(video.image, range(1, 13)))
+        brightness = [round(float(image.mean())) for image in images]
+        assert brightness == pytest.approx([20 * f for f in range(1, 13)], abs=3)
+
+
 def test_one_video_named_two_ways_has_one_cache_identity(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

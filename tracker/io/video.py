@@ -1,12 +1,15 @@
 """A video file as a sequence (OpenCV). Frames are numbered from 1 and read forward, decoded once each.
 
 Random access into compressed video is slow and, for some codecs, inexact, so frames are read in order
-and the most recent ones kept; asking for an earlier frame than the cache holds reopens the file.
+and the most recent ones kept; asking for an earlier frame than the cache holds reopens the file. Frames
+perceived side by side ask for their images from several threads at once: the one capture reads under
+a lock, so a thread asking for frame t + 2 decodes t + 1 on the way and keeps it for the other.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from pathlib import Path
 from typing import Any
@@ -53,6 +56,7 @@ class VideoSequence:
         self._capture: cv2.VideoCapture | None = None
         self._next_frame = 1
         self._recent: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._reading = threading.Lock()
 
     def describe(self) -> dict[str, Any]:
         # The file itself, however it was named, so that one video has one perception cache.
@@ -67,18 +71,19 @@ class VideoSequence:
     def image(self, frame: int) -> np.ndarray:
         if not 1 <= frame <= self.info.length:
             raise InputError(f"{self.path}: frame {frame} is outside 1..{self.info.length}")
-        if frame in self._recent:
+        with self._reading:
+            if frame in self._recent:
+                return self._recent[frame]
+            if self._capture is None or frame < self._next_frame:
+                self._reopen()
+            assert self._capture is not None
+            while self._next_frame <= frame:
+                ok, bgr = self._capture.read()
+                if not ok:
+                    raise InputError(f"{self.path}: cannot decode frame {self._next_frame}")
+                self._remember(self._next_frame, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+                self._next_frame += 1
             return self._recent[frame]
-        if self._capture is None or frame < self._next_frame:
-            self._reopen()
-        assert self._capture is not None
-        while self._next_frame <= frame:
-            ok, bgr = self._capture.read()
-            if not ok:
-                raise InputError(f"{self.path}: cannot decode frame {self._next_frame}")
-            self._remember(self._next_frame, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
-            self._next_frame += 1
-        return self._recent[frame]
 
     def _reopen(self) -> None:
         if self._capture is not None:

@@ -13,8 +13,9 @@ Such a sequence of image files is also perceived ahead: while the tracker works 
 its box prompts segmented on the worker pool), background threads read frames t + 1 and t + 2 (AHEAD_FRAMES)
 and compute their detections, depth, masks and embeddings, so the cores stay busy between the per-box
 batches. Each frame's perception depends on that frame alone, so the frames are those of a run without
-it, in the same order; an error surfaces when its frame is reached. Synthetic and video sequences are
-perceived in line (their renderer and reader keep state that one thread at a time may use).
+it, in the same order; an error surfaces when its frame is reached. A video is perceived ahead too (its
+reader decodes under a lock, in order); a synthetic sequence is perceived in line (its renderer keeps
+state that one thread at a time may use).
 """
 
 from __future__ import annotations
@@ -203,7 +204,7 @@ class Perception:
             return self._perceive(FrameContext(sequence, index), camera, caches, last)
 
         if ahead is None:
-            # Image files are read independently of each other, so several threads may read them at once.
+            # Frames read from files may be read from several threads at once (a video under its lock).
             ahead = sequence.image_fingerprints() is not None
         frames_ahead = min(AHEAD_FRAMES, worker_count()) if ahead else 0
         background = ThreadPoolExecutor(frames_ahead, "perception-ahead") if frames_ahead else None
