@@ -26,6 +26,7 @@ A frame with no boxes needs no file. Rows are L2-normalised on reading.
 from __future__ import annotations
 
 import hashlib
+import threading
 import warnings
 import zipfile
 from pathlib import Path
@@ -107,6 +108,7 @@ class PrecomputedDepth:
         self.nonfinite_pixels = 0
         """NaN or infinite pixels masked out so far, over all frames."""
         self._warned = False
+        self._counting = threading.Lock()
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -149,9 +151,10 @@ class PrecomputedDepth:
         count = int(np.count_nonzero(nonfinite))
         if count:
             depth[nonfinite] = np.nan
-            self.nonfinite_pixels += count
-            if not self._warned:
-                self._warned = True
+            with self._counting:  # frames perceived side by side count here at once
+                self.nonfinite_pixels += count
+                first, self._warned = not self._warned, True
+            if first:
                 warnings.warn(
                     f"{npy}: {count} NaN or infinite depth pixels in frame {frame.index} masked out as "
                     "invalid (later frames are counted without another warning)",
