@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from tracker.errors import InputError
-from tracker.geometry import backproject
+from tracker.geometry import Camera, backproject
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.body import pose_figure
-from tracker.io.synthetic.render import cast_ellipsoid
+from tracker.io.synthetic.render import NEAR_M, cast_ellipsoid
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.masks import box_pixel_bounds, mask_pixels
 
@@ -99,10 +99,12 @@ def test_masks_follow_the_z_buffer(demo: SyntheticSequence) -> None:
     for person_id, box in zip(annotations.ids, annotations.boxes, strict=True):
         r0, r1, c0, c1 = box_pixel_bounds(box)
         r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, 540), min(c1, 960)
-        rows, cols = np.arange(r0, r1, dtype=np.float64), np.arange(c0, c1, dtype=np.float64)
         centres, inverses = camera_ellipsoids(demo, int(person_id), FRAME)
         own = np.min(
-            [cast_ellipsoid(c, n, rows, cols, demo.camera) for c, n in zip(centres, inverses, strict=True)],
+            [
+                cast_ellipsoid(c, n, (r0, r1, c0, c1), demo.camera)
+                for c, n in zip(centres, inverses, strict=True)
+            ],
             axis=0,
         )
         depth = rendered.depth[r0:r1, c0:c1]
@@ -177,3 +179,61 @@ def test_bad_input_is_an_input_error(demo: SyntheticSequence) -> None:
         demo.frame(1.5)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="at least 1"):
         load_scenario("demo", frames=0)
+
+
+def numpy_hits(
+    centre: np.ndarray,
+    inverse_axes: np.ndarray,
+    window: tuple[int, int, int, int],
+    camera: Camera,
+    near: float = NEAR_M,
+) -> np.ndarray:
+    """The ray-ellipsoid depth as whole-window numpy expressions (the renderer's arithmetic before its
+    compiled loop): the definition the compiled loop must reproduce to the bit."""
+    row0, row1, col0, col1 = window
+    du = ((np.arange(col0, col1, dtype=np.float64) + 0.5 - camera.cx) / camera.fx)[None, :]
+    dv = ((np.arange(row0, row1, dtype=np.float64) + 0.5 - camera.cy) / camera.fy)[:, None]
+    n0, n1, n2 = inverse_axes[:, 0], inverse_axes[:, 1], inverse_axes[:, 2]
+    f = inverse_axes @ centre
+    a = (
+        (n0 @ n0) * du * du
+        + (n1 @ n1) * dv * dv
+        + 2.0 * (n0 @ n1) * du * dv
+        + 2.0 * (n0 @ n2) * du
+        + 2.0 * (n1 @ n2) * dv
+        + n2 @ n2
+    )
+    b = (n0 @ f) * du + (n1 @ f) * dv + n2 @ f
+    discriminant = b * b - a * (f @ f - 1.0)
+    with np.errstate(invalid="ignore"):
+        t = (b - np.sqrt(discriminant)) / a
+    return np.where((discriminant >= 0.0) & (t > near), t, np.inf)
+
+
+def test_the_compiled_ray_cast_equals_the_numpy_expressions_to_the_bit(demo: SyntheticSequence) -> None:
+    # Every part of every figure over a few frames (hits, misses at the rims), and random ellipsoids
+    # straddling the near plane (hits nearer than NEAR_M are dropped) and behind the camera.
+    cases = []
+    for frame in (1, FRAME, 60):
+        for walker in demo.scene.walkers:
+            centres, inverses = camera_ellipsoids(demo, walker.person_id, frame)
+            bounds = np.array([0, 540, 0, 960])
+            cases += [(c, n, demo.camera, bounds) for c, n in zip(centres, inverses, strict=True)]
+    rng = np.random.default_rng(7)
+    camera = Camera(300.0, 280.0, 40.5, 30.25)
+    for _ in range(60):
+        axes = rng.normal(size=(3, 3)) * rng.uniform(0.02, 0.5)
+        centre = rng.normal(size=3) * [0.3, 0.3, 0.2] + [0.0, 0.0, rng.choice([-0.5, 0.04, 0.3, 3.0])]
+        cases.append((centre, np.linalg.inv(axes), camera, np.array([-5, 60, -3, 80])))
+    hits = near = 0
+    for centre, inverse, cam, (r0, r1, c0, c1) in cases:
+        window = (int(r0), int(r1), int(c0), int(c1))
+        expected = numpy_hits(centre, inverse, window, cam)
+        got = cast_ellipsoid(centre, inverse, window, cam)
+        assert got.dtype == np.float64 and got.shape == expected.shape
+        assert np.array_equal(got, expected), "the compiled ray cast differs from the numpy expressions"
+        hits += int(np.isfinite(got).sum())
+        near += int(np.isfinite(numpy_hits(centre, inverse, window, cam, near=-np.inf)).sum()) - int(
+            np.isfinite(got).sum()
+        )
+    assert hits > 10_000 and near > 0, "the cases should include hits and hits dropped at the near plane"

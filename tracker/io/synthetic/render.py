@@ -110,31 +110,35 @@ def ellipsoid_bounds(
 
 
 def cast_ellipsoid(
-    centre: np.ndarray, inverse_axes: np.ndarray, rows: np.ndarray, cols: np.ndarray, camera: Camera
+    centre: np.ndarray, inverse_axes: np.ndarray, window: tuple[int, int, int, int], camera: Camera
 ) -> np.ndarray:
-    """Depth (h, w) of the first hit of each pixel's ray with one ellipsoid, inf where the ray misses.
+    """Depth (h, w) of the first hit of each pixel's ray with one ellipsoid over the pixel window
+    (row0, row1, col0, col1), inf where the ray misses.
 
     In the ellipsoid's unit-sphere coordinates the ray t * (du, dv, 1) is t * e - f with e = N (du, dv, 1),
-    N = M^-1, f = N c; |t e - f| = 1 is a quadratic in t whose coefficients are separable in du and dv,
-    so they are built from row and column vectors without an (h, w, 3) array.
+    N = M^-1, f = N c; |t e - f| = 1 is a quadratic in t whose coefficients are separable in du and dv:
+    the ellipsoid's ten are formed here and each pixel's quadratic is solved by a compiled loop.
     """
-    du = ((cols + 0.5 - camera.cx) / camera.fx)[None, :]
-    dv = ((rows + 0.5 - camera.cy) / camera.fy)[:, None]
+    from tracker.io.synthetic.render_kernels import ellipsoid_hits  # numba: loaded when a frame renders
+
     n0, n1, n2 = inverse_axes[:, 0], inverse_axes[:, 1], inverse_axes[:, 2]
     f = inverse_axes @ centre
-    a = (
-        (n0 @ n0) * du * du
-        + (n1 @ n1) * dv * dv
-        + 2.0 * (n0 @ n1) * du * dv
-        + 2.0 * (n0 @ n2) * du
-        + 2.0 * (n1 @ n2) * dv
-        + n2 @ n2
+    coefficients = np.array(
+        [
+            n0 @ n0,
+            n1 @ n1,
+            2.0 * (n0 @ n1),
+            2.0 * (n0 @ n2),
+            2.0 * (n1 @ n2),
+            n2 @ n2,
+            n0 @ f,
+            n1 @ f,
+            n2 @ f,
+            f @ f - 1.0,
+        ]
     )
-    b = (n0 @ f) * du + (n1 @ f) * dv + n2 @ f
-    discriminant = b * b - a * (f @ f - 1.0)
-    with np.errstate(invalid="ignore"):
-        t = (b - np.sqrt(discriminant)) / a
-    return np.where((discriminant >= 0.0) & (t > NEAR_M), t, np.inf)
+    focal_and_centre = (float(camera.fx), float(camera.fy), float(camera.cx), float(camera.cy))
+    return ellipsoid_hits(coefficients, *window, focal_and_centre, NEAR_M)
 
 
 def surface_coordinates(
@@ -256,13 +260,7 @@ class Renderer:
             pr1, pc1 = min(pr1, r1), min(pc1, c1)
             if pr1 <= pr0 or pc1 <= pc0:
                 continue
-            t = cast_ellipsoid(
-                centres[k],
-                inverses[k],
-                np.arange(pr0, pr1, dtype=np.float64),
-                np.arange(pc0, pc1, dtype=np.float64),
-                camera,
-            )
+            t = cast_ellipsoid(centres[k], inverses[k], (pr0, pr1, pc0, pc1), camera)
             window = (slice(pr0 - r0, pr1 - r0), slice(pc0 - c0, pc1 - c0))
             nearer = t < layer_depth[window]
             layer_depth[window][nearer] = t[nearer]
