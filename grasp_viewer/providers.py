@@ -23,7 +23,7 @@ from tracker.io.sequence import Sequence
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.cache import PerceptionCache
-from tracker.perception.pipeline import Perception
+from tracker.perception.pipeline import Perception, sequence_identity
 
 if TYPE_CHECKING:
     from tracker.perception.synthetic import SyntheticPerception
@@ -138,7 +138,17 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
         check_folder(
             cache.root, "the perception cache", "choose another with --cache-dir, or pass --no-cache"
         )
+        cache_ground_truth(sequence, cache)
     return Perception(detector, depth, segmenter, embedder, camera, cache)
+
+
+def cache_ground_truth(sequence: Sequence, cache: PerceptionCache) -> None:
+    """Keep a scenario's ground truth in the cache beside its perception: it takes a render per frame,
+    which a run on cached perception would otherwise spend most of its time on. Other sequences read
+    theirs from a file."""
+    if isinstance(sequence, SyntheticSequence):
+        description = {"annotations": "geometry render"}
+        sequence.keep_annotations_in(cache.component(sequence_identity(sequence), "annotations", description))
 
 
 def _public_detections(sequence: Sequence) -> Path | None:

@@ -180,12 +180,15 @@ def track(
     with reserve_outputs(*outputs):
         for folder in {path.parent for path in outputs if path is not None}:
             remove_stale_temporaries(folder)  # what a killed run left behind
+        if perception is None:
+            # First: a scenario's ground truth is then read from the perception cache.
+            perception = build_perception(sequence, choice, config)
         check_ground_truth_of(sequence, benchmark)
         return _track(
             sequence,
             config,
             choice,
-            perception if perception is not None else build_perception(sequence, choice, config),
+            perception,
             last_frame=last_frame,
             benchmark=benchmark,
             results_path=results_path,

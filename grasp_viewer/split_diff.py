@@ -17,7 +17,7 @@ from typing import Any
 from grasp_viewer.diff_runs import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
 from grasp_viewer.fragment_causes import fragment_counts
 from grasp_viewer.options import RunOptions
-from grasp_viewer.providers import PerceptionChoice
+from grasp_viewer.providers import PerceptionChoice, cache_ground_truth
 from grasp_viewer.report import write_report
 from grasp_viewer.runs import RecordMode, SequenceSpec, check_ground_truth_of
 from grasp_viewer.sweep import Backend, expand_sequences, finished_tasks
@@ -26,7 +26,7 @@ from grasp_viewer.tracker_flags import TrackerChoice
 from tracker.errors import InputError
 from tracker.io.mot_sequence import is_mot_sequence
 from tracker.metrics import Benchmark
-from tracker.perception.cache import default_cache_root
+from tracker.perception.cache import PerceptionCache, default_cache_root
 
 
 def is_split(spec: str) -> bool:
@@ -191,6 +191,9 @@ def split_tasks(
         choice = dataclasses.replace(choice, cache_dir=cache)
     tasks = []
     for sequence_spec, sequence in expand_sequences([spec], options.seed, options.frames):
+        if not choice.no_cache:
+            # The check renders a scenario's ground truth; its runs then read it from the cache.
+            cache_ground_truth(sequence, PerceptionCache(choice.cache_dir, recompute=choice.recompute))
         check_ground_truth_of(sequence, options.benchmark)
         stem = output_stem(sequence.info.name, tracker)
         tasks.append(

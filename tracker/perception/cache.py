@@ -2,7 +2,8 @@
 
 Each component (detections, depth, masks, embeddings) of a sequence lives in its own folder named by
 a hash of everything that determines it: the sequence's identity, the provider's `describe()`, and
-the keys of the components it depends on (masks and embeddings depend on the detections). The folder
+the keys of the components it depends on (masks and embeddings depend on the detections); a synthetic
+scenario's ground truth annotations are kept the same way, as rows of numbers. The folder
 holds `manifest.json` (the unhashed description, checked on every open so that a cache from other
 settings is never used) and `chunk-<first frame>.npz` files written through a temporary file and a
 rename; an interrupted run keeps the chunks it completed and resumes from there.
@@ -54,7 +55,14 @@ DEPTH_MAX_CODE = 65534
 _ZIP_MAGIC = b"PK\x03\x04"
 """How every .npz chunk starts."""
 
-CHUNK_FRAMES = {"detections": 256, "masks": 32, "embeddings": 128, "depth": 8, "prompts": 32}
+CHUNK_FRAMES = {
+    "detections": 256,
+    "masks": 32,
+    "embeddings": 128,
+    "depth": 8,
+    "prompts": 32,
+    "annotations": 256,
+}
 """Frames per chunk: small for depth maps (memory), large for small arrays (fewer files)."""
 
 
@@ -165,7 +173,7 @@ def _codec(component: str, unit: DepthUnit | None) -> _Codec:
         return _Codec(_pack_masks, _unpack_masks)
     if component == "prompts":
         return _Codec(_pack_prompts, _unpack_prompts)
-    dtype = np.float64 if component == "detections" else np.float32
+    dtype = np.float64 if component in ("detections", "annotations") else np.float32
     return _Codec(lambda arrays: _pack_ragged(arrays, dtype), _unpack_ragged)
 
 

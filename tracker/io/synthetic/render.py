@@ -49,6 +49,24 @@ class FrameAnnotations:
     visible_pixels: np.ndarray
     covered_pixels: np.ndarray
 
+    def as_rows(self) -> np.ndarray:
+        """(n, 8) float64 rows id, box, visibility, visible and covered pixels: exact (ids and counts
+        are integers far below 2^53), for the cache."""
+        return np.column_stack(
+            [self.ids, self.boxes, self.visibility, self.visible_pixels, self.covered_pixels]
+        ).astype(np.float64)
+
+    @classmethod
+    def from_rows(cls, rows: np.ndarray) -> FrameAnnotations:
+        rows = rows.reshape(-1, 8)
+        return cls(
+            ids=rows[:, 0].astype(np.int64),
+            boxes=rows[:, 1:5].copy(),
+            visibility=rows[:, 5].copy(),
+            visible_pixels=rows[:, 6].astype(np.int64),
+            covered_pixels=rows[:, 7].astype(np.int64),
+        )
+
 
 @dataclass(frozen=True)
 class RenderedFrame:

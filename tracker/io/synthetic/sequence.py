@@ -2,14 +2,16 @@
 
 A frame is rendered once and kept in a small LRU cache, so the image, the depth map and the instance
 ids that the synthetic providers read come from one render. Ground truth and detections of all frames
-need only visibility, so they come from geometry-only renders (no shading) and are kept for good.
+need only visibility, so they come from geometry-only renders (no shading) and are kept for good; with
+a perception cache (keep_annotations_in) they are also kept on disk, because a run on cached perception
+would otherwise spend most of its time rendering its ground truth again (`crowd`: 8 s of 15).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,6 +21,9 @@ from tracker.io.mot import Detections, GroundTruth, SequenceInfo
 from tracker.io.synthetic.detections import DetectionNoise, synthetic_detections
 from tracker.io.synthetic.render import FrameAnnotations, RenderedFrame, Renderer
 from tracker.io.synthetic.scenarios import SCENARIOS, ScenarioSpec
+
+if TYPE_CHECKING:
+    from tracker.perception.cache import ComponentCache
 
 DEFAULT_SCENARIO = "demo"
 MODEL_VERSION = 1
@@ -55,6 +60,7 @@ class SyntheticSequence:
         self._cache_frames = cache_frames
         self._frames: OrderedDict[int, RenderedFrame] = OrderedDict()
         self._annotations: dict[int, FrameAnnotations] = {}
+        self._annotation_cache: ComponentCache | None = None
         self._detections: dict[int, np.ndarray] = {}
 
     def describe(self) -> dict[str, Any]:
@@ -92,11 +98,25 @@ class SyntheticSequence:
             self._frames.popitem(last=False)
         return rendered
 
+    def keep_annotations_in(self, cache: ComponentCache) -> None:
+        """Read each frame's annotations from `cache` (an "annotations" component of this sequence's
+        identity), rendering and adding only the frames it lacks."""
+        self._annotation_cache = cache
+
     def annotations(self, frame: int) -> FrameAnnotations:
         """GT ids, full-extent boxes and visibility of a frame (a geometry-only render when not cached)."""
         frame = self._check(frame)
         if frame not in self._annotations:
-            self._annotations[frame] = self._renderer.render(frame, shade=False).annotations
+            cache = self._annotation_cache
+            if cache is None:
+                self._annotations[frame] = self._renderer.render(frame, shade=False).annotations
+            else:
+                rows = cache.get(
+                    frame,
+                    lambda: self._renderer.render(frame, shade=False).annotations.as_rows(),
+                    self.info.length,
+                )
+                self._annotations[frame] = FrameAnnotations.from_rows(rows)
         return self._annotations[frame]
 
     def detections(self, frame: int) -> np.ndarray:
