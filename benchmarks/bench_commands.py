@@ -8,7 +8,9 @@ and each figure is given against a baseline measured in the same call:
 - printed: `grasp-viewer run demo|crowd --no-record`, the tracker's frames/s in its first line (the
   perception is the scenario's exact one; the compiled kernels load before the first frame), against
   the same command with `--association iou2d` (no clouds), in turn. Aims (issue 13): 300 / 60 frames/s
-  on demo / crowd, "no slower than the sampled clouds" of the tracker that set them.
+  on demo / crowd, "no slower than the sampled clouds" of the tracker that set them. Also the whole
+  command's wall seconds against the frames loop it prints ("tracked N frames in S s"): the rest is
+  start-up, the ground truth and the evaluation.
 - cores: `grasp-viewer run TUD-Stadtmitte` with the offline perception (the Faster R-CNN detections
   given, box-height depth, GrabCut masks, OSNet x0.25 ReID), --no-cache --no-record, on every usable
   core (the default worker pool) against one (GRASP_WORKERS=1 and affinity to one processor), in
@@ -40,6 +42,7 @@ from tracker.perception.workers import usable_cpus
 
 GRASP_VIEWER = [sys.executable, "-m", "grasp_viewer"]
 PRINTED_FPS = re.compile(r"\(tracker ([0-9.]+) frames/s\)")
+TRACKED_S = re.compile(r"tracked \d+ frames in ([0-9.]+) s")
 PARTS = ("printed", "cores", "loop", "start-up")
 
 
@@ -82,6 +85,14 @@ def printed_fps(out: Path, repeats: int) -> None:
         print(
             f"  {scenario:<6} voxel IoU {spread(voxel, 'frames/s', 0)}; "
             f"2D IoU {spread(boxes, 'frames/s', 0)}; ratio {spread(ratios, 'x', 2)}"
+        )
+        # What the user waits for: the whole command, against the frames loop it prints.
+        walls = [a.wall_s for a, _ in pairs]
+        tracked = [float(TRACKED_S.search(a.output).group(1)) for a, _ in pairs]
+        shares = [100.0 * t / w for t, w in zip(tracked, walls, strict=True)]
+        print(
+            f"  {'':<6} voxel IoU, the whole command {spread(walls, 's')}, of which the frames loop "
+            f"{spread(tracked, 's')} ({spread(shares, '%', 0)} of it)"
         )
 
 
