@@ -183,8 +183,16 @@ def track(
         if perception is None:
             # First: a scenario's ground truth is then read from the perception cache.
             perception = build_perception(sequence, choice, config)
-        check_ground_truth_of(sequence, benchmark)
-        return _track(
+        started = time.perf_counter()
+        reading = (
+            "rendering the ground truth (every frame; the perception cache keeps it unless --no-cache)"
+            if isinstance(sequence, SyntheticSequence)
+            else "reading the ground truth"
+        )
+        with note_if_slow(f"{sequence.info.name}: {reading}", enabled=progress):
+            check_ground_truth_of(sequence, benchmark)
+        ground_truth_seconds = time.perf_counter() - started
+        outcome = _track(
             sequence,
             config,
             choice,
@@ -197,6 +205,11 @@ def track(
             label=label,
             progress=progress,
         )
+        if outcome.timings is not None:
+            # Before the kernels, as it happened.
+            start_up = {"ground truth": ground_truth_seconds, **outcome.timings.start_up}
+            outcome.timings.start_up = start_up
+        return outcome
 
 
 def _track(

@@ -13,7 +13,7 @@ import pytest
 
 from grasp_viewer import progress
 from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import run_sequence
+from grasp_viewer.runs import run_sequence, track
 from tests.helpers.cli import run_cli
 from tracker import timing
 from tracker.config import GRASPTRACK, OCSORT
@@ -69,6 +69,19 @@ def test_a_run_without_depth_loads_no_kernels(tmp_path: Path, monkeypatch: pytes
     perception = build_perception(sequence, PerceptionChoice(), OCSORT)
     outcome = run_sequence(sequence, OCSORT, perception, results_path=None, show_progress=False)
     assert outcome.timings is not None and outcome.timings.start_up == {}
+
+
+def test_reading_the_ground_truth_is_start_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A scenario renders its ground truth before the first frame (then reads it from the cache): time a
+    user waits for, outside frames/s, so the summary says it, before the kernels as it happens."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    for _ in range(2):  # rendered, then read from the cache
+        (sequence,) = open_sequences("crowd", frames=4)
+        outcome = track(sequence, GRASPTRACK, PerceptionChoice(), progress=False)
+        assert outcome.timings is not None
+        assert list(outcome.timings.start_up) == ["ground truth", "kernels"]
+        assert outcome.timings.start_up["ground truth"] > 0
+        assert "ground truth" in dict(outcome.timings.lines(minimum=0.0))["start-up"]
 
 
 def test_run_prints_the_time_per_stage(capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -56,7 +56,8 @@ class RunTimings:
     sinks: float = 0.0
     """Seconds handing the traces to the sinks (the recording, a diff's digest)."""
     start_up: dict[str, float] = field(default_factory=dict)
-    """Seconds spent once before the first frame (loading the compiled kernels), outside frames/s."""
+    """Seconds spent once before the first frame (reading the ground truth, loading the compiled
+    kernels), outside frames/s."""
     sink_images: float = 0.0
     """Of `sinks`, the seconds reading or rendering the frames' images for them (a full recording's): on
     a synthetic scene with cached perception, rendering its images is most of a full recording's time."""
