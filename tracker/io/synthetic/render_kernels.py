@@ -2,7 +2,8 @@
 
 A figure is a handful of ellipsoids, each cast over its own projected box; in numpy every pixel went
 through some fifteen whole-window passes (the quadratic's coefficients, the discriminant, the root,
-the test), and at a crowd's fifty figures those passes were most of a frame's render. Here each pixel
+the test): at a crowd's fifty figures, about half of a geometry-only render (ground truth's) and a
+sixth of a full one. Here each pixel
 is visited once, in the arithmetic numpy used, operation for operation and in its order, so the
 depths are the same to the bit (tests compare with the numpy expression).
 """
