@@ -38,8 +38,8 @@ MODES = ("light", "full")
 
 def child(arguments: list[str]) -> None:
     """`grasp-viewer run ARGUMENTS` with the recording writer's own time measured and printed."""
-    from grasp_viewer import recording
     from grasp_viewer.__main__ import main
+    from grasp_viewer.recording import writer as recording
 
     spent = [0.0]
 

@@ -34,7 +34,7 @@ import rerun as rr
 # The scene is the tests' (tests/helpers/walkers.py); benchmarks run from a checkout, whose root holds it.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from grasp_viewer.recording import JPEG_QUALITY, DepthStorage, RecordingWriter
+from grasp_viewer.recording.writer import JPEG_QUALITY, DepthStorage, RecordingWriter
 from tests.helpers.walkers import SCENE_CONFIG, TracedRun, traced_run
 from tracker.grasptrack import GraspTracker
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import sys
 
-from grasp_viewer.interrupts import INTERRUPTED
+from grasp_viewer.support.interrupts import INTERRUPTED
 
 
 def main() -> None:

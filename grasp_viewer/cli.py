@@ -17,7 +17,7 @@ from typing import NoReturn
 
 import typer
 
-from grasp_viewer.interrupts import INTERRUPTED
+from grasp_viewer.support.interrupts import INTERRUPTED
 from tracker.errors import InputError
 
 try:  # Typer 0.2x carries its own copy of Click, whose exceptions the parser raises

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import run_sequence
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import run_sequence
 from tests.helpers.cli import run_cli
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig

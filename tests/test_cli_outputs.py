@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.reader import open_recording
+from grasp_viewer.recording.reader import open_recording
 from tests.helpers.cli import run_cli
 from tests.helpers.paused_run import start, wait_until_paused
 from tests.helpers.read_only import read_only_folder

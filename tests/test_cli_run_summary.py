@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.reader import open_recording
+from grasp_viewer.recording.reader import open_recording
 from tests.helpers.cli import run_cli
 
 

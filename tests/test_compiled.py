@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import run_sequence
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import run_sequence
 from tracker import cloud_kernels, voxel_kernels
 from tracker.compiled import load_kernels
 from tracker.config import GRASPTRACK

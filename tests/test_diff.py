@@ -1,4 +1,4 @@
-"""grasp_viewer.diff on the turnback scene (tests/helpers/turnback.py), built to make each association
+"""grasp_viewer.triage.model on the turnback scene (tests/helpers/turnback.py), built to make each association
 switch identities the other does not; and on hand-made digests for the divergence definition."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.decisions import BIRTH, Decisions
-from grasp_viewer.diff import DiffReport, FrameDigest, RunDigest, compare_runs, gt_detections
+from grasp_viewer.triage.model import DiffReport, FrameDigest, RunDigest, compare_runs, gt_detections
 from tests.helpers.turnback import RUNS, SceneRun, scene_comparison, traced_scene
+from tracker.decisions import BIRTH, Decisions
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 

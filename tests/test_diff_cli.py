@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.reader import open_recording
+from grasp_viewer.recording.reader import open_recording
 from tests.helpers.cli import run_cli
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene

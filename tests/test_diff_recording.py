@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.diff_runs import diff_recordings
-from grasp_viewer.reader import open_recording
-from grasp_viewer.side_by_side import DiffNote, write_side_by_side
+from grasp_viewer.recording.reader import open_recording
+from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
+from grasp_viewer.triage.service import diff_recordings
 from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
 from tracker.errors import InputError
 
@@ -102,7 +102,7 @@ def test_the_diff_of_two_recordings_finds_what_the_diff_of_the_traces_found(
 
 
 def test_the_reports_frame_source_keeps_only_the_last_views(monkeypatch: pytest.MonkeyPatch) -> None:
-    from grasp_viewer.diff_runs import RecordedFrames
+    from grasp_viewer.triage.service import RecordedFrames
 
     reads: list[int] = []
     monkeypatch.setattr(RecordedFrames, "_read", staticmethod(lambda _, frame: reads.append(frame) or frame))

@@ -10,13 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.decisions import Decisions
-from grasp_viewer.diff import FrameDigest
-from grasp_viewer.fragment_causes import REASONS, ExplainedFragment, explain_fragmentations, frame_reason
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.runs import track
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.service import track
+from grasp_viewer.triage.fragment_causes import (
+    REASONS,
+    ExplainedFragment,
+    explain_fragmentations,
+    frame_reason,
+)
+from grasp_viewer.triage.model import FrameDigest
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK
+from tracker.decisions import Decisions
 from tracker.io.sources import open_sequences
 from tracker.metrics import FragmentEvent
 

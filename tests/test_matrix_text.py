@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.matrix_text import BELOW_GATE, read_markdown, stage_markdown
-from grasp_viewer.reader import open_recording
+from grasp_viewer.recording.matrix_text import BELOW_GATE, read_markdown, stage_markdown
+from grasp_viewer.recording.reader import open_recording
 from tests.helpers.turnback import record_scene, traced_scene
 from tracker.trace import StageTrace
 

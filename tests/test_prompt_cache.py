@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import run_sequence
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import run_sequence
 from tracker.config import GRASPTRACK
 from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext

@@ -12,14 +12,14 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
-from grasp_viewer import recording as recording_module
-from grasp_viewer.arrow_tensor import tensor_column
-from grasp_viewer.decisions import decisions
-from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.recording import UNMATCHED_DETECTION_ID, DepthStorage, RecordingWriter
-from grasp_viewer.scene_geometry import COVARIANCE_SIGMAS, strided_camera
+from grasp_viewer.recording import writer as recording_module
+from grasp_viewer.recording.arrow_tensor import tensor_column
+from grasp_viewer.recording.reader import Recording, open_recording
+from grasp_viewer.recording.scene_geometry import COVARIANCE_SIGMAS, strided_camera
+from grasp_viewer.recording.writer import UNMATCHED_DETECTION_ID, DepthStorage, RecordingWriter
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.config import TrackerConfig
+from tracker.decisions import decisions
 from tracker.io.mot import format_results
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import StageTrace

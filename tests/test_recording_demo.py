@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.reader import Recording, open_recording
+from grasp_viewer.recording.reader import Recording, open_recording
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK
 from tracker.grasptrack import GraspTracker

@@ -12,7 +12,7 @@ import typer
 from typer.testing import CliRunner
 
 from grasp_viewer.commands import view
-from grasp_viewer.recording import RecordingWriter
+from grasp_viewer.recording.writer import RecordingWriter
 from tests.helpers.walkers import traced_run
 from tracker.errors import InputError
 

@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from grasp_viewer.diff_runs import ComparedRuns, diff_recordings
-from grasp_viewer.report import (
+from grasp_viewer.report.diff_report import (
     CROP_HEIGHT,
     FrameSource,
     FrameView,
@@ -21,6 +20,7 @@ from grasp_viewer.report import (
     render_report,
     write_report,
 )
+from grasp_viewer.triage.service import ComparedRuns, diff_recordings
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, traced_scene

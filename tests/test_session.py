@@ -14,7 +14,7 @@ RERUN = Path(sys.executable).with_name("rerun")
 
 
 def test_rerun_settings_go_to_the_sessions_own_folders_not_the_users(tmp_path: Path) -> None:
-    from grasp_viewer.recording import RecordingWriter
+    from grasp_viewer.recording.writer import RecordingWriter
 
     before = rerun_home.snapshot(rerun_home.USER_DIRS)
     run = traced_run(frames=2)

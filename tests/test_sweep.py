@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import run_sequence
-from grasp_viewer.sweep import (
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import run_sequence
+from grasp_viewer.studies.sweep import (
     Job,
     SearchParam,
     expand_sequences,

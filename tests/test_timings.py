@@ -11,9 +11,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from grasp_viewer import progress
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import run_sequence, track
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import run_sequence, track
+from grasp_viewer.support import progress
 from tests.helpers.cli import run_cli
 from tracker import timing
 from tracker.config import GRASPTRACK, OCSORT

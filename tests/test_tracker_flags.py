@@ -14,8 +14,8 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from grasp_viewer.options import expand_options
-from grasp_viewer.tracker_flags import TrackerChoice, config_field, config_fields, parse_value
+from grasp_viewer.flags.options import expand_options
+from grasp_viewer.flags.tracker_flags import TrackerChoice, config_field, config_fields, parse_value
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.errors import InputError

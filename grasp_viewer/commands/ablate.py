@@ -1,7 +1,7 @@
 """`grasp-viewer ablate SEQ... --study NAME`: the paper's ablation tables with this project's numbers.
 
 Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
-tracker run on the process pool or on Ray (grasp_viewer.sweep). Prints HOTA, AssA, IDF1 (percent, combined
+tracker run on the process pool or on Ray (grasp_viewer.studies.sweep). Prints HOTA, AssA, IDF1 (percent, combined
 over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
 """
 
@@ -18,11 +18,11 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer import depth_noise
-from grasp_viewer.options import RunOptions, Sequences, SweepOptions, expand_options
-from grasp_viewer.output_files import write_text
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.sweep import (
+from grasp_viewer.flags.options import RunOptions, Sequences, SweepOptions, expand_options
+from grasp_viewer.flags.tracker_flags import DEFAULT_PRESET, TrackerChoice
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.studies import depth_noise
+from grasp_viewer.studies.sweep import (
     SCORES,
     Job,
     Summary,
@@ -33,7 +33,7 @@ from grasp_viewer.sweep import (
     sequences_with_gt,
     summarise,
 )
-from grasp_viewer.tracker_flags import DEFAULT_PRESET, TrackerChoice
+from grasp_viewer.support.output_files import write_text
 from tracker.ablation import STUDIES, Study, study
 from tracker.config import TrackerConfig
 from tracker.errors import InputError

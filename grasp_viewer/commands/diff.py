@@ -1,6 +1,6 @@
 """`grasp-viewer diff SEQ`, `grasp-viewer diff SPLIT_DIR` and `grasp-viewer diff A.rrd B.rrd`: the ID
-switches one run makes and the other does not, and why (grasp_viewer.diff_runs gets the runs,
-grasp_viewer.diff compares them, diff_console prints and report writes the HTML; split_diff runs a
+switches one run makes and the other does not, and why (grasp_viewer.triage.service gets the runs,
+grasp_viewer.triage.model compares them, diff_console prints and report writes the HTML; split_diff runs a
 split's sequences and split_report writes their index)."""
 
 from __future__ import annotations
@@ -12,20 +12,26 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from grasp_viewer.diff_console import print_diff
-from grasp_viewer.diff_runs import ComparedRuns, diff_recordings, diff_sequence, one_sequence, output_stem
-from grasp_viewer.interrupts import INTERRUPTED
-from grasp_viewer.options import RunOptions, expand_options
-from grasp_viewer.output_files import write_text
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.recording import recording_file
-from grasp_viewer.report import write_report
-from grasp_viewer.runs import DEFAULT_OUT, record_mode
-from grasp_viewer.serve import serve_report
-from grasp_viewer.split_diff import diff_split, is_split, split_outputs, split_tasks
-from grasp_viewer.split_report import print_index, write_index
-from grasp_viewer.sweep import check_backend
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import RunOptions, expand_options
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.recording.writer import recording_file
+from grasp_viewer.report.console import print_diff
+from grasp_viewer.report.diff_report import write_report
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.service import DEFAULT_OUT, record_mode
+from grasp_viewer.studies.split_diff import diff_split, is_split, split_outputs, split_tasks
+from grasp_viewer.studies.split_report import print_index, write_index
+from grasp_viewer.studies.sweep import check_backend
+from grasp_viewer.support.interrupts import INTERRUPTED
+from grasp_viewer.support.output_files import write_text
+from grasp_viewer.triage.service import (
+    ComparedRuns,
+    diff_recordings,
+    diff_sequence,
+    one_sequence,
+    output_stem,
+)
+from grasp_viewer.viewer.serve import serve_report
 from tracker.errors import InputError
 from tracker.io.outputs import reserve_outputs
 

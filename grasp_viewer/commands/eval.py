@@ -18,7 +18,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from grasp_viewer.output_files import write_text
+from grasp_viewer.support.output_files import write_text
 from tracker.io.outputs import check_output
 from tracker.metrics import COMBINED, Benchmark, evaluate_layout, evaluation_layout, metrics_table
 

@@ -12,17 +12,17 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.decisions import decisions
-from grasp_viewer.diff_runs import digest_recording
-from grasp_viewer.interrupts import INTERRUPTED
-from grasp_viewer.options import ShowProgress, expand_options
-from grasp_viewer.output_files import write_text
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.run_console import print_metrics, print_outcome
-from grasp_viewer.runs import SequenceSpec, record_mode, track_with_outputs
-from grasp_viewer.switch_causes import explain_run
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import ShowProgress, expand_options
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.recording.reader import Recording, open_recording
+from grasp_viewer.run.console import print_metrics, print_outcome
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.service import SequenceSpec, record_mode, track_with_outputs
+from grasp_viewer.support.interrupts import INTERRUPTED
+from grasp_viewer.support.output_files import write_text
+from grasp_viewer.triage.service import digest_recording
+from grasp_viewer.triage.switch_causes import explain_run
+from tracker.decisions import decisions
 from tracker.errors import InputError
 from tracker.io.mot import format_results
 from tracker.io.outputs import check_output

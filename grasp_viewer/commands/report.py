@@ -1,5 +1,5 @@
 """`grasp-viewer report REPORT.html --serve`: serve a report written by `diff` with the web viewer beside
-it, on 127.0.0.1 only (grasp_viewer.serve): each event row opens its recording at the event's frame."""
+it, on 127.0.0.1 only (grasp_viewer.viewer.serve): each event row opens its recording at the event's frame."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.serve import serve_report
+from grasp_viewer.viewer.serve import serve_report
 from tracker.errors import InputError
 
 

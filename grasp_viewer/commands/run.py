@@ -7,12 +7,12 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.interrupts import INTERRUPTED
-from grasp_viewer.options import RunOptions, expand_options
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.run_console import print_metrics, print_outcome
-from grasp_viewer.runs import record_mode, track_with_outputs
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import RunOptions, expand_options
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.run.console import print_metrics, print_outcome
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.service import record_mode, track_with_outputs
+from grasp_viewer.support.interrupts import INTERRUPTED
 from tracker.io.sources import open_sequences
 
 

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from grasp_viewer.options import seed_value
+from grasp_viewer.flags.options import seed_value
 from tracker.io.outputs import check_folder
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.export import export_mot_folder

@@ -19,10 +19,10 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.options import RunOptions, Sequences, SweepOptions, expand_options
-from grasp_viewer.output_files import write_text
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.sweep import (
+from grasp_viewer.flags.options import RunOptions, Sequences, SweepOptions, expand_options
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.studies.sweep import (
     OBJECTIVE,
     SCORES,
     SearchKind,
@@ -36,7 +36,7 @@ from grasp_viewer.sweep import (
     search_trials,
     sequences_with_gt,
 )
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.support.output_files import write_text
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.outputs import check_output

@@ -5,7 +5,7 @@ The recording is checked first through the reader (a missing, corrupt or foreign
 hold, an event it does not have: one line and exit code 2, before any window opens). Everything binds
 127.0.0.1 only. The native viewer is the `rerun` binary; a frame is reached through its control API
 once the file has loaded. The web viewer opens the file as it is, or, at a frame, through a local
-catalog server (grasp_viewer.serve; see viewer_links for why). --screenshot runs the native viewer
+catalog server (grasp_viewer.viewer.serve; see viewer_links for why). --screenshot runs the native viewer
 headless, saves a PNG of it at the frame and quits.
 """
 
@@ -20,10 +20,10 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.blueprint import TIMELINE
-from grasp_viewer.reader import open_recording
-from grasp_viewer.serve import ViewerServices, free_port
-from grasp_viewer.viewer_links import LOCALHOST, check_frame, event_frame, rerun_binary
+from grasp_viewer.recording.blueprint import TIMELINE
+from grasp_viewer.recording.reader import open_recording
+from grasp_viewer.viewer.links import LOCALHOST, check_frame, event_frame, rerun_binary
+from grasp_viewer.viewer.serve import ViewerServices, free_port
 from tracker.errors import InputError
 
 CONTROL_SECONDS = 60.0

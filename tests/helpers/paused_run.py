@@ -47,8 +47,8 @@ if point == "import":
 
     sys.meta_path.insert(0, PauseAtImport())
 else:
-    import grasp_viewer.recording as recording
-    import grasp_viewer.runs as runs
+    import grasp_viewer.recording.writer as recording
+    import grasp_viewer.run.service as runs
     from tracker.grasptrack import GraspTracker
 
     # Buffers go out by count, never by time: what a kill loses does not depend on the machine's load.

@@ -12,8 +12,8 @@ from typing import Literal
 
 import numpy as np
 
-from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
-from grasp_viewer.switch_causes import explain_switches
+from grasp_viewer.triage.model import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.triage.switch_causes import explain_switches
 from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, frame_inputs, render
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.frame import FrameInputs
@@ -148,7 +148,7 @@ def record_scene(
 ) -> Path:
     """The run as `grasp-viewer run` records it, with its ID switches and metrics unless not `evaluated`
     (as for a sequence without ground truth); `name` renames the sequence."""
-    from grasp_viewer.recording import RecordingWriter
+    from grasp_viewer.recording.writer import RecordingWriter
 
     info = INFO if not name else dataclasses.replace(INFO, name=name)
     with RecordingWriter(

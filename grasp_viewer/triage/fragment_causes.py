@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_viewer.diff import GT_MATCH_IOU, DiffReport, FrameDigest, ObjectDetections, RunDigest
+from grasp_viewer.triage.model import GT_MATCH_IOU, DiffReport, FrameDigest, ObjectDetections, RunDigest
 from tracker.cues import iou2d
 from tracker.io.mot import GroundTruth
 from tracker.metrics import FragmentEvent

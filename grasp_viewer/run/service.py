@@ -26,10 +26,10 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from grasp_viewer.interrupts import held_interrupts
-from grasp_viewer.progress import note_if_slow, progress_bar, stderr
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.support.interrupts import held_interrupts
+from grasp_viewer.support.progress import note_if_slow, progress_bar, stderr
 from tracker.compiled import load_kernels
 from tracker.config import TrackerConfig
 from tracker.depth_units import DepthUnit
@@ -48,7 +48,7 @@ from tracker.timing import RunTimings
 from tracker.trace import FrameTrace
 
 if TYPE_CHECKING:
-    from grasp_viewer.recording import RecordingWriter
+    from grasp_viewer.recording.writer import RecordingWriter
     from tracker.metrics import SequenceMetrics
 
 FrameSink = Callable[[PerceivedFrame, FrameTrace], None]
@@ -300,7 +300,7 @@ def _open_writer(
     last_frame: int | None,
 ) -> RecordingWriter:
     # Imported here: only runs that record need the Rerun SDK (sweep workers never load it).
-    from grasp_viewer.recording import RecordingWriter
+    from grasp_viewer.recording.writer import RecordingWriter
 
     return RecordingWriter(
         target.path,

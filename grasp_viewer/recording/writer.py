@@ -73,8 +73,8 @@ import pyarrow as pa
 import rerun as rr
 from PIL import Image
 
-from grasp_viewer.arrow_tensor import tensor_column
-from grasp_viewer.blueprint import (
+from grasp_viewer.recording.arrow_tensor import tensor_column
+from grasp_viewer.recording.blueprint import (
     CAMERA,
     CLOUD_STATS,
     DEPTH,
@@ -98,17 +98,17 @@ from grasp_viewer.blueprint import (
     kf_path,
     track_path,
 )
-from grasp_viewer.decisions import decisions
-from grasp_viewer.interrupts import held_interrupts
-from grasp_viewer.matrix_text import stage_markdown
-from grasp_viewer.scene_geometry import (
+from grasp_viewer.recording.matrix_text import stage_markdown
+from grasp_viewer.recording.scene_geometry import (
     COVARIANCE_SIGMAS,
     camera_ellipsoids,
     paint_masks,
     strided_camera,
     track_colors,
 )
+from grasp_viewer.support.interrupts import held_interrupts
 from tracker.config import TrackerConfig
+from tracker.decisions import decisions
 from tracker.frame import CloudStats, DepthUnit, InstanceMask
 from tracker.geometry import Camera
 from tracker.io.atomic import create_temporary, temporary_target

@@ -34,7 +34,14 @@ import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
 
-from grasp_viewer.diff import CuePair, DiffReport, ObjectDetections, RunDigest, SwitchEvent, compare_runs
+from grasp_viewer.triage.model import (
+    CuePair,
+    DiffReport,
+    ObjectDetections,
+    RunDigest,
+    SwitchEvent,
+    compare_runs,
+)
 
 CAUSES = {
     "rebirth_after_gap": "re-birth after a gap longer than max_age",

@@ -41,10 +41,10 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 
-from grasp_viewer.progress import progress_bar
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.runs import SequenceSpec, track
-from grasp_viewer.tracker_flags import config_field, config_fields, parse_value
+from grasp_viewer.flags.tracker_flags import config_field, config_fields, parse_value
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import SequenceSpec, track
+from grasp_viewer.support.progress import progress_bar
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.sequence import Sequence

@@ -4,7 +4,7 @@ time cursor there.
 Rerun 0.41 sets the time cursor from a `#when=<timeline>@<value>` fragment only on a dataset segment URL
 of a catalog server (`rerun+http://HOST:PORT/dataset/<ENTRY_ID>?segment_id=<ID>#when=frame@N`); the
 same fragment on an .rrd file's URL or on a proxy URL is ignored (tried in the web viewer). So the web
-viewer reaches a frame through a local catalog server (grasp_viewer.serve), and the native viewer through
+viewer reaches a frame through a local catalog server (grasp_viewer.viewer.serve), and the native viewer through
 its control API (rerun.experimental.ViewerClient.set_time), after opening the file.
 """
 
@@ -16,8 +16,8 @@ import shutil
 import urllib.parse
 from pathlib import Path
 
-from grasp_viewer.blueprint import TIMELINE
-from grasp_viewer.reader import RecordedEvent, Recording
+from grasp_viewer.recording.blueprint import TIMELINE
+from grasp_viewer.recording.reader import RecordedEvent, Recording
 from tracker.errors import InputError
 
 LOCALHOST = "127.0.0.1"

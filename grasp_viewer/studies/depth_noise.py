@@ -20,9 +20,16 @@ from pathlib import Path
 
 from rich.table import Table
 
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.runs import SequenceSpec
-from grasp_viewer.sweep import Backend, Job, JobResult, prepare_perception, run_jobs, sequences_with_gt
+from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.service import SequenceSpec
+from grasp_viewer.studies.sweep import (
+    Backend,
+    Job,
+    JobResult,
+    prepare_perception,
+    run_jobs,
+    sequences_with_gt,
+)
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file

@@ -39,8 +39,8 @@ from rerun import bindings
 from rerun.catalog import DatasetEntry
 from rerun_bindings import CatalogClientInternal, DatasetEntryInternal
 
-from grasp_viewer.reader import open_recording
-from grasp_viewer.viewer_links import LOCALHOST, rerun_binary, segment_url, web_viewer_url
+from grasp_viewer.recording.reader import open_recording
+from grasp_viewer.viewer.links import LOCALHOST, rerun_binary, segment_url, web_viewer_url
 from tracker.errors import InputError
 
 DATASET_PREFIX = "recording"

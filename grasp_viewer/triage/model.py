@@ -32,8 +32,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from grasp_viewer.decisions import Decisions, decisions
 from tracker.cues import iou2d
+from tracker.decisions import Decisions, decisions
 from tracker.frame import CloudStats
 from tracker.hungarian import linear_sum_assignment
 from tracker.io.mot import GroundTruth
@@ -42,8 +42,8 @@ from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, p
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 
 if TYPE_CHECKING:
-    from grasp_viewer.fragment_causes import ExplainedFragment
-    from grasp_viewer.switch_causes import SwitchCause
+    from grasp_viewer.triage.fragment_causes import ExplainedFragment
+    from grasp_viewer.triage.switch_causes import SwitchCause
 
 GT_MATCH_IOU = 0.5
 """IoU a GT box and a detection need to be the same object (CLEAR's threshold)."""
@@ -222,7 +222,7 @@ class SwitchEvent:
     decision_rows: tuple[CueRow, ...]
     """The detection's cost-matrix rows in each stage that saw it, this run's first, then the other's."""
     cause: SwitchCause | None = None
-    """Why it happened (grasp_viewer.switch_causes.explain_switches fills it in)."""
+    """Why it happened (grasp_viewer.triage.switch_causes.explain_switches fills it in)."""
 
     @property
     def key(self) -> tuple[int, int]:
@@ -251,7 +251,7 @@ class RunSummary:
     clouds: CloudStats | None = None
     """The run's depth-quality figures (None for a run without clouds)."""
     fragments: tuple[ExplainedFragment, ...] | None = None
-    """The run's fragmentations with their causes (grasp_viewer.fragment_causes; None when unknown)."""
+    """The run's fragmentations with their causes (grasp_viewer.triage.fragment_causes; None when unknown)."""
 
 
 @dataclass(frozen=True)

@@ -13,12 +13,12 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from grasp_viewer.diff_runs import RUN_NAMES
-from grasp_viewer.fragment_causes import REASONS
-from grasp_viewer.output_files import write_text
-from grasp_viewer.split_diff import SequenceDiff, SplitDiff
-from grasp_viewer.switch_causes import CAUSES
-from grasp_viewer.viewer_links import view_command_line
+from grasp_viewer.studies.split_diff import SequenceDiff, SplitDiff
+from grasp_viewer.support.output_files import write_text
+from grasp_viewer.triage.fragment_causes import REASONS
+from grasp_viewer.triage.service import RUN_NAMES
+from grasp_viewer.triage.switch_causes import CAUSES
+from grasp_viewer.viewer.links import view_command_line
 
 STYLE = """
 body { font: 14px/1.4 system-ui, sans-serif; margin: 24px; color: #222; max-width: 1500px; }

@@ -14,15 +14,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from grasp_viewer.diff_runs import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
-from grasp_viewer.fragment_causes import fragment_counts
-from grasp_viewer.options import RunOptions
-from grasp_viewer.providers import PerceptionChoice, cache_ground_truth
-from grasp_viewer.report import write_report
-from grasp_viewer.runs import RecordMode, SequenceSpec, check_ground_truth_of
-from grasp_viewer.sweep import Backend, expand_sequences, finished_tasks
-from grasp_viewer.switch_causes import cause_counts
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import RunOptions
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.report.diff_report import write_report
+from grasp_viewer.run.providers import PerceptionChoice, cache_ground_truth
+from grasp_viewer.run.service import RecordMode, SequenceSpec, check_ground_truth_of
+from grasp_viewer.studies.sweep import Backend, expand_sequences, finished_tasks
+from grasp_viewer.triage.fragment_causes import fragment_counts
+from grasp_viewer.triage.service import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
+from grasp_viewer.triage.switch_causes import cause_counts
 from tracker.errors import InputError
 from tracker.io.mot_sequence import is_mot_sequence
 from tracker.metrics import Benchmark

@@ -40,7 +40,7 @@ import pyarrow.compute as pc
 import rerun as rr
 from PIL import Image
 
-from grasp_viewer.blueprint import (
+from grasp_viewer.recording.blueprint import (
     CLOUD_STATS,
     DEPTH,
     DEPTH_QUALITY,
@@ -58,7 +58,7 @@ from grasp_viewer.blueprint import (
     run_root,
     track_path,
 )
-from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, TOOL
+from grasp_viewer.recording.writer import APPLICATION_ID, LAYOUT_VERSION, TOOL
 from tracker.errors import InputError
 from tracker.frame import CloudStats
 from tracker.geometry import Camera

@@ -26,14 +26,14 @@ import cv2
 import numpy as np
 from PIL import Image
 
-from grasp_viewer.diff import CUE_LABELS, CueRow, DiffReport, SwitchEvent
-from grasp_viewer.fragment_causes import REASONS, fragment_counts
-from grasp_viewer.output_files import write_text
-from grasp_viewer.recording import UNMATCHED_DETECTION_ID
-from grasp_viewer.scene_geometry import track_colors
-from grasp_viewer.serve import report_link
-from grasp_viewer.switch_causes import CAUSES, cause_counts
-from grasp_viewer.viewer_links import view_command_line
+from grasp_viewer.recording.scene_geometry import track_colors
+from grasp_viewer.recording.writer import UNMATCHED_DETECTION_ID
+from grasp_viewer.support.output_files import write_text
+from grasp_viewer.triage.fragment_causes import REASONS, fragment_counts
+from grasp_viewer.triage.model import CUE_LABELS, CueRow, DiffReport, SwitchEvent
+from grasp_viewer.triage.switch_causes import CAUSES, cause_counts
+from grasp_viewer.viewer.links import view_command_line
+from grasp_viewer.viewer.serve import report_link
 
 CROP_HEIGHT = 220
 """Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""

@@ -2,7 +2,7 @@
 
 `diff SEQ`: the tracker (grasptrack unless the tracker flags say otherwise) runs twice on the same cached
 perception (runs.track), with association iou2d and with voxel, nothing else changed. Each run's trace is
-digested per frame (grasp_viewer.diff), evaluated against GT when the sequence has it, recorded, and the
+digested per frame (grasp_viewer.triage.model), evaluated against GT when the sequence has it, recorded, and the
 two recordings are joined into one side-by-side recording (<out>/<SEQ>__diff.rrd), which the HTML report
 takes its images from.
 
@@ -17,18 +17,18 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
-from grasp_viewer.decisions import decisions
-from grasp_viewer.diff import DiffReport, RunDigest, compare_runs, gt_detections
-from grasp_viewer.fragment_causes import explain_diff_fragments
-from grasp_viewer.options import RunOptions
-from grasp_viewer.providers import PerceptionChoice, build_perception
-from grasp_viewer.reader import Recording, open_recording
-from grasp_viewer.recording import recording_file
-from grasp_viewer.report import FrameView
-from grasp_viewer.runs import RecordingTarget, RecordMode, track
-from grasp_viewer.side_by_side import DiffNote, write_side_by_side
-from grasp_viewer.switch_causes import explain_switches
-from grasp_viewer.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import RunOptions
+from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.recording.reader import Recording, open_recording
+from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
+from grasp_viewer.recording.writer import recording_file
+from grasp_viewer.report.diff_report import FrameView
+from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.service import RecordingTarget, RecordMode, track
+from grasp_viewer.triage.fragment_causes import explain_diff_fragments
+from grasp_viewer.triage.model import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.triage.switch_causes import explain_switches
+from tracker.decisions import decisions
 from tracker.errors import InputError
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence

@@ -17,8 +17,8 @@ from typing import Any
 
 import rerun as rr
 
-from grasp_viewer.blueprint import DIFF_LOG, TIMELINE, run_root, side_by_side_blueprint
-from grasp_viewer.recording import APPLICATION_ID, LAYOUT_VERSION, PARTIAL_SUFFIX, TOOL
+from grasp_viewer.recording.blueprint import DIFF_LOG, TIMELINE, run_root, side_by_side_blueprint
+from grasp_viewer.recording.writer import APPLICATION_ID, LAYOUT_VERSION, PARTIAL_SUFFIX, TOOL
 from tracker.io.atomic import create_temporary
 
 CHUNKS_PER_FLUSH = 64

@@ -17,9 +17,9 @@ from typing import Annotated, Any
 
 import typer
 
-from grasp_viewer.perception_flags import PERCEPTION_FLAGS, perception_choice
-from grasp_viewer.providers import PerceptionChoice
-from grasp_viewer.tracker_flags import TrackerChoice, resolve_tracker, tracker_flags
+from grasp_viewer.flags.perception_flags import PERCEPTION_FLAGS, perception_choice
+from grasp_viewer.flags.tracker_flags import TrackerChoice, resolve_tracker, tracker_flags
+from grasp_viewer.run.providers import PerceptionChoice
 from tracker.errors import InputError
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from rich.console import Console
 
-from grasp_viewer.runs import RunOutcome
+from grasp_viewer.run.service import RunOutcome
 
 console = Console()
 
