@@ -10,6 +10,7 @@ import pytest
 
 from grasp_viewer.recording.reader import open_recording
 from tests.helpers.cli import run_cli
+from tests.helpers.recording_queries import depth_quality_series
 
 
 @pytest.fixture
@@ -88,8 +89,8 @@ def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path,
     assert recording.logged_property("clouds") == total.summary()
     assert total.detections > 0 and recording.trace(5).clouds == per_frame[4]
     # The plots: one value per frame, the frame's own figures.
-    frames, medians = recording.depth_quality_series("median_voxels")
+    frames, medians = depth_quality_series(recording, "median_voxels")
     assert frames.tolist() == recording.frames.tolist()
     np.testing.assert_array_equal(medians, [c.median_occupied_voxels for c in per_frame])
-    _, empty = recording.depth_quality_series("empty_clouds")
+    _, empty = depth_quality_series(recording, "empty_clouds")
     assert empty.tolist() == [c.empty_detections + c.empty_tracks for c in per_frame]

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from grasp_viewer.triage.switch_causes import CAUSES
-from grasp_viewer.viewer.serve import linked_recordings
+from grasp_viewer.viewer.links import linked_recordings
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse
 from tests.helpers.served_report import get, served

@@ -102,7 +102,7 @@ def test_the_diff_of_two_recordings_finds_what_the_diff_of_the_traces_found(
 
 
 def test_the_reports_frame_source_keeps_only_the_last_views(monkeypatch: pytest.MonkeyPatch) -> None:
-    from grasp_viewer.triage.service import RecordedFrames
+    from grasp_viewer.recording.frame_view import RecordedFrames
 
     reads: list[int] = []
     monkeypatch.setattr(RecordedFrames, "_read", staticmethod(lambda _, frame: reads.append(frame) or frame))

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.recording.matrix_text import BELOW_GATE, read_markdown, stage_markdown
+from grasp_viewer.recording.matrix_text import BELOW_GATE, stage_markdown
 from grasp_viewer.recording.reader import open_recording
+from tests.helpers.recording_queries import matrix_table, read_markdown
 from tests.helpers.turnback import record_scene, traced_scene
 from tracker.trace import StageTrace
 
@@ -24,7 +25,7 @@ def test_every_stage_table_read_back_holds_the_traces_numbers(recording: Path) -
     checked = 0
     for frame in traced_scene()["voxel"].frames:
         for stage in frame.trace.stages:
-            text = rec.matrix_table(frame.index, stage.name)
+            text = matrix_table(rec, frame.index, stage.name)
             assert text is not None
             tables = read_markdown(text)
             assert set(tables) == {cue for cue, values in stage.cues.items() if values.size}

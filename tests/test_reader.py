@@ -15,8 +15,9 @@ import pytest
 import rerun as rr
 
 from grasp_viewer.recording import writer as recording_module
+from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import open_recording
-from grasp_viewer.recording.writer import RecordingWriter, recording_file
+from grasp_viewer.recording.writer import RecordingWriter
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.errors import InputError
 
@@ -103,10 +104,11 @@ CHILD = """
 import sys, time
 sys.path.insert(0, {repo!r})
 from tests.helpers.walkers import traced_run
+import grasp_viewer.recording.columns as recording_columns
 import grasp_viewer.recording.writer as recording
 # Buffers go out every 5 frames and never by time, so what a kill loses does not depend on the
 # machine's speed: frames 11 and 12 are buffered, unsent, when the process dies.
-recording.FLUSH_FRAMES, recording.FLUSH_SECONDS = 5, float("inf")
+recording_columns.FLUSH_FRAMES, recording_columns.FLUSH_SECONDS = 5, float("inf")
 run = traced_run(frames={frames})
 writer = recording.RecordingWriter(
     {path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera

@@ -12,11 +12,13 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from grasp_viewer.recording import columns as columns_module
 from grasp_viewer.recording import writer as recording_module
 from grasp_viewer.recording.arrow_tensor import tensor_column
+from grasp_viewer.recording.layout import UNMATCHED_DETECTION_ID
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.scene_geometry import COVARIANCE_SIGMAS, strided_camera
-from grasp_viewer.recording.writer import UNMATCHED_DETECTION_ID, DepthStorage, RecordingWriter
+from grasp_viewer.recording.writer import DepthStorage, RecordingWriter
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.config import TrackerConfig
 from tracker.decisions import decisions
@@ -385,15 +387,16 @@ def test_a_slow_send_spaces_the_flushes_out(
     0.5 s: then the next waits 0.5 / SEND_SHARE = 5 s (20 frames). The close sends the rest."""
     clock = Clock()
     monkeypatch.setattr(recording_module, "time", clock)
+    monkeypatch.setattr(columns_module, "time", clock)
     sent: list[int] = []
-    buffer_send = recording_module._ColumnBuffer.send
+    buffer_send = columns_module.ColumnBuffer.send
 
-    def timed_send(buffer: recording_module._ColumnBuffer, rec: rr.RecordingStream) -> None:
+    def timed_send(buffer: columns_module.ColumnBuffer, rec: rr.RecordingStream) -> None:
         sent.append(buffer.frames)
         clock.now += send_seconds
         buffer_send(buffer, rec)
 
-    monkeypatch.setattr(recording_module._ColumnBuffer, "send", timed_send)
+    monkeypatch.setattr(columns_module.ColumnBuffer, "send", timed_send)
     path = tmp_path / "slow.rrd"
     with RecordingWriter(path, sequence=run.sequence, config=run.config.to_dict(), mode="light") as writer:
         for frame in run.frames:
@@ -418,10 +421,10 @@ def test_frames_waiting_to_be_sent_do_not_keep_the_clouds(run: TracedRun, tmp_pa
 
 def test_a_flush_is_due_once_the_buffered_rows_hold_flush_bytes(monkeypatch: pytest.MonkeyPatch) -> None:
     clock = Clock()
-    monkeypatch.setattr(recording_module, "time", clock)
-    buffer = recording_module._ColumnBuffer()
+    monkeypatch.setattr(columns_module, "time", clock)
+    buffer = columns_module.ColumnBuffer()
     buffer.last_send_seconds = 100.0  # a slow send: only the bytes can make the flush due
-    monkeypatch.setattr(recording_module, "FLUSH_BYTES", 2 * 1000 * 3 * 8)  # two clouds of 1000 points
+    monkeypatch.setattr(columns_module, "FLUSH_BYTES", 2 * 1000 * 3 * 8)  # two clouds of 1000 points
     cloud = np.zeros((1000, 3), np.float64)
     buffer.add("/a", 1, {(rr.Points3D, "positions"): cloud})
     buffer.add("/a", 2, {(rr.Points3D, "positions"): cloud[:999]})

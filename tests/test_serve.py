@@ -12,8 +12,14 @@ import rerun as rr
 
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.triage.service import diff_recordings
-from grasp_viewer.viewer.links import segment_url, time_fragment, view_command_line, web_viewer_url
-from grasp_viewer.viewer.serve import linked_recordings, report_link
+from grasp_viewer.viewer.links import (
+    linked_recordings,
+    report_link,
+    segment_url,
+    time_fragment,
+    view_command_line,
+    web_viewer_url,
+)
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM
 from tests.helpers.served_report import get, served
 from tests.helpers.turnback import RUNS, record_scene, traced_scene

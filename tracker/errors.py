@@ -16,3 +16,10 @@ class InputError(ValueError):
 class InputWarning(UserWarning):
     """Input the program uses but says something about (damaged cache recomputed, rows it ignores), in one
     line; the CLI prints it as a warning."""
+
+
+def first_line(error: BaseException) -> str:
+    """The first line of an error's message, or its type's name when it says nothing: what a one-line
+    message quotes of a library's exception (whose own text may run to several lines)."""
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__

@@ -1,8 +1,8 @@
 """`grasp-viewer ablate SEQ... --study NAME`: the paper's ablation tables with this project's numbers.
 
 Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
-tracker run on the process pool or on Ray (grasp_viewer.studies.sweep). Prints HOTA, AssA, IDF1 (percent, combined
-over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
+tracker run on the process pool or on Ray (grasp_viewer.studies.sweep). Prints HOTA, AssA, IDF1 (percent,
+combined over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from rich.console import Console
 
 from grasp_viewer.flags.options import RunOptions, expand_options
 from grasp_viewer.flags.tracker_flags import TrackerChoice
-from grasp_viewer.recording.writer import recording_file
+from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.report.console import print_diff
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.run.providers import PerceptionChoice

@@ -20,7 +20,7 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.recording.blueprint import TIMELINE
+from grasp_viewer.recording.layout import TIMELINE
 from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.viewer.links import LOCALHOST, check_frame, event_frame, rerun_binary
 from grasp_viewer.viewer.serve import ViewerServices, free_port

@@ -1,9 +1,7 @@
-"""The recording's layout: where every entity lives, and the viewer blueprint embedded in each file.
-
-The entity paths are the contract between the writer (recording.py) and the reader (reader.py); the
-blueprint arranges them so that opening a recording shows everything without a click (rerun-notes §6):
-the camera image with masks and boxes, the depth map, the 3D camera-frame scene, the cost matrices,
-the KF plots and the event log, on the `frame` timeline.
+"""The viewer blueprint embedded in each recording: it arranges the entities of layout.py so that opening a
+recording shows everything without a click (rerun-notes §6): the camera image with masks and boxes, the
+depth map, the 3D camera-frame scene, the cost matrices, the KF plots and the event log, on the `frame`
+timeline.
 """
 
 from __future__ import annotations
@@ -13,74 +11,22 @@ from typing import Any
 
 import rerun.blueprint as rrb
 
-TIMELINE = "frame"
-
-WORLD = "/world"
-CAMERA = "/world/camera"
-IMAGE = "/world/camera/image"
-RGB = f"{IMAGE}/rgb"
-MASKS = f"{IMAGE}/masks"
-DETECTIONS = f"{IMAGE}/detections"
-PREDICTED = f"{IMAGE}/predicted"
-TRACK_BOXES = f"{IMAGE}/tracks"
-DEPTH_CAMERA = "/world/camera/depth"
-DEPTH = f"{DEPTH_CAMERA}/map"
-TRACKS_3D = "/world/camera/tracks"
-TRACKS = "/tracks"
-KF_PLOTS = "/kf_plots"
-ASSOCIATION = "/association"
-EVENTS = "/events"
-SUMMARY = "/summary"
-CLOUD_STATS = "/diagnostics/clouds"
-"""Per frame: the depth-quality counts of the clouds the association used (voxel runs only)."""
-DEPTH_QUALITY = "/diagnostics/depth_quality"
-DEPTH_QUALITY_PLOTS = {
-    "median_voxels": "median voxels per object",
-    "degenerate_pairs": "% overlapping pairs at voxel IoU 0 or 1",
-    "depth_valid": "% mask pixels with valid depth",
-    "empty_clouds": "empty clouds (detections + tracks)",
-}
-"""Plotted per frame at DEPTH_QUALITY/<quantity> in voxel runs: is the voxel cue informative here?"""
-PROPERTIES = "/__properties"
-RUNS = "/runs"
-"""Side-by-side recordings (grasp-viewer diff) hold each run's whole layout under RUNS/<run name>."""
-MATRIX_TABLE = "table"
-"""A stage's cue matrices as Markdown numbers (matrix_text), at association_path(stage, MATRIX_TABLE)."""
-DIFF_LOG = "/diff"
-"""A side-by-side recording's own events: the differences between its runs."""
-
-KF_PLOT_QUANTITIES = {
-    "depth": "KF depth d",
-    "depth_sigma": "KF depth sigma",
-    "position_sigma": "KF centre sigma (px)",
-    "noise_scale": "DANC noise scale",
-}
-"""Plotted per track at KF_PLOTS/<quantity>/<id>: the state's depth, sqrt(P_dd), sqrt((P_xx + P_yy) / 2)
-and the DANC factor on Q (1 + alpha * occlusion, so it also shows the occlusion score). Depth plots
-exist only with the 9-d depth state."""
-
-GEOMETRIC_CUES = ("iou2d", "voxel_iou")
-FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
-"""Stage-1 cue views, the decisive total first (the appearance weight is left to the selection panel)."""
-
-
-def track_path(track_id: int) -> str:
-    """The camera-frame subtree of a track (points, voxels, covariance), cleared when the track is gone."""
-    return f"{TRACKS_3D}/{track_id}"
-
-
-def kf_path(track_id: int) -> str:
-    return f"{TRACKS}/{track_id}/kf"
-
-
-def association_path(stage: str, name: str) -> str:
-    """A stage's cue matrix (`name` a cue) or its decisions (`name` = "matches")."""
-    return f"{ASSOCIATION}/{stage}/{name}"
-
-
-def run_root(name: str) -> str:
-    """Where a run's entities live in a side-by-side recording."""
-    return f"{RUNS}/{name}"
+from grasp_viewer.recording.layout import (
+    DEPTH_CAMERA,
+    DEPTH_QUALITY,
+    DEPTH_QUALITY_PLOTS,
+    DIFF_LOG,
+    EVENTS,
+    FIRST_STAGE_CUES,
+    IMAGE,
+    KF_PLOT_QUANTITIES,
+    KF_PLOTS,
+    MATRIX_TABLE,
+    TIMELINE,
+    WORLD,
+    association_path,
+    run_root,
+)
 
 
 def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.View]:

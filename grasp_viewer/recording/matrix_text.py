@@ -57,26 +57,3 @@ def stage_markdown(stage: StageTrace) -> str:
         lines += [header, rule]
         lines += [template % tuple(row) for template, row in zip(templates, values.tolist(), strict=True)]
     return "\n".join(lines) + "\n"
-
-
-def read_markdown(text: str) -> dict[str, tuple[list[int], list[int], np.ndarray]]:
-    """Cue -> (detection rows, track ids, values) read back from stage_markdown's text (marks removed)."""
-    tables: dict[str, tuple[list[int], list[int], np.ndarray]] = {}
-    cue = ""
-    tracks: list[int] = []
-    rows: list[int] = []
-    values: list[list[float]] = []
-    for line in [*text.splitlines(), ""]:
-        if line.startswith("**") and line.endswith("**") and "|" not in line:
-            cue = line.strip("*")
-        elif line.startswith("| det |"):
-            tracks = [int(cell.strip()[1:]) for cell in line.strip("|").split("|")[1:]]
-            rows, values = [], []
-        elif line.startswith("| d"):
-            cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
-            rows.append(int(cells[0][1:]))
-            values.append([float(c.strip("*~").rstrip(BELOW_GATE).strip("*~")) for c in cells[1:]])
-        elif not line and rows:
-            tables[cue] = (rows, tracks, np.array(values))
-            rows = []
-    return tables

@@ -26,40 +26,45 @@ import io
 import json
 import typing
 import warnings
-from collections import deque
 from collections.abc import Collection, Iterator, Sequence
-from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import cv2
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 import rerun as rr
 from PIL import Image
 
-from grasp_viewer.recording.blueprint import (
+from grasp_viewer.recording.chunks import ChunkCursor, EntityTable, image_of, list_values
+from grasp_viewer.recording.layout import (
+    APPLICATION_ID,
     CLOUD_STATS,
     DEPTH,
-    DEPTH_QUALITY,
     DETECTIONS,
     EVENTS,
+    LAYOUT_VERSION,
     MASKS,
-    MATRIX_TABLE,
     PROPERTIES,
     RGB,
     SUMMARY,
-    TIMELINE,
+    TOOL,
     TRACK_BOXES,
     association_path,
     kf_path,
     run_root,
     track_path,
 )
-from grasp_viewer.recording.writer import APPLICATION_ID, LAYOUT_VERSION, TOOL
-from tracker.errors import InputError
+from grasp_viewer.recording.recorded import (
+    Ellipsoid,
+    RecordedEvent,
+    RecordingProperties,
+    ResultRow,
+    TrackSeries,
+    TrackSpan,
+)
+from tracker.errors import InputError, first_line
 from tracker.frame import CloudStats
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
@@ -74,211 +79,9 @@ from tracker.trace import (
     TrackTrace,
 )
 
-CURSOR_CHUNKS_KEPT = 4
-"""Chunks of an image entity a reader keeps behind its cursor (a report looks a frame or two back)."""
-
-_CHANNEL_DTYPES = {
-    6: np.uint8,
-    7: np.int8,
-    8: np.uint16,
-    9: np.int16,
-    10: np.uint32,
-    11: np.int32,
-    34: np.float32,
-}
-"""rr.ChannelDatatype codes of image buffers -> numpy dtypes."""
-
 STAGE_NAMES: dict[str, StageName] = {name: name for name in typing.get_args(StageName)}
 TRACKER_EVENT_KINDS: dict[str, EventKind] = {kind: kind for kind in typing.get_args(EventKind)}
 """The events the tracker traces (the recording adds id_switch, against ground truth), by their names."""
-
-
-class ResultRow(NamedTuple):
-    """One MOT results row; `format_results(row[:3] for row in rows)` writes the run's results file."""
-
-    frame: int
-    track_id: int
-    box: np.ndarray
-    """x1, y1, x2, y2 float64, exactly as the tracker reported it."""
-    score: float
-
-
-class TrackSpan(NamedTuple):
-    track_id: int
-    first_frame: int
-    last_frame: int
-    """The frames where the track was alive (predicted by the tracker), reported or not."""
-
-
-@dataclass(frozen=True)
-class RecordedEvent:
-    frame: int
-    kind: str
-    """birth, death, lost, reupdated, recovered, id_switch."""
-    track_id: int
-    """The track concerned (for id_switch: the new track id)."""
-    det_index: int
-    gt_id: int
-    """Ground-truth id of an id_switch, else -1."""
-    prev_track_id: int
-    """Track id before an id_switch, else -1."""
-    prev_match_frame: int
-    """The frame where an id_switch's GT object was last matched (to prev_track_id), else -1."""
-    detail: str
-
-
-@dataclass(frozen=True)
-class TrackSeries:
-    """A track's Kalman filter over its life, one row per frame (for plots and replay)."""
-
-    track_id: int
-    frames: np.ndarray
-    state: np.ndarray
-    """(F, n) predicted states."""
-    covariance: np.ndarray
-    """(F, n, n) predicted covariances."""
-    posterior_state: np.ndarray
-    """(F, n); NaN rows where the track was deleted."""
-    posterior_covariance: np.ndarray
-    predicted_box: np.ndarray
-    last_observation: np.ndarray
-    noise_scale: np.ndarray
-    occlusion: np.ndarray
-    age: np.ndarray
-    hit_streak: np.ndarray
-    time_since_update: np.ndarray
-
-    def at(self, frame: int) -> TrackTrace | None:
-        """The track at one frame as the tracker traced it, without its cloud (see points())."""
-        hits = np.flatnonzero(self.frames == frame)
-        if hits.size == 0:
-            return None
-        i = int(hits[-1])
-        deleted = bool(np.isnan(self.posterior_state[i]).all())
-        return TrackTrace(
-            track_id=self.track_id,
-            predicted_box=self.predicted_box[i],
-            state=self.state[i],
-            covariance=self.covariance[i],
-            noise_scale=float(self.noise_scale[i]),
-            occlusion=float(self.occlusion[i]),
-            age=int(self.age[i]),
-            hit_streak=int(self.hit_streak[i]),
-            time_since_update=int(self.time_since_update[i]),
-            last_observation=self.last_observation[i],
-            cloud=np.empty((0, 3), np.float32),
-            posterior_state=None if deleted else self.posterior_state[i],
-            posterior_covariance=None if deleted else self.posterior_covariance[i],
-        )
-
-
-@dataclass(frozen=True)
-class Ellipsoid:
-    """A track's covariance ellipsoid in the camera frame (half-axes in sigmas times the std devs)."""
-
-    centre: np.ndarray
-    half_sizes: np.ndarray
-    rotation_xyzw: np.ndarray
-
-
-@dataclass(frozen=True)
-class RecordingProperties:
-    config: dict[str, Any]
-    """The tracker config exactly as given (TrackerConfig.from_dict accepts it)."""
-    sequence: SequenceInfo
-    source: str
-    camera: Camera | None
-    mode: str
-    """full or light."""
-    depth_unit: str
-    voxel_size: float
-    """The voxel edge the tracker used, in depth_unit (the configured value or the unit's default)."""
-    versions: dict[str, str]
-    run: dict[str, Any]
-    """The writer's extra properties (preset, variant, ...)."""
-    status: str
-    """complete, interrupted (Ctrl-C), failed (an exception) or killed (no footer, no end mark)."""
-
-
-class _Table:
-    """All rows of one entity for some components, sorted by frame; cells come out as numpy arrays."""
-
-    def __init__(self, batches: Sequence[pa.RecordBatch]) -> None:
-        tables = [pa.Table.from_batches([b]) for b in batches if b.num_rows]
-        if tables:
-            table = pa.concat_tables(tables, promote_options="permissive")
-            frames = table.column(TIMELINE).to_numpy()
-            order = np.argsort(frames, kind="stable")
-            self.table = table.take(pa.array(order))
-            self.frames = frames[order]
-        else:
-            self.table = pa.table({})
-            self.frames = np.empty(0, np.int64)
-
-    def row(self, frame: int) -> int | None:
-        """The last row logged at this frame, or None."""
-        hits = np.flatnonzero(self.frames == frame)
-        return int(hits[-1]) if hits.size else None
-
-    def _cell(self, column: str, row: int) -> pa.Array | None:
-        if column not in self.table.column_names:
-            return None
-        cell = self.table.column(column)[row]
-        return cell.values if cell.is_valid else None
-
-    def values(self, column: str, row: int, dtype: type) -> np.ndarray:
-        """A cell as a 1-D array (empty where the writer logged an empty array, which Rerun drops)."""
-        cell = self._cell(column, row)
-        if cell is None:
-            return np.empty(0, dtype)
-        return cell.to_numpy(zero_copy_only=False).astype(dtype, copy=False)
-
-    def strings(self, column: str, row: int) -> list[str]:
-        cell = self._cell(column, row)
-        return [] if cell is None else cell.to_pylist()
-
-    def scalar(self, column: str, row: int) -> Any:
-        cell = self._cell(column, row)
-        return None if cell is None or len(cell) == 0 else cell[0].as_py()
-
-    def flat(self, column: str, dtype: type) -> tuple[np.ndarray, np.ndarray]:
-        """Every row's cell concatenated, and each row's length (0 where empty)."""
-        if column not in self.table.column_names or not self.table.num_rows:
-            return np.empty(0, dtype), np.zeros(self.table.num_rows, np.int64)
-        lists = self.table.column(column).combine_chunks()
-        lengths = pc.fill_null(pc.list_value_length(lists), 0).to_numpy().astype(np.int64)
-        flat = pc.list_flatten(lists).to_numpy(zero_copy_only=False).astype(dtype, copy=False)
-        return flat, lengths
-
-
-class _ChunkCursor:
-    """A forward pass over one entity's chunks that keeps the last CURSOR_CHUNKS_KEPT it read."""
-
-    def __init__(self, chunks: Iterator[rr.chunk.Chunk], components: Sequence[str]) -> None:
-        self._chunks = chunks
-        self._components = components
-        self._recent: deque[pa.RecordBatch] = deque(maxlen=CURSOR_CHUNKS_KEPT)
-
-    def find(self, frame: int) -> dict[str, pa.Scalar] | None:
-        """The first row at `frame` among the kept chunks or those ahead (None once they are used up)."""
-        for batch in self._recent:
-            found = self._row(batch, frame)
-            if found is not None:
-                return found
-        for chunk in self._chunks:
-            batch = chunk.to_record_batch()
-            self._recent.append(batch)
-            found = self._row(batch, frame)
-            if found is not None:
-                return found
-        return None
-
-    def _row(self, batch: pa.RecordBatch, frame: int) -> dict[str, pa.Scalar] | None:
-        hits = np.flatnonzero(batch.column(TIMELINE).to_numpy() == frame)
-        if not hits.size:
-            return None
-        names = [c for c in self._components if c in batch.schema.names]
-        return {name: batch.column(name)[int(hits[0])] for name in names}
 
 
 class Recording:
@@ -303,8 +106,8 @@ class Recording:
         self._root = "" if run is None else run_root(run)
         self._reader = reader
         self._store = store
-        self._tables: dict[tuple[str, tuple[str, ...]], _Table] = {}
-        self._cursors: dict[tuple[str, tuple[str, ...]], _ChunkCursor] = {}
+        self._tables: dict[tuple[str, tuple[str, ...]], EntityTable] = {}
+        self._cursors: dict[tuple[str, tuple[str, ...]], ChunkCursor] = {}
         self._series: dict[int, TrackSeries | None] = {}
 
     # --- access -------------------------------------------------------------------------------------
@@ -335,14 +138,14 @@ class Recording:
         try:
             yield from stream.filter(content=self._root + content, is_static=static, components=components)
         except (RuntimeError, ValueError) as error:
-            raise InputError(f"{self.path}: corrupt recording ({_first_line(error)})") from None
+            raise InputError(f"{self.path}: corrupt recording ({first_line(error)})") from None
 
-    def _table(self, entity: str, components: Sequence[str]) -> _Table:
+    def _table(self, entity: str, components: Sequence[str]) -> EntityTable:
         """The small per-frame tables (boxes, matrices, events, KF) are read once and kept."""
         key = (entity, tuple(components))
         if key not in self._tables:
             batches = [c.to_record_batch() for c in self._chunks(entity, components, static=False)]
-            self._tables[key] = _Table(batches)
+            self._tables[key] = EntityTable(batches)
         return self._tables[key]
 
     def _cell_at(
@@ -365,7 +168,7 @@ class Recording:
             if found is not None:
                 return found
         chunks = self._chunks(entity, components, static=False, linear=raw)
-        cursor = self._cursors[key] = _ChunkCursor(chunks, components)
+        cursor = self._cursors[key] = ChunkCursor(chunks, components)
         return cursor.find(frame)
 
     # --- recording-level ----------------------------------------------------------------------------
@@ -409,12 +212,6 @@ class Recording:
         fields = self._raw_properties.get(name)
         return None if fields is None or "json" not in fields else json.loads(fields["json"])
 
-    def depth_quality_series(self, quantity: str) -> tuple[np.ndarray, np.ndarray]:
-        """(frames, values) of one DEPTH_QUALITY_PLOTS time series (empty for a 2D run)."""
-        table = self._table(f"{DEPTH_QUALITY}/{quantity}", ["Scalars:scalars"])
-        values = [table.scalar("Scalars:scalars", row) for row in range(table.frames.size)]
-        return table.frames.copy(), np.array(values, np.float64)
-
     def cloud_stats(self, frame: int) -> CloudStats | None:
         """The frame's depth-quality figures (None for a frame, or a run, whose association used no
         clouds)."""
@@ -427,7 +224,7 @@ class Recording:
         return CloudStats(*(int(table.scalar(name, row)) for name in counts), occupied_voxels=occupied)
 
     @cached_property
-    def _summary(self) -> _Table:
+    def _summary(self) -> EntityTable:
         return self._table(SUMMARY, ["track_ids", "stages", "tracker_frame"])
 
     @property
@@ -484,7 +281,7 @@ class Recording:
         ]
 
     @property
-    def _outputs(self) -> _Table:
+    def _outputs(self) -> EntityTable:
         return self._table(TRACK_BOXES, ["track_id", "box", "score", "det_index", "count"])
 
     def results(self) -> list[ResultRow]:
@@ -536,12 +333,6 @@ class Recording:
             matches=pairs("match"),
             rejected=pairs("rejected"),
         )
-
-    def matrix_table(self, frame: int, stage: str) -> str | None:
-        """A stage's cue matrices as the Markdown the viewer shows (matrix_text), None where not logged."""
-        table = self._table(association_path(stage, MATRIX_TABLE), ["TextDocument:text"])
-        row = table.row(frame)
-        return None if row is None else table.scalar("TextDocument:text", row)
 
     def _cue_matrix(self, frame: int, stage: str, cue: str) -> np.ndarray | None:
         """(R, C) float64: rows and columns are the stage's det_rows and track_ids."""
@@ -626,7 +417,7 @@ class Recording:
         batches = [
             c.to_record_batch() for c in self._chunks(kf_path(track_id), vectors + scalars, static=False)
         ]
-        table = _Table(batches)
+        table = EntityTable(batches)
         count = table.frames.size
         if count == 0:
             return None
@@ -662,7 +453,7 @@ class Recording:
         cells = self._cell_at(f"{track_path(track_id)}/points", ["Points3D:positions"], frame)
         if cells is None:
             return None
-        return _list_values(cells["Points3D:positions"], np.float32).reshape(-1, 3)
+        return list_values(cells["Points3D:positions"], np.float32).reshape(-1, 3)
 
     def voxels(self, frame: int, track_id: int) -> np.ndarray | None:
         """The track's occupied voxels (m, 3) int32 on the global grid (full mode)."""
@@ -670,12 +461,12 @@ class Recording:
         cells = self._cell_at(path, ["Boxes3D:centers"], frame)
         if cells is None:
             return None
-        centres = _list_values(cells["Boxes3D:centers"], np.float64).reshape(-1, 3)
+        centres = list_values(cells["Boxes3D:centers"], np.float64).reshape(-1, 3)
         if centres.size == 0:
             return np.empty((0, 3), np.int32)
         # The voxel size is the track's static half size (x2).
         static = [c.to_record_batch() for c in self._chunks(path, ["Boxes3D:half_sizes"], static=True)]
-        size = 2.0 * _list_values(static[-1].column("Boxes3D:half_sizes")[0], np.float64)[0]
+        size = 2.0 * list_values(static[-1].column("Boxes3D:half_sizes")[0], np.float64)[0]
         # Centres are (ijk + 0.5) * size in float32: half a voxel from any border, so floor is exact.
         return np.floor(centres / size).astype(np.int32)
 
@@ -684,7 +475,7 @@ class Recording:
         cells = self._cell_at(f"{track_path(track_id)}/covariance", names, frame)
         if cells is None or len(cells) < len(names):
             return None
-        centre, half, rotation = (_list_values(cells[n], np.float64) for n in names)
+        centre, half, rotation = (list_values(cells[n], np.float64) for n in names)
         if centre.size == 0:
             return None
         return Ellipsoid(centre, half, rotation)
@@ -694,11 +485,11 @@ class Recording:
         cells = self._cell_at(RGB, ["EncodedImage:blob"], frame)
         if cells is None:
             return None
-        blob = _list_values(cells["EncodedImage:blob"], np.uint8)
+        blob = list_values(cells["EncodedImage:blob"], np.uint8)
         try:
             return np.asarray(Image.open(io.BytesIO(blob.tobytes())).convert("RGB"))
         except OSError as error:
-            raise InputError(f"{self.path}: corrupt image at frame {frame} ({_first_line(error)})") from None
+            raise InputError(f"{self.path}: corrupt image at frame {frame} ({first_line(error)})") from None
 
     def depth(self, frame: int) -> np.ndarray | None:
         """The depth map (H, W) float32 in the recording's depth unit, NaN where invalid (full mode).
@@ -711,7 +502,7 @@ class Recording:
             cells = self._cell_at(DEPTH, ["EncodedDepthImage:blob"], frame)
             if cells is None:
                 return None
-            blob = _list_values(cells["EncodedDepthImage:blob"], np.uint8)
+            blob = list_values(cells["EncodedDepthImage:blob"], np.uint8)
             stored = cv2.imdecode(blob, cv2.IMREAD_UNCHANGED)
             if stored is None:
                 raise InputError(f"{self.path}: corrupt depth image at frame {frame}")
@@ -719,7 +510,7 @@ class Recording:
             cells = self._cell_at(DEPTH, ["DepthImage:buffer", "DepthImage:format"], frame, raw=True)
             if cells is None:
                 return None
-            stored = _image(cells["DepthImage:buffer"], cells["DepthImage:format"])
+            stored = image_of(cells["DepthImage:buffer"], cells["DepthImage:format"])
         metric = np.where(
             stored > 0, stored.astype(np.float32) / np.float32(own["depth_units_per_unit"]), np.nan
         )
@@ -733,29 +524,7 @@ class Recording:
         cells = self._cell_at(MASKS, names, frame, raw=True)
         if cells is None:
             return None
-        return _image(cells[names[0]], cells[names[1]])
-
-
-def _list_values(cell: pa.Scalar, dtype: type) -> np.ndarray:
-    """The flattened numbers of a list<...> cell (lists of fixed-size lists are flattened too)."""
-    values = cell.values
-    if values is None:
-        return np.empty(0, dtype)
-    while pa.types.is_list(values.type) or pa.types.is_fixed_size_list(values.type):
-        values = values.flatten()
-    return values.to_numpy(zero_copy_only=False).astype(dtype, copy=False)
-
-
-def _image(buffer: pa.Scalar, image_format: pa.Scalar) -> np.ndarray:
-    """An image component (list of u8 bytes + format struct) as an (H, W) array of its channel type."""
-    fmt = image_format.values[0].as_py()
-    raw = _list_values(buffer, np.uint8)
-    return raw.view(_CHANNEL_DTYPES[fmt["channel_datatype"]]).reshape(fmt["height"], fmt["width"])
-
-
-def _first_line(error: BaseException) -> str:
-    text = str(error).strip()
-    return text.splitlines()[0] if text else type(error).__name__
+        return image_of(cells[names[0]], cells[names[1]])
 
 
 def open_recording(
@@ -773,7 +542,7 @@ def open_recording(
             reader = rr.chunk.RrdReader(path)
             entries = reader.recordings()
         except (RuntimeError, ValueError, OSError) as error:
-            raise InputError(f"{path}: not a readable Rerun recording ({_first_line(error)})") from None
+            raise InputError(f"{path}: not a readable Rerun recording ({first_line(error)})") from None
         if not entries:
             raise InputError(f"{path}: holds no recording")
         if entries[0].application_id != application_id:

@@ -17,8 +17,16 @@ from typing import Any
 
 import rerun as rr
 
-from grasp_viewer.recording.blueprint import DIFF_LOG, TIMELINE, run_root, side_by_side_blueprint
-from grasp_viewer.recording.writer import APPLICATION_ID, LAYOUT_VERSION, PARTIAL_SUFFIX, TOOL
+from grasp_viewer.recording.blueprint import side_by_side_blueprint
+from grasp_viewer.recording.layout import (
+    APPLICATION_ID,
+    DIFF_LOG,
+    LAYOUT_VERSION,
+    PARTIAL_SUFFIX,
+    TIMELINE,
+    TOOL,
+    run_root,
+)
 from tracker.io.atomic import create_temporary
 
 CHUNKS_PER_FLUSH = 64

@@ -1,45 +1,17 @@
 """RecordingWriter: FrameTrace -> Rerun .rrd. The only writer of a run's Rerun data.
 
-Layout (rerun-sdk 0.41; timeline `frame` = the sequence's frame number, 1-based for MOT):
-
-    /                                       AnnotationContext: id t -> "track t" + stable colour (static)
-    /world                                  ViewCoordinates.RDF (static); the camera is the world origin
-    /world/camera                           Transform3D identity (static)
-    /world/camera/image                     Pinhole(K, W, H) (static)
-    /world/camera/image/rgb                 EncodedImage JPEG (full mode)
-    /world/camera/image/masks               SegmentationImage u16: pixel = track id (full mode)
-    /world/camera/image/detections          Boxes2D + AnyValues(boxes, tier, depth, occlusion, ...)
-    /world/camera/image/predicted           Boxes2D: every live track's predicted box
-    /world/camera/image/tracks              Boxes2D + AnyValues(track_id, box, score, det_index): outputs
-    /world/camera/depth                     Pinhole(K / stride) (static): depth is stored strided
-    /world/camera/depth/map                 EncodedDepthImage PNG-16 or DepthImage u16 (full mode)
-    /world/camera/tracks/<id>/points        Points3D, the track's cloud (full mode)
-    /world/camera/tracks/<id>/voxels        Boxes3D, its occupied voxels (full mode)
-    /world/camera/tracks/<id>/covariance    Ellipsoids3D, KF (x, y, d) 2-sigma in camera space
-                                            (the subtree is Clear'ed on the first frame without the track)
-    /tracks/<id>/kf                         AnyValues: predicted and posterior state and covariance, ...
-    /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, its sigma, centre sigma, DANC)
-    /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
-    /association/<stage>/matches            AnyValues: matches, solver pairs below the gate, gate, cues
-    /association/<stage>/table              TextDocument (Markdown): every cue matrix as numbers, with
-                                            detection rows, track ids, matched and gated pairs marked
-    /events                                 TextLog per event + AnyValues (kind, track_id, gt_id, ...)
-    /summary                                AnyValues per frame: tracker frame, live track ids, stages
-    properties                              grasp_viewer (layout, JSON of config/sequence/camera),
-                                            config, sequence, camera, versions, end (status), and the
-                                            caller's (run: preset/variant...; metrics, ...) via log_property
+The entities it writes are listed in layout.py.
 
 Mask ids are track ids; the pixels of a detection matched to no track (and not starting one) are
 UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
 Light mode drops the images (rgb, depth, masks) and the clouds and voxels; everything else stays.
 
 Everything but the images (boxes, cue matrices, decisions, KF values and plots, ellipsoids, clouds,
-voxels, events, summary) is buffered and sent as columns (send_columns: one call per entity per flush
-instead of one rr.log per entity per frame, which costs 0.1-0.3 ms each in the SDK's Python layer).
-Buffers are flushed every FLUSH_FRAMES frames, FLUSH_BYTES bytes or FLUSH_SECONDS seconds (longer
-when sending is slow: SEND_SHARE) and on close, the summary last: a frame the reader lists had all its
-rows sent. A killed process therefore loses up to that many frames (their images, logged at once, stay
-in the file but the frames are not listed).
+voxels, events, summary) is buffered and sent as columns (columns.py). Buffers are flushed every
+FLUSH_FRAMES frames, FLUSH_BYTES bytes or FLUSH_SECONDS seconds (longer when sending is slow: SEND_SHARE)
+and on close, the summary last: a frame the reader lists had all its rows sent. A killed process
+therefore loses up to that many frames (their images, logged at once, stay in the file but the frames
+are not listed).
 
 The file is written to `<path>.<pid>-<token>.partial`, a name of this process alone, created exclusively
 (tracker.io.atomic), and renamed on close; so a concurrent writer of the same path never renames a file
@@ -48,54 +20,62 @@ another exception leaves the closed partial file; a killed process leaves the pa
 recording_file() tells which recording a partial file was to become.
 
 The side-by-side recording of `grasp-viewer diff` is put together from such files (side_by_side.py);
-the geometry and colours drawn here come from scene_geometry.py, the cue-matrix columns from
-arrow_tensor.py.
+the geometry and colours drawn here come from scene_geometry.py, the images' encodings from images.py.
 """
 
 from __future__ import annotations
 
-import io
 import json
-import math
 import os
 import platform
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 from importlib import metadata
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
 
-import cv2
 import numpy as np
-import pyarrow as pa
 import rerun as rr
-from PIL import Image
 
-from grasp_viewer.recording.arrow_tensor import tensor_column
-from grasp_viewer.recording.blueprint import (
+from grasp_viewer.recording.blueprint import default_blueprint
+from grasp_viewer.recording.columns import (
+    Cell,
+    ColumnBuffer,
+    TrackRow,
+    any_values,
+    boxes_cells,
+    send_track,
+)
+from grasp_viewer.recording.images import JPEG_QUALITY, DepthStorage, encode_depth, jpeg
+from grasp_viewer.recording.layout import (
+    APPLICATION_ID,
     CAMERA,
     CLOUD_STATS,
     DEPTH,
     DEPTH_CAMERA,
     DEPTH_QUALITY,
+    DEPTH_STORAGE_SCALE,
     DETECTIONS,
     EVENTS,
     IMAGE,
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
+    LAYOUT_VERSION,
     MASKS,
     MATRIX_TABLE,
+    PARTIAL_SUFFIX,
     PREDICTED,
+    RESERVED_PROPERTIES,
     RGB,
     SUMMARY,
     TIMELINE,
+    TOOL,
     TRACK_BOXES,
+    UNMATCHED_DETECTION_ID,
     WORLD,
     association_path,
-    default_blueprint,
-    kf_path,
     track_path,
 )
 from grasp_viewer.recording.matrix_text import stage_markdown
@@ -111,101 +91,17 @@ from tracker.config import TrackerConfig
 from tracker.decisions import decisions
 from tracker.frame import CloudStats, DepthUnit, InstanceMask
 from tracker.geometry import Camera
-from tracker.io.atomic import create_temporary, temporary_target
+from tracker.io.atomic import create_temporary
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 from tracker.voxels import voxel_indices
 
 RecordMode = Literal["full", "light"]
-DepthEncoding = Literal["png", "raw"]
 CloseStatus = Literal["complete", "interrupted", "failed"]
-
-APPLICATION_ID = "grasptrack"
-TOOL = "grasp-viewer"
-LAYOUT_VERSION = 2
-"""Bumped whenever entity paths or their components change; the reader refuses other layouts.
-2: events carry prev_match_frame (an ID switch's last match), which 1 only wrote into the text."""
-
-UNMATCHED_DETECTION_ID = 65535
-"""Mask and box class id of a detection that no track took (uint16 max; track ids stay below it)."""
-
-JPEG_QUALITY = 80
-"""PIL JPEG quality of the RGB image: ~0.3 MiB for a noisy synthetic 1080p frame (q90 is ~40% more), and
-artefacts too faint to matter when looking at people and boxes."""
-
-DEPTH_UNITS: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
-"""Stored uint16 units per depth unit (the DepthImage `meter`): millimetres for metric depth; 1/256 of
-a unit for relative depth in [0, 255], whose viewer readout is therefore in relative units, not metres."""
-
-PARTIAL_SUFFIX = ".partial"
-"""Ends the name of a recording still being written (or left by a killed writer)."""
-
-RESERVED_PROPERTIES = frozenset({"grasp_viewer", "config", "sequence", "camera", "versions", "end"})
-
-FLUSH_FRAMES = 60
-FLUSH_SECONDS = 1.0
-SEND_SHARE = 0.1
-"""Sending may take at most about this share of a run's time: a flush also waits 1 / SEND_SHARE times
-as long as the last one took. A send costs about the same whatever the rows it carries (a call per
-entity, and a crowd has hundreds of track entities), so at 150 people, where a send takes ~1 s, a
-flush by FLUSH_SECONDS alone would send every other frame and triple the run's time."""
-FLUSH_BYTES = 128 * 2**20
-"""A flush is also due once the buffered rows' arrays hold this many bytes (full mode's clouds, ~10 MB a
-frame at 150 people 1080p), so that the wait SEND_SHARE asks for cannot pile up clouds. A cue table's
-text is held as a Python string and counted as its reference only: up to ~1 MB a stage at 150 people,
-bounded by FLUSH_FRAMES."""
 
 _ANNOTATION_START_CAPACITY = 256
 NO_CLOUD = np.empty((0, 3), np.float32)
-
-
-@dataclass(frozen=True)
-class DepthStorage:
-    """How the depth map is stored: lossless PNG-16 (EncodedDepthImage) or raw uint16 (DepthImage, LZ4),
-    on every `stride`-th pixel where stride = ceil(width / max_width), with a matching Pinhole."""
-
-    encoding: DepthEncoding = "png"
-    max_width: int = 960
-
-    def stride(self, width: int) -> int:
-        return max(1, math.ceil(width / self.max_width))
-
-
-def encode_depth(
-    depth: np.ndarray, unit: DepthUnit, storage: DepthStorage
-) -> rr.DepthImage | rr.EncodedDepthImage:
-    """The depth map as uint16 (DEPTH_UNITS per unit, 0 = invalid), strided, as a Rerun archetype."""
-    stride = storage.stride(depth.shape[1])
-    units = DEPTH_UNITS[unit]
-    sampled = depth[::stride, ::stride]
-    scaled = np.rint(sampled * np.float32(units))
-    valid = np.isfinite(scaled) & (sampled > 0)
-    # Valid depth never becomes 0 (= invalid) by rounding; beyond the uint16 range it saturates.
-    stored = np.where(valid, np.clip(scaled, 1, 65535), 0).astype(np.uint16)
-    if storage.encoding == "raw":
-        return rr.DepthImage(stored, meter=units, colormap="turbo")
-    # Compression level 1: ~2x faster than the default for a few percent more bytes.
-    ok, png = cv2.imencode(".png", stored, [cv2.IMWRITE_PNG_COMPRESSION, 1])
-    if not ok:
-        raise RuntimeError("OpenCV could not encode the depth map as PNG")
-    return rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=units, colormap="turbo")
-
-
-def recording_file(path: Path | str) -> Path:
-    """The recording a file is, or was being written as: `X.rrd` for `X.rrd.<pid>-<token>.partial` (and for
-    `X.rrd.partial`, the fixed name older versions used); any other path as it is."""
-    path = Path(path)
-    target = temporary_target(path, suffix=PARTIAL_SUFFIX, hidden=False)
-    if target is None and path.name.endswith(PARTIAL_SUFFIX):
-        target = path.with_name(path.name.removesuffix(PARTIAL_SUFFIX))
-    return path if target is None else target
-
-
-def _jpeg(image: np.ndarray, quality: int) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(image).save(buffer, format="JPEG", quality=quality)
-    return buffer.getvalue()
 
 
 def _version(package: str) -> str:
@@ -221,78 +117,6 @@ def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in values.items() if isinstance(v, str | int | float | bool)}
 
 
-Cell = tuple[type | None, str]
-"""A buffered component: (archetype class, field) or (None, name) for an AnyValues field."""
-
-
-def _columns(cell: Cell, values: list[np.ndarray]) -> list[rr.ComponentColumn]:
-    """One component's buffered rows as a column, each row keeping its own length."""
-    archetype, field = cell
-    if archetype is rr.Tensor:
-        return [tensor_column(values)]
-    lengths = [len(v) for v in values]
-    flat = np.concatenate(values)
-    if archetype is None:
-        if flat.size == 0:
-            return []  # AnyValues cannot type an empty column; the reader reads a missing one as empty
-        # A pyarrow array skips the SDK's per-element Python conversion of numpy input.
-        built = rr.AnyValues.columns(**{field: pa.array(flat)})
-    else:
-        built = archetype.columns(**{field: flat})
-    return list(built.partition(lengths))
-
-
-class _ColumnBuffer:
-    """Rows of the small per-frame entities, waiting to be sent with one send_columns per entity."""
-
-    def __init__(self) -> None:
-        self._rows: dict[tuple[str, str], tuple[list[int], dict[Cell, list[np.ndarray]]]] = {}
-        self.frames = 0
-        self.bytes = 0
-        self.since = time.monotonic()
-        self.last_send_seconds = 0.0
-        """How long the last flush took (the writer's whole send, the tracks' entities included)."""
-
-    def add(self, path: str, frame: int, cells: Mapping[Cell, np.ndarray], tag: str = "") -> None:
-        """One row; every row of a (path, tag) must carry the same cells."""
-        frames, columns = self._rows.setdefault((path, tag), ([], {}))
-        frames.append(frame)
-        for cell, value in cells.items():
-            columns.setdefault(cell, []).append(value)
-            self.bytes += value.nbytes
-
-    def due(self) -> bool:
-        waited = time.monotonic() - self.since
-        return (
-            self.frames >= FLUSH_FRAMES
-            or self.bytes >= FLUSH_BYTES
-            or waited >= max(FLUSH_SECONDS, self.last_send_seconds / SEND_SHARE)
-        )
-
-    def send(self, rec: rr.RecordingStream) -> None:
-        # The summary goes last, so that a frame the reader lists had all its rows sent.
-        for (path, _), (frames, columns) in sorted(
-            self._rows.items(), key=lambda item: item[0][0] == SUMMARY
-        ):
-            built = [column for cell, values in columns.items() for column in _columns(cell, values)]
-            if built:
-                rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, sequence=frames)], columns=built)
-        self._rows.clear()
-        self.frames = 0
-        self.bytes = 0
-        self.since = time.monotonic()
-
-
-def _boxes_cells(boxes: np.ndarray, class_ids: np.ndarray) -> dict[Cell, np.ndarray]:
-    """Boxes2D components of x1, y1, x2, y2 boxes (centres and half sizes, as Boxes2D stores them);
-    the labels ("track 7") come from the annotation context through the class ids."""
-    return {
-        (rr.Boxes2D, "centers"): (boxes[:, :2] + boxes[:, 2:4]) / 2.0,
-        (rr.Boxes2D, "half_sizes"): (boxes[:, 2:4] - boxes[:, :2]) / 2.0,
-        (rr.Boxes2D, "class_ids"): np.asarray(class_ids, np.uint16),
-    }
-
-
 def depth_quality_plots(stats: CloudStats) -> dict[str, float]:
     """A frame's DEPTH_QUALITY_PLOTS values (NaN where the frame has nothing to say)."""
     return {
@@ -301,23 +125,6 @@ def depth_quality_plots(stats: CloudStats) -> dict[str, float]:
         "depth_valid": 100 * stats.depth_validity,
         "empty_clouds": float(stats.empty_detections + stats.empty_tracks),
     }
-
-
-def _values(**fields: Any) -> dict[Cell, np.ndarray]:
-    """AnyValues cells; scalars become one-element arrays (types stay fixed from the first row)."""
-    return {(None, name): np.atleast_1d(np.asarray(value)) for name, value in fields.items()}
-
-
-@dataclass
-class _TrackRow:
-    """One frame of a track, kept until the next send: its filter and its ellipsoid (centre, half sizes,
-    rotation), None where it has no camera-space form. The track is kept without its cloud (a full
-    recording sent that already): at 150 people 1080p the clouds of one frame are ~10 MB, and a slow
-    send (SEND_SHARE) leaves many frames between two sends."""
-
-    frame: int
-    track: TrackTrace
-    ellipsoid: tuple[np.ndarray, np.ndarray, np.ndarray] | None
 
 
 class RecordingWriter:
@@ -346,8 +153,8 @@ class RecordingWriter:
         measure it)."""
         if mode not in ("full", "light"):
             raise ValueError(f"recording mode must be 'full' or 'light', got {mode!r}")
-        if depth_unit not in DEPTH_UNITS:
-            raise ValueError(f"depth unit must be one of {sorted(DEPTH_UNITS)}, got {depth_unit!r}")
+        if depth_unit not in DEPTH_STORAGE_SCALE:
+            raise ValueError(f"depth unit must be one of {sorted(DEPTH_STORAGE_SCALE)}, got {depth_unit!r}")
         self.path = Path(path)
         self.mode: RecordMode = mode
         self.sequence = sequence
@@ -363,8 +170,8 @@ class RecordingWriter:
         self._live_tracks: set[int] = set()
         self._seen_tracks: set[int] = set()
         self._association_paths: set[str] = set()
-        self._buffer = _ColumnBuffer()
-        self._track_rows: dict[int, list[_TrackRow]] = {}
+        self._buffer = ColumnBuffer()
+        self._track_rows: dict[int, list[TrackRow]] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.partial_path, handle = create_temporary(self.path, suffix=PARTIAL_SUFFIX, hidden=False)
         os.close(handle)  # Rerun opens the file itself; the name is ours alone from here on
@@ -413,7 +220,7 @@ class RecordingWriter:
                 depth_unit=self.depth_unit,
                 # The voxel edge the tracker used, in the depth's unit (config None = the unit's default).
                 voxel_size=TrackerConfig.from_dict(dict(config)).voxel_size_for(self.depth_unit),
-                depth_units_per_unit=DEPTH_UNITS[self.depth_unit],
+                depth_units_per_unit=DEPTH_STORAGE_SCALE[self.depth_unit],
                 depth_stride=stride,
                 depth_encoding=self.depth_storage.encoding,
                 jpeg_quality=self.jpeg_quality,
@@ -556,14 +363,14 @@ class RecordingWriter:
         if trace.clouds is not None:
             counts = {k: np.int64(v) for k, v in trace.clouds.summary().items() if isinstance(v, int)}
             occupied = np.array(trace.clouds.occupied_voxels, np.int64)
-            self._buffer.add(CLOUD_STATS, frame_index, _values(**counts, occupied_voxels=occupied))
+            self._buffer.add(CLOUD_STATS, frame_index, any_values(**counts, occupied_voxels=occupied))
             for quantity, value in depth_quality_plots(trace.clouds).items():
                 scalar = {(rr.Scalars, "scalars"): np.array([value], np.float64)}
                 self._buffer.add(f"{DEPTH_QUALITY}/{quantity}", frame_index, scalar)
         self._buffer.add(
             SUMMARY,
             frame_index,
-            _values(
+            any_values(
                 tracker_frame=np.int64(trace.frame_index),
                 detections=np.int64(trace.detections.boxes.shape[0]),
                 track_ids=np.array(live, np.int64),
@@ -586,7 +393,7 @@ class RecordingWriter:
     ) -> None:
         rec = self._rec
         if image is not None:
-            rec.log(RGB, rr.EncodedImage(contents=_jpeg(image, self.jpeg_quality), media_type="image/jpeg"))
+            rec.log(RGB, rr.EncodedImage(contents=jpeg(image, self.jpeg_quality), media_type="image/jpeg"))
         if depth is not None:
             rec.log(DEPTH, encode_depth(depth, self.depth_unit, self.depth_storage))
         if masks is not None:
@@ -607,8 +414,8 @@ class RecordingWriter:
         self._buffer.add(
             DETECTIONS,
             frame,
-            _boxes_cells(dets.boxes, shown_ids)
-            | _values(
+            boxes_cells(dets.boxes, shown_ids)
+            | any_values(
                 count=np.int64(dets.boxes.shape[0]),
                 boxes=dets.boxes.reshape(-1),
                 tier=dets.tier.astype(np.int64),
@@ -620,15 +427,15 @@ class RecordingWriter:
         )
         predicted = np.array([t.predicted_box for t in trace.tracks]).reshape(-1, 4)
         self._buffer.add(
-            PREDICTED, frame, _boxes_cells(predicted, np.array([t.track_id for t in trace.tracks]))
+            PREDICTED, frame, boxes_cells(predicted, np.array([t.track_id for t in trace.tracks]))
         )
         outputs = trace.outputs
         ids = outputs[:, 4].astype(np.int64)
         self._buffer.add(
             TRACK_BOXES,
             frame,
-            _boxes_cells(outputs[:, :4], ids)
-            | _values(
+            boxes_cells(outputs[:, :4], ids)
+            | any_values(
                 count=np.int64(outputs.shape[0]),
                 track_id=ids,
                 box=outputs[:, :4].reshape(-1),
@@ -657,74 +464,22 @@ class RecordingWriter:
                 for i in range(len(trace.tracks))
             ]
         for track, ellipsoid in zip(trace.tracks, ellipsoids, strict=True):
-            row = _TrackRow(frame, replace(track, cloud=NO_CLOUD), ellipsoid)
+            row = TrackRow(frame, replace(track, cloud=NO_CLOUD), ellipsoid)
             self._track_rows.setdefault(track.track_id, []).append(row)
 
     def _send_tracks(self) -> None:
         """Each track's buffered frames as columns: KF values, plot series, covariance ellipsoid."""
         for track_id, rows in self._track_rows.items():
-            self._send_track(track_id, rows)
+            send_track(self._rec, track_id, rows)
         self._track_rows = {}
-
-    def _send_track(self, track_id: int, rows: list[_TrackRow]) -> None:
-        rec = self._rec
-        count = len(rows)
-        tracks = [r.track for r in rows]
-        dim = tracks[0].state.shape[0]
-        index = [rr.TimeColumn(TIMELINE, sequence=[r.frame for r in rows])]
-        states = np.array([t.state for t in tracks])
-        covariances = np.array([t.covariance for t in tracks])
-        deleted = np.full(dim, np.nan), np.full((dim, dim), np.nan)
-        vectors = {
-            "state": states,
-            "covariance": covariances,
-            "posterior_state": np.array(
-                [deleted[0] if t.posterior_state is None else t.posterior_state for t in tracks]
-            ),
-            "posterior_covariance": np.array(
-                [deleted[1] if t.posterior_covariance is None else t.posterior_covariance for t in tracks]
-            ),
-            "predicted_box": np.array([t.predicted_box for t in tracks], np.float64),
-            "last_observation": np.array([t.last_observation for t in tracks], np.float64),
-            "noise_scale": np.array([t.noise_scale for t in tracks], np.float64),
-            "occlusion": np.array([t.occlusion for t in tracks], np.float64),
-            "age": np.array([t.age for t in tracks], np.int64),
-            "hit_streak": np.array([t.hit_streak for t in tracks], np.int64),
-            "time_since_update": np.array([t.time_since_update for t in tracks], np.int64),
-        }
-        columns = []
-        for name, values in vectors.items():
-            flat = values.reshape(count, -1)
-            built = rr.AnyValues.columns(**{name: pa.array(flat.reshape(-1))})
-            columns += built.partition([flat.shape[1]] * count)
-        rec.send_columns(kf_path(track_id), indexes=index, columns=columns)
-        plots = {
-            "position_sigma": np.sqrt((covariances[:, 0, 0] + covariances[:, 1, 1]) / 2.0),
-            "noise_scale": vectors["noise_scale"],
-        }
-        if dim == 9:
-            plots["depth"] = states[:, 4]
-            plots["depth_sigma"] = np.sqrt(covariances[:, 4, 4])
-        for quantity, values in plots.items():
-            path = f"{KF_PLOTS}/{quantity}/{track_id}"
-            rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
-        shown = [r.ellipsoid for r in rows]
-        if all(e is None for e in shown):
-            return
-        lengths = [0 if e is None else 1 for e in shown]
-        parts = [np.array([e[k] for e in shown if e is not None]) for k in range(3)]
-        columns = [
-            *rr.Ellipsoids3D.columns(centers=parts[0]).partition(lengths),
-            *rr.Ellipsoids3D.columns(half_sizes=parts[1]).partition(lengths),
-            *rr.Ellipsoids3D.columns(quaternions=parts[2]).partition(lengths),
-        ]
-        rec.send_columns(f"{track_path(track_id)}/covariance", indexes=index, columns=columns)
 
     def _add_stage(self, frame: int, stage: StageTrace) -> None:
         for cue, matrix in stage.cues.items():
             path = association_path(stage.name, cue)
             cells: dict[Cell, np.ndarray] = {(rr.Tensor, "data"): matrix}
-            self._buffer.add(path, frame, cells | _values(det_rows=stage.det_rows, track_ids=stage.track_ids))
+            self._buffer.add(
+                path, frame, cells | any_values(det_rows=stage.det_rows, track_ids=stage.track_ids)
+            )
             self._association_paths.add(path)
         if self.matrix_tables:
             path = association_path(stage.name, MATRIX_TABLE)
@@ -739,7 +494,7 @@ class RecordingWriter:
         self._buffer.add(
             path,
             frame,
-            _values(
+            any_values(
                 det_rows=stage.det_rows,
                 track_ids=stage.track_ids,
                 match_det_rows=stage.matches[:, 0],
@@ -772,7 +527,7 @@ class RecordingWriter:
             },
             tag="text",
         )
-        self._buffer.add(EVENTS, frame, _values(**fields), tag="values")
+        self._buffer.add(EVENTS, frame, any_values(**fields), tag="values")
 
     def _add_events(self, frame: int, trace: FrameTrace) -> None:
         for event in trace.events:

@@ -18,22 +18,21 @@ import io
 import math
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import cv2
 import numpy as np
 from PIL import Image
 
+from grasp_viewer.recording.frame_view import FrameSource, FrameView
+from grasp_viewer.recording.layout import UNMATCHED_DETECTION_ID
 from grasp_viewer.recording.scene_geometry import track_colors
-from grasp_viewer.recording.writer import UNMATCHED_DETECTION_ID
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.fragment_causes import REASONS, fragment_counts
 from grasp_viewer.triage.model import CUE_LABELS, CueRow, DiffReport, SwitchEvent
 from grasp_viewer.triage.switch_causes import CAUSES, cause_counts
-from grasp_viewer.viewer.links import view_command_line
-from grasp_viewer.viewer.serve import report_link
+from grasp_viewer.viewer.links import report_link, view_command_line
 
 CROP_HEIGHT = 220
 """Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""
@@ -42,29 +41,6 @@ CROP_PADDING = 0.35
 MASK_OPACITY = 0.45
 JPEG_QUALITY = 85
 MAX_DIVERGENCE_ROWS = 200
-
-
-@dataclass(frozen=True)
-class FrameView:
-    """What one run's recording shows at one frame."""
-
-    rgb: np.ndarray | None
-    """(H, W, 3) uint8, None when the recording holds no images."""
-    depth: np.ndarray | None
-    """(H, W) float32 in the recording's depth unit, NaN where invalid."""
-    masks: np.ndarray | None
-    """(H, W) uint16 track ids (0 background, UNMATCHED_DETECTION_ID for unmatched detections)."""
-    boxes: np.ndarray
-    """(N, 4) detections x1, y1, x2, y2 (the same rows in every run)."""
-    track_ids: np.ndarray
-    """(N,) the track this run gave each detection, -1 for none."""
-    depth_unit: str = "m"
-
-
-class FrameSource(Protocol):
-    def view(self, run: str, frame: int) -> FrameView | None:
-        """The frame as the run recorded it, None when the recording does not hold that frame."""
-        ...
 
 
 # --- images -------------------------------------------------------------------------------------------

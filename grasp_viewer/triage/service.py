@@ -1,10 +1,10 @@
 """The two runs `grasp-viewer diff` compares, and what their report shows of them.
 
 `diff SEQ`: the tracker (grasptrack unless the tracker flags say otherwise) runs twice on the same cached
-perception (runs.track), with association iou2d and with voxel, nothing else changed. Each run's trace is
-digested per frame (grasp_viewer.triage.model), evaluated against GT when the sequence has it, recorded, and the
-two recordings are joined into one side-by-side recording (<out>/<SEQ>__diff.rrd), which the HTML report
-takes its images from.
+perception (run.service.track), with association iou2d and with voxel, nothing else changed. Each run's
+trace is digested per frame (model.RunDigest), evaluated against GT when the sequence has it, recorded,
+and the two recordings are joined into one side-by-side recording (<out>/<SEQ>__diff.rrd), which the
+HTML report takes its images from.
 
 `diff A.rrd B.rrd`: two recordings written by `grasp-viewer run`, digested from the traces the reader
 gives back (the same digest as for a run's own traces), with their recorded ID switches; the report takes
@@ -13,22 +13,20 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 from grasp_viewer.flags.options import RunOptions
 from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.recording.frame_view import RecordedFrames
+from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
-from grasp_viewer.recording.writer import recording_file
-from grasp_viewer.report.diff_report import FrameView
 from grasp_viewer.run.providers import PerceptionChoice, build_perception
 from grasp_viewer.run.service import RecordingTarget, RecordMode, track
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest, compare_runs, gt_detections
 from grasp_viewer.triage.switch_causes import explain_switches
-from tracker.decisions import decisions
 from tracker.errors import InputError
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
@@ -37,47 +35,6 @@ from tracker.perception.pipeline import Perception
 
 RUN_NAMES = ("iou2d", "voxel")
 """The two runs of `diff SEQ`, named by their association."""
-VIEWS_KEPT = 8
-"""Frame views (image, depth, masks) the report's frame source keeps at once."""
-
-
-# --- images for the report, from recordings ------------------------------------------------------------
-class RecordedFrames:
-    """The report's FrameSource: each run's frames as its recording holds them.
-
-    The last few views are kept (a switch's card shows the same frames several times); keeping every
-    view would hold images, depth and masks of every switch's frames at once (GBs at 1080p).
-    """
-
-    def __init__(self, recordings: dict[str, Recording], kept: int = VIEWS_KEPT) -> None:
-        self.recordings = recordings
-        self.kept = kept
-        self._views: OrderedDict[tuple[str, int], FrameView | None] = OrderedDict()
-
-    def view(self, run: str, frame: int) -> FrameView | None:
-        key = (run, frame)
-        if key in self._views:
-            self._views.move_to_end(key)
-        else:
-            self._views[key] = self._read(self.recordings[run], frame)
-            while len(self._views) > self.kept:
-                self._views.popitem(last=False)
-        return self._views[key]
-
-    @staticmethod
-    def _read(recording: Recording, frame: int) -> FrameView | None:
-        trace = recording.trace(frame)
-        if trace is None:
-            return None
-        rgb = recording.rgb(frame)
-        return FrameView(
-            rgb=rgb,
-            depth=None if rgb is None else recording.depth(frame),
-            masks=None if rgb is None else recording.masks(frame),
-            boxes=trace.detections.boxes[:, :4],
-            track_ids=decisions(trace).track_ids,
-            depth_unit=recording.properties.depth_unit,
-        )
 
 
 @dataclass(frozen=True)

@@ -4,20 +4,23 @@ time cursor there.
 Rerun 0.41 sets the time cursor from a `#when=<timeline>@<value>` fragment only on a dataset segment URL
 of a catalog server (`rerun+http://HOST:PORT/dataset/<ENTRY_ID>?segment_id=<ID>#when=frame@N`); the
 same fragment on an .rrd file's URL or on a proxy URL is ignored (tried in the web viewer). So the web
-viewer reaches a frame through a local catalog server (grasp_viewer.viewer.serve), and the native viewer through
-its control API (rerun.experimental.ViewerClient.set_time), after opening the file.
+viewer reaches a frame through a local catalog server (serve.py), and the native viewer through its
+control API (rerun.experimental.ViewerClient.set_time), after opening the file. A served report links
+each event to `open?recording=NAME&frame=N` (report_link), which the server resolves.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import re
 import shlex
 import shutil
 import urllib.parse
 from pathlib import Path
 
-from grasp_viewer.recording.blueprint import TIMELINE
-from grasp_viewer.recording.reader import RecordedEvent, Recording
+from grasp_viewer.recording.layout import TIMELINE
+from grasp_viewer.recording.reader import Recording
+from grasp_viewer.recording.recorded import RecordedEvent
 from tracker.errors import InputError
 
 LOCALHOST = "127.0.0.1"
@@ -85,3 +88,20 @@ def check_frame(recording: Recording, frame: int) -> None:
     if frame not in frames:
         span = f"{frames[0]}..{frames[-1]}" if frames.size else "none"
         raise InputError(f"--frame {frame}: not in {recording.path} (frames {span})")
+
+
+# --- a served report's links ------------------------------------------------------------------------
+OPEN_ROUTE = "open"
+LINK_PATTERN = re.compile(r'href="open\?recording=([^"&]+)&amp;frame=\d+"')
+
+
+def report_link(recording: Path, frame: int) -> str:
+    """A report's link to a recording (in the report's folder) at a frame, resolved when served."""
+    query = urllib.parse.urlencode({"recording": recording.name, "frame": int(frame)})
+    return f"{OPEN_ROUTE}?{query}"
+
+
+def linked_recordings(html: str, folder: Path) -> list[Path]:
+    """The recordings a report links to (see report_link), in its folder."""
+    names = sorted({urllib.parse.unquote_plus(n) for n in LINK_PATTERN.findall(html)})
+    return [folder / name for name in names]

@@ -23,7 +23,6 @@ import contextlib
 import errno
 import http.server
 import os
-import re
 import shutil
 import socket
 import subprocess
@@ -40,26 +39,19 @@ from rerun.catalog import DatasetEntry
 from rerun_bindings import CatalogClientInternal, DatasetEntryInternal
 
 from grasp_viewer.recording.reader import open_recording
-from grasp_viewer.viewer.links import LOCALHOST, rerun_binary, segment_url, web_viewer_url
+from grasp_viewer.viewer.links import (
+    LOCALHOST,
+    OPEN_ROUTE,
+    linked_recordings,
+    rerun_binary,
+    segment_url,
+    web_viewer_url,
+)
 from tracker.errors import InputError
 
 DATASET_PREFIX = "recording"
 STARTUP_SECONDS = 60.0
 """How long the catalog server may take to load the recordings."""
-OPEN_ROUTE = "open"
-LINK_PATTERN = re.compile(r'href="open\?recording=([^"&]+)&amp;frame=\d+"')
-
-
-def report_link(recording: Path, frame: int) -> str:
-    """A report's link to a recording (in the report's folder) at a frame, resolved when served."""
-    query = urllib.parse.urlencode({"recording": recording.name, "frame": int(frame)})
-    return f"{OPEN_ROUTE}?{query}"
-
-
-def linked_recordings(html: str, folder: Path) -> list[Path]:
-    """The recordings a report links to (see report_link), in its folder."""
-    names = sorted({urllib.parse.unquote_plus(n) for n in LINK_PATTERN.findall(html)})
-    return [folder / name for name in names]
 
 
 def free_port() -> int:

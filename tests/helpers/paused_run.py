@@ -47,12 +47,13 @@ if point == "import":
 
     sys.meta_path.insert(0, PauseAtImport())
 else:
+    import grasp_viewer.recording.columns as recording_columns
     import grasp_viewer.recording.writer as recording
     import grasp_viewer.run.service as runs
     from tracker.grasptrack import GraspTracker
 
     # Buffers go out by count, never by time: what a kill loses does not depend on the machine's load.
-    recording.FLUSH_FRAMES, recording.FLUSH_SECONDS = 5, float("inf")
+    recording_columns.FLUSH_FRAMES, recording_columns.FLUSH_SECONDS = 5, float("inf")
     if point == "perception":
         build = runs.build_perception
 

@@ -9,7 +9,8 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from grasp_viewer.viewer.serve import ViewerServices, linked_recordings, report_server
+from grasp_viewer.viewer.links import linked_recordings
+from grasp_viewer.viewer.serve import ViewerServices, report_server
 
 
 @contextlib.contextmanager
