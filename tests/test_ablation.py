@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import run_sequence
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RunRequest, run_sequence
 from tests.helpers.cli import run_cli
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
@@ -158,11 +159,8 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
     # The `all` row equals a plain run of GRASPTrack on freshly opened perception.
     (sequence,) = open_sequences("demo", frames=FRAMES)
     outcome = run_sequence(
-        sequence,
-        GRASPTRACK,
+        RunRequest(sequence, GRASPTRACK, PerceptionChoice(), progress=False),
         build_perception(sequence, PerceptionChoice(), GRASPTRACK),
-        results_path=None,
-        show_progress=False,
     )
     direct = evaluate_sequence(sequence.ground_truth, outcome.results, sequence.info)
     assert rows[-1]["metrics"]["demo"] == json.loads(json.dumps(dict(direct)))

@@ -62,7 +62,7 @@ def test_numbers_that_mean_nothing(capsys, out: Path, flags: tuple[str, str], me
 def test_a_word_where_a_number_goes_is_one_line_for_every_tracker_flag(capsys, out: Path) -> None:
     """Typer would draw a box of several lines around it; every generated flag that takes a number is
     checked, not a sample."""
-    from grasp_viewer.flags.tracker_flags import config_fields
+    from grasp_viewer.run.config_fields import config_fields
 
     numbers = [f for f in config_fields() if f.has_flag and f.kind in (int, float)]
     assert len(numbers) > 10

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import run_sequence
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RunRequest, run_sequence
 from tracker import cloud_kernels, voxel_kernels
 from tracker.compiled import load_kernels
 from tracker.config import GRASPTRACK
@@ -37,9 +38,8 @@ def test_the_tracker_calls_only_the_kernels_loaded_up_front(
     config = CONFIGS[name]
     perception = build_perception(sequence, PerceptionChoice(), config)
     # A sink makes the run traced, which compares clouds for the trace as well as for the decisions.
-    outcome = run_sequence(
-        sequence, config, perception, results_path=None, sinks=(lambda *_: None,), show_progress=False
-    )
+    request = RunRequest(sequence, config, PerceptionChoice(), sinks=(lambda *_: None,), progress=False)
+    outcome = run_sequence(request, perception)
     assert outcome.frames_done == 12
     for kernel, signatures in loaded.items():
         assert kernel.signatures == signatures, f"{kernel.__name__} was called with other argument types"

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.run.providers import PerceptionChoice
-from grasp_viewer.run.service import track
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.service import RunRequest, track
 from grasp_viewer.triage.fragment_causes import (
     REASONS,
     ExplainedFragment,
@@ -93,7 +93,9 @@ def test_diff_explains_every_fragmentation_clear_counts(
     runs = json.loads((out / "d.json").read_text())["runs"]
     # CLEAR's own count, from the same run through the run service.
     (sequence,) = open_sequences("crossing", frames=60)
-    outcome = track(sequence, GRASPTRACK.replace(association="iou2d"), PerceptionChoice(), progress=False)
+    outcome = track(
+        RunRequest(sequence, GRASPTRACK.replace(association="iou2d"), PerceptionChoice(), progress=False)
+    )
     assert outcome.metrics is not None
     assert len(runs["iou2d"]["fragmentations"]) == outcome.metrics["Frag"] > 0
     assert "causes of the fragmentations" in printed

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK
 from tracker.errors import InputWarning

@@ -142,7 +142,7 @@ def test_a_box_far_larger_than_the_image_is_refused_before_the_first_frame(tmp_p
     det.parent.mkdir()
     det.write_text("1,-1,10,20,30,40,0.9\n2,-1,100,100,5000,3000,0.9\n")
     with pytest.raises(MotFormatError) as error:
-        _ = MotSequence(folder).public_detections
+        DetectionFileDetector(det).check_sequence(MotSequence(folder).info)
     message = one_line(error)
     assert message.startswith(f"{det}:2: box x=100 y=100 w=5000 h=3000 in frame 2 cannot be real: ")
     assert message.endswith(

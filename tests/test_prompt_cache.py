@@ -10,8 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import run_sequence
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RunRequest, run_sequence
 from tracker.config import GRASPTRACK
 from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
@@ -40,7 +41,8 @@ def run(config, cache: Path | None, counter: list[CountingSegmenter]):
     perception = build_perception(sequence, choice, config)
     perception.segmenter = CountingSegmenter(perception.segmenter)
     counter.append(perception.segmenter)
-    return run_sequence(sequence, config, perception, results_path=None, show_progress=False), perception
+    request = RunRequest(sequence, config, PerceptionChoice(), progress=False)
+    return run_sequence(request, perception), perception
 
 
 def test_a_changed_parameter_segments_only_unseen_prompts(tmp_path: Path) -> None:

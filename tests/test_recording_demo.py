@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from grasp_viewer.recording.reader import Recording, open_recording
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK
 from tracker.grasptrack import GraspTracker

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import run_sequence
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RunRequest, run_sequence
 from grasp_viewer.studies.sweep import (
     Job,
     SearchParam,
@@ -50,7 +51,7 @@ def test_perception_is_computed_once_and_jobs_only_read_it(cache_dir: Path) -> N
     for config in configs:
         sequence = spec.open()
         perception = build_perception(sequence, choice, config)
-        run_sequence(sequence, config, perception, results_path=None, show_progress=False)
+        run_sequence(RunRequest(sequence, config, choice, progress=False), perception)
         for component in ("detections", "depth", "masks", "embeddings"):
             assert perception.stats[component].computed == 0, component
 

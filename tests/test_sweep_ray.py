@@ -17,7 +17,7 @@ import pytest
 os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "grasp-viewer[ray]")')
 
-from grasp_viewer.run.providers import PerceptionChoice  # noqa: E402
+from grasp_viewer.run.choices import PerceptionChoice  # noqa: E402
 from grasp_viewer.run.service import SequenceSpec  # noqa: E402
 from grasp_viewer.studies.sweep import Job, ray_session, run_jobs  # noqa: E402
 from tests.helpers.cli import run_cli  # noqa: E402

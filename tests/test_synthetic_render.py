@@ -144,12 +144,11 @@ def test_boxes_are_tight_full_extent_and_visibility_is_consistent(demo: Syntheti
     assert rows.min() + 0.5 - box[1] < 1.0 and box[3] - rows.max() - 0.5 < 1.0
 
 
-def test_ground_truth_and_public_detections_cover_every_frame() -> None:
+def test_ground_truth_covers_every_frame() -> None:
     sequence = load_scenario("crossing", frames=5)
     gt = sequence.ground_truth
     assert set(gt.frames.tolist()) == {1, 2, 3, 4, 5}
     assert (gt.boxes[:, 2:] > 0).all() and (gt.consider == 1).all() and (gt.classes == 1).all()
-    assert sequence.public_detections.count == sum(sequence.detections(f).shape[0] for f in range(1, 6))
     assert sequence.source == "scenario:crossing" and sequence.info.length == 5
 
 

@@ -11,8 +11,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import run_sequence, track
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RunRequest, run_sequence, track
 from grasp_viewer.support import progress
 from tests.helpers.cli import run_cli
 from tracker import timing
@@ -48,7 +49,7 @@ def test_a_run_outcome_has_every_stage_and_component(tmp_path: Path, monkeypatch
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
     (sequence,) = open_sequences("demo", frames=6)
     perception = build_perception(sequence, PerceptionChoice(), GRASPTRACK)
-    outcome = run_sequence(sequence, GRASPTRACK, perception, results_path=None, show_progress=False)
+    outcome = run_sequence(RunRequest(sequence, GRASPTRACK, PerceptionChoice(), progress=False), perception)
     timings = outcome.timings
     assert timings is not None
     assert {"measure", "predict", "track clouds", "high", "low", "ocr", "births and deaths"} <= set(
@@ -67,7 +68,7 @@ def test_a_run_without_depth_loads_no_kernels(tmp_path: Path, monkeypatch: pytes
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
     (sequence,) = open_sequences("demo", frames=3)
     perception = build_perception(sequence, PerceptionChoice(), OCSORT)
-    outcome = run_sequence(sequence, OCSORT, perception, results_path=None, show_progress=False)
+    outcome = run_sequence(RunRequest(sequence, OCSORT, PerceptionChoice(), progress=False), perception)
     assert outcome.timings is not None and outcome.timings.start_up == {}
 
 
@@ -77,7 +78,7 @@ def test_reading_the_ground_truth_is_start_up(tmp_path: Path, monkeypatch: pytes
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
     for _ in range(2):  # rendered, then read from the cache
         (sequence,) = open_sequences("crowd", frames=4)
-        outcome = track(sequence, GRASPTRACK, PerceptionChoice(), progress=False)
+        outcome = track(RunRequest(sequence, GRASPTRACK, PerceptionChoice(), progress=False))
         assert outcome.timings is not None
         assert list(outcome.timings.start_up) == ["ground truth", "kernels"]
         assert outcome.timings.start_up["ground truth"] > 0

@@ -15,7 +15,9 @@ import typer
 from typer.testing import CliRunner
 
 from grasp_viewer.flags.options import expand_options
-from grasp_viewer.flags.tracker_flags import TrackerChoice, config_field, config_fields, parse_value
+from grasp_viewer.flags.tracker_flags import field_help
+from grasp_viewer.run.choices import TrackerChoice
+from grasp_viewer.run.config_fields import config_field, config_fields, parse_value
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.errors import InputError
@@ -44,7 +46,7 @@ def test_every_config_field_is_a_documented_flag() -> None:
     for target in config_fields():
         assert target.doc, f"TrackerConfig.{target.name} has no docstring: its flag would have no help"
         assert target.has_flag, f"TrackerConfig.{target.name}: a {target.kind} cannot be written as a flag"
-        assert "(default: " in target.help()
+        assert "(default: " in field_help(target)
     assert config_field("use_byte").flag == "--byte/--no-byte"
     assert config_field("voxel-size").flag == "--voxel-size"
     assert config_field("association").choices == ("iou2d", "voxel")
@@ -53,16 +55,14 @@ def test_every_config_field_is_a_documented_flag() -> None:
 
 
 def test_help_gives_each_presets_value_where_they_differ() -> None:
-    assert (
-        config_field("association")
-        .help()
-        .endswith("One of: `iou2d`, `voxel`. (default: voxel, ocsort: iou2d)")
+    assert field_help(config_field("association")).endswith(
+        "One of: `iou2d`, `voxel`. (default: voxel, ocsort: iou2d)"
     )
     # The unit and the per-unit defaults, from the docstring.
-    voxel_help = config_field("voxel_size").help()
+    voxel_help = field_help(config_field("voxel_size"))
     assert "in the depth's unit" in voxel_help and "0.4 for relative [0, 255] depth" in voxel_help
     assert "0.2 for metres" in voxel_help and voxel_help.endswith("A number, or `none`. (default: none)")
-    assert config_field("cloud_stride").help().endswith("(default: 1)")
+    assert field_help(config_field("cloud_stride")).endswith("(default: 1)")
 
 
 def test_the_papers_named_flags_work_as_before() -> None:

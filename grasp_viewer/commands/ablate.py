@@ -18,9 +18,8 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.flags.options import RunOptions, Sequences, SweepOptions, expand_options
-from grasp_viewer.flags.tracker_flags import DEFAULT_PRESET, TrackerChoice
-from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
+from grasp_viewer.run.choices import DEFAULT_PRESET, PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.studies import depth_noise
 from grasp_viewer.studies.sweep import (
     SCORES,

@@ -12,12 +12,11 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from grasp_viewer.flags.options import RunOptions, expand_options
-from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import expand_options
 from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.report.console import print_diff
 from grasp_viewer.report.diff_report import write_report
-from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.run.service import DEFAULT_OUT, record_mode
 from grasp_viewer.studies.split_diff import diff_split, is_split, split_outputs, split_tasks
 from grasp_viewer.studies.split_report import print_index, write_index

@@ -13,11 +13,10 @@ from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.flags.options import ShowProgress, expand_options
-from grasp_viewer.flags.tracker_flags import TrackerChoice
 from grasp_viewer.recording.reader import Recording, open_recording
+from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
 from grasp_viewer.run.console import print_metrics, print_outcome
-from grasp_viewer.run.providers import PerceptionChoice
-from grasp_viewer.run.service import SequenceSpec, record_mode, track_with_outputs
+from grasp_viewer.run.service import RunRequest, SequenceSpec, record_mode, track
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.service import digest_recording
@@ -260,16 +259,16 @@ def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str
     sequence_spec = SequenceSpec.from_json(spec)
     # The cache as the recorded run left it: read it, whatever that run was told about recomputing.
     choice = dataclasses.replace(PerceptionChoice.from_json(flags), recompute=False, no_cache=False)
-    outcome = track_with_outputs(
-        sequence_spec.open(),
-        tracker,
+    sequence = sequence_spec.open()
+    request = RunRequest(
+        sequence,
+        tracker.config,
         choice,
-        out=out,
-        mode=record,
         last_frame=sequence_spec.frames,
-        benchmark=None,
+        label=sequence.info.name,
         progress=progress,
     )
+    outcome = track(request.with_outputs(tracker, out, record))
     print_outcome(outcome)
     print_metrics(
         [outcome], title=f"{tracker.run_name} on {sequence_spec.source} (re-run of {rec.path.name})"

@@ -7,11 +7,10 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.flags.options import RunOptions, expand_options
-from grasp_viewer.flags.tracker_flags import TrackerChoice
+from grasp_viewer.flags.options import expand_options
+from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.run.console import print_metrics, print_outcome
-from grasp_viewer.run.providers import PerceptionChoice
-from grasp_viewer.run.service import record_mode, track_with_outputs
+from grasp_viewer.run.service import RunRequest, record_mode, track
 from grasp_viewer.support.interrupts import INTERRUPTED
 from tracker.io.sources import open_sequences
 
@@ -50,16 +49,16 @@ def run(
     mode = record_mode("off" if no_record else record)
     outcomes = []
     for sequence in open_sequences(seq, seed=options.seed, frames=options.frames):
-        outcome = track_with_outputs(
+        request = RunRequest(
             sequence,
-            tracker,
+            tracker.config,
             perception,
-            out=out,
-            mode=mode,
             last_frame=options.frames,
             benchmark=options.benchmark,
+            label=sequence.info.name,
             progress=options.progress,
         )
+        outcome = track(request.with_outputs(tracker, out, mode))
         print_outcome(outcome)
         outcomes.append(outcome)
         if outcome.interrupted:

@@ -19,9 +19,8 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from grasp_viewer.flags.options import RunOptions, Sequences, SweepOptions, expand_options
-from grasp_viewer.flags.tracker_flags import TrackerChoice
-from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
+from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.studies.sweep import (
     OBJECTIVE,
     SCORES,

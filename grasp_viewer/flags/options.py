@@ -18,8 +18,8 @@ from typing import Annotated, Any
 import typer
 
 from grasp_viewer.flags.perception_flags import PERCEPTION_FLAGS, perception_choice
-from grasp_viewer.flags.tracker_flags import TrackerChoice, resolve_tracker, tracker_flags
-from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.flags.tracker_flags import resolve_tracker, tracker_flags
+from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from tracker.errors import InputError
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark
@@ -150,16 +150,6 @@ JsonPath = Annotated[
         show_default=False,
     ),
 ]
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """The flags of every command that tracks sequences, besides the tracker's and perception's."""
-
-    frames: int | None = None
-    seed: int | None = None
-    benchmark: Benchmark | None = None
-    progress: bool = True
 
 
 @dataclass(frozen=True)

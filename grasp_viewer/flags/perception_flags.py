@@ -9,7 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
-from grasp_viewer.run.providers import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
+from grasp_viewer.run.choices import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.errors import InputError
 
 PERCEPTION_PANEL = "Perception (detections, depth, masks, ReID, camera) and its cache"

@@ -7,17 +7,12 @@ error names the choices. Nothing falls back silently: a model that is asked for 
 
 from __future__ import annotations
 
-import dataclasses
-import typing
-from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from grasp_viewer.run.choices import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
-from tracker.frame import DepthUnit
-from tracker.io.mot_sequence import MotSequence
 from tracker.io.outputs import check_folder
 from tracker.io.sequence import Sequence
 from tracker.io.synthetic.sequence import SyntheticSequence
@@ -27,72 +22,6 @@ from tracker.perception.pipeline import Perception, sequence_identity
 
 if TYPE_CHECKING:
     from tracker.perception.synthetic import SyntheticPerception
-
-DETECTORS = ("auto", "synthetic", "file", "public", "yolox")
-DEPTHS = (
-    "auto",
-    "synthetic",
-    "synthetic-mono",
-    "depth-anything",
-    "box-height",
-    "ground-plane",
-    "precomputed",
-    "none",
-)
-MASKS = ("auto", "synthetic", "efficienttam", "grabcut", "box", "precomputed", "none")
-REIDS = ("auto", "synthetic", "onnx", "precomputed", "none")
-CAMERAS = ("auto", "sequence", "fov", "ucmc", "explicit")
-
-
-@dataclass(frozen=True)
-class PerceptionChoice:
-    """Everything the perception flags say (paths may be None where a default applies)."""
-
-    detector: str = "auto"
-    detections: Path | None = None
-    detector_model: Path | None = None
-    detector_min_score: float | None = None
-    depth: str = "auto"
-    depth_model: Path | None = None
-    depth_dir: Path | None = None
-    depth_unit: DepthUnit = "m"
-    """Checked by the precomputed depth provider, the one that reads it."""
-    person_height_m: float = 1.7
-    depth_noise: float = 1.0
-    """Level of the monocular-depth effects of --depth synthetic-mono (0 = none, 1 = default)."""
-    masks: str = "auto"
-    masks_model: Path | None = None
-    masks_dir: Path | None = None
-    reid: str = "auto"
-    reid_model: Path | None = None
-    reid_file: Path | None = None
-    camera: str = "auto"
-    camera_file: Path | None = None
-    fov_deg: float = 60.0
-    intrinsics: tuple[float, float, float, float] | None = None
-    cache_dir: Path | None = None
-    recompute: bool = False
-    no_cache: bool = False
-
-    def to_json(self) -> dict[str, Any]:
-        """The choice as JSON values (paths as strings), so that a recording can name its inputs."""
-        return {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(self).items()}
-
-    @classmethod
-    def from_json(cls, values: Mapping[str, Any]) -> PerceptionChoice:
-        """The choice to_json() gave (paths and the intrinsics' tuple back); unknown keys are left out."""
-        hints = typing.get_type_hints(cls)
-        known: dict[str, Any] = {}
-        for name in (f.name for f in dataclasses.fields(cls)):
-            if name not in values:
-                continue
-            value = values[name]
-            if value is not None and Path in typing.get_args(hints[name]):
-                value = Path(value)
-            elif name == "intrinsics" and value is not None:
-                value = tuple(value)
-            known[name] = value
-        return cls(**known)
 
 
 def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:
@@ -151,18 +80,12 @@ def cache_ground_truth(sequence: Sequence, cache: PerceptionCache) -> None:
         sequence.keep_annotations_in(cache.component(sequence_identity(sequence), "annotations", description))
 
 
-def _public_detections(sequence: Sequence) -> Path | None:
-    """Where a MOTChallenge folder keeps its public detections (det/det.txt); None for other sources.
-    The path is given even when the file is missing, so that `--detector public` can say so."""
-    return sequence.folder / "det" / "det.txt" if isinstance(sequence, MotSequence) else None
-
-
 def _detector(
     sequence: Sequence, choice: PerceptionChoice, synthetic: SyntheticPerception | None
 ) -> Detector:
     kind = _check(choice.detector, DETECTORS, "--detector")
     if kind == "auto":
-        public = _public_detections(sequence)
+        public = sequence.public_detections_file
         found = _first_of(
             (choice.detections is not None, "file"),
             (synthetic is not None, "synthetic"),
@@ -183,7 +106,7 @@ def _detector(
 
         path = choice.detections
         if kind == "public" or path is None:
-            path = _public_detections(sequence)
+            path = sequence.public_detections_file
             if path is None:
                 raise InputError(f"--detector {kind} needs --detections FILE for {sequence.source}")
         if not Path(path).is_file():

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from grasp_viewer.flags.tracker_flags import TrackerChoice
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
+from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
+from grasp_viewer.run.providers import build_perception
 from grasp_viewer.support.interrupts import held_interrupts
 from grasp_viewer.support.progress import note_if_slow, progress_bar, stderr
 from tracker.compiled import load_kernels
@@ -157,54 +157,62 @@ def output_paths(sequence: Sequence, run_name: str, out: Path | None) -> tuple[P
     return results, folder / f"{name}__{run_name}.rrd"
 
 
-def track(
-    sequence: Sequence,
-    config: TrackerConfig,
-    choice: PerceptionChoice,
-    *,
-    last_frame: int | None = None,
-    benchmark: str | None = None,
-    results_path: Path | None = None,
-    recording: RecordingTarget | None = None,
-    sinks: tuple[FrameSink, ...] = (),
-    perception: Perception | None = None,
-    label: str = "",
-    progress: bool = True,
-) -> RunOutcome:
-    """One run of `config` over frames 1..last_frame, recorded and evaluated; see the module docstring.
+@dataclass(frozen=True)
+class RunRequest:
+    """Everything one run is asked to do, handed whole from the command to the tracker loop: which
+    sequence, tracker config and perception, over which frames, evaluated by which rules, into which
+    outputs and sinks."""
 
-    perception: the providers to use (default: built from `choice` for this config; diff shares one
-    between its two runs).
+    sequence: Sequence
+    config: TrackerConfig
+    perception: PerceptionChoice
+    """The perception flags (the providers are built from them unless the caller passes its own)."""
+    last_frame: int | None = None
+    """Track frames 1..last_frame (None: all)."""
+    benchmark: str | None = None
+    """Evaluation rules where there is ground truth (None: inferred from the sequence)."""
+    results_path: Path | None = None
+    """Where the MOT results file goes (None: not written)."""
+    recording: RecordingTarget | None = None
+    """Where and how the run is recorded (None: not recorded)."""
+    sinks: tuple[FrameSink, ...] = ()
+    """Called with every tracked frame and its trace (a diff's digest); a run with sinks is traced."""
+    label: str = ""
+    """The progress bar's name (default: the sequence's)."""
+    progress: bool = True
+
+    def with_outputs(self, tracker: TrackerChoice, out: Path | None, mode: RecordMode | None) -> RunRequest:
+        """The request with `grasp-viewer run`'s outputs (output_paths): the results file, and the
+        recording unless mode is None."""
+        results_path, recording_path = output_paths(self.sequence, tracker.run_name, out)
+        recording = None if mode is None else RecordingTarget.of(tracker, recording_path, mode)
+        return dataclasses.replace(self, results_path=results_path, recording=recording)
+
+
+def track(request: RunRequest, perception: Perception | None = None) -> RunOutcome:
+    """One run over frames 1..last_frame, recorded and evaluated; see the module docstring.
+
+    perception: the providers to use (default: built from the request's choice for its config; diff
+    shares one between its two runs).
     """
-    outputs = (results_path, None if recording is None else recording.path)
+    sequence = request.sequence
+    outputs = (request.results_path, None if request.recording is None else request.recording.path)
     with reserve_outputs(*outputs):
         for folder in {path.parent for path in outputs if path is not None}:
             remove_stale_temporaries(folder)  # what a killed run left behind
         if perception is None:
             # First: a scenario's ground truth is then read from the perception cache.
-            perception = build_perception(sequence, choice, config)
+            perception = build_perception(sequence, request.perception, request.config)
         started = time.perf_counter()
         reading = (
             "rendering the ground truth (every frame; the perception cache keeps it unless --no-cache)"
             if isinstance(sequence, SyntheticSequence)
             else "reading the ground truth"
         )
-        with note_if_slow(f"{sequence.info.name}: {reading}", enabled=progress):
-            check_ground_truth_of(sequence, benchmark)
+        with note_if_slow(f"{sequence.info.name}: {reading}", enabled=request.progress):
+            check_ground_truth_of(sequence, request.benchmark)
         ground_truth_seconds = time.perf_counter() - started
-        outcome = _track(
-            sequence,
-            config,
-            choice,
-            perception,
-            last_frame=last_frame,
-            benchmark=benchmark,
-            results_path=results_path,
-            recording=recording,
-            sinks=sinks,
-            label=label,
-            progress=progress,
-        )
+        outcome = _track(request, perception)
         if outcome.timings is not None:
             # Before the kernels, as it happened.
             start_up = {"ground truth": ground_truth_seconds, **outcome.timings.start_up}
@@ -212,43 +220,22 @@ def track(
         return outcome
 
 
-def _track(
-    sequence: Sequence,
-    config: TrackerConfig,
-    choice: PerceptionChoice,
-    perception: Perception,
-    *,
-    last_frame: int | None,
-    benchmark: str | None,
-    results_path: Path | None,
-    recording: RecordingTarget | None,
-    sinks: tuple[FrameSink, ...],
-    label: str,
-    progress: bool,
-) -> RunOutcome:
+def _track(request: RunRequest, perception: Perception) -> RunOutcome:
     """track() once its outputs are claimed."""
-    note = camera_note(sequence, perception)
+    note = camera_note(request.sequence, perception)
 
-    def tracked(frame_sinks: tuple[FrameSink, ...]) -> RunOutcome:
-        outcome = run_sequence(
-            sequence,
-            config,
-            perception,
-            results_path=results_path,
-            sinks=frame_sinks,
-            label=label,
-            show_progress=progress,
-            last_frame=last_frame,
-        )
-        outcome.metrics = evaluate(outcome, benchmark)
+    def tracked(sinks: tuple[FrameSink, ...]) -> RunOutcome:
+        outcome = run_sequence(dataclasses.replace(request, sinks=sinks), perception)
+        outcome.metrics = evaluate(outcome, request.benchmark)
         outcome.camera_note = note
         return outcome
 
+    recording = request.recording
     if recording is None:
-        return tracked(sinks)
-    with _open_writer(recording, sequence, config, choice, perception, last_frame) as writer:
+        return tracked(request.sinks)
+    with _open_writer(request, perception) as writer:
         images = _ImageSeconds()
-        outcome = tracked((*sinks, _recording_sink(writer, recording.mode, images)))
+        outcome = tracked((*request.sinks, _recording_sink(writer, recording.mode, images)))
         if outcome.timings is not None:
             outcome.timings.sink_images = images.seconds
         if outcome.metrics is not None:
@@ -263,49 +250,16 @@ def _track(
     return outcome
 
 
-def track_with_outputs(
-    sequence: Sequence,
-    tracker: TrackerChoice,
-    choice: PerceptionChoice,
-    *,
-    out: Path | None,
-    mode: RecordMode | None,
-    last_frame: int | None,
-    benchmark: str | None,
-    progress: bool,
-) -> RunOutcome:
-    """A run with `grasp-viewer run`'s outputs (output_paths): the results file, and the recording
-    unless mode is None."""
-    results_path, recording_path = output_paths(sequence, tracker.run_name, out)
-    recording = None if mode is None else RecordingTarget.of(tracker, recording_path, mode)
-    return track(
-        sequence,
-        tracker.config,
-        choice,
-        last_frame=last_frame,
-        benchmark=benchmark,
-        results_path=results_path,
-        recording=recording,
-        label=sequence.info.name,
-        progress=progress,
-    )
-
-
-def _open_writer(
-    target: RecordingTarget,
-    sequence: Sequence,
-    config: TrackerConfig,
-    choice: PerceptionChoice,
-    perception: Perception,
-    last_frame: int | None,
-) -> RecordingWriter:
+def _open_writer(request: RunRequest, perception: Perception) -> RecordingWriter:
     # Imported here: only runs that record need the Rerun SDK (sweep workers never load it).
     from grasp_viewer.recording.writer import RecordingWriter
 
+    target, sequence = request.recording, request.sequence
+    assert target is not None
     return RecordingWriter(
         target.path,
         sequence=sequence.info,
-        config=config.to_dict(),
+        config=request.config.to_dict(),
         camera=perception.camera_for(sequence),
         mode=target.mode,
         source=sequence.source,
@@ -317,8 +271,8 @@ def _open_writer(
             "run": target.run,
             "perception": perception.describe(),
             # What `replay --rerun-tracker` needs to rebuild this run's inputs from the cache.
-            "perception_flags": choice.to_json(),
-            "sequence_spec": SequenceSpec.of(sequence, last_frame).to_json(),
+            "perception_flags": request.perception.to_json(),
+            "sequence_spec": SequenceSpec.of(sequence, request.last_frame).to_json(),
             "camera_note": camera_note(sequence, perception),
         },
     )
@@ -351,19 +305,11 @@ def _recording_sink(writer: RecordingWriter, mode: RecordMode, images: _ImageSec
     return record
 
 
-def run_sequence(
-    sequence: Sequence,
-    config: TrackerConfig,
-    perception: Perception,
-    *,
-    results_path: Path | None,
-    sinks: tuple[FrameSink, ...] = (),
-    label: str = "",
-    show_progress: bool = True,
-    last_frame: int | None = None,
-) -> RunOutcome:
-    """Track every frame of a sequence (1..length, frames without detections included); traced when
-    there are sinks, which get each frame's trace."""
+def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
+    """Track every frame of the request's sequence (1..length, frames without detections included),
+    traced when it has sinks, which get each frame's trace; writes the results file if it names one."""
+    sequence, config, sinks = request.sequence, request.config, request.sinks
+    results_path, last_frame, show_progress = request.results_path, request.last_frame, request.progress
     tracker = GraspTracker(config, trace=bool(sinks))
     rows: list[tuple[int, int, np.ndarray, float]] = []
     clouds: CloudStats | None = None
@@ -386,7 +332,7 @@ def run_sequence(
         frames = perception.frames(sequence, last=length)
         # closing(): on Ctrl-C the generator's cleanup runs now, saving the perception computed so far.
         with (
-            progress_bar(label or sequence.info.name, length, show_progress) as advance,
+            progress_bar(request.label or sequence.info.name, length, show_progress) as advance,
             contextlib.closing(frames),
         ):
             for frame in frames:

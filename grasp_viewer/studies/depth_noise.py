@@ -20,7 +20,7 @@ from pathlib import Path
 
 from rich.table import Table
 
-from grasp_viewer.run.providers import PerceptionChoice
+from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.service import SequenceSpec
 from grasp_viewer.studies.sweep import (
     Backend,

@@ -14,10 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from grasp_viewer.flags.options import RunOptions
-from grasp_viewer.flags.tracker_flags import TrackerChoice
 from grasp_viewer.report.diff_report import write_report
-from grasp_viewer.run.providers import PerceptionChoice, cache_ground_truth
+from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.providers import cache_ground_truth
 from grasp_viewer.run.service import RecordMode, SequenceSpec, check_ground_truth_of
 from grasp_viewer.studies.sweep import Backend, expand_sequences, finished_tasks
 from grasp_viewer.triage.fragment_causes import fragment_counts

@@ -41,9 +41,10 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 
-from grasp_viewer.flags.tracker_flags import config_field, config_fields, parse_value
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import SequenceSpec, track
+from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.config_fields import config_field, config_fields, parse_value
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RunRequest, SequenceSpec, track
 from grasp_viewer.support.progress import progress_bar
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
@@ -119,7 +120,7 @@ class JobResult:
 def run_job(job: Job) -> JobResult:
     """Run one job (in a worker): re-open the sequence and its cached perception, track, evaluate."""
     sequence = job.sequence.open()
-    outcome = track(
+    request = RunRequest(
         sequence,
         TrackerConfig.from_dict(job.config),
         job.perception,
@@ -127,6 +128,7 @@ def run_job(job: Job) -> JobResult:
         benchmark=job.benchmark,
         progress=False,
     )
+    outcome = track(request)
     if outcome.interrupted:
         # A run keeps a stopped run's frames; a sweep row of part of a sequence would be wrong.
         raise KeyboardInterrupt

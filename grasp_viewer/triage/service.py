@@ -16,14 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from grasp_viewer.flags.options import RunOptions
-from grasp_viewer.flags.tracker_flags import TrackerChoice
 from grasp_viewer.recording.frame_view import RecordedFrames
 from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
-from grasp_viewer.run.providers import PerceptionChoice, build_perception
-from grasp_viewer.run.service import RecordingTarget, RecordMode, track
+from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, track
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest, compare_runs, gt_detections
 from grasp_viewer.triage.switch_causes import explain_switches
@@ -102,7 +101,7 @@ def _run_once(
         if mode is None
         else RecordingTarget.of(tracker, path, mode, run=name, recording_id=f"{sequence.info.name}-{name}")
     )
-    outcome = track(
+    request = RunRequest(
         sequence,
         tracker.config,
         choice,
@@ -110,10 +109,10 @@ def _run_once(
         benchmark=benchmark,
         recording=recording,
         sinks=(lambda frame, trace: digest.add(frame.index, trace),),
-        perception=perception,
         label=f"{sequence.info.name} {name}",
         progress=progress,
     )
+    outcome = track(request, perception)
     if outcome.metrics is not None:
         digest.switches = list(outcome.metrics.id_switches)
         digest.fragmentations = list(outcome.metrics.fragmentations)

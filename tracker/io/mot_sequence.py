@@ -19,10 +19,8 @@ import numpy as np
 from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import (
-    Detections,
     GroundTruth,
     SequenceInfo,
-    read_detections,
     read_ground_truth,
     read_seqinfo,
 )
@@ -98,14 +96,9 @@ class MotSequence:
         path = self.folder / "gt" / "gt.txt"
         return read_ground_truth(path) if path.is_file() else None
 
-    @cached_property
-    def public_detections(self) -> Detections | None:
-        path = self.folder / "det" / "det.txt"
-        if not path.is_file():
-            return None
-        detections = read_detections(path)
-        detections.check_in_image(self.info.width, self.info.height)
-        return detections
+    @property
+    def public_detections_file(self) -> Path:
+        return self.folder / "det" / "det.txt"
 
     @property
     def camera(self) -> Camera | None:

@@ -8,11 +8,12 @@ recording off never touches them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+from tracker.io.mot import GroundTruth, SequenceInfo
 
 if TYPE_CHECKING:
     from tracker.geometry import Camera
@@ -46,8 +47,10 @@ class Sequence(Protocol):
         ...
 
     @property
-    def public_detections(self) -> Detections | None:
-        """The detections shipped with the sequence (det/det.txt), if any."""
+    def public_detections_file(self) -> Path | None:
+        """Where the sequence keeps the detections shipped with it (a MOTChallenge folder's det/det.txt),
+        named even when the file is missing so that `--detector public` can say so; None for sources
+        that ship none (a video; a scenario, whose detections come from its own provider)."""
         ...
 
     @property

@@ -19,7 +19,7 @@ import numpy as np
 
 from tracker.errors import InputError
 from tracker.geometry import Camera
-from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+from tracker.io.mot import GroundTruth, SequenceInfo
 from tracker.io.names import check_sequence_name
 
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}
@@ -102,7 +102,7 @@ class VideoSequence:
         return None
 
     @property
-    def public_detections(self) -> Detections | None:
+    def public_detections_file(self) -> None:
         return None
 
     @property

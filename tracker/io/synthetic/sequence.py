@@ -17,7 +17,7 @@ import numpy as np
 
 from tracker.errors import InputError
 from tracker.geometry import Camera
-from tracker.io.mot import Detections, GroundTruth, SequenceInfo
+from tracker.io.mot import GroundTruth, SequenceInfo
 from tracker.io.synthetic.detections import DetectionNoise, synthetic_detections
 from tracker.io.synthetic.render import FrameAnnotations, RenderedFrame, Renderer
 from tracker.io.synthetic.scenarios import SCENARIOS, ScenarioSpec
@@ -156,10 +156,10 @@ class SyntheticSequence:
         )
 
     @property
-    def public_detections(self) -> Detections:
-        """The noisy detections of every frame (what `det/det.txt` holds in an exported folder)."""
-        by_frame = {f: self.detections(f) for f in range(1, self.info.length + 1)}
-        return Detections({f: d for f, d in by_frame.items() if d.shape[0]}, Path(self.source) / "det")
+    def public_detections_file(self) -> None:
+        """None: a scenario's noisy detections come from its provider (an exported folder has them in
+        det/det.txt)."""
+        return None
 
     @property
     def camera(self) -> Camera:
