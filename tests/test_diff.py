@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grasp_viewer.triage.model import DiffReport, FrameDigest, RunDigest, compare_runs, gt_detections
+from grasp_viewer.triage.compare import compare_runs, gt_detections
+from grasp_viewer.triage.model import DiffReport, FrameDigest, RunDigest
 from tests.helpers.turnback import RUNS, SceneRun, scene_comparison, traced_scene
 from tracker.decisions import BIRTH, Decisions
 from tracker.io.mot import GroundTruth

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.triage.switch_causes import CAUSES
+from grasp_viewer.triage.model import CAUSES
 from grasp_viewer.viewer.links import linked_recordings
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse

@@ -14,8 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.triage.fragment_causes import REASONS
-from grasp_viewer.triage.switch_causes import CAUSES
+from grasp_viewer.triage.model import CAUSES, REASONS
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.cli import run_cli
 from tests.helpers.paused_run import start, wait_until_paused

@@ -12,13 +12,8 @@ import pytest
 
 from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.service import RunRequest, track
-from grasp_viewer.triage.fragment_causes import (
-    REASONS,
-    ExplainedFragment,
-    explain_fragmentations,
-    frame_reason,
-)
-from grasp_viewer.triage.model import FrameDigest
+from grasp_viewer.triage.fragment_causes import explain_fragmentations, frame_reason
+from grasp_viewer.triage.model import REASONS, ExplainedFragment, FrameDigest
 from tests.helpers.cli import run_cli
 from tracker.config import GRASPTRACK
 from tracker.decisions import Decisions

@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from grasp_viewer.triage.model import CuePair, DetectionFacts, SwitchEvent, TrackFacts
-from grasp_viewer.triage.switch_causes import CAUSES, cause_counts, classify, explain_run, missed_frames
+from grasp_viewer.triage.model import CAUSES, CuePair, DetectionFacts, SwitchEvent, TrackFacts
+from grasp_viewer.triage.switch_causes import cause_counts, classify, explain_run, missed_frames
 from tests.helpers.turnback import scene_comparison, traced_scene
 
 CONFIG = {"max_age": 30, "association": "voxel"}

@@ -9,9 +9,9 @@ from collections import Counter
 from rich.console import Console
 from rich.table import Table
 
-from grasp_viewer.triage.fragment_causes import REASONS, fragment_counts
-from grasp_viewer.triage.model import CUE_LABELS, DiffReport, SwitchEvent
-from grasp_viewer.triage.switch_causes import CAUSES, cause_counts
+from grasp_viewer.triage.fragment_causes import fragment_counts
+from grasp_viewer.triage.model import CAUSES, CUE_LABELS, REASONS, DiffReport, SwitchEvent
+from grasp_viewer.triage.switch_causes import cause_counts
 
 MAX_TABLE_ROWS = 100
 """Rows per terminal table."""

@@ -29,9 +29,9 @@ from grasp_viewer.recording.frame_view import FrameSource, FrameView
 from grasp_viewer.recording.layout import UNMATCHED_DETECTION_ID
 from grasp_viewer.recording.scene_geometry import track_colors
 from grasp_viewer.support.output_files import write_text
-from grasp_viewer.triage.fragment_causes import REASONS, fragment_counts
-from grasp_viewer.triage.model import CUE_LABELS, CueRow, DiffReport, SwitchEvent
-from grasp_viewer.triage.switch_causes import CAUSES, cause_counts
+from grasp_viewer.triage.fragment_causes import fragment_counts
+from grasp_viewer.triage.model import CAUSES, CUE_LABELS, REASONS, CueRow, DiffReport, SwitchEvent
+from grasp_viewer.triage.switch_causes import cause_counts
 from grasp_viewer.viewer.links import report_link, view_command_line
 
 CROP_HEIGHT = 220

@@ -15,9 +15,8 @@ from rich.table import Table
 
 from grasp_viewer.studies.split_diff import SequenceDiff, SplitDiff
 from grasp_viewer.support.output_files import write_text
-from grasp_viewer.triage.fragment_causes import REASONS
+from grasp_viewer.triage.model import CAUSES, REASONS
 from grasp_viewer.triage.service import RUN_NAMES
-from grasp_viewer.triage.switch_causes import CAUSES
 from grasp_viewer.viewer.links import view_command_line
 
 STYLE = """

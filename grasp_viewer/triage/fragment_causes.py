@@ -26,48 +26,22 @@ from __future__ import annotations
 import dataclasses
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_viewer.triage.model import GT_MATCH_IOU, DiffReport, FrameDigest, ObjectDetections, RunDigest
+from grasp_viewer.triage.compare import GT_MATCH_IOU
+from grasp_viewer.triage.model import (
+    REASONS,
+    DiffReport,
+    ExplainedFragment,
+    FrameDigest,
+    ObjectDetections,
+    RunDigest,
+)
 from tracker.cues import iou2d
 from tracker.io.mot import GroundTruth
 from tracker.metrics import FragmentEvent
 from tracker.trace import DETECTION_TIER_DROPPED
-
-REASONS = {
-    "missed": "missed by the detector",
-    "dropped": "detection below the score thresholds",
-    "unassociated": "detected, not associated",
-    "unreported": "track not reported (hit streak below min_hits)",
-    "off_target": "reported box off the object",
-    "counted_for_another": "track counted for another object",
-}
-"""Reason id -> its name for people, in the order they are tested."""
-
-
-@dataclass(frozen=True)
-class ExplainedFragment:
-    """A fragmentation with the reason of each frame of its gap and the cause that sums them up."""
-
-    event: FragmentEvent
-    reasons: Mapping[str, int]
-    """Reason id -> gap frames it explains."""
-
-    @property
-    def gap(self) -> int:
-        """Frames the object went untracked."""
-        return self.event.frame - self.event.prev_match_frame - 1
-
-    @property
-    def cause(self) -> str:
-        """The reason of most gap frames (the first in REASONS order on a tie; "missed" for an empty gap,
-        which only a frame without any reported track can make)."""
-        if not self.reasons:
-            return "missed"
-        most = max(self.reasons.values())
-        return next(reason for reason in REASONS if self.reasons.get(reason) == most)
 
 
 def frame_reason(digest: FrameDigest, detection_row: int | None, gt_box: Sequence[float] | None) -> str:

@@ -1,52 +1,24 @@
-"""Two tracker runs on the same detections, compared: the ID switches only one run makes, where the runs'
-assignments diverge, and the cue values behind each decision. Plain data in (each run's per-frame
-digest of its FrameTrace, its ID switches against ground truth), a DiffReport out; no CLI, no Rerun.
-
-Both runs saw the same detections (the same rows of the same cached perception), so a detection row is
-a key common to both. What a run did with it at a frame: the track it was matched to or started, and
-which stage decided (high, low, ocr, or birth).
-
-Divergence. A correspondence between the two runs' track ids is built frame by frame, in frame order:
-at frame t, a detection that run A assigns to track a and run B to track b pairs a with b, if neither is
-paired yet (each id pairs once, for good). The runs *agree* about a detection at frame t when both leave
-it unassigned or assign it to paired tracks (pairs made at t included); they *disagree* otherwise (one
-assigns it and the other does not, or a or b is paired with another track). The divergence frame of an
-ID switch (frame f, GT id g) is the first frame of the latest streak of frames, up to and including f,
-in which the runs disagree about g's detection: usually the streak that ends at f; when the runs agree
-at f (e.g. the other run made the same change of track a few frames earlier), the last streak before
-it. Frames where g has no detection are skipped (they neither extend nor end a streak). None when the
-runs never disagree about g's detection up to f.
-g's detection at frame t < f: with ground truth, the detection that a maximum-IoU one-to-one matching
-(IoU >= 0.5) between the frame's evaluated GT boxes and its detections gives g; without it (recordings
-carry no GT boxes), the detection the switch's previous track took in the switching run. At f itself
-it is the detection the new track took.
+"""The diff's data model, in one place: what is kept of each frame of a run (FrameDigest, RunDigest), what
+a comparison of two runs reports (DiffReport: per run a RunSummary with its ID switches, each a
+SwitchEvent with the cue values behind it; the divergences between the runs), and why each switch and
+fragmentation happened (SwitchCause, ExplainedFragment; their causes' names). Plain data: compare.py
+fills it, switch_causes.py and fragment_causes.py explain it, the report and the console show it, and
+`diff --json` writes it (DiffReport.to_json).
 """
 
 from __future__ import annotations
 
-import bisect
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from tracker.cues import iou2d
 from tracker.decisions import Decisions, decisions
 from tracker.frame import CloudStats
-from tracker.hungarian import linear_sum_assignment
-from tracker.io.mot import GroundTruth
 from tracker.metrics import FragmentEvent, IdSwitchEvent
-from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
-
-if TYPE_CHECKING:
-    from grasp_viewer.triage.fragment_causes import ExplainedFragment
-    from grasp_viewer.triage.switch_causes import SwitchCause
-
-GT_MATCH_IOU = 0.5
-"""IoU a GT box and a detection need to be the same object (CLEAR's threshold)."""
 
 CUE_LABELS = {
     "iou2d": "2D IoU",
@@ -169,6 +141,8 @@ class CueRow:
 
 @dataclass(frozen=True)
 class DetectionFacts:
+    """A detection as both runs saw it (the same row of the same perception) and where each run put it."""
+
     row: int
     box: tuple[float, float, float, float]
     score: float
@@ -242,6 +216,9 @@ class Divergence:
 
 @dataclass(frozen=True)
 class RunSummary:
+    """One run of a comparison: its config, how many frames it tracked, and its ID switches (each with the
+    decision behind it and the other run's view) and fragmentations, with their causes."""
+
     name: str
     config: Mapping[str, Any]
     frames: int
@@ -256,6 +233,10 @@ class RunSummary:
 
 @dataclass(frozen=True)
 class DiffReport:
+    """Two runs on the same detections compared (compare.compare_runs): each run's summary, the ID switches
+    only one run makes, and where and for how long the runs' assignments diverge. Everything `diff` prints,
+    the report shows and `--json` writes (to_json) is read off this one object."""
+
     sequence: str
     runs: dict[str, RunSummary]
     """The two runs, in the order given."""
@@ -331,260 +312,69 @@ def _plain(value: Any) -> Any:
     return value
 
 
-# --- ground truth -> detections -----------------------------------------------------------------------
 ObjectDetections = Mapping[int, Mapping[int, int]]
 """frame -> GT id -> the detection row of that object."""
 
 
-def gt_detections(
-    gt: GroundTruth,
-    frames: Mapping[int, FrameDigest],
-    benchmark: Benchmark | str | None = None,
-    sequence_name: str = "",
-) -> dict[int, dict[int, int]]:
-    """Each evaluated GT object's detection per frame (see the module docstring). Evaluated: the rows
-    the benchmark's CLEAR keeps (consider flag set; outside MOT15, pedestrians only)."""
-    rules = infer_benchmark(sequence_name, gt) if benchmark is None else parse_benchmark(benchmark)
-    kept = gt.consider.astype(np.int64) != 0
-    if rules != Benchmark.MOT15:
-        kept &= gt.classes == PEDESTRIAN
-    out: dict[int, dict[int, int]] = {}
-    for frame, digest in frames.items():
-        rows = np.flatnonzero(kept & (gt.frames == frame))
-        if rows.size == 0 or digest.boxes.shape[0] == 0:
-            continue
-        xywh = gt.boxes[rows]
-        boxes = np.concatenate([xywh[:, :2], xywh[:, :2] + xywh[:, 2:]], axis=1)
-        overlap = iou2d(boxes, digest.boxes[:, :4])
-        gt_index, det_rows = linear_sum_assignment(overlap, maximize=True)
-        good = overlap[gt_index, det_rows] >= GT_MATCH_IOU
-        pairs = zip(gt_index[good], det_rows[good], strict=True)
-        out[frame] = {int(gt.ids[rows[g]]): int(d) for g, d in pairs}
-    return out
+# --- causes -------------------------------------------------------------------------------------------
+CAUSES = {
+    "rebirth_after_gap": "re-birth after a gap longer than max_age",
+    "missed_detections": "missed detections",
+    "degenerate_cloud": "empty or degenerate cloud",
+    "wrong_ocr": "wrong OCR recovery",
+    "low_score_stage": "decided in the low-score stage",
+    "appearance_tipped": "appearance tipped the total against the geometric cue",
+    "direction_tipped": "motion direction tipped the total against the geometric cue",
+    "prediction_drift": "prediction drifted off the object",
+    "crossing_similar_depth": "crossing at similar depth",
+    "crossing_depth_separated": "crossing with depth separation",
+    "crossing_unknown_depth": "crossing (no depth state)",
+    "unexplained": "unexplained",
+}
+"""Cause id -> its name for people, in the order they are tested."""
 
 
-# --- the comparison -----------------------------------------------------------------------------------
-@dataclass
-class _Agreement:
-    """Per frame, per detection row: whether the runs agree about it (see the module docstring)."""
+@dataclass(frozen=True)
+class SwitchCause:
+    cause: str
+    """A key of CAUSES."""
+    detail: str
+    """The numbers behind it, in one line."""
 
-    agrees: dict[int, np.ndarray]
-    disagreements: list[tuple[int, int, int]]
-    """(frame, track in the first run, track in the second run) for each disagreement, frame order."""
-
-
-def _agreement(first: RunDigest, second: RunDigest, frames: Sequence[int]) -> _Agreement:
-    pairs_first: dict[int, int] = {}
-    pairs_second: dict[int, int] = {}
-    agrees: dict[int, np.ndarray] = {}
-    disagreements: list[tuple[int, int, int]] = []
-    for frame in frames:
-        a_ids, b_ids = first.frames[frame].taken.track_ids, second.frames[frame].taken.track_ids
-        agree = np.ones(a_ids.shape[0], bool)
-        for row, (a, b) in enumerate(zip(a_ids.tolist(), b_ids.tolist(), strict=True)):
-            if a >= 0 and b >= 0 and a not in pairs_first and b not in pairs_second:
-                pairs_first[a], pairs_second[b] = b, a
-            if (a < 0) != (b < 0) or (a >= 0 and pairs_first.get(a) != b):
-                agree[row] = False
-                disagreements.append((frame, a, b))
-        agrees[frame] = agree
-    return _Agreement(agrees, disagreements)
+    @property
+    def label(self) -> str:
+        return CAUSES[self.cause]
 
 
-def _divergences(agreement: _Agreement, frames: Sequence[int], names: tuple[str, str]) -> list[Divergence]:
-    """Group disagreements by their pair of tracks into streaks of consecutive compared frames."""
-    position = {f: i for i, f in enumerate(frames)}
-    open_spans: dict[tuple[int, int], list[int]] = {}
-    spans: list[tuple[tuple[int, int], list[int]]] = []
-    for frame, a, b in agreement.disagreements:
-        span = open_spans.get((a, b))
-        if span is not None and position[frame] - position[span[-1]] <= 1:
-            if span[-1] != frame:
-                span.append(frame)
-            continue
-        span = [frame]
-        open_spans[(a, b)] = span
-        spans.append(((a, b), span))
-    out = [Divergence(span[0], span[-1], len(span), {names[0]: a, names[1]: b}) for (a, b), span in spans]
-    return sorted(out, key=lambda d: (d.first_frame, d.last_frame, tuple(d.track_ids.values())))
+REASONS = {
+    "missed": "missed by the detector",
+    "dropped": "detection below the score thresholds",
+    "unassociated": "detected, not associated",
+    "unreported": "track not reported (hit streak below min_hits)",
+    "off_target": "reported box off the object",
+    "counted_for_another": "track counted for another object",
+}
+"""Reason id -> its name for people, in the order they are tested."""
 
 
-def _cue_pair(row: int, track_id: int, stages: Iterable[StageTrace]) -> CuePair | None:
-    """The pair's cue values in the first of `stages` that holds both."""
-    for stage in stages:
-        rows = np.flatnonzero(stage.det_rows == row)
-        cols = np.flatnonzero(stage.track_ids == track_id)
-        if rows.size and cols.size:
-            i, j = int(rows[0]), int(cols[0])
-            return CuePair(stage.name, row, track_id, {k: float(v[i, j]) for k, v in _ordered(stage.cues)})
-    return None
+@dataclass(frozen=True)
+class ExplainedFragment:
+    """A fragmentation with the reason of each frame of its gap and the cause that sums them up."""
 
+    event: FragmentEvent
+    reasons: Mapping[str, int]
+    """Reason id -> gap frames it explains."""
 
-_CUE_ORDER = {name: i for i, name in enumerate(CUE_LABELS)}
+    @property
+    def gap(self) -> int:
+        """Frames the object went untracked."""
+        return self.event.frame - self.event.prev_match_frame - 1
 
-
-def _ordered(cues: Mapping[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
-    """The cues in display order (unknown names last)."""
-    return sorted(cues.items(), key=lambda kv: _CUE_ORDER.get(kv[0], len(_CUE_ORDER)))
-
-
-def _decision_pair(digest: FrameDigest, row: int) -> CuePair | None:
-    """The detection with the track it went to, in the stage that decided (None: birth or unassigned)."""
-    stage = next((s for s in digest.stages if s.name == digest.taken.decided_by[row]), None)
-    return None if stage is None else _cue_pair(row, int(digest.taken.track_ids[row]), [stage])
-
-
-def _cue_rows(run: str, digest: FrameDigest, row: int) -> list[CueRow]:
-    out = []
-    for stage in digest.stages:
-        hits = np.flatnonzero(stage.det_rows == row)
-        if not hits.size:
-            continue
-        i = int(hits[0])
-        matched = stage.matches[stage.matches[:, 0] == row, 1]
-        out.append(
-            CueRow(
-                run=run,
-                stage=stage.name,
-                det_row=row,
-                track_ids=tuple(int(t) for t in stage.track_ids),
-                cues={k: tuple(float(x) for x in v[i]) for k, v in _ordered(stage.cues)},
-                gate=tuple(bool(g) for g in stage.gate[i]),
-                matched_track=int(matched[0]) if matched.size else -1,
-            )
-        )
-    return out
-
-
-def _detection(row: int, digests: Mapping[str, FrameDigest]) -> DetectionFacts:
-    digest = next(iter(digests.values()))
-    box = digest.boxes[row]
-    return DetectionFacts(
-        row=row,
-        box=(float(box[0]), float(box[1]), float(box[2]), float(box[3])),
-        score=float(box[4]),
-        depth=float(digest.depth[row]),
-        occlusion=float(digest.occlusion[row]),
-        occluder_row=int(digest.occluder[row]),
-        track_ids={name: int(d.taken.track_ids[row]) for name, d in digests.items()},
-    )
-
-
-def _object_rows(
-    switch: IdSwitchEvent, run: RunDigest, frames: Sequence[int], objects: ObjectDetections | None
-) -> Iterator[tuple[int, int]]:
-    """(frame, detection row) of the switch's GT object at each frame up to the switch where it has a
-    detection, latest first (lazily: the search stops where the streak does)."""
-    new_row = run.frames[switch.frame].taken.row_of_track(switch.new_tracker_id)
-    if new_row >= 0:
-        yield switch.frame, new_row
-    for frame in reversed(frames[: bisect.bisect_left(frames, switch.frame)]):
-        if objects is not None:
-            row = objects.get(frame, {}).get(switch.gt_id, -1)
-        else:
-            row = run.frames[frame].taken.row_of_track(switch.prev_tracker_id)
-        if row >= 0:
-            yield frame, row
-
-
-def _divergence_frame(rows: Iterable[tuple[int, int]], agreement: _Agreement) -> int | None:
-    """rows: (frame, detection of the object), latest first."""
-    start = None
-    for frame, row in rows:
-        if not agreement.agrees[frame][row]:
-            start = frame
-        elif start is not None:
-            break
-    return start
-
-
-def _event(
-    switch: IdSwitchEvent,
-    run: RunDigest,
-    other: RunDigest,
-    only: bool,
-    frames: Sequence[int],
-    agreement: _Agreement,
-    objects: ObjectDetections | None,
-) -> SwitchEvent:
-    digest, other_digest = run.frames[switch.frame], other.frames[switch.frame]
-    row = digest.taken.row_of_track(switch.new_tracker_id)
-    prev = switch.prev_tracker_id
-    known = row >= 0
-    both = {run.name: digest, other.name: other_digest}
-    detection = _detection(row, both) if known else None
-    occluded = detection is not None and detection.occluder_row >= 0
-    occluder = _detection(detection.occluder_row, both) if occluded else None
-    return SwitchEvent(
-        run=run.name,
-        frame=switch.frame,
-        gt_id=switch.gt_id,
-        prev_track_id=prev,
-        new_track_id=switch.new_tracker_id,
-        prev_match_frame=switch.prev_match_frame,
-        only_in_run=only,
-        det_row=row,
-        stage=digest.taken.decided_by[row] if known else "",
-        detection=detection,
-        occluder=occluder,
-        chosen=_decision_pair(digest, row) if known else None,
-        previous=_cue_pair(row, prev, digest.stages) if known else None,
-        prev_track_alive=prev in digest.tracks,
-        prev_track_took=digest.taken.row_of_track(prev),
-        new_track=digest.tracks.get(switch.new_tracker_id),
-        prev_track=digest.tracks.get(prev),
-        other_run=other.name,
-        other_track_id=int(other_digest.taken.track_ids[row]) if known else -1,
-        other_stage=other_digest.taken.decided_by[row] if known else "",
-        other_chosen=_decision_pair(other_digest, row) if known else None,
-        other_switches=tuple(
-            (s.frame, s.prev_tracker_id, s.new_tracker_id)
-            for s in other.switches or ()
-            if s.gt_id == switch.gt_id
-        ),
-        divergence_frame=(
-            _divergence_frame(_object_rows(switch, run, frames, objects), agreement) if known else None
-        ),
-        decision_rows=tuple(_cue_rows(run.name, digest, row) + _cue_rows(other.name, other_digest, row))
-        if known
-        else (),
-    )
-
-
-def compare_runs(
-    first: RunDigest, second: RunDigest, sequence: str, objects: ObjectDetections | None = None
-) -> DiffReport:
-    """Compare two runs over the frames both have. objects: gt_detections() when the sequence has
-    ground truth (else the divergence of a switch follows the switching run's previous track).
-
-    Raises ValueError when the runs saw different detections at a frame (not the same perception).
-    """
-    frames = sorted(set(first.frames) & set(second.frames))
-    for frame in frames:
-        a, b = first.frames[frame].boxes, second.frames[frame].boxes
-        if a.shape != b.shape or not np.array_equal(a, b):
-            raise ValueError(f"the runs saw different detections at frame {frame} (not the same perception)")
-    agreement = _agreement(first, second, frames)
-    names = (first.name, second.name)
-    summaries: dict[str, RunSummary] = {}
-    only_in: dict[str, tuple[SwitchEvent, ...]] = {}
-    compared = set(frames)
-    for run, other in ((first, second), (second, first)):
-        switches = [s for s in run.switches or () if s.frame in compared]
-        other_keys = {(s.frame, s.gt_id) for s in other.switches or ()}
-        events = tuple(
-            _event(s, run, other, (s.frame, s.gt_id) not in other_keys, frames, agreement, objects)
-            for s in switches
-        )
-        idsw = None if run.switches is None else len(events)
-        summaries[run.name] = RunSummary(run.name, run.config, len(run.frames), idsw, events, run.clouds)
-        only_in[run.name] = tuple(e for e in events if e.only_in_run)
-    return DiffReport(
-        sequence=sequence,
-        runs=summaries,
-        only_in=only_in,
-        divergences=tuple(_divergences(agreement, frames, names)),
-        divergence_frames=tuple(sorted({f for f, _, _ in agreement.disagreements})),
-        divergence_basis="ground truth" if objects is not None else "tracks",
-        frames_compared=len(frames),
-    )
+    @property
+    def cause(self) -> str:
+        """The reason of most gap frames (the first in REASONS order on a tie; "missed" for an empty gap,
+        which only a frame without any reported track can make)."""
+        if not self.reasons:
+            return "missed"
+        most = max(self.reasons.values())
+        return next(reason for reason in REASONS if self.reasons.get(reason) == most)

@@ -23,8 +23,9 @@ from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, track
+from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
-from grasp_viewer.triage.model import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.triage.model import DiffReport, RunDigest
 from grasp_viewer.triage.switch_causes import explain_switches
 from tracker.errors import InputError
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder

@@ -34,46 +34,20 @@ import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
 
+from grasp_viewer.triage.compare import compare_runs
 from grasp_viewer.triage.model import (
+    CAUSES,
     CuePair,
     DiffReport,
     ObjectDetections,
     RunDigest,
+    SwitchCause,
     SwitchEvent,
-    compare_runs,
 )
-
-CAUSES = {
-    "rebirth_after_gap": "re-birth after a gap longer than max_age",
-    "missed_detections": "missed detections",
-    "degenerate_cloud": "empty or degenerate cloud",
-    "wrong_ocr": "wrong OCR recovery",
-    "low_score_stage": "decided in the low-score stage",
-    "appearance_tipped": "appearance tipped the total against the geometric cue",
-    "direction_tipped": "motion direction tipped the total against the geometric cue",
-    "prediction_drift": "prediction drifted off the object",
-    "crossing_similar_depth": "crossing at similar depth",
-    "crossing_depth_separated": "crossing with depth separation",
-    "crossing_unknown_depth": "crossing (no depth state)",
-    "unexplained": "unexplained",
-}
-"""Cause id -> its name for people, in the order they are tested."""
 
 DEPTH_SEPARATION_VOXELS = 2.0
 """Predicted depths further apart than this many voxel edges are separated: the two objects' clouds
 fall into different voxels, so voxel IoU can tell them apart."""
-
-
-@dataclasses.dataclass(frozen=True)
-class SwitchCause:
-    cause: str
-    """A key of CAUSES."""
-    detail: str
-    """The numbers behind it, in one line."""
-
-    @property
-    def label(self) -> str:
-        return CAUSES[self.cause]
 
 
 def missed_frames(

@@ -12,7 +12,8 @@ from typing import Literal
 
 import numpy as np
 
-from grasp_viewer.triage.model import DiffReport, RunDigest, compare_runs, gt_detections
+from grasp_viewer.triage.compare import compare_runs, gt_detections
+from grasp_viewer.triage.model import DiffReport, RunDigest
 from grasp_viewer.triage.switch_causes import explain_switches
 from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, frame_inputs, render
 from tracker.config import GRASPTRACK, TrackerConfig
