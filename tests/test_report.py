@@ -12,7 +12,8 @@ import pytest
 from PIL import Image
 
 from grasp_viewer.recording.frame_view import FrameSource, FrameView
-from grasp_viewer.report.diff_report import CROP_HEIGHT, crop_region, render_crop, render_report, write_report
+from grasp_viewer.report.crops import CROP_HEIGHT, crop_region, render_crop
+from grasp_viewer.report.diff_report import render_report, write_report
 from grasp_viewer.triage.service import ComparedRuns, diff_recordings
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.report_html import parse

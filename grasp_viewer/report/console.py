@@ -4,7 +4,7 @@ the report hold everything."""
 
 from __future__ import annotations
 
-from collections import Counter
+from collections.abc import Mapping
 
 from rich.console import Console
 from rich.table import Table
@@ -141,7 +141,7 @@ def _print_only_in(console: Console, diff: DiffReport) -> None:
 def print_cause_counts(console: Console, events: dict[str, tuple[SwitchEvent, ...]]) -> None:
     """One row per cause, one column per run: how many of the run's ID switches it explains."""
     counts = {name: cause_counts(run_events) for name, run_events in events.items()}
-    _print_count_table(console, "causes of the ID switches", {**CAUSES, "?": "?"}, counts)
+    print_count_table(console, "causes of the ID switches", {**CAUSES, "?": "?"}, counts)
 
 
 def print_fragment_counts(console: Console, diff: DiffReport) -> None:
@@ -149,14 +149,15 @@ def print_fragment_counts(console: Console, diff: DiffReport) -> None:
     explains; nothing when the runs' fragmentations are not known."""
     runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
     counts = {f"{name} ({len(fragments)})": fragment_counts(fragments) for name, fragments in runs.items()}
-    _print_count_table(console, "causes of the fragmentations", REASONS, counts)
+    print_count_table(console, "causes of the fragmentations", REASONS, counts)
 
 
-def _print_count_table(
-    console: Console, title: str, labels: dict[str, str], counts: dict[str, Counter[str]]
+def print_count_table(
+    console: Console, title: str, labels: Mapping[str, str], counts: Mapping[str, Mapping[str, int]]
 ) -> None:
-    """Cause x column (a run) of counts, the causes some column counts, in the labels' order."""
-    shown = [c for c in labels if any(c in n for n in counts.values())]
+    """Cause x column (a run) of counts, the causes some column counts, in the labels' order; nothing
+    when no column counts any."""
+    shown = [c for c in labels if any(n.get(c, 0) for n in counts.values())]
     if not shown:
         return
     table = Table(title=title, title_justify="left")
@@ -164,7 +165,7 @@ def _print_count_table(
     for column in counts:
         table.add_column(column, justify="right")
     for cause in shown:
-        table.add_row(labels[cause], *(str(n[cause]) for n in counts.values()))
+        table.add_row(labels[cause], *(str(n.get(cause, 0)) for n in counts.values()))
     console.print(table)
 
 

@@ -12,152 +12,21 @@ says why there are none. Written atomically.
 
 from __future__ import annotations
 
-import base64
-import html
-import io
-import math
-from collections import Counter
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
-import cv2
 import numpy as np
-from PIL import Image
 
-from grasp_viewer.recording.frame_view import FrameSource, FrameView
-from grasp_viewer.recording.layout import UNMATCHED_DETECTION_ID
-from grasp_viewer.recording.scene_geometry import track_colors
+from grasp_viewer.recording.frame_view import FrameSource
+from grasp_viewer.report.crops import crop_region, data_uri, render_crop, render_depth
+from grasp_viewer.report.html import STYLE, count_table, escape, number, table
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.fragment_causes import fragment_counts
 from grasp_viewer.triage.model import CAUSES, CUE_LABELS, REASONS, CueRow, DiffReport, SwitchEvent
 from grasp_viewer.triage.switch_causes import cause_counts
 from grasp_viewer.viewer.links import report_link, view_command_line
 
-CROP_HEIGHT = 220
-"""Height in pixels of every embedded crop (crops are scaled to it, so small people stay visible)."""
-CROP_PADDING = 0.35
-"""Context around the boxes involved, as a fraction of their union's size."""
-MASK_OPACITY = 0.45
-JPEG_QUALITY = 85
 MAX_DIVERGENCE_ROWS = 200
-
-
-# --- images -------------------------------------------------------------------------------------------
-def _data_uri(image: np.ndarray) -> str:
-    buffer = io.BytesIO()
-    Image.fromarray(image).save(buffer, format="JPEG", quality=JPEG_QUALITY)
-    return "data:image/jpeg;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
-
-
-def _id_colours(ids: np.ndarray) -> np.ndarray:
-    """(H, W, 3) float colours of a track-id image: each id's track colour, unmatched grey."""
-    unique, inverse = np.unique(ids, return_inverse=True)
-    palette = track_colors(unique).astype(np.float32)
-    palette[unique == UNMATCHED_DETECTION_ID] = 160.0
-    return palette[inverse.reshape(ids.shape)]
-
-
-def crop_region(boxes: Iterable[np.ndarray], shape: tuple[int, int]) -> tuple[int, int, int, int] | None:
-    """x0, y0, x1, y1 (pixels, within the image) around the union of the boxes, with context."""
-    stacked = np.array([np.asarray(b, np.float64)[:4] for b in boxes]).reshape(-1, 4)
-    if stacked.shape[0] == 0:
-        return None
-    x0, y0 = stacked[:, :2].min(axis=0)
-    x1, y1 = stacked[:, 2:].max(axis=0)
-    pad_x, pad_y = CROP_PADDING * max(x1 - x0, 32.0), CROP_PADDING * max(y1 - y0, 32.0)
-    height, width = shape
-    region = (
-        int(max(0, math.floor(x0 - pad_x))),
-        int(max(0, math.floor(y0 - pad_y))),
-        int(min(width, math.ceil(x1 + pad_x))),
-        int(min(height, math.ceil(y1 + pad_y))),
-    )
-    return region if region[2] > region[0] and region[3] > region[1] else None
-
-
-def render_crop(view: FrameView, region: tuple[int, int, int, int], highlight_row: int = -1) -> np.ndarray:
-    """The region of the image with the run's masks blended in and its detection boxes labelled with
-    the run's track ids (the highlighted detection drawn thicker, in white), scaled to CROP_HEIGHT."""
-    assert view.rgb is not None
-    x0, y0, x1, y1 = region
-    crop = view.rgb[y0:y1, x0:x1].astype(np.float32)
-    if view.masks is not None:
-        ids = view.masks[y0:y1, x0:x1]
-        on = ids > 0
-        crop[on] = (1.0 - MASK_OPACITY) * crop[on] + MASK_OPACITY * _id_colours(ids)[on]
-    scale = CROP_HEIGHT / (y1 - y0)
-    size = (max(1, round((x1 - x0) * scale)), CROP_HEIGHT)
-    out = cv2.resize(np.clip(crop, 0, 255).astype(np.uint8), size, interpolation=cv2.INTER_LINEAR)
-    colours = track_colors(np.maximum(view.track_ids, 0))
-    for row, (box, track_id) in enumerate(zip(view.boxes, view.track_ids, strict=True)):
-        if box[2] < x0 or box[0] > x1 or box[3] < y0 or box[1] > y1:
-            continue
-        a = (round((box[0] - x0) * scale), round((box[1] - y0) * scale))
-        b = (round((box[2] - x0) * scale), round((box[3] - y0) * scale))
-        colour = (255, 255, 255) if row == highlight_row else tuple(int(c) for c in colours[row])
-        if track_id < 0:
-            colour = (160, 160, 160)
-        cv2.rectangle(out, a, b, colour, 3 if row == highlight_row else 1, cv2.LINE_AA)
-        label = str(int(track_id)) if track_id >= 0 else "-"
-        (tw, th), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
-        top = max(a[1], th + 4)
-        cv2.rectangle(out, (a[0], top - th - 4), (a[0] + tw + 4, top), colour, -1)
-        cv2.putText(out, label, (a[0] + 2, top - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-    return out
-
-
-def render_depth(depth: np.ndarray, region: tuple[int, int, int, int]) -> tuple[np.ndarray, float, float]:
-    """The region of the depth map colour-mapped (turbo, near = blue) over its own 2-98% range, invalid
-    pixels black; with that range's ends."""
-    x0, y0, x1, y1 = region
-    crop = depth[y0:y1, x0:x1]
-    valid = np.isfinite(crop) & (crop > 0)
-    if not valid.any():
-        return np.zeros((CROP_HEIGHT, max(1, round((x1 - x0) * CROP_HEIGHT / (y1 - y0))), 3), np.uint8), 0, 0
-    low, high = np.percentile(crop[valid], [2.0, 98.0])
-    scaled = np.clip((np.where(valid, crop, low) - low) / max(high - low, 1e-6), 0.0, 1.0)
-    coloured = cv2.applyColorMap(np.round(255 * scaled).astype(np.uint8), cv2.COLORMAP_TURBO)
-    coloured = cv2.cvtColor(coloured, cv2.COLOR_BGR2RGB)
-    coloured[~valid] = 0
-    scale = CROP_HEIGHT / (y1 - y0)
-    size = (max(1, round((x1 - x0) * scale)), CROP_HEIGHT)
-    return cv2.resize(coloured, size, interpolation=cv2.INTER_NEAREST), float(low), float(high)
-
-
-# --- HTML pieces --------------------------------------------------------------------------------------
-STYLE = """
-body { font: 14px/1.4 system-ui, sans-serif; margin: 24px; color: #222; max-width: 1500px; }
-h1 { font-size: 22px; } h2 { font-size: 18px; margin-top: 32px; } h3 { font-size: 15px; margin: 8px 0; }
-table { border-collapse: collapse; margin: 6px 0 12px; }
-td, th { border: 1px solid #ccc; padding: 2px 7px; text-align: right; font-variant-numeric: tabular-nums; }
-th { background: #f2f2f2; } td.name, th.name { text-align: left; }
-tr.only td { background: #fff3cd; }
-td.chosen, th.chosen { background: #c8f0c8; font-weight: bold; }
-td.prev, th.prev { background: #f8d7da; }
-.card { border: 1px solid #bbb; border-radius: 6px; padding: 12px 16px; margin: 18px 0; }
-.figures { display: flex; flex-wrap: wrap; gap: 10px; align-items: flex-start; }
-figure { margin: 0; display: table; }
-figcaption { display: table-caption; caption-side: bottom; font-size: 12px; color: #555; }
-.note { color: #8a5300; } .facts td, .facts th { text-align: left; } .config { columns: 3; font-size: 12px; }
-"""
-
-
-def _e(value: Any) -> str:
-    return html.escape(str(value))
-
-
-def _num(value: float | None) -> str:
-    return "–" if value is None or not math.isfinite(value) else f"{value:.3f}"
-
-
-def _table(header: Sequence[str], rows: Iterable[Sequence[str]], classes: str = "") -> str:
-    """A table from already escaped cells; a header or cell starting with '<' is used as is."""
-    head = "".join(h if h.startswith("<") else f"<th>{h}</th>" for h in header)
-    body = "".join(
-        "<tr>" + "".join(c if c.startswith("<") else f"<td>{c}</td>" for c in row) + "</tr>" for row in rows
-    )
-    return f'<table class="{classes}"><tr>{head}</tr>{body}</table>'
 
 
 def _anchor(event: SwitchEvent) -> str:
@@ -171,22 +40,22 @@ def _summary(diff: DiffReport) -> str:
         idsw = "no GT" if run.idsw is None else str(run.idsw)
         rows.append(
             [
-                f'<td class="name">{_e(name)}</td>',
-                f'<td data-idsw-run="{_e(name)}">{idsw}</td>',
-                f'<td data-only-run="{_e(name)}">{len(diff.only_in[name])}</td>',
+                f'<td class="name">{escape(name)}</td>',
+                f'<td data-idsw-run="{escape(name)}">{idsw}</td>',
+                f'<td data-only-run="{escape(name)}">{len(diff.only_in[name])}</td>',
                 str(run.frames),
             ]
         )
     parts = [
-        f"<p>Sequence <b>{_e(diff.sequence)}</b>, {diff.frames_compared} frames compared. "
-        f"The runs differ in: {_e(', '.join(diff.config_differences()) or 'nothing')}.</p>",
-        _table(['<th class="name">run</th>', "ID switches", "only in this run", "frames"], rows),
+        f"<p>Sequence <b>{escape(diff.sequence)}</b>, {diff.frames_compared} frames compared. "
+        f"The runs differ in: {escape(', '.join(diff.config_differences()) or 'nothing')}.</p>",
+        table(['<th class="name">run</th>', "ID switches", "only in this run", "frames"], rows),
     ]
     if diff.divergence_frames:
         parts.append(
             f"<p>The runs' assignments diverge on {len(diff.divergence_frames)} frames, first at frame "
             f"{diff.first_divergence} ({len(diff.divergences)} streaks; divergence of a switch traced by "
-            f"{_e(diff.divergence_basis)}).</p>"
+            f"{escape(diff.divergence_basis)}).</p>"
         )
     else:
         parts.append("<p>The runs' assignments never diverge.</p>")
@@ -196,9 +65,10 @@ def _summary(diff: DiffReport) -> str:
     differing = diff.config_differences()
     items = []
     for key in sorted(first):
-        value = " / ".join(_e(v) for v in differing[key].values()) if key in differing else _e(first[key])
-        items.append(f"<div>{_e(key)} = {'<b>' + value + '</b>' if key in differing else value}</div>")
-    parts.append(f"<h3>Config ({_e(' / '.join(names))} where they differ)</h3>")
+        shown = differing[key].values() if key in differing else [first[key]]
+        value = " / ".join(escape(v) for v in shown)
+        items.append(f"<div>{escape(key)} = {'<b>' + value + '</b>' if key in differing else value}</div>")
+    parts.append(f"<h3>Config ({escape(' / '.join(names))} where they differ)</h3>")
     parts.append(f'<div class="config">{"".join(items)}</div>')
     return "".join(parts)
 
@@ -209,10 +79,10 @@ def _viewer_cell(event: SwitchEvent, recordings: Mapping[str, Path], folder: Pat
     recording = recordings.get(event.run)
     if recording is None:
         return "–"
-    command = _e(view_command_line(recording, event.frame))
+    command = escape(view_command_line(recording, event.frame))
     if recording.parent.resolve() != folder.resolve():
         return f"<code>{command}</code>"
-    href = _e(report_link(recording, event.frame))
+    href = escape(report_link(recording, event.frame))
     return f'<a class="viewer" href="{href}" title="{command}">frame {event.frame}</a>'
 
 
@@ -224,19 +94,19 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
         for e in run.events:
             cause = "?" if e.cause is None else e.cause.cause
             cells = [
-                _e(e.run),
+                escape(e.run),
                 str(e.frame),
                 str(e.gt_id),
                 str(e.prev_track_id),
                 str(e.new_track_id),
-                _e(e.stage or "?"),
+                escape(e.stage or "?"),
                 "–" if e.divergence_frame is None else str(e.divergence_frame),
                 f'<a href="#{_anchor(e)}">yes</a>' if e.only_in_run else "",
-                _e(CAUSES.get(cause, cause)),
+                escape(CAUSES.get(cause, cause)),
                 _viewer_cell(e, recordings, folder),
             ]
             attributes = (
-                f'class="event{" only" if e.only_in_run else ""}" data-run="{_e(e.run)}" '
+                f'class="event{" only" if e.only_in_run else ""}" data-run="{escape(e.run)}" '
                 f'data-cause="{cause}" '
                 f'data-frame="{e.frame}" data-gt="{e.gt_id}" data-prev="{e.prev_track_id}" '
                 f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"'
@@ -251,35 +121,19 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
 def _causes_table(diff: DiffReport) -> str:
     """Cause x run: how many of each run's ID switches each cause explains."""
     counts = {name: (name, cause_counts(run.events)) for name, run in diff.runs.items()}
-    return _count_table({**CAUSES, "?": "?"}, counts, "cause-run")
+    return count_table({**CAUSES, "?": "?"}, counts, "cause-run")
 
 
 def _fragments_table(diff: DiffReport) -> str:
     """Cause x run: how many of each run's fragmentations each cause explains ("" when unknown)."""
     runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
     counts = {name: (f"{name} ({len(f)})", fragment_counts(f)) for name, f in runs.items()}
-    return _count_table(REASONS, counts, "fragment-run")
-
-
-def _count_table(labels: dict[str, str], counts: dict[str, tuple[str, Counter[str]]], attribute: str) -> str:
-    """Cause x run (run -> its column header and counts); cells carry data-<attribute>="run" and
-    data-cause="id". The causes some run counts, in the labels' order; "" when none."""
-    header = ['<th class="name">cause</th>', *(_e(title) for title, _ in counts.values())]
-    rows = [
-        [f'<td class="name">{_e(labels[c])}</td>']
-        + [
-            f'<td data-{attribute}="{_e(name)}" data-cause="{c}">{n[c]}</td>'
-            for name, (_, n) in counts.items()
-        ]
-        for c in labels
-        if any(c in n for _, n in counts.values())
-    ]
-    return _table(header, rows) if rows else ""
+    return count_table(REASONS, counts, "fragment-run")
 
 
 def _divergence_table(diff: DiffReport) -> str:
     names = list(diff.runs)
-    header = ["first frame", "last frame", "frames", *(f"{_e(n)} track" for n in names)]
+    header = ["first frame", "last frame", "frames", *(f"{escape(n)} track" for n in names)]
     shown = diff.divergences[:MAX_DIVERGENCE_ROWS]
     rows = [
         [str(d.first_frame), str(d.last_frame), str(d.frames)]
@@ -288,7 +142,7 @@ def _divergence_table(diff: DiffReport) -> str:
     ]
     more = len(diff.divergences) - len(shown)
     tail = f"<p>… and {more} more (see the JSON).</p>" if more > 0 else ""
-    return _table(header, rows) + tail
+    return table(header, rows) + tail
 
 
 def _pairs_table(event: SwitchEvent) -> str:
@@ -307,11 +161,11 @@ def _pairs_table(event: SwitchEvent) -> str:
     rows = []
     for title, pair, css, missing in pairs:
         if pair is None:
-            rows.append([f'<td class="name">{_e(title)}</td>', _e(missing)] + ["–"] * len(CUE_LABELS))
+            rows.append([f'<td class="name">{escape(title)}</td>', escape(missing)] + ["–"] * len(CUE_LABELS))
             continue
-        values = [_num(pair.cues.get(cue)) for cue in CUE_LABELS]
-        rows.append([f'<td class="name {css}">{_e(title)}</td>', _e(pair.stage), *values])
-    return _table(header, rows)
+        values = [number(pair.cues.get(cue)) for cue in CUE_LABELS]
+        rows.append([f'<td class="name {css}">{escape(title)}</td>', escape(pair.stage), *values])
+    return table(header, rows)
 
 
 def _cue_row_table(row: CueRow, prev_track: int | None) -> str:
@@ -322,8 +176,8 @@ def _cue_row_table(row: CueRow, prev_track: int | None) -> str:
 
     header = ['<th class="name">cue</th>'] + [f'<th class="{css(t)}">track {t}</th>' for t in row.track_ids]
     body = [
-        [f'<td class="name">{_e(CUE_LABELS.get(cue, cue))}</td>']
-        + [f'<td class="{css(t)}">{_num(v)}</td>' for t, v in zip(row.track_ids, values, strict=True)]
+        [f'<td class="name">{escape(CUE_LABELS.get(cue, cue))}</td>']
+        + [f'<td class="{css(t)}">{number(v)}</td>' for t, v in zip(row.track_ids, values, strict=True)]
         for cue, values in row.cues.items()
     ]
     body.append(
@@ -335,7 +189,7 @@ def _cue_row_table(row: CueRow, prev_track: int | None) -> str:
     )
     matched = f"track {row.matched_track}" if row.matched_track >= 0 else "no track"
     title = f"{row.run}, stage {row.stage}: detection {row.det_row} → {matched}"
-    return f"<h3>{_e(title)}</h3>" + _table(header, body)
+    return f"<h3>{escape(title)}</h3>" + table(header, body)
 
 
 def _facts(event: SwitchEvent) -> str:
@@ -348,21 +202,21 @@ def _facts(event: SwitchEvent) -> str:
         rows.append(
             (
                 "detection",
-                f"row {det.row}, score {det.score:.2f}, depth {_num(det.depth)}, "
-                f"DANC occlusion {_num(det.occlusion)}",
+                f"row {det.row}, score {det.score:.2f}, depth {number(det.depth)}, "
+                f"DANC occlusion {number(det.occlusion)}",
             )
         )
     if event.occluder is not None:
         occ = event.occluder
         tracks = ", ".join(f"{run} track {t}" for run, t in occ.track_ids.items())
-        rows.append(("occluded by", f"detection {occ.row}, depth {_num(occ.depth)} ({tracks})"))
+        rows.append(("occluded by", f"detection {occ.row}, depth {number(occ.depth)} ({tracks})"))
     for title, track in (("new track", event.new_track), ("previous track", event.prev_track)):
         if track is not None:
             rows.append(
                 (
                     title,
-                    f"{track.track_id}: predicted depth {_num(track.depth)}, DANC noise scale "
-                    f"{_num(track.noise_scale)}, occlusion {_num(track.occlusion)}",
+                    f"{track.track_id}: predicted depth {number(track.depth)}, DANC noise scale "
+                    f"{number(track.noise_scale)}, occlusion {number(track.occlusion)}",
                 )
             )
     took = "nothing" if event.prev_track_took < 0 else f"detection {event.prev_track_took}"
@@ -377,7 +231,7 @@ def _facts(event: SwitchEvent) -> str:
     if event.divergence_frame is not None:
         divergence = str(event.divergence_frame)
     rows.append(("assignments diverged from frame", divergence))
-    return _table(["what", "value"], ([_e(a), _e(b)] for a, b in rows), classes="facts")
+    return table(["what", "value"], ([escape(a), escape(b)] for a, b in rows), classes="facts")
 
 
 def _before_frame(event: SwitchEvent) -> int:
@@ -389,7 +243,7 @@ def _figures(
     event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str | None
 ) -> str:
     """Before/after crops per run and the depth crop at the switch, or why there are none."""
-    missing = f'<p class="note">{_e(no_images or "no images recorded at this frame")}</p>'
+    missing = f'<p class="note">{escape(no_images or "no images recorded at this frame")}</p>'
     if frames is None:
         return missing
     before_frame = _before_frame(event)
@@ -434,8 +288,8 @@ def _figures(
 
 
 def _figure(image: np.ndarray, caption: str) -> str:
-    text = _e(caption)
-    return f'<figure><img src="{_data_uri(image)}" alt="{text}"><figcaption>{text}</figcaption></figure>'
+    text = escape(caption)
+    return f'<figure><img src="{data_uri(image)}" alt="{text}"><figcaption>{text}</figcaption></figure>'
 
 
 def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str | None) -> str:
@@ -447,11 +301,11 @@ def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, n
         _cue_row_table(r, event.prev_track_id if r.run == event.run else None) for r in event.decision_rows
     )
     attributes = (
-        f'id="{_anchor(event)}" data-run="{_e(event.run)}" data-frame="{event.frame}" '
+        f'id="{_anchor(event)}" data-run="{escape(event.run)}" data-frame="{event.frame}" '
         f'data-gt="{event.gt_id}" data-prev="{event.prev_track_id}" data-new="{event.new_track_id}"'
     )
     return (
-        f'<section class="card" {attributes}><h2>{_e(title)}</h2>'
+        f'<section class="card" {attributes}><h2>{escape(title)}</h2>'
         f"{_facts(event)}{_figures(event, runs, frames, no_images)}"
         f"<h3>Cue values of the pairs involved</h3>{_pairs_table(event)}{rows}</section>"
     )
@@ -478,9 +332,9 @@ def render_report(
         for i in sorted(range(len(events)), key=lambda i: (_before_frame(events[i]), events[i].frame))
     }
     cards = "".join(rendered[i] for i in range(len(events)))
-    body = [f"<h1>{_e(title)}</h1>", _summary(diff)]
+    body = [f"<h1>{escape(title)}</h1>", _summary(diff)]
     if no_images:
-        body.append(f'<p class="note">{_e(no_images)}</p>')
+        body.append(f'<p class="note">{escape(no_images)}</p>')
     body += ["<h2>ID switches</h2>", _events_table(diff, recordings or {}, folder)]
     if diff.has_gt:
         body += ["<h3>Causes (README: Causes of ID switches)</h3>", _causes_table(diff)]
@@ -494,7 +348,7 @@ def render_report(
     if diff.divergences:
         body += ["<h2>Where the assignments diverge</h2>", _divergence_table(diff)]
     return (
-        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{_e(title)}</title>'
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>'
         f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
     )
 

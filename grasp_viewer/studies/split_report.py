@@ -6,31 +6,19 @@ ranking printed as a table. An interrupted split's index lists what finished and
 
 from __future__ import annotations
 
-import html
 import urllib.parse
 from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
 
+from grasp_viewer.report.console import print_count_table
+from grasp_viewer.report.html import STYLE, count_table, escape
 from grasp_viewer.studies.split_diff import SequenceDiff, SplitDiff
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.model import CAUSES, REASONS
 from grasp_viewer.triage.service import RUN_NAMES
 from grasp_viewer.viewer.links import view_command_line
-
-STYLE = """
-body { font: 14px/1.4 system-ui, sans-serif; margin: 24px; color: #222; max-width: 1500px; }
-h1 { font-size: 22px; } h2 { font-size: 18px; margin-top: 28px; }
-table { border-collapse: collapse; margin: 6px 0 12px; }
-td, th { border: 1px solid #ccc; padding: 2px 7px; text-align: right; font-variant-numeric: tabular-nums; }
-th { background: #f2f2f2; } td.name, th.name { text-align: left; } tr.total td { font-weight: bold; }
-.note { color: #8a5300; } code { font-size: 12px; }
-"""
-
-
-def _e(value: object) -> str:
-    return html.escape(str(value))
 
 
 def _count(value: int | None) -> str:
@@ -51,57 +39,15 @@ def _href(target: Path, folder: Path) -> str:
 SWITCH_CAUSES = {**CAUSES, "?": "?"}
 """ID-switch cause id -> its name, the unclassified ('?') last."""
 
-Totals = dict[str, dict[str, int]]
-"""Run -> cause id -> count."""
-
-
-def _shown(labels: dict[str, str], totals: Totals) -> list[str]:
-    """The cause ids (in the labels' order) that some run counts."""
-    return [c for c in labels if any(totals[name].get(c) for name in RUN_NAMES)]
-
-
-def _html_counts(
-    table_id: str, heading: str, attribute: str, labels: dict[str, str], totals: Totals
-) -> list[str]:
-    """A cause x run table of counts under its heading (nothing when no run counts any cause); each cell
-    carries data-<attribute>="run" and data-cause="id" for readers."""
-    shown = _shown(labels, totals)
-    if not shown:
-        return []
-    rows = "".join(
-        f'<tr><td class="name">{_e(labels[c])}</td>'
-        + "".join(
-            f'<td data-{attribute}="{_e(n)}" data-cause="{c}">{totals[n].get(c, 0)}</td>' for n in RUN_NAMES
-        )
-        + "</tr>"
-        for c in shown
-    )
-    head = '<th class="name">cause</th>' + "".join(f"<th>{_e(n)}</th>" for n in RUN_NAMES)
-    return [f"<h2>{heading}</h2>", f'<table id="{table_id}"><tr>{head}</tr>{rows}</table>']
-
-
-def _print_counts(console: Console, title: str, labels: dict[str, str], totals: Totals) -> None:
-    """The same table in the terminal."""
-    shown = _shown(labels, totals)
-    if not shown:
-        return
-    table = Table(title=title, title_justify="left")
-    table.add_column("cause", justify="left")
-    for name in RUN_NAMES:
-        table.add_column(name, justify="right")
-    for c in shown:
-        table.add_row(labels[c], *(str(totals[n].get(c, 0)) for n in RUN_NAMES))
-    console.print(table)
-
 
 def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
-    report = f'<a class="report" href="{_e(_href(s.report, folder))}">{_e(s.name)}</a>'
+    report = f'<a class="report" href="{escape(_href(s.report, folder))}">{escape(s.name)}</a>'
     if s.recording is None:
         recording = "–"
     else:
-        command = _e(view_command_line(s.recording, None))
+        command = escape(view_command_line(s.recording, None))
         recording = (
-            f'<a class="recording" href="{_e(_href(s.recording, folder))}">{_e(s.recording.name)}</a>'
+            f'<a class="recording" href="{escape(_href(s.recording, folder))}">{escape(s.recording.name)}</a>'
             f"<br><code>{command}</code>"
         )
     cells = [
@@ -114,7 +60,9 @@ def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
         f'<td class="name">{recording}</td>',
     ]
     body = "".join(c if c.startswith("<td") else f"<td>{c}</td>" for c in cells)
-    attributes = f'class="sequence" data-sequence="{_e(s.name)}" data-difference="{_signed(s.difference)}"'
+    attributes = (
+        f'class="sequence" data-sequence="{escape(s.name)}" data-difference="{_signed(s.difference)}"'
+    )
     return f"<tr {attributes}>{body}</tr>"
 
 
@@ -123,16 +71,16 @@ def render_index(split: SplitDiff, folder: Path) -> str:
     first, second = RUN_NAMES
     title = f"ID switches: {first} vs {second} on {split.split}"
     header = ["#", '<th class="name">sequence (report)</th>', "frames"]
-    header += [f"IDSW {_e(n)}" for n in RUN_NAMES]
-    header += [f"difference ({_e(first)} − {_e(second)})"]
-    header += [f"only in {_e(n)}" for n in RUN_NAMES]
+    header += [f"IDSW {escape(n)}" for n in RUN_NAMES]
+    header += [f"difference ({escape(first)} − {escape(second)})"]
+    header += [f"only in {escape(n)}" for n in RUN_NAMES]
     header += ['<th class="name">side-by-side recording</th>']
     head = "".join(h if h.startswith("<th") else f"<th>{h}</th>" for h in header)
     rows = [_sequence_row(k, s, folder) for k, s in enumerate(split.ranked(), start=1)]
     totals = split.totals()
     difference = totals[first]["idsw"] - totals[second]["idsw"]
     total_cells = ["", '<td class="name">total</td>', str(sum(s.frames for s in split.finished))]
-    total_cells += [f'<td data-total-idsw="{_e(n)}">{totals[n]["idsw"]}</td>' for n in RUN_NAMES]
+    total_cells += [f'<td data-total-idsw="{escape(n)}">{totals[n]["idsw"]}</td>' for n in RUN_NAMES]
     total_cells += [_signed(difference), *(str(totals[n]["only_in"]) for n in RUN_NAMES), ""]
     rows.append(
         '<tr class="total">'
@@ -140,32 +88,27 @@ def render_index(split: SplitDiff, folder: Path) -> str:
         + "</tr>"
     )
     body = [
-        f"<h1>{_e(title)}</h1>",
+        f"<h1>{escape(title)}</h1>",
         f"<p>{len(split.finished)} of {len(split.finished) + len(split.unfinished)} sequences compared, "
         f"ranked by the difference in ID switches (either sign, largest first); each name opens the "
         f"sequence's report. Serve a report to open its switches in the web viewer: "
         f"<code>grasp-viewer report REPORT.html --serve</code>.</p>",
     ]
     if split.unfinished:
-        missing = _e(", ".join(split.unfinished))
+        missing = escape(", ".join(split.unfinished))
         body.append(f'<p class="note" id="unfinished">Interrupted: not compared: {missing}.</p>')
     body.append(f'<table id="sequences"><tr>{head}</tr>{"".join(rows)}</table>')
-    body += _html_counts(
-        "causes",
-        "Causes of the ID switches, over the split (README: Causes of ID switches)",
-        "cause-run",
-        SWITCH_CAUSES,
-        totals,
+    sections = (
+        ("causes", "ID switches", "cause-run", SWITCH_CAUSES, totals),
+        ("fragmentations", "fragmentations", "fragment-run", REASONS, split.fragment_totals()),
     )
-    body += _html_counts(
-        "fragmentations",
-        "Causes of the fragmentations, over the split (README: Causes of fragmentations)",
-        "fragment-run",
-        REASONS,
-        split.fragment_totals(),
-    )
+    for table_id, what, attribute, labels, counts in sections:
+        columns = {name: (name, counts[name]) for name in RUN_NAMES}
+        shown = count_table(labels, columns, attribute, table_id=table_id)
+        if shown:
+            body += [f"<h2>Causes of the {what}, over the split (README: Causes of {what})</h2>", shown]
     return (
-        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{_e(title)}</title>'
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>'
         f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
     )
 
@@ -193,7 +136,10 @@ def print_index(split: SplitDiff, console: Console) -> None:
         style="bold",
     )
     console.print(table)
-    _print_counts(console, "causes over the split", SWITCH_CAUSES, totals)
-    _print_counts(console, "causes of the fragmentations over the split", REASONS, split.fragment_totals())
+    print_count_table(console, "causes over the split", SWITCH_CAUSES, {n: totals[n] for n in RUN_NAMES})
+    fragments = split.fragment_totals()
+    print_count_table(
+        console, "causes of the fragmentations over the split", REASONS, {n: fragments[n] for n in RUN_NAMES}
+    )
     if split.unfinished:
         console.print(f"  not compared (interrupted): {', '.join(split.unfinished)}", markup=False)
