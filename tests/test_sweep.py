@@ -13,17 +13,15 @@ import pytest
 from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, run_sequence
-from grasp_viewer.studies.sweep import (
+from grasp_viewer.studies.jobs import (
     Job,
-    SearchParam,
     expand_sequences,
-    parse_param,
     perception_config,
     prepare_perception,
     run_job,
-    search_trials,
     summarise,
 )
+from grasp_viewer.studies.searches import SearchParam, parse_param, search_trials
 from tests.helpers.cli import run_cli
 from tracker.ablation import study
 from tracker.config import GRASPTRACK, OCSORT

@@ -19,7 +19,8 @@ ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "gras
 
 from grasp_viewer.run.choices import PerceptionChoice  # noqa: E402
 from grasp_viewer.run.service import SequenceSpec  # noqa: E402
-from grasp_viewer.studies.sweep import Job, ray_session, run_jobs  # noqa: E402
+from grasp_viewer.studies.backends import ray_session, run_jobs  # noqa: E402
+from grasp_viewer.studies.jobs import Job  # noqa: E402
 from tests.helpers.cli import run_cli  # noqa: E402
 from tests.test_diff_split import PERCEPTION as SPLIT_PERCEPTION  # noqa: E402
 from tests.test_diff_split import SCENES as SPLIT_SCENES  # noqa: E402

@@ -1,7 +1,7 @@
 """`grasp-viewer ablate SEQ... --study NAME`: the paper's ablation tables with this project's numbers.
 
 Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
-tracker run on the process pool or on Ray (grasp_viewer.studies.sweep). Prints HOTA, AssA, IDF1 (percent,
+tracker run on the process pool or on Ray (grasp_viewer.studies.backends). Prints HOTA, AssA, IDF1 (percent,
 combined over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
 """
 
@@ -21,14 +21,13 @@ from rich.text import Text
 from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
 from grasp_viewer.run.choices import DEFAULT_PRESET, PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.studies import depth_noise
-from grasp_viewer.studies.sweep import (
+from grasp_viewer.studies.backends import check_backend, run_jobs
+from grasp_viewer.studies.jobs import (
     SCORES,
     Job,
     Summary,
-    check_backend,
     percent,
     prepare_perception,
-    run_jobs,
     sequences_with_gt,
     summarise,
 )

@@ -1,7 +1,7 @@
 """`grasp-viewer diff SEQ`, `grasp-viewer diff SPLIT_DIR` and `grasp-viewer diff A.rrd B.rrd`: the ID
-switches one run makes and the other does not, and why (grasp_viewer.triage.service gets the runs,
-grasp_viewer.triage.model compares them, diff_console prints and report writes the HTML; split_diff runs a
-split's sequences and split_report writes their index)."""
+switches one run makes and the other does not, and why (triage.service gets the runs, triage.compare
+compares them, report.console prints and report.diff_report writes the HTML; studies.split_diff runs a
+split's sequences and studies.split_report writes their index)."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from grasp_viewer.report.console import print_diff
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.run.service import DEFAULT_OUT, record_mode
+from grasp_viewer.studies.backends import check_backend
 from grasp_viewer.studies.split_diff import diff_split, is_split, split_outputs, split_tasks
 from grasp_viewer.studies.split_report import print_index, write_index
-from grasp_viewer.studies.sweep import check_backend
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.service import (

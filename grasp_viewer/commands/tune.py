@@ -21,20 +21,16 @@ from rich.text import Text
 
 from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
-from grasp_viewer.studies.sweep import (
+from grasp_viewer.studies.backends import check_backend
+from grasp_viewer.studies.jobs import (
     OBJECTIVE,
     SCORES,
-    SearchKind,
-    SearchParam,
     Summary,
-    check_backend,
-    parse_param,
     percent,
     prepare_perception,
-    run_search,
-    search_trials,
     sequences_with_gt,
 )
+from grasp_viewer.studies.searches import SearchKind, SearchParam, parse_param, run_search, search_trials
 from grasp_viewer.support.output_files import write_text
 from tracker.config import TrackerConfig
 from tracker.errors import InputError

@@ -5,7 +5,7 @@ The recording is checked first through the reader (a missing, corrupt or foreign
 hold, an event it does not have: one line and exit code 2, before any window opens). Everything binds
 127.0.0.1 only. The native viewer is the `rerun` binary; a frame is reached through its control API
 once the file has loaded. The web viewer opens the file as it is, or, at a frame, through a local
-catalog server (grasp_viewer.viewer.serve; see viewer_links for why). --screenshot runs the native viewer
+catalog server (grasp_viewer.viewer.serve; see viewer.links for why). --screenshot runs the native viewer
 headless, saves a PNG of it at the frame and quits.
 """
 

@@ -2,7 +2,7 @@
 
 A command declares a parameter typed by a group (TrackerChoice, PerceptionChoice, RunOptions,
 SweepOptions); `expand_options` replaces it in the signature Typer sees by the group's flags
-(tracker_flags.py, perception_flags.py, below) and hands the command the built object. So a flag means
+(tracker_flags.py, perception_flags.py) and hands the command the built object. So a flag means
 the same thing in `run`, `diff`, `replay`, `ablate` and `tune`, and is declared and documented once.
 """
 
@@ -11,7 +11,6 @@ from __future__ import annotations
 import functools
 import inspect
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -20,6 +19,7 @@ import typer
 from grasp_viewer.flags.perception_flags import PERCEPTION_FLAGS, perception_choice
 from grasp_viewer.flags.tracker_flags import resolve_tracker, tracker_flags
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.studies.backends import SweepOptions
 from tracker.errors import InputError
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark
@@ -150,16 +150,6 @@ JsonPath = Annotated[
         show_default=False,
     ),
 ]
-
-
-@dataclass(frozen=True)
-class SweepOptions:
-    """The flags of the commands that fan many runs out (ablate, tune)."""
-
-    json_path: Path | None = None
-    backend: str = "process"
-    workers: int | None = None
-    address: str | None = None
 
 
 RUN_FLAGS: dict[str, tuple[Any, Any]] = {

@@ -22,14 +22,8 @@ from rich.table import Table
 
 from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.service import SequenceSpec
-from grasp_viewer.studies.sweep import (
-    Backend,
-    Job,
-    JobResult,
-    prepare_perception,
-    run_jobs,
-    sequences_with_gt,
-)
+from grasp_viewer.studies.backends import Backend, run_jobs
+from grasp_viewer.studies.jobs import Job, JobResult, prepare_perception, sequences_with_gt
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file

@@ -1,7 +1,7 @@
 """`grasp-viewer diff SPLIT_DIR`: both associations on every sequence of a benchmark split.
 
-Each sequence is one task (sweep.finished_tasks: the process pool, or Ray) that does what `diff SEQ`
-does (diff_runs.diff_sequence on the sequence's own cached perception) and writes the sequence's
+Each sequence is one task (backends.finished_tasks: the process pool, or Ray) that does what `diff SEQ`
+does (triage.service.diff_sequence on the sequence's own cached perception) and writes the sequence's
 side-by-side recording and report; it sends back a SequenceDiff, the sequence's row of the index report
 (split_report). Every output is checked and claimed here before the first task starts. Ctrl-C keeps the
 sequences that finished: their files stay, and the index lists them and names the others.
@@ -18,7 +18,8 @@ from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.run.providers import cache_ground_truth
 from grasp_viewer.run.service import RecordMode, SequenceSpec, check_ground_truth_of
-from grasp_viewer.studies.sweep import Backend, expand_sequences, finished_tasks
+from grasp_viewer.studies.backends import Backend, finished_tasks
+from grasp_viewer.studies.jobs import expand_sequences
 from grasp_viewer.triage.fragment_causes import fragment_counts
 from grasp_viewer.triage.service import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
 from grasp_viewer.triage.switch_causes import cause_counts

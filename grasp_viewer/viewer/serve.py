@@ -3,7 +3,7 @@ recording in the web viewer with the time cursor at the event's frame, in the re
 
 Three local servers, each bound to 127.0.0.1 on a free port (or the one asked for):
 - a Rerun catalog server (`rerun server`) with each linked recording as a dataset of its own: in Rerun
-  0.41 only a dataset segment URL takes the `#when=frame@N` fragment (viewer_links);
+  0.41 only a dataset segment URL takes the `#when=frame@N` fragment (links.py);
 - the Rerun web viewer (`rerun --serve-web`);
 - the report itself (http.server): `/` and `/<report>.html` serve the page, `/open?recording=NAME&frame=N`
   redirects to the web viewer at that segment and frame. Nothing else is served.
