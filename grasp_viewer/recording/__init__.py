@@ -1,0 +1,4 @@
+"""A run's Rerun recording, written and read back: the layout as plain names (layout, no Rerun import), the
+viewer blueprint, the writer with its buffered columns and encoded images, the reader with its chunk
+tables and recorded types, the side-by-side recording of several runs, and the frame views the report
+takes its pictures from."""
