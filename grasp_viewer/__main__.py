@@ -11,6 +11,7 @@ from grasp_viewer.support.interrupts import INTERRUPTED
 
 
 def main() -> None:
+    """Start the CLI; Ctrl-C while its modules import exits 130, as it does later."""
     try:
         from grasp_viewer.cli import main as cli_main
     except KeyboardInterrupt:

@@ -236,6 +236,8 @@ def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) 
 def ablation_json(
     chosen: Study, configs: dict[str, TrackerConfig], rows: list[Summary], sequence_names: list[str]
 ) -> str:
+    """The study as JSON: each row's config changes, its metrics per sequence and combined, and the
+    configs."""
     payload = {
         "study": chosen.name,
         "title": chosen.title,

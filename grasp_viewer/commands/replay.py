@@ -102,6 +102,7 @@ def replay(
 
 
 def print_summary(rec: Recording) -> None:
+    """What the recording holds: its run, sequence, frames, tracks, events and metrics."""
     props = rec.properties
     info = props.sequence
     run = props.run
@@ -172,6 +173,7 @@ def print_summary(rec: Recording) -> None:
 
 
 def print_frame(rec: Recording, frame: int) -> None:
+    """One frame's stages: each cue matrix with detection rows and track ids, the gate and the decisions."""
     frames = rec.frames
     if frame not in frames:
         span = f"{frames[0]}..{frames[-1]}" if frames.size else "none"
@@ -193,6 +195,7 @@ def print_frame(rec: Recording, frame: int) -> None:
 
 
 def print_detections(frame: int, trace: FrameTrace) -> None:
+    """One frame's detections: box, score, tier, depth, occlusion, and the track and stage that took each."""
     detections, taken = trace.detections, decisions(trace).track_ids
     table = Table(title=f"frame {frame}: detections", title_justify="left")
     for column in ("row", "x1", "y1", "x2", "y2", "score", "tier", "depth", "occlusion", "occluder", "track"):
@@ -248,6 +251,8 @@ def cue_table(
 
 
 def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str, progress: bool) -> None:
+    """Track the recorded sequence again with other tracker settings, on the perception cached for the
+    recording."""
     record = record_mode(mode)
     run = rec.properties.run
     spec, flags = run.get("sequence_spec"), run.get("perception_flags")

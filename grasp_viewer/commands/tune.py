@@ -152,6 +152,7 @@ def run_flags(preset_name: str, config: TrackerConfig) -> str:
 def trials_table(
     ranking: list[tuple[int, Summary]], trials: list[dict[str, Any]], params: list[SearchParam], title: str
 ) -> Table:
+    """The trials ranked by the objective, as a terminal table."""
     table = Table(title=Text(title))
     table.add_column("rank", justify="right")
     table.add_column("trial", justify="right")
@@ -197,6 +198,8 @@ def trials_json(
     configs: list[TrackerConfig],
     sequence_names: list[str],
 ) -> str:
+    """The search as JSON: every trial's values, metrics per sequence and combined, and its config."""
+
     def entry(index: int, row: Summary) -> dict[str, Any]:
         return {
             "trial": index + 1,

@@ -34,6 +34,8 @@ class FrameView:
 
 
 class FrameSource(Protocol):
+    """Where the report takes a run's frames from (RecordedFrames: the runs' recordings)."""
+
     def view(self, run: str, frame: int) -> FrameView | None:
         """The frame as the run recorded it, None when the recording does not hold that frame."""
         ...

@@ -56,6 +56,7 @@ def encode_depth(
 
 
 def jpeg(image: np.ndarray, quality: int) -> bytes:
+    """An RGB image as JPEG bytes at the given PIL quality."""
     buffer = io.BytesIO()
     Image.fromarray(image).save(buffer, format="JPEG", quality=quality)
     return buffer.getvalue()

@@ -113,6 +113,7 @@ def track_path(track_id: int) -> str:
 
 
 def kf_path(track_id: int) -> str:
+    """A track's Kalman filter values (state, covariance, DANC scale, ...) over its life."""
     return f"{TRACKS}/{track_id}/kf"
 
 

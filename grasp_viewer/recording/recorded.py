@@ -25,6 +25,8 @@ class ResultRow(NamedTuple):
 
 
 class TrackSpan(NamedTuple):
+    """A track's life in a recording: its first and last live frame."""
+
     track_id: int
     first_frame: int
     last_frame: int
@@ -33,6 +35,9 @@ class TrackSpan(NamedTuple):
 
 @dataclass(frozen=True)
 class RecordedEvent:
+    """One event of a recording: a tracker event (birth, death, lost, reupdated, recovered) or an ID switch
+    against ground truth."""
+
     frame: int
     kind: str
     """birth, death, lost, reupdated, recovered, id_switch."""
@@ -104,6 +109,9 @@ class Ellipsoid:
 
 @dataclass(frozen=True)
 class RecordingProperties:
+    """What a recording says about itself: the run's config, sequence, camera, mode, depth unit and voxel
+    edge, versions, the caller's properties and how the run ended."""
+
     config: dict[str, Any]
     """The tracker config exactly as given (TrackerConfig.from_dict accepts it)."""
     sequence: SequenceInfo

@@ -22,6 +22,8 @@ def _depth(value: float | None) -> str:
 
 
 def print_diff(diff: DiffReport, console: Console) -> None:
+    """The whole comparison in the terminal: the runs, their ID switches with causes, the switches only one
+    run makes with their cue values, where the runs diverge."""
     names = list(diff.runs)
     summary = Table(title=f"ID switches on {diff.sequence}: {' vs '.join(names)}", title_justify="left")
     for column in ("run", "IDSW", "only in this run", "frames"):

@@ -26,6 +26,7 @@ JPEG_QUALITY = 85
 
 
 def data_uri(image: np.ndarray) -> str:
+    """An image as an embedded JPEG data URI."""
     buffer = io.BytesIO()
     Image.fromarray(image).save(buffer, format="JPEG", quality=JPEG_QUALITY)
     return "data:image/jpeg;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")

@@ -28,6 +28,7 @@ code { font-size: 12px; }
 
 
 def escape(value: Any) -> str:
+    """A value as HTML text."""
     return html.escape(str(value))
 
 

@@ -13,6 +13,7 @@ _CACHED_UNITS = {"prompts": "boxes"}
 
 
 def print_outcome(outcome: RunOutcome) -> None:
+    """A run in a few lines: frames and speed, perception seconds, clouds, timings, where its outputs went."""
     cached = {k: v for k, v in outcome.perception_cached.items() if v}
     computed = {k: s for k, s in outcome.perception_seconds.items() if s > 0}
     perception = ", ".join(f"{k} {s:.1f} s" for k, s in computed.items()) or "nothing computed"

@@ -95,6 +95,10 @@ class SequenceSpec:
 
 @dataclass
 class RunOutcome:
+    """What a run did: its results, how many frames it tracked and whether Ctrl-C stopped it, its metrics when
+    the sequence has ground truth, where its outputs went, and the figures its summary prints (seconds, cache
+    use, clouds, the voxel edge, timings). The commands print it and the sweeps keep its metrics."""
+
     sequence: Sequence
     config: TrackerConfig
     results: TrackResults

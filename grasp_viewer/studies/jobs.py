@@ -78,6 +78,8 @@ class Job:
 
 @dataclass(frozen=True)
 class JobResult:
+    """What a worker sends back of one job: its metrics, frames and tracker seconds."""
+
     label: str
     sequence: str
     metrics: SequenceMetrics

@@ -114,6 +114,7 @@ def search_trials(
 
 
 def trial_label(index: int) -> str:
+    """The name of the index-th trial (trial 001, ...)."""
     return f"trial {index + 1}"
 
 

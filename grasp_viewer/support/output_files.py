@@ -10,6 +10,7 @@ from tracker.io.atomic import atomic_file
 
 
 def write_text(path: Path, text: str) -> None:
+    """Write a text file atomically; InputError naming it when it cannot be written."""
     try:
         with atomic_file(path, text=True) as out:
             out.write(text)

@@ -336,6 +336,8 @@ CAUSES = {
 
 @dataclass(frozen=True)
 class SwitchCause:
+    """Why an ID switch happened: one of CAUSES and the numbers behind it (switch_causes.classify)."""
+
     cause: str
     """A key of CAUSES."""
     detail: str

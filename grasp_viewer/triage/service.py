@@ -217,6 +217,8 @@ def diff_notes(diff: DiffReport) -> list[DiffNote]:
 
 # --- diff A.rrd B.rrd ---------------------------------------------------------------------------------
 def diff_recordings(first: Path, second: Path) -> ComparedRuns:
+    """`diff A.rrd B.rrd`: two recordings of the same perception compared, each digested from its recorded
+    traces, with its recorded ID switches."""
     recordings = [open_recording(first), open_recording(second)]
     a, b = (r.properties for r in recordings)
     same = (a.sequence.name, a.sequence.width, a.sequence.height, a.source) == (
