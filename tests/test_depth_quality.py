@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
+from tracker.cloud_stats import CloudStats
 from tracker.config import GRASPTRACK
-from tracker.frame import CloudStats, FrameInputs
+from tracker.frame import FrameInputs
 from tracker.geometry import Camera
 from tracker.grasptrack import GraspTracker
 from tracker.masks import InstanceMask

@@ -18,10 +18,11 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from tracker.cloud_stats import CloudStats
     from tracker.config import GRASPTRACK, OCSORT, TrackerConfig, preset
     from tracker.depth_units import DEFAULT_VOXEL_SIZE, DepthUnit
     from tracker.errors import InputError, InputWarning
-    from tracker.frame import CloudStats, FrameInputs, FrameResult
+    from tracker.frame import FrameInputs, FrameResult
     from tracker.grasptrack import GraspTracker
     from tracker.io.mot import SequenceInfo
     from tracker.io.mot_sequence import MotSequence, open_split
@@ -32,10 +33,11 @@ if TYPE_CHECKING:
     from tracker.voxels import voxel_iou_matrix
 
 _HOMES = {
+    "tracker.cloud_stats": ("CloudStats",),
     "tracker.config": ("GRASPTRACK", "OCSORT", "TrackerConfig", "preset"),
     "tracker.depth_units": ("DEFAULT_VOXEL_SIZE", "DepthUnit"),
     "tracker.errors": ("InputError", "InputWarning"),
-    "tracker.frame": ("CloudStats", "FrameInputs", "FrameResult"),
+    "tracker.frame": ("FrameInputs", "FrameResult"),
     "tracker.grasptrack": ("GraspTracker",),
     "tracker.io.mot_sequence": ("MotSequence", "open_split"),
     "tracker.io.mot": ("SequenceInfo",),

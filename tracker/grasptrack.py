@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tracker.assignment import Assignment, associate_first_stage, associate_leftover
+from tracker.cloud_stats import CloudStats
 from tracker.clouds import CloudSet, measure_objects
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.cues import (
@@ -32,7 +33,7 @@ from tracker.cues import (
     motion_points,
     occlusion_scores,
 )
-from tracker.frame import CloudStats, FrameInputs, FrameResult
+from tracker.frame import FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
 from tracker.masks import InstanceMask
 from tracker.timing import StageTimes

@@ -12,8 +12,8 @@ from typing import Literal
 
 import numpy as np
 
+from tracker.cloud_stats import CloudStats
 from tracker.depth_units import DepthUnit
-from tracker.frame import CloudStats
 
 StageName = Literal["high", "low", "ocr"]
 EventKind = Literal["birth", "death", "lost", "reupdated", "recovered"]
