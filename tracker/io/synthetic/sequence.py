@@ -10,8 +10,9 @@ would otherwise spend most of its time rendering its ground truth again (`crowd`
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -22,12 +23,18 @@ from tracker.io.synthetic.detections import DetectionNoise, synthetic_detections
 from tracker.io.synthetic.render import FrameAnnotations, RenderedFrame, Renderer
 from tracker.io.synthetic.scenarios import SCENARIOS, ScenarioSpec
 
-if TYPE_CHECKING:
-    from tracker.perception.cache import ComponentCache
-
 DEFAULT_SCENARIO = "demo"
 MODEL_VERSION = 1
 """Version of the rendering and noise models; bump it when they change outputs for an unchanged scene."""
+
+
+class AnnotationStore(Protocol):
+    """Where a sequence keeps its frames' annotations between runs: what it asks of a perception cache's
+    component (tracker.perception.cache.ComponentCache), named here so that io does not import perception."""
+
+    def get(self, frame: int, compute: Callable[[], Any], last_frame: int) -> Any:
+        """The stored value of `frame`, or `compute()`'s, stored (last_frame: the sequence's last frame)."""
+        ...
 
 
 class SyntheticSequence:
@@ -60,7 +67,7 @@ class SyntheticSequence:
         self._cache_frames = cache_frames
         self._frames: OrderedDict[int, RenderedFrame] = OrderedDict()
         self._annotations: dict[int, FrameAnnotations] = {}
-        self._annotation_cache: ComponentCache | None = None
+        self._annotation_cache: AnnotationStore | None = None
         self._detections: dict[int, np.ndarray] = {}
 
     def describe(self) -> dict[str, Any]:
@@ -98,7 +105,7 @@ class SyntheticSequence:
             self._frames.popitem(last=False)
         return rendered
 
-    def keep_annotations_in(self, cache: ComponentCache) -> None:
+    def keep_annotations_in(self, cache: AnnotationStore) -> None:
         """Read each frame's annotations from `cache` (an "annotations" component of this sequence's
         identity), rendering and adding only the frames it lacks."""
         self._annotation_cache = cache
