@@ -33,7 +33,7 @@ import numpy as np
 
 from tracker.clouds import CloudSet, measure_objects
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
-from tracker.frame import FrameInputs, InstanceMask
+from tracker.frame import FrameInputs
 from tracker.geometry import Camera
 from tracker.grasptrack import GraspTracker
 from tracker.io.mot import read_detections, read_seqinfo
@@ -43,6 +43,7 @@ from tracker.io.synthetic.paths import frame_times, make_walker, polyline_walk
 from tracker.io.synthetic.render import Renderer
 from tracker.io.synthetic.scenarios import FRAME_RATE, PLAZA_RIG, random_look
 from tracker.io.synthetic.scene import Scene
+from tracker.masks import InstanceMask
 from tracker.perception.synthetic import SyntheticPerception
 from tracker.voxels import candidate_pairs, voxel_iou_matrix
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tracker.errors import InputError, InputWarning
-from tracker.frame import InstanceMask
 from tracker.io.mot import SequenceInfo
+from tracker.masks import InstanceMask
 from tracker.perception.cache import PerceptionCache, decode_depth, encode_depth
 from tracker.perception.pipeline import Perception
 

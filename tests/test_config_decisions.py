@@ -8,8 +8,9 @@ import pytest
 from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
 from tracker.clouds import measure_objects
 from tracker.config import GRASPTRACK, TrackerConfig
-from tracker.frame import FrameInputs, InstanceMask
+from tracker.frame import FrameInputs
 from tracker.grasptrack import GraspTracker
+from tracker.masks import InstanceMask
 
 WALKERS = [Walker(10, 60, 40, 100, 4.0, 3.0), Walker(260, 70, 38, 95, 9.0, -3.0)]
 

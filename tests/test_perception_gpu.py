@@ -20,7 +20,7 @@ pytest.importorskip("sam2.modeling.backbones.vitdet", reason="needs efficient-tr
 from tests.test_perception_depth_anything import FAST_INPUT, tiny_model  # noqa: E402
 from tests.test_perception_efficienttam import BOXES, TINY, frame_of, random_image, save_checkpoint  # noqa: E402
 from tracker.errors import InputError  # noqa: E402
-from tracker.frame import InstanceMask  # noqa: E402
+from tracker.masks import InstanceMask  # noqa: E402
 from tracker.perception import depth_anything as da  # noqa: E402
 from tracker.perception import efficienttam as et  # noqa: E402
 

@@ -14,11 +14,10 @@ import pytest
 
 from tests.helpers.shared_data import MOT15, SHARED_DATA
 from tracker.errors import InputError
-from tracker.frame import InstanceMask
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
-from tracker.masks import box_pixel_bounds, box_pixels
+from tracker.masks import InstanceMask, box_pixel_bounds, box_pixels
 from tracker.perception.box_masks import BoxMaskSegmenter
 from tracker.perception.cache import PerceptionCache
 from tracker.perception.depth_priors import (

@@ -13,9 +13,9 @@ import pytest
 from grasp_viewer.providers import PerceptionChoice, build_perception
 from grasp_viewer.runs import run_sequence
 from tracker.config import GRASPTRACK
-from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
 from tracker.io.sources import open_sequences
+from tracker.masks import InstanceMask
 from tracker.perception.pipeline import prompt_boxes
 
 

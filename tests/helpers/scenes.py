@@ -6,8 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracker.frame import FrameInputs, InstanceMask
+from tracker.frame import FrameInputs
 from tracker.geometry import Camera
+from tracker.masks import InstanceMask
 
 HEIGHT, WIDTH = 240, 320
 CAMERA = Camera(fx=300.0, fy=300.0, cx=160.0, cy=120.0)

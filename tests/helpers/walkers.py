@@ -14,10 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from tracker.config import GRASPTRACK, TrackerConfig
-from tracker.frame import BoxSegmenter, FrameInputs, FrameResult, InstanceMask
+from tracker.frame import BoxSegmenter, FrameInputs, FrameResult
 from tracker.geometry import Camera
 from tracker.grasptrack import GraspTracker
 from tracker.io.mot import SequenceInfo
+from tracker.masks import InstanceMask
 
 SCENE_CONFIG = GRASPTRACK.replace(max_age=8)
 """The paper preset with a short max_age, so a walker that leaves dies within a short test sequence."""

@@ -10,10 +10,11 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from tracker.frame import DepthUnit, InstanceMask
+from tracker.depth_units import DepthUnit
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
+from tracker.masks import InstanceMask
 
 
 @runtime_checkable

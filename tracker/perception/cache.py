@@ -36,9 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError, InputWarning
-from tracker.frame import DepthUnit, InstanceMask
 from tracker.io.atomic import atomic_file, remove_stale_temporaries
+from tracker.masks import InstanceMask
 
 CACHE_VERSION = 2
 """Bumped whenever an encoding or the manifest changes, so old caches are recomputed rather than misread

@@ -33,8 +33,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import DepthUnit
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.torch_runtime import (

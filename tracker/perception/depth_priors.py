@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import DepthUnit
 from tracker.io.sequence import FrameContext
 from tracker.masks import box_pixel_bounds
 from tracker.perception.base import CameraSource

@@ -49,8 +49,8 @@ from typing import Any
 import numpy as np
 
 from tracker.errors import InputError
-from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
+from tracker.masks import InstanceMask
 from tracker.perception.base import ModelStatus
 from tracker.perception.pipeline import AHEAD_FRAMES
 from tracker.perception.torch_runtime import (

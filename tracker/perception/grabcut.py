@@ -37,9 +37,8 @@ import cv2
 import numpy as np
 
 from tracker.errors import InputError
-from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
-from tracker.masks import box_pixel_bounds
+from tracker.masks import InstanceMask, box_pixel_bounds
 from tracker.perception.box_masks import as_boxes
 from tracker.perception.workers import ordered_map
 

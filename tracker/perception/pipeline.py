@@ -31,11 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError, InputWarning
-from tracker.frame import DepthUnit, FrameInputs, InstanceMask
+from tracker.frame import FrameInputs
 from tracker.geometry import Camera
 from tracker.io.box_limits import image_limit, outside_image
 from tracker.io.sequence import FrameContext, Sequence
+from tracker.masks import InstanceMask
 from tracker.perception.base import CameraSource, DepthEstimator, Detector, Embedder, Segmenter
 from tracker.perception.cache import ComponentCache, PerceptionCache, settings_key
 from tracker.perception.workers import worker_count

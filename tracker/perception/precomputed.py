@@ -36,10 +36,11 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import DepthUnit, InstanceMask
 from tracker.io.atomic import atomic_file
 from tracker.io.sequence import FrameContext
+from tracker.masks import InstanceMask
 from tracker.perception.box_masks import as_boxes
 from tracker.perception.reid import l2_normalise
 

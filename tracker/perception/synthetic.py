@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from tracker.cues import iou2d
+from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import DepthUnit
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext

@@ -32,7 +32,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from tracker.frame import DepthUnit
+from tracker.depth_units import DepthUnit
 from tracker.io.sequence import FrameContext
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.depth_anything import inverted_minmax
