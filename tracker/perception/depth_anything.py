@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 
 from tracker.depth_units import DepthUnit
-from tracker.errors import InputError
+from tracker.errors import InputError, first_line
 from tracker.io.sequence import FrameContext
 from tracker.perception.base import ModelStatus
 from tracker.perception.torch_runtime import (
@@ -220,7 +220,7 @@ def _load_model(folder: Path, config: dict[str, Any], device: Any) -> Any:
             dtype=torch.float32,
         )
     except Exception as error:  # safetensors, torch and transformers each raise their own types for bad files
-        reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        reason = first_line(error)
         raise InputError(f"{folder}: cannot load as a Depth Anything checkpoint ({reason})") from None
     finally:
         logging.set_verbosity(verbosity)

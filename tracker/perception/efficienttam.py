@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from tracker.errors import InputError
+from tracker.errors import InputError, first_line
 from tracker.io.sequence import FrameContext
 from tracker.masks import InstanceMask
 from tracker.perception.base import ModelStatus
@@ -259,7 +259,7 @@ def _state_dict(path: Path) -> dict[str, Any]:
     except (
         Exception
     ) as error:  # torch raises pickle, zip and runtime errors for files that are not checkpoints
-        reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        reason = first_line(error)
         raise InputError(f"{path}: not a PyTorch checkpoint ({reason})") from None
     state = checkpoint.get("model") if isinstance(checkpoint, dict) else None
     if not isinstance(state, dict):

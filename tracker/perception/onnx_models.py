@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from tracker.errors import InputError
+from tracker.errors import InputError, first_line
 from tracker.perception.base import ModelStatus
 
 MODELS_DIR_ENV = "GRASP_MODELS_DIR"
@@ -146,7 +146,7 @@ def load_onnx_model(path: Path, *, what: str, threads: int | None = None) -> Onn
     try:
         session = onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
     except Exception as error:  # onnxruntime raises its own pybind exception types for unreadable files
-        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        reason = first_line(error)
         raise InputError(f"{path}: cannot load {what} as an ONNX model ({reason})") from None
     inputs = session.get_inputs()
     if len(inputs) != 1:
