@@ -7,9 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.helpers.masks import box_pixels, mask_pixels
 from tracker.clouds import measure_objects
 from tracker.geometry import Camera
-from tracker.masks import InstanceMask, box_pixels, mask_pixels
+from tracker.masks import InstanceMask
 from tracker.voxels import voxel_iou_matrix
 
 HEIGHT, WIDTH = 240, 320

@@ -1,6 +1,6 @@
 """measure_objects (the compiled walk over every object's pixels) against the definition written out per
 object in numpy: the object's lattice pixels (mask_pixels / box_pixels), the valid ones back-projected by
-geometry.backproject, their mean depth, and the cloud's bounds."""
+tests/helpers/geometry.backproject, their mean depth, and the cloud's bounds."""
 
 from __future__ import annotations
 
@@ -9,10 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.helpers.geometry import backproject
+from tests.helpers.masks import box_pixels, mask_pixels
 from tracker.clouds import measure_objects
 from tracker.depth_units import valid_depth
-from tracker.geometry import Camera, backproject
-from tracker.masks import InstanceMask, box_pixels, mask_pixels
+from tracker.geometry import Camera
+from tracker.masks import InstanceMask
 
 HEIGHT, WIDTH = 90, 120
 CAMERA = Camera(fx=110.0, fy=97.5, cx=61.3, cy=44.8)

@@ -12,12 +12,13 @@ import cv2
 import numpy as np
 import pytest
 
+from tests.helpers.masks import box_pixels
 from tests.helpers.shared_data import MOT15, SHARED_DATA
 from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import FrameContext
-from tracker.masks import InstanceMask, box_pixel_bounds, box_pixels
+from tracker.masks import InstanceMask, box_pixel_bounds
 from tracker.perception.box_masks import BoxMaskSegmenter
 from tracker.perception.cache import PerceptionCache
 from tracker.perception.depth_priors import (

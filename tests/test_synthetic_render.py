@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.helpers.geometry import backproject
+from tests.helpers.masks import mask_pixels
 from tracker.errors import InputError
-from tracker.geometry import Camera, backproject
+from tracker.geometry import Camera
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.body import pose_figure
 from tracker.io.synthetic.render import NEAR_M, cast_ellipsoid
 from tracker.io.synthetic.sequence import SyntheticSequence
-from tracker.masks import box_pixel_bounds, mask_pixels
+from tracker.masks import box_pixel_bounds
 
 FRAME = 25
 """A demo frame where walkers 2 and 4 are partly hidden behind walkers 1 and 3."""

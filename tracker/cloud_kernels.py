@@ -55,7 +55,7 @@ def measure_windows(
                 sums[k] += z
                 if build_clouds:
                     z64 = np.float64(z)
-                    # The order of geometry.backproject: (u + 0.5 - cx) * z / fx, rounded to float32.
+                    # tests/helpers/geometry.backproject's order: (u + 0.5 - cx) * z / fx, rounded to float32.
                     columns[0, point] = np.float32(
                         (np.float64(col0 + c * stride) + 0.5 - cx) * z64 / focal[0]
                     )

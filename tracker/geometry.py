@@ -1,7 +1,7 @@
-"""Pinhole camera and the back-projection of depth pixels into per-object point clouds.
+"""The pinhole camera: intrinsics, and the projection of camera-frame points to pixels.
 
-Clouds are in the camera's optical frame (x right, y down, z forward, OpenCV/RDF), in the unit of the
-depth map (metres for metric depth).
+Camera-frame points are in the optical frame (x right, y down, z forward, OpenCV/RDF), in the unit of the
+depth map (metres for metric depth); depth pixels become clouds in tracker.clouds.
 """
 
 from __future__ import annotations
@@ -10,8 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from tracker.depth_units import DepthUnit, valid_depth
 
 
 @dataclass(frozen=True)
@@ -47,27 +45,3 @@ class Camera:
         """Camera-frame points (N, 3) to pixel coordinates (N, 2)."""
         z = points[:, 2]
         return np.stack([self.fx * points[:, 0] / z + self.cx, self.fy * points[:, 1] / z + self.cy], axis=1)
-
-
-def backproject(
-    depth: np.ndarray,
-    rows: np.ndarray,
-    cols: np.ndarray,
-    camera: Camera,
-    principal_point: tuple[float, float] | None = None,
-    unit: DepthUnit = "m",
-) -> np.ndarray:
-    """Back-project the given pixels with valid depth (in `unit`) into camera-frame points (M, 3), float32.
-
-    principal_point overrides the camera's (cx, cy); the paper's formula literally uses the box centre.
-    """
-    z = depth[rows, cols]
-    keep = valid_depth(z, unit)
-    rows, cols, z64 = rows[keep], cols[keep], z[keep].astype(np.float64)
-    cx, cy = (camera.cx, camera.cy) if principal_point is None else principal_point
-    # Pixel centres (col + 0.5, row + 0.5); tracker.cloud_kernels does the same arithmetic per pixel.
-    points = np.empty((z64.size, 3), np.float32)
-    points[:, 0] = (cols + 0.5 - cx) * z64 / camera.fx
-    points[:, 1] = (rows + 0.5 - cy) * z64 / camera.fy
-    points[:, 2] = z64
-    return points
