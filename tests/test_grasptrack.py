@@ -9,6 +9,7 @@ import pytest
 
 from tests.helpers.scenes import Walker, frame_inputs
 from tests.helpers.shared_data import MOT15, REFERENCE
+from tracker import grasptrack
 from tracker.ablation import study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.frame import FrameInputs
@@ -149,8 +150,8 @@ def test_tracing_off_builds_no_trace(monkeypatch: pytest.MonkeyPatch) -> None:
     def forbidden(*args, **kwargs):
         raise AssertionError("tracing work with trace=False")
 
-    for builder in ("_trace_track", "_finish_track_traces", "_trace_detections", "_stage_trace"):
-        monkeypatch.setattr(GraspTracker, builder, forbidden)
+    for builder in ("track_trace", "finish_track_traces", "detection_trace", "stage_trace"):
+        monkeypatch.setattr(grasptrack, builder, forbidden)
     tracker = GraspTracker(GRASPTRACK, trace=False)
     for frame in range(10):
         assert tracker.update(frame_inputs(WALKERS, frame)).trace is None

@@ -20,6 +20,9 @@ from tracker.depth_units import DepthUnit
 from tracker.geometry import Camera
 from tracker.masks import InstanceMask, box_window, mask_window
 
+EMPTY_CLOUD = np.empty((0, 3), np.float32)
+"""The (0, 3) cloud of an object without points, shared (never written to)."""
+
 
 @dataclass(frozen=True)
 class CloudSet:
