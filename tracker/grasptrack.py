@@ -10,16 +10,22 @@ measure each object's depth and point cloud, predict every track, then three sta
 
 Unmatched tracks start ORU bookkeeping, unmatched high detections start tracks, and tracks are
 reported and deleted by OC-SORT's rules. With the `ocsort` preset every step is OC-SORT's.
+
+The measurements are tracker.measurement's, the cue matrices tracker.stage_cues', the trace's parts
+tracker.trace_builders'; this module is the order of the stages and what each decides.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from tracker.assignment import Assignment, associate_first_stage, associate_leftover
+from tracker.assignment import associate_first_stage, associate_leftover
+from tracker.cloud_stats import CloudStats
 from tracker.clouds import CloudSet
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.cues import iou2d
@@ -28,9 +34,37 @@ from tracker.kalman import DepthNoise
 from tracker.measurement import FrameMeasurer, MeasuredDetections
 from tracker.stage_cues import GEOMETRIC_CUE, first_stage_cues, geometric_cues
 from tracker.timing import StageTimes
-from tracker.trace import FrameTrace, StageName, StageTrace, TrackEvent
+from tracker.trace import FrameTrace, StageName, StageTrace, TrackEvent, TrackTrace
 from tracker.trace_builders import detection_trace, finish_track_traces, stage_trace, track_trace
 from tracker.track import Track
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """One update's measurements and predictions, handed from stage to stage, and what they record."""
+
+    measurer: FrameMeasurer
+    dets: MeasuredDetections
+    predicted: np.ndarray
+    """(T, 4) each track's predicted box, in the order of GraspTracker.tracks."""
+    track_clouds: CloudSet | None
+    """Each track's cloud for stages 1-2 (None when neither the stages nor the trace use clouds)."""
+    last_boxes: np.ndarray
+    """(T, 5) each track's last observation before this frame's matches (OCR compares with it)."""
+    events: list[TrackEvent] | None
+    """What happened to tracks this frame, in order (None when not tracing)."""
+    stages: list[StageTrace]
+    """The stages as traced, in order (empty when not tracing)."""
+
+
+class StageOutcome(NamedTuple):
+    """A stage's cue matrices and what it leaves unmatched for the stages after it."""
+
+    cues: dict[str, np.ndarray]
+    unmatched_rows: np.ndarray
+    """Input rows of the stage's detections that no track took."""
+    unmatched_tracks: np.ndarray
+    """Indices into GraspTracker.tracks of the stage's tracks that no detection took."""
 
 
 class GraspTracker:
@@ -66,166 +100,184 @@ class GraspTracker:
 
     # --- the frame loop -----------------------------------------------------------------------------
     def update(self, inputs: FrameInputs) -> FrameResult:
-        cfg = self.config
+        """Track one frame: the paper's pipeline, each step timed under its name in `stage_times`.
+
+        - split the detections by score, high (> det_thresh) and low (low_score_thresh, det_thresh), and
+          measure the ones taking part: depth, cloud, DANC occlusion score ("measure");
+        - predict every track ("predict") and build the tracks' clouds ("track clouds");
+        - stage 1, high detections vs predicted tracks on the geometric cue, direction and appearance
+          ("high");
+        - stage 2, BYTE: low detections vs the tracks still unmatched, geometric cue only ("low");
+        - stage 3, OCR: the high detections left vs those tracks' last observations ("ocr");
+        - DANC for the tracks still unmatched, which miss this frame; births from the high detections
+          left; OC-SORT's output rule and deaths after max_age ("births and deaths");
+        - with tracing on, the FrameTrace of all of it ("trace").
+
+        Returns the reported tracks (rows keep their input detection row), the FrameTrace when tracing
+        (what the recording writer, the diff and the causes of ID switches read) and the CloudStats of
+        the clouds the decisions used.
+        """
         times = self.stage_times
         times.start()
         self.frame_count += 1
-        boxes = inputs.detections
-        scores = boxes[:, 4]
+        measurer = FrameMeasurer(self.config, inputs, tracing=self.trace_enabled, times=times)
+        dets = measurer.detections(*self._split_by_score(inputs.detections[:, 4]))
+        times.lap("measure")
+        predicted, track_traces = self._predict()
+        times.lap("predict")
+        frame = _Frame(
+            measurer,
+            dets,
+            predicted,
+            track_clouds=measurer.track_clouds(self.tracks, predicted, dets),
+            last_boxes=np.array([t.last_observation for t in self.tracks]).reshape(-1, 5),
+            events=[] if self.trace_enabled else None,
+            stages=[],
+        )
+        times.lap("track clouds")
+        high = self._associate_high(frame)
+        times.lap("high")
+        tracks_left = self._associate_low(frame, high.unmatched_tracks)
+        times.lap("low")
+        rows_left, tracks_left = self._recover_by_ocr(frame, high.unmatched_rows, tracks_left)
+        times.lap("ocr")
+        self._occlude_and_miss(frame, tracks_left)
+        self._births(frame, rows_left)
+        outputs = self._report_and_prune(frame.events)
+        clouds = measurer.cloud_stats(dets, frame.track_clouds, high.cues)
+        times.lap("births and deaths")
+        trace = None
+        if self.trace_enabled:
+            trace = self._frame_trace(frame, track_traces, outputs, clouds)
+            times.lap("trace")
+        return FrameResult(self.frame_count, outputs, trace, clouds)
+
+    def _split_by_score(self, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of the high (> det_thresh) and the low (low_score_thresh, det_thresh) detections."""
+        cfg = self.config
         high_rows = np.flatnonzero(scores > cfg.det_thresh)
         low_rows = np.flatnonzero((scores > cfg.low_score_thresh) & (scores < cfg.det_thresh))
-        measurer = FrameMeasurer(cfg, inputs, tracing=self.trace_enabled, times=times)
-        dets = measurer.detections(high_rows, low_rows)
-        high_rows, low_rows = dets.high_rows, dets.low_rows
-        times.lap("measure")
-        tracing = self.trace_enabled
-        events: list[TrackEvent] = []
-        stages: list[StageTrace] = []
+        return high_rows, low_rows
 
-        # Predict; a track whose prediction is not finite is dropped, as in OC-SORT.
+    def _predict(self) -> tuple[np.ndarray, list[TrackTrace]]:
+        """Every track's predicted box, (T, 4), and when tracing each track as the stages see it; a track
+        whose prediction is not finite is dropped, as in OC-SORT."""
         predicted = np.array([t.predict() for t in self.tracks]).reshape(-1, 4)
         finite = np.isfinite(predicted).all(axis=1)
         if not finite.all():
             self.tracks = [t for t, ok in zip(self.tracks, finite, strict=True) if ok]
             predicted = predicted[finite]
-        tracks = self.tracks
-        track_traces = (
-            [track_trace(t, box) for t, box in zip(tracks, predicted, strict=True)] if tracing else []
-        )
-        times.lap("predict")
-        track_clouds = measurer.track_clouds(tracks, predicted, dets)
-        last_boxes = np.array([t.last_observation for t in tracks]).reshape(-1, 5)
-        times.lap("track clouds")
+        if not self.trace_enabled:
+            return predicted, []
+        return predicted, [track_trace(t, box) for t, box in zip(self.tracks, predicted, strict=True)]
 
-        # Stage 1: high-score detections vs predicted tracks.
-        stage1, stage1_cues = self._first_stage(dets, high_rows, predicted, track_clouds, measurer.voxel_size)
-        for row, col in stage1.matches:
-            self._apply_match(tracks[col], dets, int(high_rows[row]), events, update_embedding=True)
-        unmatched_dets = stage1.unmatched_rows
-        unmatched_trks = stage1.unmatched_cols
-        if tracing:
-            stages.append(
-                self._trace_stage(
-                    "high", high_rows, tracks, stage1_cues, stage1.matches, stage1.rejected, stage1.shortcut
-                )
-            )
-        times.lap("high")
-
-        # Stage 2 (BYTE): low-score detections vs the predicted boxes of the unmatched tracks.
-        if cfg.use_byte and low_rows.size and unmatched_trks.size:
-            cues = geometric_cues(
-                cfg,
-                measurer.voxel_size,
-                dets,
-                low_rows,
-                predicted[unmatched_trks],
-                None if track_clouds is None else track_clouds.subset(unmatched_trks),
-            )
-            geometric = cues[self._geometric_cue]
-            kept, rejected = associate_leftover(geometric, cfg.iou_threshold)
-            for row, col in kept:
-                self._apply_match(
-                    tracks[unmatched_trks[col]], dets, int(low_rows[row]), events, update_embedding=False
-                )
-            if tracing:
-                stages.append(
-                    self._trace_stage(
-                        "low", low_rows, [tracks[i] for i in unmatched_trks], cues, kept, rejected, False
-                    )
-                )
-            if geometric.max() > cfg.iou_threshold:
-                unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
-        times.lap("low")
-
-        # Stage 3 (OCR): leftover high detections vs the tracks' last observations.
-        if unmatched_dets.size and unmatched_trks.size:
-            det_rows = high_rows[unmatched_dets]
-            last_clouds = measurer.ocr_track_clouds(
-                [tracks[i] for i in unmatched_trks], last_boxes[unmatched_trks]
-            )
-            cues = geometric_cues(
-                cfg, measurer.voxel_size, dets, det_rows, last_boxes[unmatched_trks, :4], last_clouds
-            )
-            geometric = cues[self._geometric_cue]
-            kept, rejected = associate_leftover(geometric, cfg.iou_threshold)
-            for row, col in kept:
-                self._apply_match(
-                    tracks[unmatched_trks[col]],
-                    dets,
-                    int(det_rows[row]),
-                    events,
-                    update_embedding=True,
-                    recovered=True,
-                )
-            if tracing:
-                stages.append(
-                    self._trace_stage(
-                        "ocr", det_rows, [tracks[i] for i in unmatched_trks], cues, kept, rejected, False
-                    )
-                )
-            if geometric.max() > cfg.iou_threshold:
-                unmatched_dets = np.setdiff1d(unmatched_dets, unmatched_dets[kept[:, 0]])
-                unmatched_trks = np.setdiff1d(unmatched_trks, unmatched_trks[kept[:, 1]])
-        times.lap("ocr")
-
-        if cfg.danc and cfg.depth_state and unmatched_trks.size:
-            self._occlude_missed_tracks(
-                [tracks[i] for i in unmatched_trks],
-                predicted[unmatched_trks],
-                dets,
-            )
-        for col in unmatched_trks:
-            track = tracks[col]
-            if tracing and track.time_since_update == 1:
-                events.append(TrackEvent("lost", track.id))
-            track.mark_missed()
-
-        for row in unmatched_dets:
-            self._start_track(dets, int(high_rows[row]), inputs, events if tracing else None)
-
-        outputs = self._report_and_prune(events if tracing else None)
-        clouds = measurer.cloud_stats(dets, track_clouds, stage1_cues)
-        times.lap("births and deaths")
-        trace = None
-        if tracing:
-            finish_track_traces(track_traces, self.tracks, track_clouds)
-            trace = FrameTrace(
-                frame_index=self.frame_count,
-                voxel_size=measurer.voxel_size,
-                depth_unit=inputs.depth_unit,
-                clouds=clouds,
-                detections=detection_trace(dets),
-                tracks=track_traces,
-                stages=stages,
-                events=events,
-                outputs=outputs,
-            )
-            times.lap("trace")
-        return FrameResult(self.frame_count, outputs, trace, clouds)
-
-    # --- stages ---------------------------------------------------------------------------------------
-    def _first_stage(
-        self,
-        dets: MeasuredDetections,
-        rows: np.ndarray,
-        predicted: np.ndarray,
-        track_clouds: CloudSet | None,
-        voxel_size: float,
-    ) -> tuple[Assignment, dict[str, np.ndarray]]:
+    # --- the stages ---------------------------------------------------------------------------------
+    def _associate_high(self, frame: _Frame) -> StageOutcome:
+        """Stage 1: the high detections vs every track at its predicted box, on the geometric cue plus
+        direction and appearance, by OC-SORT's first-stage policy (the one-hit shortcut, then the gate)."""
         cfg = self.config
-        cues = first_stage_cues(cfg, voxel_size, dets, rows, self.tracks, predicted, track_clouds)
-        return associate_first_stage(cues[self._geometric_cue], cues["total"], cfg.iou_threshold), cues
+        rows = frame.dets.high_rows
+        tracks = np.arange(len(self.tracks))
+        cues = first_stage_cues(
+            cfg, frame.measurer.voxel_size, frame.dets, rows, self.tracks, frame.predicted, frame.track_clouds
+        )
+        assignment = associate_first_stage(cues[self._geometric_cue], cues["total"], cfg.iou_threshold)
+        self._apply_matches(frame, rows, tracks, assignment.matches, update_embedding=True)
+        self._trace_stage(
+            frame, "high", rows, tracks, cues, assignment.matches, assignment.rejected, assignment.shortcut
+        )
+        return StageOutcome(cues, rows[assignment.unmatched_rows], assignment.unmatched_cols)
 
-    def _apply_match(
+    def _associate_low(self, frame: _Frame, tracks_left: np.ndarray) -> np.ndarray:
+        """Stage 2, BYTE (use_byte): the low detections vs the predicted boxes of the tracks stage 1 left,
+        on the geometric cue; a low-score match leaves the track's embedding alone. Returns the tracks
+        still unmatched."""
+        rows = frame.dets.low_rows
+        if not (self.config.use_byte and rows.size and tracks_left.size):
+            return tracks_left
+        clouds = None if frame.track_clouds is None else frame.track_clouds.subset(tracks_left)
+        outcome = self._leftover_stage(
+            frame, "low", rows, tracks_left, frame.predicted[tracks_left], clouds, update_embedding=False
+        )
+        return outcome.unmatched_tracks
+
+    def _recover_by_ocr(
+        self, frame: _Frame, rows_left: np.ndarray, tracks_left: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Stage 3, OCR: the high detections left vs the last observations of the tracks left (a track
+        lost for a while is looked for where it was last seen, not where its drifting prediction is).
+        Returns the detections and the tracks still unmatched."""
+        if not (rows_left.size and tracks_left.size):
+            return rows_left, tracks_left
+        clouds = frame.measurer.ocr_track_clouds(
+            [self.tracks[i] for i in tracks_left], frame.last_boxes[tracks_left]
+        )
+        outcome = self._leftover_stage(
+            frame,
+            "ocr",
+            rows_left,
+            tracks_left,
+            frame.last_boxes[tracks_left, :4],
+            clouds,
+            update_embedding=True,
+            recovered=True,
+        )
+        return outcome.unmatched_rows, outcome.unmatched_tracks
+
+    def _leftover_stage(
         self,
-        track: Track,
-        dets: MeasuredDetections,
-        row: int,
-        events: list[TrackEvent],
+        frame: _Frame,
+        name: StageName,
+        rows: np.ndarray,
+        tracks: np.ndarray,
+        track_boxes: np.ndarray,
+        track_clouds: CloudSet | None,
+        *,
+        update_embedding: bool,
+        recovered: bool = False,
+    ) -> StageOutcome:
+        """The shape BYTE and OCR share: the geometric cue between detections (input rows) and tracks
+        (indices into self.tracks, compared at the given boxes and clouds), OC-SORT's leftover
+        assignment on it, the matches applied. As in OC-SORT the unmatched sets change only when some
+        pair passed the threshold (they come back sorted then)."""
+        threshold = self.config.iou_threshold
+        cues = geometric_cues(
+            self.config, frame.measurer.voxel_size, frame.dets, rows, track_boxes, track_clouds
+        )
+        geometric = cues[self._geometric_cue]
+        kept, rejected = associate_leftover(geometric, threshold)
+        self._apply_matches(frame, rows, tracks, kept, update_embedding=update_embedding, recovered=recovered)
+        self._trace_stage(frame, name, rows, tracks, cues, kept, rejected, shortcut=False)
+        if geometric.max() > threshold:
+            rows = np.setdiff1d(rows, rows[kept[:, 0]])
+            tracks = np.setdiff1d(tracks, tracks[kept[:, 1]])
+        return StageOutcome(cues, rows, tracks)
+
+    def _apply_matches(
+        self,
+        frame: _Frame,
+        rows: np.ndarray,
+        tracks: np.ndarray,
+        matches: np.ndarray,
+        *,
         update_embedding: bool,
         recovered: bool = False,
     ) -> None:
+        """Update each matched track (matches: [row, column] into the stage's rows and tracks)."""
+        for row, col in matches:
+            self._apply_match(
+                self.tracks[tracks[col]],
+                frame,
+                int(rows[row]),
+                update_embedding=update_embedding,
+                recovered=recovered,
+            )
+
+    def _apply_match(
+        self, track: Track, frame: _Frame, row: int, *, update_embedding: bool, recovered: bool
+    ) -> None:
         cfg = self.config
+        dets = frame.dets
         detection = dets.boxes[row]
         gap = track.time_since_update
         reupdate = track.kf.frozen
@@ -243,47 +295,58 @@ class GraspTracker:
             embedding_alpha=alpha,
             cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
         )
-        if self.trace_enabled:
+        if frame.events is not None:
             if reupdate:
-                events.append(
+                frame.events.append(
                     TrackEvent(
                         "reupdated", track.id, row, f"ORU over {track.kf.last_gap} frames ({gap - 1} missed)"
                     )
                 )
             if recovered:
-                events.append(
+                frame.events.append(
                     TrackEvent("recovered", track.id, row, "matched by OCR on its last observation")
                 )
 
-    def _start_track(
-        self, dets: MeasuredDetections, row: int, inputs: FrameInputs, events: list[TrackEvent] | None
+    def _trace_stage(
+        self,
+        frame: _Frame,
+        name: StageName,
+        rows: np.ndarray,
+        tracks: np.ndarray,
+        cues: dict[str, np.ndarray],
+        kept: np.ndarray,
+        rejected: np.ndarray,
+        shortcut: bool,
     ) -> None:
+        if self.trace_enabled:
+            frame.stages.append(
+                stage_trace(
+                    name,
+                    rows,
+                    [self.tracks[i] for i in tracks],
+                    cues,
+                    self._geometric_cue,
+                    self.config.iou_threshold,
+                    kept,
+                    rejected,
+                    shortcut,
+                )
+            )
+
+    # --- after the stages ---------------------------------------------------------------------------
+    def _occlude_and_miss(self, frame: _Frame, tracks_left: np.ndarray) -> None:
+        """The tracks no stage matched: DANC's occlusion test (with the depth state), then a missed frame
+        each (ORU's bookkeeping starts at the first)."""
         cfg = self.config
-        depth = float(dets.depths[row])
-        if cfg.depth_state and not math.isfinite(depth):
-            # No valid depth under the object: start from the frame's median depth rather than NaN.
-            assert inputs.depth is not None
-            valid = inputs.depth[np.isfinite(inputs.depth) & (inputs.depth > 0)]
-            depth = float(np.median(valid)) if valid.size else 1.0
-        track = Track(
-            self._next_id,
-            dets.boxes[row],
-            row,
-            cfg.delta_t,
-            depth=depth,
-            depth_noise=self._depth_noise,
-            embedding=None if dets.embeddings is None else dets.embeddings[row],
-            cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
-            docm_depth_scale=cfg.docm_depth_scale if cfg.docm else None,
-        )
-        if cfg.danc:
-            # Born occluded: the first predictions are as uncertain as those after an occluded match.
-            track.occlusion = float(dets.occlusion[row])
-            track.kf.noise_scale = 1.0 + cfg.occlusion_alpha * track.occlusion
-        self._next_id += 1
-        self.tracks.append(track)
-        if events is not None:
-            events.append(TrackEvent("birth", track.id, row))
+        if cfg.danc and cfg.depth_state and tracks_left.size:
+            self._occlude_missed_tracks(
+                [self.tracks[i] for i in tracks_left], frame.predicted[tracks_left], frame.dets
+            )
+        for index in tracks_left:
+            track = self.tracks[index]
+            if frame.events is not None and track.time_since_update == 1:
+                frame.events.append(TrackEvent("lost", track.id))
+            track.mark_missed()
 
     def _occlude_missed_tracks(
         self, tracks: Sequence[Track], predicted: np.ndarray, dets: MeasuredDetections
@@ -310,6 +373,41 @@ class GraspTracker:
                 track.occlusion = float(score)
                 track.kf.noise_scale = 1.0 + cfg.occlusion_alpha * float(score)
 
+    def _births(self, frame: _Frame, rows_left: np.ndarray) -> None:
+        """A new track for each high detection that no stage matched, in OC-SORT's order."""
+        for row in rows_left:
+            self._start_track(frame, int(row))
+
+    def _start_track(self, frame: _Frame, row: int) -> None:
+        cfg = self.config
+        dets = frame.dets
+        depth = float(dets.depths[row])
+        if cfg.depth_state and not math.isfinite(depth):
+            # No valid depth under the object: start from the frame's median depth rather than NaN.
+            depth_map = frame.measurer.inputs.depth
+            assert depth_map is not None
+            valid = depth_map[np.isfinite(depth_map) & (depth_map > 0)]
+            depth = float(np.median(valid)) if valid.size else 1.0
+        track = Track(
+            self._next_id,
+            dets.boxes[row],
+            row,
+            cfg.delta_t,
+            depth=depth,
+            depth_noise=self._depth_noise,
+            embedding=None if dets.embeddings is None else dets.embeddings[row],
+            cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
+            docm_depth_scale=cfg.docm_depth_scale if cfg.docm else None,
+        )
+        if cfg.danc:
+            # Born occluded: the first predictions are as uncertain as those after an occluded match.
+            track.occlusion = float(dets.occlusion[row])
+            track.kf.noise_scale = 1.0 + cfg.occlusion_alpha * track.occlusion
+        self._next_id += 1
+        self.tracks.append(track)
+        if frame.events is not None:
+            frame.events.append(TrackEvent("birth", track.id, row))
+
     def _report_and_prune(self, events: list[TrackEvent] | None) -> np.ndarray:
         """OC-SORT's output rule (reverse track order) and deletion after max_age missed frames."""
         cfg = self.config
@@ -331,25 +429,20 @@ class GraspTracker:
                     )
         return np.array(rows, dtype=np.float64).reshape(-1, 7)
 
-    # --- tracing ------------------------------------------------------------------------------------
-    def _trace_stage(
-        self,
-        name: StageName,
-        det_rows: np.ndarray,
-        tracks: Sequence[Track],
-        cues: dict[str, np.ndarray],
-        kept: np.ndarray,
-        rejected: np.ndarray,
-        shortcut: bool,
-    ) -> StageTrace:
-        return stage_trace(
-            name,
-            det_rows,
-            tracks,
-            cues,
-            self._geometric_cue,
-            self.config.iou_threshold,
-            kept,
-            rejected,
-            shortcut,
+    def _frame_trace(
+        self, frame: _Frame, track_traces: list[TrackTrace], outputs: np.ndarray, clouds: CloudStats | None
+    ) -> FrameTrace:
+        """Everything this update did, as the recording, the diff and the causes of ID switches read it."""
+        finish_track_traces(track_traces, self.tracks, frame.track_clouds)
+        assert frame.events is not None
+        return FrameTrace(
+            frame_index=self.frame_count,
+            voxel_size=frame.measurer.voxel_size,
+            depth_unit=frame.measurer.inputs.depth_unit,
+            clouds=clouds,
+            detections=detection_trace(frame.dets),
+            tracks=track_traces,
+            stages=frame.stages,
+            events=frame.events,
+            outputs=outputs,
         )
