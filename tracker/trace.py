@@ -28,7 +28,14 @@ CUE_NAMES = ("iou2d", "voxel_iou", "direction", "appearance", "appearance_weight
 
 @dataclass
 class DetectionTrace:
-    """The frame's detections and the 3D view of each (arrays indexed by input row)."""
+    """The frame's detections as the stages saw them (arrays indexed by input row): each row's tier and
+    what was measured on it, its depth, DANC occlusion and cloud.
+
+    The recording logs them over the image (boxes with tier, depth and occlusion; masks painted by
+    depth; clouds and voxels); the diff keeps all but the clouds to compare runs detection by detection:
+    an ID switch's report names the detection's depth and occluder, and a frame where an object's
+    detection was dropped (tier 0) is the "dropped" cause of a fragmentation.
+    """
 
     boxes: np.ndarray
     """(N, 5) x1, y1, x2, y2, score."""
@@ -48,7 +55,13 @@ class DetectionTrace:
 
 @dataclass
 class TrackTrace:
-    """One track as the stages saw it: after this frame's prediction, before any update."""
+    """One track as the stages saw it, after this frame's prediction and before any update, and its
+    state after the update (the posterior, when it survived the frame).
+
+    The recording draws the predicted box, the covariance ellipsoid and the cloud, and plots the Kalman
+    state; the diff keeps the predicted depth, the DANC scale and the occlusion, from which the causes of
+    ID switches tell crossings at similar depth from crossings that depth separates.
+    """
 
     track_id: int
     predicted_box: np.ndarray
@@ -77,7 +90,14 @@ class TrackTrace:
 
 @dataclass
 class StageTrace:
-    """One association stage: the candidate pairs, each cue, the gate and the decisions."""
+    """One association stage (high, low = BYTE, ocr): the candidate pairs, every cue matrix, the gate and
+    the decisions.
+
+    Every cue is kept, not only the one that decided, so that the viewer shows why a pair won, the diff
+    sets two runs' cues side by side pair by pair, and the causes of ID switches tell which stage took a
+    detection and which cue tipped it (geometry, direction or appearance). `matches` is what
+    grasp_viewer.decisions reads to know which stage took each detection.
+    """
 
     name: StageName
     det_rows: np.ndarray
@@ -100,22 +120,43 @@ class StageTrace:
 
 @dataclass
 class TrackEvent:
+    """Something that happened to a track this frame, in the order it happened: a birth, a death after
+    max_age, lost (its first missed frame), reupdated (OC-SORT's ORU over a gap), recovered (matched by
+    OCR on its last observation).
+
+    The recording writes them as the frame's log lines; births tell grasp_viewer.decisions which
+    detection started which track, which the diff and the causes of ID switches build on.
+    """
+
     kind: EventKind
     track_id: int
     det_index: int = -1
     """Input detection row involved (-1 for none)."""
     detail: str = ""
+    """Why, in words, for the log line (e.g. "ORU over 4 frames (3 missed)")."""
 
 
 @dataclass
 class FrameTrace:
+    """Everything one tracker step did: the detections and tracks as the stages saw them, each stage's
+    cues and decisions, the events and the outputs, as plain data.
+
+    The tracker fills it only when tracing. The recording writer logs it, grasp_viewer.reader reads it
+    back from a recording into these same types, and the diff and the causes of ID switches work on it
+    either way, so a run and its recording explain a frame alike.
+    """
+
     frame_index: int
+    """The tracker step (1 for the first update), not the sequence's frame number."""
     voxel_size: float
     """Voxel edge used on this frame, in depth_unit (the configured value or the unit's default)."""
     detections: DetectionTrace
     tracks: list[TrackTrace]
+    """Every track after this frame's prediction, in the tracker's order."""
     stages: list[StageTrace]
+    """The stages in order: stage 1 always, BYTE and OCR when they had pairs to compare."""
     events: list[TrackEvent]
+    """In the order they happened."""
     outputs: np.ndarray
     """(M, 7) the FrameResult rows: x1, y1, x2, y2, track_id, score, det_index."""
     depth_unit: DepthUnit = "m"
