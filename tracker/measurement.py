@@ -33,9 +33,10 @@ class MeasuredDetections:
 
     boxes: np.ndarray
     high_rows: np.ndarray
-    """Rows of stage 1 and OCR, which may start tracks (score > det_thresh), ascending."""
+    """Rows of stage 1 and OCR, which may start tracks (score > det_thresh; under empty_cloud 'skip' only
+    those with a cloud), ascending."""
     low_rows: np.ndarray
-    """Rows of the BYTE stage only (low_score_thresh < score < det_thresh), ascending."""
+    """Rows of the BYTE stage only (low_score_thresh < score < det_thresh; likewise), ascending."""
     depths: np.ndarray
     clouds: CloudSet | None
     """One cloud per input row (empty for rows below the low threshold)."""
@@ -52,7 +53,8 @@ class MeasuredDetections:
 
 
 class FrameMeasurer:
-    """Measures one frame's objects for one configuration; the tracker makes one per update."""
+    """Measures one frame's objects for one configuration; the tracker makes one per update. The
+    box-prompted segmenter's seconds go to `times` under "prompts": they are perception, not tracking."""
 
     def __init__(
         self, config: TrackerConfig, inputs: FrameInputs, *, tracing: bool, times: StageTimes
