@@ -14,9 +14,9 @@ from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, run_sequence
 from tracker.config import GRASPTRACK
-from tracker.frame import InstanceMask
 from tracker.io.sequence import FrameContext
 from tracker.io.sources import open_sequences
+from tracker.masks import InstanceMask
 from tracker.perception.pipeline import prompt_boxes
 
 

@@ -64,8 +64,8 @@ from grasp_viewer.recording.recorded import (
     TrackSeries,
     TrackSpan,
 )
+from tracker.cloud_stats import CloudStats
 from tracker.errors import InputError, first_line
-from tracker.frame import CloudStats
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent

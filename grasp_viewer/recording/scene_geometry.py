@@ -11,8 +11,8 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
-from tracker.frame import InstanceMask
 from tracker.geometry import Camera
+from tracker.masks import InstanceMask
 
 COVARIANCE_SIGMAS = 2.0
 """Half-axes of the covariance ellipsoid in standard deviations (2-sigma: ~74% of a 3-D Gaussian)."""

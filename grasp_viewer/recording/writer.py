@@ -87,12 +87,14 @@ from grasp_viewer.recording.scene_geometry import (
     track_colors,
 )
 from grasp_viewer.support.interrupts import held_interrupts
+from tracker.cloud_stats import CloudStats
 from tracker.config import TrackerConfig
 from tracker.decisions import decisions
-from tracker.frame import CloudStats, DepthUnit, InstanceMask
+from tracker.depth_units import DepthUnit
 from tracker.geometry import Camera
 from tracker.io.atomic import create_temporary
 from tracker.io.mot import SequenceInfo
+from tracker.masks import InstanceMask
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 from tracker.voxels import voxel_indices

@@ -30,11 +30,11 @@ from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.support.interrupts import held_interrupts
 from grasp_viewer.support.progress import note_if_slow, progress_bar, stderr
+from tracker.cloud_stats import CloudStats
 from tracker.compiled import load_kernels
 from tracker.config import TrackerConfig
 from tracker.depth_units import DepthUnit
 from tracker.errors import InputError
-from tracker.frame import CloudStats
 from tracker.grasptrack import GraspTracker
 from tracker.io.atomic import remove_stale_temporaries
 from tracker.io.mot import TrackResults, format_results, write_atomic

@@ -15,8 +15,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from tracker.cloud_stats import CloudStats
 from tracker.decisions import Decisions, decisions
-from tracker.frame import CloudStats
 from tracker.metrics import FragmentEvent, IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 
