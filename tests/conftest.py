@@ -9,6 +9,7 @@ set up. test_session.py checks that.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -21,10 +22,16 @@ rerun_home.isolate()
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
+CLI_TESTS = Path(__file__).resolve().parent / "cli"
+"""End-to-end tests of the command line: each is marked `cli` (`-m "not cli"` leaves them out)."""
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """`@pytest.mark.shared(*parts)`: skip unless SHARED_DATA/<parts> exists (a fresh clone has no
-    ../shared); `-m "not shared"` deselects these tests."""
+    ../shared); `-m "not shared"` deselects these tests. Tests under tests/cli/ get the `cli` marker."""
     for item in items:
+        if item.path.is_relative_to(CLI_TESTS):
+            item.add_marker(pytest.mark.cli)
         missing = [
             p for p in (SHARED_DATA.joinpath(*m.args) for m in item.iter_markers("shared")) if not p.exists()
         ]

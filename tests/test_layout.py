@@ -21,6 +21,8 @@ PACKAGES = ("tracker", "grasp_viewer", "tests", "benchmarks")
 APPLICATION = "grasp_viewer"
 WINGS = ("support", "recording", "run", "triage", "viewer", "report", "studies", "flags", "commands")
 """The application's wings, lowest first: each imports only the wings before it (and the library)."""
+MAX_MODULE_LINES = 600
+"""A module longer than this holds more than one idea (issue 21's bound)."""
 
 
 def module_files(root: Path, packages: Iterable[str] = PACKAGES) -> dict[str, Path]:
@@ -107,6 +109,28 @@ def test_no_import_circle_anywhere_in_the_tree() -> None:
 def test_each_wing_imports_only_wings_below_it() -> None:
     graph = import_graph(REPO)
     assert layering_errors(graph) == []
+
+
+def test_the_library_tests_import_no_application() -> None:
+    """tests/tracker/ mirrors the library: its tests run (`pytest tests/tracker`) without the application."""
+    graph = import_graph(REPO)
+    reaching = {
+        f"{module} imports {target}"
+        for module, targets in graph.items()
+        if module.startswith("tests.tracker.")
+        for target in targets
+        if target.startswith(APPLICATION)
+    }
+    assert reaching == set()
+
+
+def test_no_module_is_longer_than_600_lines() -> None:
+    long = {
+        name: length
+        for name, path in module_files(REPO, ["tracker", APPLICATION]).items()
+        if (length := len(path.read_text().splitlines())) > MAX_MODULE_LINES
+    }
+    assert long == {}
 
 
 def test_every_application_module_lives_in_a_wing() -> None:

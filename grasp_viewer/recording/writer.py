@@ -25,13 +25,10 @@ the geometry and colours drawn here come from scene_geometry.py, the images' enc
 
 from __future__ import annotations
 
-import json
 import os
-import platform
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, replace
-from importlib import metadata
+from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
@@ -62,16 +59,13 @@ from grasp_viewer.recording.layout import (
     IMAGE,
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
-    LAYOUT_VERSION,
     MASKS,
     MATRIX_TABLE,
     PARTIAL_SUFFIX,
     PREDICTED,
-    RESERVED_PROPERTIES,
     RGB,
     SUMMARY,
     TIMELINE,
-    TOOL,
     TRACK_BOXES,
     UNMATCHED_DETECTION_ID,
     WORLD,
@@ -79,8 +73,8 @@ from grasp_viewer.recording.layout import (
     track_path,
 )
 from grasp_viewer.recording.matrix_text import stage_markdown
+from grasp_viewer.recording.properties import StoredAs, log_property, log_recording_properties
 from grasp_viewer.recording.scene_geometry import (
-    COVARIANCE_SIGMAS,
     camera_ellipsoids,
     paint_masks,
     strided_camera,
@@ -88,7 +82,6 @@ from grasp_viewer.recording.scene_geometry import (
 )
 from grasp_viewer.support.interrupts import held_interrupts
 from tracker.cloud_stats import CloudStats
-from tracker.config import TrackerConfig
 from tracker.decisions import decisions
 from tracker.depth_units import DepthUnit
 from tracker.geometry import Camera
@@ -104,19 +97,6 @@ CloseStatus = Literal["complete", "interrupted", "failed"]
 
 _ANNOTATION_START_CAPACITY = 256
 NO_CLOUD = np.empty((0, 3), np.float32)
-
-
-def _version(package: str) -> str:
-    try:
-        return metadata.version(package)
-    except metadata.PackageNotFoundError:
-        return "unknown"
-
-
-def _scalar_fields(values: Mapping[str, Any]) -> dict[str, Any]:
-    """The plain fields (str, number, bool) to show as AnyValues; None and nested values have no single
-    Arrow type and live only in the JSON copy."""
-    return {k: v for k, v in values.items() if isinstance(v, str | int | float | bool)}
 
 
 def depth_quality_plots(stats: CloudStats) -> dict[str, float]:
@@ -182,7 +162,10 @@ class RecordingWriter:
             blueprint = default_blueprint(with_images=self._with_images, config=config)
             # save() before any log: data logged without a sink would be buffered in RAM.
             self._rec.save(self.partial_path, default_blueprint=blueprint)
-            self._log_properties(config, source, dict(properties or {}))
+            stored = StoredAs(mode, depth_unit, depth_storage, jpeg_quality)
+            log_recording_properties(
+                self._rec, sequence, camera, stored, config, source, dict(properties or {})
+            )
             self._log_static_scene()
             # On disk before the first frame, so even a file whose writer is killed at once says what it is.
             self._rec.flush()
@@ -207,50 +190,6 @@ class RecordingWriter:
             self.close(status="failed", detail=f"{kind.__name__}: {error}")
 
     # --- static content -----------------------------------------------------------------------------
-    def _log_properties(self, config: Mapping[str, Any], source: str, extra: dict[str, Any]) -> None:
-        rec = self._rec
-        sequence = {**asdict(self.sequence), "source": source}
-        camera = None if self.camera is None else asdict(self.camera)
-        stride = self.depth_storage.stride(self.sequence.width)
-        rec.send_recording_name(f"{self.sequence.name} ({self.mode})")
-        rec.send_property(
-            "grasp_viewer",
-            rr.AnyValues(
-                tool=TOOL,
-                layout_version=LAYOUT_VERSION,
-                mode=self.mode,
-                depth_unit=self.depth_unit,
-                # The voxel edge the tracker used, in the depth's unit (config None = the unit's default).
-                voxel_size=TrackerConfig.from_dict(dict(config)).voxel_size_for(self.depth_unit),
-                depth_units_per_unit=DEPTH_STORAGE_SCALE[self.depth_unit],
-                depth_stride=stride,
-                depth_encoding=self.depth_storage.encoding,
-                jpeg_quality=self.jpeg_quality,
-                unmatched_detection_id=UNMATCHED_DETECTION_ID,
-                covariance_sigmas=COVARIANCE_SIGMAS,
-                # Exact copies (None, int vs float) for replay; the fields below are for people.
-                config_json=json.dumps(dict(config), sort_keys=True),
-                sequence_json=json.dumps(sequence, sort_keys=True),
-                camera_json=json.dumps(camera),
-            ),
-        )
-        for name, values in (("config", config), ("sequence", sequence)):
-            if _scalar_fields(values):  # AnyValues refuses an empty bundle
-                rec.send_property(name, rr.AnyValues(**_scalar_fields(values)))
-        if camera is not None:
-            rec.send_property("camera", rr.AnyValues(**camera))
-        rec.send_property(
-            "versions",
-            rr.AnyValues(
-                grasp_viewer=_version("grasp-viewer"),
-                rerun_sdk=rr.__version__,
-                numpy=np.__version__,
-                python=platform.python_version(),
-            ),
-        )
-        if extra:
-            self.log_property("run", extra)
-
     def _log_static_scene(self) -> None:
         rec = self._rec
         self._grow_annotations(1)
@@ -570,12 +509,8 @@ class RecordingWriter:
             )
 
     def log_property(self, name: str, values: Mapping[str, Any]) -> None:
-        """A recording property (e.g. "metrics" once the run is evaluated): its fields for people, and
-        an exact JSON copy that Recording.property(name) returns. values must be JSON-serialisable."""
-        if name in RESERVED_PROPERTIES:
-            raise ValueError(f"property name {name!r} is reserved by the recording layout")
-        fields = _scalar_fields(values)
-        self._rec.send_property(name, rr.AnyValues(**fields, json=json.dumps(dict(values), sort_keys=True)))
+        """A recording property (properties.log_property), e.g. "metrics" once the run is evaluated."""
+        log_property(self._rec, name, values)
 
     # --- end ----------------------------------------------------------------------------------------
     def _send(self) -> None:

@@ -247,7 +247,7 @@ class DepthAnythingV2:
     input_size: shorter network-input side in pixels (518, the trained size; larger is slower, not better).
     device: torch device, "cpu" (default), "cuda" or "cuda:N".
     precision: "auto" (float16 autocast on CUDA, float32 on the CPU), "float32", "float16", "bfloat16".
-        Half precision changes the map slightly (tests/test_perception_gpu.py states by how much).
+        Half precision changes the map slightly (test_perception_gpu.py states by how much).
     threads: CPU threads for torch (default: the usable cores).
     unit: "m" for metric checkpoints, "relative255" for relative ones (see the module: inverted-minmax).
     """

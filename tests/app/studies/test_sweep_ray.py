@@ -22,8 +22,8 @@ from grasp_viewer.run.service import SequenceSpec  # noqa: E402
 from grasp_viewer.studies.backends import ray_session, run_jobs  # noqa: E402
 from grasp_viewer.studies.jobs import Job  # noqa: E402
 from tests.helpers.cli import run_cli  # noqa: E402
-from tests.test_diff_split import PERCEPTION as SPLIT_PERCEPTION  # noqa: E402
-from tests.test_diff_split import SCENES as SPLIT_SCENES  # noqa: E402
+from tests.helpers.split_scenes import PERCEPTION as SPLIT_PERCEPTION  # noqa: E402
+from tests.helpers.split_scenes import SCENES as SPLIT_SCENES  # noqa: E402
 from tracker.config import OCSORT  # noqa: E402
 from tracker.errors import InputError  # noqa: E402
 

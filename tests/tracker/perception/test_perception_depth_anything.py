@@ -7,55 +7,17 @@ import json
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from tracker.errors import InputError
-from tracker.io.sequence import FrameContext
 
 pytest.importorskip("torch")
 pytest.importorskip("transformers")
 
+from tests.helpers.tiny_models import FAST_INPUT, frame_of, tiny_depth_anything
 from tracker.perception import depth_anything as da
-
-FAST_INPUT = 70
-"""A 5-patch network input: the code path of 518 at a fraction of the time, where the size does not matter."""
-
-
-def tiny_model(kind: str = "relative", hidden_size: int = 32) -> object:
-    """A Depth Anything V2 of the Small layout, shrunk: a 4-layer DINOv2 of width `hidden_size`."""
-    import torch
-    from transformers import DepthAnythingConfig, DepthAnythingForDepthEstimation, Dinov2Config
-
-    backbone = Dinov2Config(
-        hidden_size=hidden_size,
-        num_hidden_layers=4,
-        num_attention_heads=2,
-        mlp_ratio=2,
-        patch_size=14,
-        image_size=518,
-        out_indices=[1, 2, 3, 4],
-        apply_layernorm=True,
-        reshape_hidden_states=False,
-    )
-    config = DepthAnythingConfig(
-        backbone_config=backbone,
-        reassemble_hidden_size=hidden_size,
-        patch_size=14,
-        neck_hidden_sizes=[8, 16, 32, 64],
-        fusion_hidden_size=16,
-        head_hidden_size=8,
-        depth_estimation_type=kind,
-        max_depth=20 if kind == "metric" else 1,
-    )
-    torch.manual_seed(0)
-    model = DepthAnythingForDepthEstimation(config)
-    with torch.no_grad():
-        # Random weights leave the final ReLU almost all zero (a flat map); a positive bias gives texture.
-        model.head.conv3.bias.fill_(1.0)
-    return model
 
 
 @pytest.fixture(scope="module")
@@ -66,12 +28,8 @@ def checkpoints(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "metric": root / "Depth-Anything-V2-Metric-Indoor-Small-hf",
     }
     for kind, folder in folders.items():
-        tiny_model(kind).save_pretrained(folder)
+        tiny_depth_anything(kind).save_pretrained(folder)
     return folders
-
-
-def frame_of(image: np.ndarray, index: int = 1) -> FrameContext:
-    return FrameContext(sequence=SimpleNamespace(image=lambda _: image), index=index)  # type: ignore[arg-type]
 
 
 def test_checkpoint_folder_looks_like_the_real_one(checkpoints: dict[str, Path]) -> None:
@@ -280,7 +238,7 @@ def test_checkpoint_of_another_architecture(checkpoints: dict[str, Path], tmp_pa
     assert "model_type is 'dinov2', not 'depth_anything'" in one_line_error(dinov2)
 
     wider = tmp_path / "wider"  # weights of a wider model under the tiny model's config
-    tiny_model(hidden_size=48).save_pretrained(wider)
+    tiny_depth_anything(hidden_size=48).save_pretrained(wider)
     (wider / "config.json").write_text((checkpoints["relative"] / "config.json").read_text())
     assert "weights do not fit its config.json" in one_line_error(wider)
 

@@ -6,38 +6,17 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from tracker.errors import InputError
-from tracker.io.sequence import FrameContext
 
 torch = pytest.importorskip("torch")
 pytest.importorskip("sam2.modeling.backbones.vitdet", reason="needs efficient-track-anything (EfficientTAM)")
 
+from tests.helpers.tiny_models import BOXES, TINY, WIDER, frame_of, random_image, save_checkpoint  # noqa: E402
 from tracker.perception import efficienttam as et  # noqa: E402
-
-# The real variants' layout, shrunk: 3 ViT blocks (the last global), width 32, a 256 px input, 4x4 windows.
-SHRUNK = {
-    "depth": 3,
-    "num_heads": 2,
-    "global_blocks": (2,),
-    "image_size": 256,
-    "hidden_dim": 32,
-    "window_size": 4,
-}
-TINY = et.EfficientTAMArch("efficienttam_tiny_test", embed_dim=32, **SHRUNK)
-WIDER = et.EfficientTAMArch("efficienttam_wider_test", embed_dim=48, **SHRUNK)
-BOXES = np.array([[10.0, 12.0, 60.0, 100.0], [80.0, 20.0, 150.0, 110.0], [0.0, 0.0, 159.0, 119.0]])
-
-
-def save_checkpoint(arch: et.EfficientTAMArch, path: Path, seed: int = 0) -> Path:
-    torch.manual_seed(seed)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"model": et.build_model(arch).state_dict()}, path)
-    return path
 
 
 @pytest.fixture(scope="module")
@@ -55,14 +34,6 @@ def checkpoint(models_dir: Path) -> Path:
 @pytest.fixture(scope="module")
 def segmenter(checkpoint: Path) -> et.EfficientTAMSegmenter:
     return et.EfficientTAMSegmenter(checkpoint, arch=TINY, boxes_per_batch=2)
-
-
-def frame_of(image: np.ndarray, index: int = 1) -> FrameContext:
-    return FrameContext(sequence=SimpleNamespace(image=lambda _: image), index=index)  # type: ignore[arg-type]
-
-
-def random_image(seed: int, shape: tuple[int, int] = (120, 160)) -> np.ndarray:
-    return np.random.default_rng(seed).integers(0, 256, (*shape, 3), dtype=np.uint8)
 
 
 def test_one_mask_per_box_in_order_inside_the_image(segmenter: et.EfficientTAMSegmenter) -> None:

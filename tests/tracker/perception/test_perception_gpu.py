@@ -17,8 +17,15 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
 pytest.importorskip("sam2.modeling.backbones.vitdet", reason="needs efficient-track-anything (EfficientTAM)")
 
-from tests.test_perception_depth_anything import FAST_INPUT, tiny_model  # noqa: E402
-from tests.test_perception_efficienttam import BOXES, TINY, frame_of, random_image, save_checkpoint  # noqa: E402
+from tests.helpers.tiny_models import (  # noqa: E402
+    BOXES,
+    FAST_INPUT,
+    TINY,
+    frame_of,
+    random_image,
+    save_checkpoint,
+    tiny_depth_anything,
+)
 from tracker.errors import InputError  # noqa: E402
 from tracker.masks import InstanceMask  # noqa: E402
 from tracker.perception import depth_anything as da  # noqa: E402
@@ -38,7 +45,7 @@ def tam_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def depth_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("depth") / "Depth-Anything-V2-Small-hf"
-    tiny_model("relative").save_pretrained(folder)
+    tiny_depth_anything("relative").save_pretrained(folder)
     return folder
 
 

@@ -19,15 +19,11 @@ from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.cli import run_cli
 from tests.helpers.paused_run import start, wait_until_paused
 from tests.helpers.report_html import parse, parse_index
+from tests.helpers.split_scenes import PERCEPTION, SCENES
 
 pytestmark = pytest.mark.slow
 
 FRAMES = 20
-SCENES = ("approach", "crossing")
-"""Sorted: the split's order. crossing makes an ID switch in 20 frames with this perception."""
-# The offline perception a MOT folder has without models (depth and masks of the export are per
-# sequence, which --depth-dir cannot name for a split); box masks keep the test fast.
-PERCEPTION = ("--detector", "public", "--depth", "box-height", "--masks", "box", "--reid", "none")
 RUNS = ("iou2d", "voxel")
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers.shared_data import REPO
 from tracker.errors import InputError
 from tracker.io import atomic
 from tracker.io.atomic import (
@@ -25,7 +26,6 @@ from tracker.io.atomic import (
 )
 from tracker.io.outputs import OutputBusyError, check_output, claim_output, claim_outputs, lock_path
 
-REPO = Path(__file__).resolve().parents[1]
 PAYLOAD_BYTES = 1 << 20
 
 

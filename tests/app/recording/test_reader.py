@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from grasp_viewer.recording import writer as recording_module
+from grasp_viewer.recording import properties as recording_properties
 from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.recording.writer import RecordingWriter
+from tests.helpers.shared_data import REPO
 from tests.helpers.walkers import TracedRun, traced_run
 from tracker.errors import InputError
 
-TESTS = Path(__file__).resolve().parent
 RERUN = Path(sys.executable).with_name("rerun")
 
 
@@ -126,7 +126,7 @@ def test_a_killed_writer_leaves_a_partial_file_whose_frames_can_be_read(
     run: TracedRun, tmp_path: Path
 ) -> None:
     target = tmp_path / "killed.rrd"
-    script = textwrap.dedent(CHILD).format(repo=str(TESTS.parent), frames=len(run.frames), path=str(target))
+    script = textwrap.dedent(CHILD).format(repo=str(REPO), frames=len(run.frames), path=str(target))
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
     try:
@@ -236,7 +236,7 @@ def test_a_recording_of_another_layout_version(
     run: TracedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = tmp_path / "future.rrd"
-    monkeypatch.setattr(recording_module, "LAYOUT_VERSION", 99)
+    monkeypatch.setattr(recording_properties, "LAYOUT_VERSION", 99)
     with writer(run, path) as rec:
         log(rec, run, 2)
     monkeypatch.undo()

@@ -10,6 +10,7 @@ import pytest
 
 from grasp_viewer.triage.model import CAUSES, CuePair, DetectionFacts, SwitchEvent, TrackFacts
 from grasp_viewer.triage.switch_causes import cause_counts, classify, explain_run, missed_frames
+from tests.helpers.shared_data import REPO
 from tests.helpers.turnback import scene_comparison, traced_scene
 
 CONFIG = {"max_age": 30, "association": "voxel"}
@@ -102,9 +103,8 @@ def test_each_cause_on_a_switch_built_to_have_it(cause: str) -> None:
 
 
 def test_every_cause_has_a_case_and_a_readme_definition() -> None:
-    from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (REPO / "README.md").read_text()
     section = readme[readme.index("### Causes of ID switches") :]
     assert set(CASES) == set(CAUSES)
     for cause in CAUSES:

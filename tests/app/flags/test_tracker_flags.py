@@ -19,10 +19,10 @@ from grasp_viewer.flags.tracker_flags import field_help
 from grasp_viewer.run.choices import TrackerChoice
 from grasp_viewer.run.config_fields import config_field, config_fields, parse_value
 from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import REPO
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.errors import InputError
 
-REPO = Path(__file__).resolve().parents[1]
 TRACKER_COMMANDS = ("run", "diff", "replay", "ablate", "tune")
 
 
