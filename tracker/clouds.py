@@ -18,7 +18,7 @@ import numpy as np
 
 from tracker.depth_units import DepthUnit
 from tracker.geometry import Camera
-from tracker.masks import InstanceMask, box_window, mask_window
+from tracker.masks import InstanceMask, lattice_windows
 
 EMPTY_CLOUD = np.empty((0, 3), np.float32)
 """The (0, 3) cloud of an object without points, shared (never written to)."""
@@ -111,29 +111,6 @@ def point_indices(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     ends = np.cumsum(sizes)
     shift = np.repeat(starts - (ends - sizes), sizes)
     return np.arange(total, dtype=np.int64) + shift
-
-
-def lattice_windows(
-    boxes: np.ndarray,
-    masks: Sequence[InstanceMask | None],
-    image_shape: tuple[int, int],
-    stride: int = 1,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Every object's pixels (its mask, or its box when the mask is None) on the frame lattice (rows and
-    columns divisible by stride): (N, 5) int64 windows (row0, col0, rows, cols, first bit, -1 for a
-    whole box) and the masks' window bits laid end to end, each in raster order. One lattice for all
-    objects, so a pixel two masks share is in both objects' sets."""
-    windows = np.empty((len(boxes), 5), np.int64)
-    bits, first = [], 0
-    for k, (box, mask) in enumerate(zip(boxes, masks, strict=True)):
-        if mask is None:
-            windows[k] = (*box_window(box, image_shape, stride), -1)
-            continue
-        top, left, bitmap = mask_window(mask, image_shape, stride)
-        windows[k] = (top, left, bitmap.shape[0], bitmap.shape[1], first)
-        bits.append(bitmap.ravel())
-        first += bitmap.size
-    return (np.concatenate(bits) if bits else np.zeros(0, bool)), windows
 
 
 class Measured(NamedTuple):

@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 from tracker.depth_units import DEFAULT_VOXEL_SIZE, DepthUnit
 
-Association = Literal["iou2d", "voxel"]
+Association = Literal["iou2d", "mask_iou", "voxel"]
 Projection = Literal["mask", "box"]
 VoxelGrid = Literal["pair", "global"]
 PrincipalPoint = Literal["camera", "box_center"]
@@ -52,7 +52,8 @@ class TrackerConfig:
 
     # --- GRASPTrack components ----------------------------------------------------------------------
     association: Association = "iou2d"
-    """Geometric cue of every stage: 2D box IoU, or voxel 3D IoU of the objects' point clouds."""
+    """Geometric cue of every stage: 2D box IoU, 2D IoU of the objects' masks (the pixels their clouds are
+    built from: the control for what depth adds), or voxel 3D IoU of the objects' point clouds."""
     depth_state: bool = False
     """9-d Kalman state [x, y, s, r, d, vx, vy, vs, vd] with the object's mean mask depth d. The filtered
     depth is the track's depth wherever one is needed: DOCM measures a track's own motion direction and
@@ -88,18 +89,21 @@ class TrackerConfig:
     """Pixels of a cloud (and of its mean depth): every cloud_stride-th image row and column, on one lattice
     from pixel (0, 0) shared by all objects of all frames; 1 = every valid mask pixel (the paper)."""
     empty_cloud: EmptyCloud = "iou2d"
-    """A pair whose detection or track cloud is empty (empty mask, or no valid depth under it): `iou2d`
-    takes the pair's 2D box IoU as its geometric cue (the box is the only geometry known); `zero` keeps
-    voxel IoU 0 (the formula read literally: the detection cannot match and starts a new track); `skip`
-    leaves such a detection out of association and birth for the frame. Voxel association only."""
+    """A pair whose detection or track cloud is empty (empty mask, or no valid depth under it; for mask
+    IoU: an empty mask): `iou2d` takes the pair's 2D box IoU as its geometric cue (the box is the only
+    geometry known); `zero` keeps the cue 0 (the formula read literally: the detection cannot match and
+    starts a new track); `skip` leaves such a detection out of association and birth for the frame.
+    Voxel and mask association only."""
 
     # --- choices the paper leaves open (DESIGN.md table) ---------------------------------------------
     principal_point: PrincipalPoint = "camera"
     """Principal point of back-projection: the camera's (cx, cy), or the box centre (the paper's formula)."""
     track_cloud: TrackCloudSource = "predicted_box_mask"
-    """Track cloud in stages 1-2: mask prompted by the track's predicted box on this frame, or last cloud."""
+    """Track cloud (and mask) in stages 1-2: the mask prompted by the track's predicted box on this frame,
+    or the last observed cloud (and mask)."""
     ocr_track_cloud: OcrCloudSource = "last_observed"
-    """Track cloud in OCR: the last observed cloud, or a mask prompted on the last observed box now."""
+    """Track cloud (and mask) in OCR: the last observed cloud (and mask), or a mask prompted on the last
+    observed box on this frame (its cloud from this frame's depth)."""
     occlusion_test: OcclusionTest = "iou2d"
     """DANC occlusion overlap: 2D box IoU (default) or voxel IoU between detections."""
     docm_depth_scale: float = 1.0
@@ -172,6 +176,11 @@ class TrackerConfig:
         return self.depth_state or self.docm or self.danc or self.needs_clouds
 
     @property
+    def needs_masks(self) -> bool:
+        """Whether the objects' pixel sets are compared (mask IoU association)."""
+        return self.association == "mask_iou"
+
+    @property
     def needs_clouds(self) -> bool:
         """Whether per-object point clouds are built (voxel association or voxel occlusion test)."""
         return self.association == "voxel" or (self.danc and self.occlusion_test == "voxel")
@@ -199,7 +208,7 @@ class TrackerConfig:
 
 
 _CHOICES: dict[str, set[str]] = {
-    "association": {"iou2d", "voxel"},
+    "association": {"iou2d", "mask_iou", "voxel"},
     "projection": {"mask", "box"},
     "voxel_grid": {"pair", "global"},
     "principal_point": {"camera", "box_center"},

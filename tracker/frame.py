@@ -35,6 +35,8 @@ class FrameInputs:
     embeddings: (N, D) appearance embeddings (L2-normalised here), or None to switch appearance off.
     camera: intrinsics for back-projection (needed whenever clouds are built).
     segment_boxes: box-prompted segmenter on this frame, used for the tracks' predicted boxes.
+    image_size: (H, W) of the frame, which bounds the objects' pixel sets (mask IoU); default: the depth
+        map's shape.
     """
 
     detections: np.ndarray
@@ -44,6 +46,7 @@ class FrameInputs:
     embeddings: np.ndarray | None = None
     camera: Camera | None = None
     segment_boxes: BoxSegmenter | None = field(default=None, compare=False)
+    image_size: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         dets = np.asarray(self.detections, dtype=np.float64)
@@ -68,6 +71,8 @@ class FrameInputs:
             if depth.dtype != np.float32:
                 depth = depth.astype(np.float32)
             object.__setattr__(self, "depth", depth)
+        if self.image_size is not None and self.depth is not None and self.image_shape != self.depth.shape:
+            raise ValueError(f"depth map of shape {self.depth.shape} for a frame of size {self.image_size}")
         if self.masks is not None:
             if len(self.masks) != count:
                 raise ValueError(f"got {len(self.masks)} masks for {count} detections")
@@ -84,6 +89,9 @@ class FrameInputs:
 
     @property
     def image_shape(self) -> tuple[int, int] | None:
+        """(H, W) of the frame, None when neither the depth map nor image_size gives it."""
+        if self.image_size is not None:
+            return (int(self.image_size[0]), int(self.image_size[1]))
         return None if self.depth is None else (int(self.depth.shape[0]), int(self.depth.shape[1]))
 
 

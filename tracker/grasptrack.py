@@ -26,15 +26,14 @@ import numpy as np
 
 from tracker.assignment import associate_first_stage, associate_leftover
 from tracker.cloud_stats import CloudStats
-from tracker.clouds import CloudSet
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.cues import iou2d
 from tracker.frame import FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
-from tracker.measurement import FrameMeasurer, MeasuredDetections
-from tracker.stage_cues import GEOMETRIC_CUE, first_stage_cues, geometric_cues
+from tracker.measurement import FrameMeasurer, MeasuredDetections, TrackShapes
+from tracker.stage_cues import first_stage_cues, geometric_cues
 from tracker.timing import StageTimes
-from tracker.trace import FrameTrace, StageName, StageTrace, TrackEvent, TrackTrace
+from tracker.trace import GEOMETRIC_CUE, FrameTrace, StageName, StageTrace, TrackEvent, TrackTrace
 from tracker.trace_builders import detection_trace, finish_track_traces, stage_trace, track_trace
 from tracker.track import Track
 
@@ -47,8 +46,9 @@ class _Frame:
     dets: MeasuredDetections
     predicted: np.ndarray
     """(T, 4) each track's predicted box, in the order of GraspTracker.tracks."""
-    track_clouds: CloudSet | None
-    """Each track's cloud for stages 1-2 (None when neither the stages nor the trace use clouds)."""
+    track_shapes: TrackShapes
+    """Each track's cloud and pixel set for stages 1-2 (None where neither the stages nor the trace use
+    them)."""
     last_boxes: np.ndarray
     """(T, 5) each track's last observation before this frame's matches (OCR compares with it)."""
     events: list[TrackEvent] | None
@@ -129,7 +129,7 @@ class GraspTracker:
             measurer,
             dets,
             predicted,
-            track_clouds=measurer.track_clouds(self.tracks, predicted, dets),
+            track_shapes=measurer.track_shapes(self.tracks, predicted, dets),
             last_boxes=np.array([t.last_observation for t in self.tracks]).reshape(-1, 5),
             events=[] if self.trace_enabled else None,
             stages=[],
@@ -144,7 +144,7 @@ class GraspTracker:
         self._occlude_and_miss(frame, tracks_left)
         self._births(frame, rows_left)
         outputs = self._report_and_prune(frame.events)
-        clouds = measurer.cloud_stats(dets, frame.track_clouds, high.cues)
+        clouds = measurer.cloud_stats(dets, frame.track_shapes.clouds, high.cues)
         times.lap("births and deaths")
         trace = None
         if self.trace_enabled:
@@ -179,7 +179,7 @@ class GraspTracker:
         rows = frame.dets.high_rows
         tracks = np.arange(len(self.tracks))
         cues = first_stage_cues(
-            cfg, frame.measurer.voxel_size, frame.dets, rows, self.tracks, frame.predicted, frame.track_clouds
+            cfg, frame.measurer.voxel_size, frame.dets, rows, self.tracks, frame.predicted, frame.track_shapes
         )
         assignment = associate_first_stage(cues[self._geometric_cue], cues["total"], cfg.iou_threshold)
         self._apply_matches(frame, rows, tracks, assignment.matches, update_embedding=True)
@@ -195,9 +195,9 @@ class GraspTracker:
         rows = frame.dets.low_rows
         if not (self.config.use_byte and rows.size and tracks_left.size):
             return tracks_left
-        clouds = None if frame.track_clouds is None else frame.track_clouds.subset(tracks_left)
+        shapes = frame.track_shapes.subset(tracks_left)
         outcome = self._leftover_stage(
-            frame, "low", rows, tracks_left, frame.predicted[tracks_left], clouds, update_embedding=False
+            frame, "low", rows, tracks_left, frame.predicted[tracks_left], shapes, update_embedding=False
         )
         return outcome.unmatched_tracks
 
@@ -209,7 +209,7 @@ class GraspTracker:
         Returns the detections and the tracks still unmatched."""
         if not (rows_left.size and tracks_left.size):
             return rows_left, tracks_left
-        clouds = frame.measurer.ocr_track_clouds(
+        shapes = frame.measurer.ocr_track_shapes(
             [self.tracks[i] for i in tracks_left], frame.last_boxes[tracks_left]
         )
         outcome = self._leftover_stage(
@@ -218,7 +218,7 @@ class GraspTracker:
             rows_left,
             tracks_left,
             frame.last_boxes[tracks_left, :4],
-            clouds,
+            shapes,
             update_embedding=True,
             recovered=True,
         )
@@ -231,18 +231,18 @@ class GraspTracker:
         rows: np.ndarray,
         tracks: np.ndarray,
         track_boxes: np.ndarray,
-        track_clouds: CloudSet | None,
+        track_shapes: TrackShapes,
         *,
         update_embedding: bool,
         recovered: bool = False,
     ) -> StageOutcome:
         """The shape BYTE and OCR share: the geometric cue between detections (input rows) and tracks
-        (indices into self.tracks, compared at the given boxes and clouds), OC-SORT's leftover
+        (indices into self.tracks, compared at the given boxes and shapes), OC-SORT's leftover
         assignment on it, the matches applied. As in OC-SORT the unmatched sets change only when some
         pair passed the threshold (they come back sorted then)."""
         threshold = self.config.iou_threshold
         cues = geometric_cues(
-            self.config, frame.measurer.voxel_size, frame.dets, rows, track_boxes, track_clouds
+            self.config, frame.measurer.voxel_size, frame.dets, rows, track_boxes, track_shapes
         )
         geometric = cues[self._geometric_cue]
         kept, rejected = associate_leftover(geometric, threshold)
@@ -294,6 +294,7 @@ class GraspTracker:
             embedding=embedding,
             embedding_alpha=alpha,
             cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
+            mask=None if dets.instance_masks is None else dets.instance_masks[row],
         )
         if frame.events is not None:
             if reupdate:
@@ -398,6 +399,7 @@ class GraspTracker:
             embedding=None if dets.embeddings is None else dets.embeddings[row],
             cloud=None if dets.clouds is None else dets.clouds.cloud(row).copy(),
             docm_depth_scale=cfg.docm_depth_scale if cfg.docm else None,
+            mask=None if dets.instance_masks is None else dets.instance_masks[row],
         )
         if cfg.danc:
             # Born occluded: the first predictions are as uncertain as those after an occluded match.
@@ -433,7 +435,7 @@ class GraspTracker:
         self, frame: _Frame, track_traces: list[TrackTrace], outputs: np.ndarray, clouds: CloudStats | None
     ) -> FrameTrace:
         """Everything this update did, as the recording, the diff and the causes of ID switches read it."""
-        finish_track_traces(track_traces, self.tracks, frame.track_clouds)
+        finish_track_traces(track_traces, self.tracks, frame.track_shapes.clouds)
         assert frame.events is not None
         return FrameTrace(
             frame_index=self.frame_count,

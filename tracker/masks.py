@@ -10,6 +10,7 @@ Clouds sample objects on one lattice per frame, every `stride`-th row and column
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,3 +110,26 @@ def box_window(box: np.ndarray, image_shape: tuple[int, int], stride: int = 1) -
     row0, row1, col0, col1 = box_pixel_bounds(box, image_shape)
     row0, col0 = _first_on_lattice(row0, stride), _first_on_lattice(col0, stride)
     return row0, col0, max(0, -(-(row1 - row0) // stride)), max(0, -(-(col1 - col0) // stride))
+
+
+def lattice_windows(
+    boxes: np.ndarray,
+    masks: Sequence[InstanceMask | None],
+    image_shape: tuple[int, int],
+    stride: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every object's pixels (its mask, or its box when the mask is None) on the frame lattice (rows and
+    columns divisible by stride): (N, 5) int64 windows (row0, col0, rows, cols, first bit, -1 for a
+    whole box) and the masks' window bits laid end to end, each in raster order. One lattice for all
+    objects, so a pixel two masks share is in both objects' sets."""
+    windows = np.empty((len(boxes), 5), np.int64)
+    bits, first = [], 0
+    for k, (box, mask) in enumerate(zip(boxes, masks, strict=True)):
+        if mask is None:
+            windows[k] = (*box_window(box, image_shape, stride), -1)
+            continue
+        top, left, bitmap = mask_window(mask, image_shape, stride)
+        windows[k] = (top, left, bitmap.shape[0], bitmap.shape[1], first)
+        bits.append(bitmap.ravel())
+        first += bitmap.size
+    return (np.concatenate(bits) if bits else np.zeros(0, bool)), windows

@@ -1,5 +1,6 @@
-"""What the tracker measures on one frame: each detection's depth, cloud and DANC occlusion score, the
-tracks' clouds for the stages, and how good those clouds were (CloudStats).
+"""What the tracker measures on one frame: each detection's depth, cloud, pixel set (for mask IoU) and DANC
+occlusion score, the tracks' clouds and pixel sets for the stages, and how good the clouds were
+(CloudStats).
 
 What the configuration needs is measured or the frame is refused; what only the trace would show is
 measured when the frame carries its inputs and skipped otherwise, so tracing never changes which frames
@@ -12,6 +13,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,6 +22,7 @@ from tracker.clouds import EMPTY_CLOUD, CloudSet, measure_objects
 from tracker.config import TrackerConfig
 from tracker.cues import iou2d, occlusion_scores
 from tracker.frame import FrameInputs
+from tracker.mask_iou import PixelSets
 from tracker.masks import InstanceMask
 from tracker.timing import StageTimes
 from tracker.track import Track
@@ -45,11 +48,33 @@ class MeasuredDetections:
     embeddings: np.ndarray | None
     pixels: np.ndarray
     """Lattice pixels under each row's mask (or box), valid depth or not (0 where not measured)."""
+    masks: PixelSets | None = None
+    """One pixel set per input row (empty below the low threshold), when mask IoU is compared."""
+    instance_masks: Sequence[InstanceMask] | None = None
+    """The frame's masks by input row under mask projection (a track keeps its last one), else None."""
 
     @property
     def taking_part(self) -> np.ndarray:
         """The rows that take part in this frame (high and low), ascending."""
         return np.union1d(self.high_rows, self.low_rows)
+
+
+class TrackShapes(NamedTuple):
+    """The tracks' shapes a stage compares with the detections': clouds and pixel sets, one per track in
+    the stage's order (None where neither the stage nor the trace uses them)."""
+
+    clouds: CloudSet | None
+    masks: PixelSets | None
+
+    def subset(self, indices: np.ndarray) -> TrackShapes:
+        return TrackShapes(
+            None if self.clouds is None else self.clouds.subset(indices),
+            None if self.masks is None else self.masks.subset(indices),
+        )
+
+
+UNBOUNDED_IMAGE = (1 << 30, 1 << 30)
+"""The image shape a frame without a depth map or a stated size clips pixel sets to (none in effect)."""
 
 
 class FrameMeasurer:
@@ -64,6 +89,7 @@ class FrameMeasurer:
         self.tracing = tracing
         self.voxel_size = config.voxel_size_for(inputs.depth_unit)
         """Voxel edge used on this frame, in its depth unit (the configured value or the unit's default)."""
+        self.image_shape = inputs.image_shape or UNBOUNDED_IMAGE
         self._times = times
 
     def detections(self, high_rows: np.ndarray, low_rows: np.ndarray) -> MeasuredDetections:
@@ -82,17 +108,34 @@ class FrameMeasurer:
         occlusion = np.zeros(count)
         occluder = np.full(count, -1, np.int64)
         embeddings = inputs.embeddings if cfg.appearance else None
+        instance_masks = inputs.masks if cfg.projection == "mask" else None
+        masks: PixelSets | None = None
+        if cfg.needs_masks or (self.tracing and self._has_masks()):
+            masks = PixelSets.of(
+                boxes[rows, :4], self._detection_masks(rows), self.image_shape, cfg.cloud_stride
+            ).placed(rows, count)
         if cfg.needs_depth:
             if inputs.depth is None:
                 raise ValueError("this configuration needs a depth map for every frame; the frame has none")
-            masks = self._detection_masks(rows)
+            object_masks = self._detection_masks(rows)
             build_clouds = cfg.needs_clouds or (self.tracing and self._can_build_clouds())
         elif self.tracing and inputs.depth is not None and self._has_masks():
-            masks = self._detection_masks(rows)
+            object_masks = self._detection_masks(rows)
             build_clouds = self._can_build_clouds()
         else:
+            high_rows, low_rows = self._skip_empty(high_rows, low_rows, None, masks)
             return MeasuredDetections(
-                boxes, high_rows, low_rows, depths, None, occlusion, occluder, embeddings, pixels
+                boxes,
+                high_rows,
+                low_rows,
+                depths,
+                None,
+                occlusion,
+                occluder,
+                embeddings,
+                pixels,
+                masks,
+                instance_masks,
             )
         assert inputs.depth is not None
         row_depths, row_clouds, row_pixels = measure_objects(
@@ -100,7 +143,7 @@ class FrameMeasurer:
             inputs.depth_unit,
             inputs.camera,
             boxes[rows, :4],
-            masks,
+            object_masks,
             build_clouds=build_clouds,
             box_centre_principal_point=cfg.principal_point == "box_center",
             stride=cfg.cloud_stride,
@@ -120,55 +163,84 @@ class FrameMeasurer:
             row_scores, row_occluder = occlusion_scores(overlap, row_depths, cfg.occlusion_iou)
             occlusion[rows] = row_scores
             occluder[rows] = np.where(row_occluder >= 0, rows[np.maximum(row_occluder, 0)], -1)
-        if cfg.association == "voxel" and cfg.empty_cloud == "skip" and clouds is not None:
-            # A detection without a cloud takes no part in this frame: no match, no birth.
-            has_cloud = clouds.sizes > 0
-            high_rows, low_rows = high_rows[has_cloud[high_rows]], low_rows[has_cloud[low_rows]]
+        high_rows, low_rows = self._skip_empty(high_rows, low_rows, clouds, masks)
         return MeasuredDetections(
-            boxes, high_rows, low_rows, depths, clouds, occlusion, occluder, embeddings, pixels
+            boxes,
+            high_rows,
+            low_rows,
+            depths,
+            clouds,
+            occlusion,
+            occluder,
+            embeddings,
+            pixels,
+            masks,
+            instance_masks,
         )
 
-    def track_clouds(
+    def _skip_empty(
+        self, high_rows: np.ndarray, low_rows: np.ndarray, clouds: CloudSet | None, masks: PixelSets | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Under empty_cloud 'skip', the rows without a shape of the deciding cue (a cloud for voxel IoU, a
+        pixel for mask IoU) leave the frame: no match, no birth."""
+        cfg = self.config
+        if cfg.empty_cloud != "skip":
+            return high_rows, low_rows
+        if cfg.association == "voxel" and clouds is not None:
+            has_shape = clouds.sizes > 0
+        elif cfg.association == "mask_iou" and masks is not None:
+            has_shape = masks.areas > 0
+        else:
+            return high_rows, low_rows
+        return high_rows[has_shape[high_rows]], low_rows[has_shape[low_rows]]
+
+    def track_shapes(
         self, tracks: Sequence[Track], predicted: np.ndarray, dets: MeasuredDetections
-    ) -> CloudSet | None:
-        """Each track's cloud for stages 1-2 (None when neither the stages nor the trace use clouds)."""
+    ) -> TrackShapes:
+        """Each track's cloud and pixel set for stages 1-2, where the stages or the trace use them."""
         cfg = self.config
         if not tracks:
-            return CloudSet.empty()
-        # The stages need clouds only when some detection will be compared with the tracks.
+            return TrackShapes(CloudSet.empty(), PixelSets.empty(0, cfg.cloud_stride))
+        # The stages need shapes only when some detection will be compared with the tracks.
         has_dets = bool(dets.high_rows.size or (cfg.use_byte and dets.low_rows.size))
-        required = cfg.needs_clouds and has_dets
-        if not required and not (self.tracing and self._can_build_clouds()):
-            return None
+        clouds = (cfg.needs_clouds and has_dets) or (self.tracing and self._can_build_clouds())
+        masks = (cfg.needs_masks and has_dets) or (self.tracing and self._has_masks())
         if cfg.track_cloud == "last_observed":
-            return CloudSet.from_list([t.last_cloud for t in tracks])
+            return TrackShapes(
+                CloudSet.from_list([t.last_cloud for t in tracks]) if clouds else None,
+                self._last_masks(tracks, np.ones(len(tracks), bool)) if masks else None,
+            )
+        required = (cfg.needs_clouds or cfg.needs_masks) and has_dets
         if not required and cfg.projection == "mask" and self.inputs.segment_boxes is None:
-            return None  # only the trace would use them, and there is no segmenter to prompt
-        return self._clouds_for_boxes(predicted)
+            return TrackShapes(None, None)  # only the trace would use them, and there is no segmenter
+        return self._shapes_for_boxes(predicted, clouds=clouds, masks=masks)
 
-    def ocr_track_clouds(self, tracks: Sequence[Track], last_boxes: np.ndarray) -> CloudSet | None:
-        """Each track's cloud for OCR (None when neither the stage nor the trace uses clouds)."""
+    def ocr_track_shapes(self, tracks: Sequence[Track], last_boxes: np.ndarray) -> TrackShapes:
+        """Each track's cloud and pixel set for OCR, where the stage or the trace uses them. A track never
+        matched has no last observation (OC-SORT's placeholder), so no shape stands in for one."""
         cfg = self.config
-        if not (cfg.association == "voxel" or (self.tracing and self._can_build_clouds())):
-            return None
-        if (
-            cfg.ocr_track_cloud == "last_box_mask"
-            and self.inputs.segment_boxes is None
-            and cfg.association != "voxel"
-        ):
-            return None
-        observed = np.flatnonzero(last_boxes.sum(axis=1) >= 0)
-        clouds = [EMPTY_CLOUD] * len(tracks)
+        clouds = cfg.association == "voxel" or (self.tracing and self._can_build_clouds())
+        masks = cfg.association == "mask_iou" or (self.tracing and self._has_masks())
+        if cfg.ocr_track_cloud == "last_box_mask" and self.inputs.segment_boxes is None:
+            # Only the trace would use them, and there is no segmenter to prompt.
+            clouds, masks = clouds and cfg.association == "voxel", masks and cfg.association == "mask_iou"
+        if not (clouds or masks):
+            return TrackShapes(None, None)
+        observed = last_boxes.sum(axis=1) >= 0
         if cfg.ocr_track_cloud == "last_observed":
-            # OC-SORT's placeholder rule: a track never matched has no last observation, so its birth
-            # cloud does not stand in for one (its 2D placeholder box has IoU 0 too).
-            for i in observed:
-                clouds[i] = tracks[i].last_cloud
-            return CloudSet.from_list(clouds)
-        prompted = self._clouds_for_boxes(last_boxes[observed])
-        for k, i in enumerate(observed):
-            clouds[i] = prompted.cloud(k)
-        return CloudSet.from_list(clouds)
+            track_clouds = [
+                t.last_cloud if seen else EMPTY_CLOUD for t, seen in zip(tracks, observed, strict=True)
+            ]
+            return TrackShapes(
+                CloudSet.from_list(track_clouds) if clouds else None,
+                self._last_masks(tracks, observed) if masks else None,
+            )
+        rows = np.flatnonzero(observed)
+        prompted = self._shapes_for_boxes(last_boxes[rows], clouds=clouds, masks=masks)
+        return TrackShapes(
+            None if prompted.clouds is None else prompted.clouds.placed(rows, len(tracks)),
+            None if prompted.masks is None else prompted.masks.placed(rows, len(tracks)),
+        )
 
     def cloud_stats(
         self, dets: MeasuredDetections, track_clouds: CloudSet | None, stage1: dict[str, np.ndarray]
@@ -219,32 +291,50 @@ class FrameMeasurer:
             )
         return [self.inputs.masks[r] for r in rows]
 
-    def _clouds_for_boxes(self, boxes: np.ndarray) -> CloudSet:
-        """Clouds of arbitrary boxes on this frame: box pixels, or the segmenter's masks for them."""
+    def _last_masks(self, tracks: Sequence[Track], observed: np.ndarray) -> PixelSets:
+        """The pixel set of each track's last matched (or birth) detection; empty where not observed."""
+        boxes = np.array([t.last_mask_box for t in tracks]).reshape(-1, 4)
+        rows = np.flatnonzero(observed)
+        sets = PixelSets.of(
+            boxes[rows], [tracks[i].last_mask for i in rows], self.image_shape, self.config.cloud_stride
+        )
+        return sets.placed(rows, len(tracks))
+
+    def _shapes_for_boxes(self, boxes: np.ndarray, *, clouds: bool, masks: bool) -> TrackShapes:
+        """Clouds and pixel sets of arbitrary boxes on this frame: box pixels, or the segmenter's masks for
+        them (prompted once for both)."""
         cfg, inputs = self.config, self.inputs
         if boxes.shape[0] == 0:
-            return CloudSet.empty()
-        assert inputs.depth is not None
-        masks: list[InstanceMask | None] = [None] * boxes.shape[0]
+            return TrackShapes(
+                CloudSet.empty() if clouds else None, PixelSets.empty(0, cfg.cloud_stride) if masks else None
+            )
+        object_masks: list[InstanceMask | None] = [None] * boxes.shape[0]
         if cfg.projection == "mask":
             if inputs.segment_boxes is None:
                 raise ValueError(
-                    "track_cloud 'predicted_box_mask' needs a box-prompted segmenter (segment_boxes)"
+                    "a track's shape on this frame (track_cloud 'predicted_box_mask' or ocr_track_cloud "
+                    "'last_box_mask') needs a box-prompted segmenter (segment_boxes)"
                 )
             started = time.perf_counter()
-            masks = list(inputs.segment_boxes(boxes[:, :4]))
+            object_masks = list(inputs.segment_boxes(boxes[:, :4]))
             self._times.aside("prompts", started)
-            if len(masks) != boxes.shape[0]:
-                raise ValueError(f"segmenter returned {len(masks)} masks for {boxes.shape[0]} boxes")
-        _, clouds, _ = measure_objects(
+            if len(object_masks) != boxes.shape[0]:
+                raise ValueError(f"segmenter returned {len(object_masks)} masks for {boxes.shape[0]} boxes")
+        pixel_sets = (
+            PixelSets.of(boxes[:, :4], object_masks, self.image_shape, cfg.cloud_stride) if masks else None
+        )
+        if not clouds:
+            return TrackShapes(None, pixel_sets)
+        assert inputs.depth is not None
+        _, point_clouds, _ = measure_objects(
             inputs.depth,
             inputs.depth_unit,
             inputs.camera,
             boxes[:, :4],
-            masks,
+            object_masks,
             build_clouds=True,
             box_centre_principal_point=cfg.principal_point == "box_center",
             stride=cfg.cloud_stride,
         )
-        assert clouds is not None
-        return clouds
+        assert point_clouds is not None
+        return TrackShapes(point_clouds, pixel_sets)

@@ -13,15 +13,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tracker.clouds import CloudSet
-from tracker.config import Association, TrackerConfig
+from tracker.config import TrackerConfig
 from tracker.cues import adaptive_appearance_weight, cosine_similarity, direction_cost, iou2d, motion_points
-from tracker.measurement import MeasuredDetections
+from tracker.mask_iou import mask_iou_matrix
+from tracker.measurement import MeasuredDetections, TrackShapes
+from tracker.trace import GEOMETRIC_CUE
 from tracker.track import Track
 from tracker.voxels import voxel_iou_matrix
-
-GEOMETRIC_CUE: dict[Association, str] = {"iou2d": "iou2d", "voxel": "voxel_iou"}
-"""The cue that gates and assigns every stage, by TrackerConfig.association."""
 
 
 def geometric_cues(
@@ -30,25 +28,41 @@ def geometric_cues(
     dets: MeasuredDetections,
     rows: np.ndarray,
     track_boxes: np.ndarray,
-    track_clouds: CloudSet | None,
+    track_shapes: TrackShapes,
 ) -> dict[str, np.ndarray]:
-    """The stage's geometric cue (2D IoU, or voxel IoU of the clouds) and, when tracing, the other one,
-    between the detections of input `rows` and tracks given by their (C, 4) boxes and their clouds (one
-    per box, or None).
+    """The stage's geometric cue and, when tracing, the others whose inputs exist, between the detections
+    of input `rows` and tracks given by their (C, 4) boxes and shapes (one per box): 2D box IoU, mask
+    IoU of the pixel sets, voxel IoU of the clouds.
 
-    The other cue is computed only for the trace (so that a 2D-IoU run can be compared with a voxel run
-    pair by pair) and only where its inputs exist; it never enters the decision.
+    The other cues are computed only for the trace (so that runs can be compared pair by pair and cue by
+    cue); they never enter the decision.
     """
-    voxel = config.association == "voxel"
-    # 2D IoU always: the geometric cue of 2D runs, the empty-cloud fallback and the depth-quality
-    # diagnostic of voxel runs, and the other run's cue in a trace.
+    voxel, mask = config.association == "voxel", config.association == "mask_iou"
+    # 2D IoU always: the geometric cue of 2D runs, the empty-shape fallback and the depth-quality
+    # diagnostic of the others, and the other runs' cue in a trace.
     cues: dict[str, np.ndarray] = {"iou2d": iou2d(dets.boxes[rows, :4], track_boxes)}
-    if rows.size == 0 or track_boxes.shape[0] == 0:
-        # Nothing to compare (e.g. a frame without detections): no clouds were built, none needed.
-        if voxel or (dets.clouds is not None and track_clouds is not None):
+    nothing = rows.size == 0 or track_boxes.shape[0] == 0
+    # Without detections or tracks (e.g. a frame without detections) no shape was built, none needed.
+    if dets.masks is not None and track_shapes.masks is not None:
+        det_masks = dets.masks.subset(rows)
+        overlap = (
+            np.zeros((rows.size, track_boxes.shape[0]))
+            if nothing
+            else mask_iou_matrix(det_masks, track_shapes.masks)
+        )
+        if mask and config.empty_cloud == "iou2d":
+            empty = (det_masks.areas == 0)[:, None] | (track_shapes.masks.areas == 0)[None, :]
+            overlap = np.where(empty, cues["iou2d"], overlap)
+        cues["mask_iou"] = overlap
+    elif mask and not nothing:
+        raise ValueError("mask IoU association needs masks (or box projection) for detections and tracks")
+    elif mask:
+        cues["mask_iou"] = np.zeros((rows.size, track_boxes.shape[0]))
+    if nothing:
+        if voxel or (dets.clouds is not None and track_shapes.clouds is not None):
             cues["voxel_iou"] = np.zeros((rows.size, track_boxes.shape[0]))
-    elif dets.clouds is not None and track_clouds is not None:
-        det_clouds = dets.clouds.subset(rows)
+    elif dets.clouds is not None and track_shapes.clouds is not None:
+        det_clouds, track_clouds = dets.clouds.subset(rows), track_shapes.clouds
         overlap = voxel_iou_matrix(det_clouds, track_clouds, voxel_size, config.voxel_grid)
         if voxel and config.empty_cloud == "iou2d":
             # Without a cloud on either side the box is the only geometry known: take its 2D IoU.
@@ -67,14 +81,14 @@ def first_stage_cues(
     rows: np.ndarray,
     tracks: Sequence[Track],
     predicted: np.ndarray,
-    track_clouds: CloudSet | None,
+    track_shapes: TrackShapes,
 ) -> dict[str, np.ndarray]:
     """Stage 1's cues between the detections of input `rows` and every track at its predicted box: the
     geometric ones, the direction consistency (OC-SORT's OCM, or DOCM in 3D), with appearance the cosine
     similarity and its adaptive weight, and `total`, the similarity the solver maximises (the geometric
     cue + direction + weighted appearance)."""
     det_boxes = dets.boxes[rows]
-    cues = geometric_cues(config, voxel_size, dets, rows, predicted, track_clouds)
+    cues = geometric_cues(config, voxel_size, dets, rows, predicted, track_shapes)
     geometric = cues[GEOMETRIC_CUE[config.association]]
     depth_scale = config.docm_depth_scale if config.docm else None
     previous = [t.previous_observation() for t in tracks]

@@ -22,7 +22,11 @@ DETECTION_TIER_DROPPED = 0
 DETECTION_TIER_LOW = 1
 DETECTION_TIER_HIGH = 2
 
-CUE_NAMES = ("iou2d", "voxel_iou", "direction", "appearance", "appearance_weight", "total")
+GEOMETRIC_CUES = ("iou2d", "mask_iou", "voxel_iou")
+"""The cues that may gate and assign a stage: 2D box IoU, 2D mask IoU, voxel 3D IoU."""
+GEOMETRIC_CUE = {"iou2d": "iou2d", "mask_iou": "mask_iou", "voxel": "voxel_iou"}
+"""The geometric cue of each TrackerConfig.association."""
+CUE_NAMES = (*GEOMETRIC_CUES, "direction", "appearance", "appearance_weight", "total")
 """Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total)."""
 
 
@@ -107,7 +111,7 @@ class StageTrace:
     cues: dict[str, np.ndarray]
     """Cue name (see CUE_NAMES) -> (R, C) float64 matrix."""
     geometric_cue: str
-    """Which cue gates this stage ("iou2d" or "voxel_iou")."""
+    """Which cue gates this stage (one of GEOMETRIC_CUES)."""
     gate: np.ndarray
     """(R, C) bool: geometric cue >= iou_threshold (pairs the stage may keep)."""
     shortcut: bool

@@ -1,4 +1,4 @@
-"""One track: its Kalman filter, observation history, motion direction, embedding and last cloud.
+"""One track: its Kalman filter, observation history, motion direction, embedding, last cloud and mask.
 
 Life-cycle bookkeeping (age, hits, hit_streak, time_since_update, the -1 placeholder observation) is
 OC-SORT's, so reporting and deletion rules match the reference exactly.
@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from tracker.kalman import BoxKalmanFilter, DepthNoise, box_to_z, state_to_box
+from tracker.masks import InstanceMask
 
 NO_OBSERVATION = np.full(5, -1.0)
 
@@ -27,6 +28,7 @@ class Track:
         embedding: np.ndarray | None = None,
         cloud: np.ndarray | None = None,
         docm_depth_scale: float | None = None,
+        mask: InstanceMask | None = None,
     ) -> None:
         """docm_depth_scale: with a value, motion directions are 3D (u, v, d * scale) (DOCM)."""
         self.id = track_id
@@ -49,6 +51,10 @@ class Track:
         self.velocity: np.ndarray | None = None
         self.embedding = embedding
         self.last_cloud = np.empty((0, 3), np.float32) if cloud is None else cloud
+        self.last_mask = mask
+        """The mask of the detection that last updated (or started) the track; None: its box is its shape."""
+        self.last_mask_box = detection[:4].copy()
+        """That detection's box (x1, y1, x2, y2)."""
         self.birth_detection = detection.copy()
         self.det_index = det_index
         """Input row of the detection that last updated (or started) the track in the current frame."""
@@ -79,8 +85,9 @@ class Track:
         embedding: np.ndarray | None = None,
         embedding_alpha: float = 1.0,
         cloud: np.ndarray | None = None,
+        mask: InstanceMask | None = None,
     ) -> None:
-        """Fuse a matched detection (5,) x1, y1, x2, y2, score with its depth, embedding and cloud.
+        """Fuse a matched detection (5,) x1, y1, x2, y2, score with its depth, embedding, cloud and mask.
 
         With a depth state the observation history keeps the filtered depth after this update, not the
         raw mask mean, so DOCM's track directions come from the smoothed depth trajectory.
@@ -114,6 +121,8 @@ class Track:
                 self.embedding = mixed / max(float(np.linalg.norm(mixed)), 1e-12)
         if cloud is not None:
             self.last_cloud = cloud
+        self.last_mask = mask
+        self.last_mask_box = detection[:4].copy()
 
     def mark_missed(self) -> None:
         self.kf.update(None)

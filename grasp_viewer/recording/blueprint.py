@@ -27,10 +27,11 @@ from grasp_viewer.recording.layout import (
     association_path,
     run_root,
 )
+from tracker.trace import GEOMETRIC_CUE
 
 
 def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.View]:
-    geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
+    geometric = GEOMETRIC_CUE[config.get("association", "iou2d")]
     stages = [("high", cue) for cue in FIRST_STAGE_CUES]
     later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
     stages += [(stage, geometric) for stage in later]

@@ -39,6 +39,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tracker.io.atomic import temporary_target
+from tracker.trace import GEOMETRIC_CUES
 
 APPLICATION_ID = "grasptrack"
 TOOL = "grasp-viewer"
@@ -102,7 +103,6 @@ KF_PLOT_QUANTITIES = {
 and the DANC factor on Q (1 + alpha * occlusion, so it also shows the occlusion score). Depth plots
 exist only with the 9-d depth state."""
 
-GEOMETRIC_CUES = ("iou2d", "voxel_iou")
 FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
 """Stage-1 cue views, the decisive total first (the appearance weight is left to the selection panel)."""
 

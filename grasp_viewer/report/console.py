@@ -12,6 +12,7 @@ from rich.table import Table
 from grasp_viewer.triage.fragment_causes import fragment_counts
 from grasp_viewer.triage.model import CAUSES, CUE_LABELS, REASONS, DiffReport, SwitchEvent
 from grasp_viewer.triage.switch_causes import cause_counts
+from tracker.trace import GEOMETRIC_CUES
 
 MAX_TABLE_ROWS = 100
 """Rows per terminal table."""
@@ -133,7 +134,7 @@ def _print_only_in(console: Console, diff: DiffReport) -> None:
         table.add_column("cue", justify="left")
         for label, pair in shown:
             table.add_column(f"{label} ({pair.stage})", justify="right")
-        for cue in ("iou2d", "voxel_iou", "direction", "appearance", "total"):
+        for cue in (*GEOMETRIC_CUES, "direction", "appearance", "total"):
             values = [pair.cues.get(cue) for _, pair in shown]
             table.add_row(CUE_LABELS[cue], *("–" if v is None or v != v else f"{v:.3f}" for v in values))
         console.print(table)

@@ -58,7 +58,8 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
     detector = _detector(sequence, choice, synthetic)
     needs_depth = config.needs_depth
     depth = _depth(sequence, choice, synthetic, camera, needs_depth)
-    needs_masks = depth is not None and config.projection == "mask"
+    # Masks shape the clouds (with depth) and are mask IoU's pixels (with or without depth).
+    needs_masks = (depth is not None or config.needs_masks) and config.projection == "mask"
     segmenter = _segmenter(choice, synthetic, needs_masks)
     embedder = _embedder(choice, synthetic, config.appearance)
     cache = None if choice.no_cache else PerceptionCache(choice.cache_dir, recompute=choice.recompute)

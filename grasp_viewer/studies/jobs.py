@@ -112,13 +112,16 @@ def run_job(job: Job) -> JobResult:
 def perception_config(configs: list[TrackerConfig]) -> TrackerConfig:
     """A config whose perception holds every component any of `configs` needs.
 
-    build_perception chooses components from needs_depth, projection and appearance only; the cached
-    value of a component does not depend on the config, so each job's perception is a subset of this one.
+    build_perception chooses components from needs_depth, needs_masks, projection and appearance only; the
+    cached value of a component does not depend on the config, so each job's perception is a subset of
+    this one.
     """
     needs_depth = any(c.needs_depth for c in configs)
+    masked = any((c.needs_depth or c.needs_masks) and c.projection == "mask" for c in configs)
     return TrackerConfig(
         depth_state=needs_depth,
-        projection="mask" if any(c.needs_depth and c.projection == "mask" for c in configs) else "box",
+        association="mask_iou" if masked and not needs_depth else "iou2d",
+        projection="mask" if masked else "box",
         appearance=any(c.appearance for c in configs),
     )
 

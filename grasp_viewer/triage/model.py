@@ -22,6 +22,7 @@ from tracker.trace import FrameTrace, StageTrace, TrackTrace
 
 CUE_LABELS = {
     "iou2d": "2D IoU",
+    "mask_iou": "mask IoU",
     "voxel_iou": "voxel IoU",
     "direction": "direction",
     "appearance": "appearance",
@@ -320,7 +321,7 @@ ObjectDetections = Mapping[int, Mapping[int, int]]
 CAUSES = {
     "rebirth_after_gap": "re-birth after a gap longer than max_age",
     "missed_detections": "missed detections",
-    "degenerate_cloud": "empty or degenerate cloud",
+    "degenerate_cloud": "empty or degenerate cloud or mask",
     "wrong_ocr": "wrong OCR recovery",
     "low_score_stage": "decided in the low-score stage",
     "appearance_tipped": "appearance tipped the total against the geometric cue",

@@ -8,9 +8,9 @@ switches" defines each for users):
 - missed_detections: a new track was born on the object, which had no detection in at least one frame
   since it was last matched (with ground truth: no detection of the GT box at IoU >= 0.5; without: no
   match), while its previous track was still alive.
-- degenerate_cloud: a voxel-IoU run where the object's detection and its previous track have boxes that
-  overlap (0 < 2D IoU < 1) but a voxel IoU that cannot grade it: exactly 0 or 1, or exactly the 2D IoU
-  (the empty_cloud=iou2d fallback of an empty cloud).
+- degenerate_cloud: a voxel- or mask-IoU run where the object's detection and its previous track have
+  boxes that overlap (0 < 2D IoU < 1) but a shape cue that cannot grade it: exactly 0 or 1, or exactly
+  the 2D IoU (the empty_cloud=iou2d fallback of an empty cloud or mask).
 - wrong_ocr: OCR (stage 3, matching on last observations) gave the detection to the new track.
 - low_score_stage: the BYTE low-score stage gave it to the new track (the detection was below
   det_thresh and the stage decides on the geometric cue alone).
@@ -37,6 +37,7 @@ from collections.abc import Mapping, Sequence
 from grasp_viewer.triage.compare import compare_runs
 from grasp_viewer.triage.model import (
     CAUSES,
+    CUE_LABELS,
     CuePair,
     DiffReport,
     ObjectDetections,
@@ -44,6 +45,7 @@ from grasp_viewer.triage.model import (
     SwitchCause,
     SwitchEvent,
 )
+from tracker.trace import GEOMETRIC_CUE
 
 DEPTH_SEPARATION_VOXELS = 2.0
 """Predicted depths further apart than this many voxel edges are separated: the two objects' clouds
@@ -61,11 +63,13 @@ def missed_frames(
     return sum(1 for f in between if gt_id not in objects.get(f, {}))
 
 
-def _degenerate(pair: CuePair | None) -> bool:
-    if pair is None or "voxel_iou" not in pair.cues or "iou2d" not in pair.cues:
+def _degenerate(pair: CuePair | None, cue: str) -> bool:
+    """The pair's boxes overlap partly, but its shape cue (voxel or mask IoU) is exactly 0 or 1, or the
+    pair's 2D IoU itself (the empty-shape fallback)."""
+    if pair is None or cue not in pair.cues or "iou2d" not in pair.cues:
         return False
-    voxel, box = pair.cues["voxel_iou"], pair.cues["iou2d"]
-    return 0.0 < box < 1.0 and (voxel in (0.0, 1.0) or voxel == box)
+    shape, box = pair.cues[cue], pair.cues["iou2d"]
+    return 0.0 < box < 1.0 and (shape in (0.0, 1.0) or shape == box)
 
 
 def _favours_new(chosen: CuePair, previous: CuePair, cue: str) -> bool:
@@ -78,17 +82,17 @@ def classify(event: SwitchEvent, config: Mapping, missed: int, voxel_size: float
     gap = event.frame - event.prev_match_frame if event.prev_match_frame > 0 else 0
     max_age = int(config.get("max_age", 30))
     chosen, previous = event.chosen, event.previous
-    geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
+    geometric = GEOMETRIC_CUE[config.get("association", "iou2d")]
     if event.stage == "birth" and not event.prev_track_alive and gap > max_age:
         return SwitchCause("rebirth_after_gap", f"unmatched for {gap} frames > max_age {max_age}")
     if event.stage == "birth" and missed > 0:
         return SwitchCause("missed_detections", f"no detection in {missed} of the {gap - 1} frames before")
-    if geometric == "voxel_iou" and _degenerate(previous):
+    if geometric != "iou2d" and _degenerate(previous, geometric):
         assert previous is not None
         return SwitchCause(
             "degenerate_cloud",
             f"with the previous track: 2D IoU {previous.cues['iou2d']:.3f}, "
-            f"voxel IoU {previous.cues['voxel_iou']:.3f}",
+            f"{CUE_LABELS[geometric]} {previous.cues[geometric]:.3f}",
         )
     if event.stage == "ocr":
         return SwitchCause("wrong_ocr", "matched on the new track's last observation")

@@ -147,6 +147,7 @@ class PerceivedFrame:
                 self.embeddings,
                 self.camera,
                 segment,
+                self.context.image_shape,
             )
         except ValueError as error:
             raise InputError(f"{self.context.sequence.source}: frame {self.index}: {error}") from None

@@ -116,6 +116,17 @@ def test_a_2d_run_never_blames_the_cloud() -> None:
     assert classify(event, {**CONFIG, "association": "iou2d"}, missed, VOXEL).cause != "degenerate_cloud"
 
 
+def test_a_mask_run_blames_a_mask_that_cannot_grade_the_pair() -> None:
+    """Mask IoU 1 (or 0) where the boxes overlap partly: the mask cannot tell the pair from a perfect one.
+    The same pair graded by its mask is not degenerate; a mask run never reads the voxel cue."""
+    flat = switch(previous=pair("high", 1, iou2d=0.45, mask_iou=1.0, voxel_iou=0.3, total=1.0))
+    graded = switch(previous=pair("high", 1, iou2d=0.45, mask_iou=0.62, voxel_iou=0.0, total=0.62))
+    masks = {**CONFIG, "association": "mask_iou"}
+    assert classify(flat, masks, 0, VOXEL).cause == "degenerate_cloud"
+    assert "mask IoU 1.000" in classify(flat, masks, 0, VOXEL).detail
+    assert classify(graded, masks, 0, VOXEL).cause != "degenerate_cloud"
+
+
 def test_the_gap_must_exceed_max_age_for_a_rebirth() -> None:
     event, _ = CASES["rebirth_after_gap"]
     assert classify(event, {**CONFIG, "max_age": 40}, 0, VOXEL).cause == "prediction_drift"

@@ -93,7 +93,15 @@ def test_grasptrack_fills_every_trace_field() -> None:
         assert track.noise_scale >= 1.0 and track.age > 0
     stage = t.stage("high")
     assert stage is not None and stage.geometric_cue == "voxel_iou"
-    assert set(stage.cues) == {"iou2d", "voxel_iou", "direction", "appearance", "appearance_weight", "total"}
+    assert set(stage.cues) == {
+        "iou2d",
+        "mask_iou",
+        "voxel_iou",
+        "direction",
+        "appearance",
+        "appearance_weight",
+        "total",
+    }
     assert all(m.shape == (3, 3) for m in stage.cues.values())
     assert stage.gate.dtype == bool and stage.matches.shape == (3, 2)
     assert sorted(stage.matches[:, 1].tolist()) == [1, 2, 3]
