@@ -1,6 +1,6 @@
 """Loading the tracker's compiled kernels before the first frame, so that a run's frames/s times frames.
 
-numba compiles `cloud_kernels` and `voxel_kernels` on a fresh checkout (about 7 s) and later processes
+numba compiles `cloud_kernels`, `voxel_kernels` and `mask_kernels` on a fresh checkout (about 7 s) and later processes
 load them from its cache (about 0.7 s, most of it importing numba). Left to the first call, that time
 would land in the first frame's stages and in the tracker's frames/s; a run loads them up front and
 reports it as start-up. Each kernel is reached through the public function that calls it, on a tiny
@@ -15,6 +15,7 @@ import numpy as np
 
 from tracker.clouds import measure_objects
 from tracker.geometry import Camera
+from tracker.mask_iou import PixelSets, mask_iou_matrix
 from tracker.voxels import occupied_voxel_counts, voxel_iou_matrix
 
 
@@ -27,4 +28,6 @@ def load_kernels() -> float:
     assert clouds is not None
     voxel_iou_matrix(clouds, clouds, 0.2)
     occupied_voxel_counts(clouds, 0.2)
+    pixels = PixelSets.of(boxes, [None], (4, 4))
+    mask_iou_matrix(pixels, pixels)
     return time.perf_counter() - started

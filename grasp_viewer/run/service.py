@@ -325,7 +325,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
     unit: DepthUnit | None = perception.depth.unit if perception.depth is not None else None
     start_up: dict[str, float] = {}
-    if config.needs_depth or (sinks and unit is not None):
+    if config.needs_depth or config.needs_masks or (sinks and unit is not None):
         # Once per process, before the first frame: otherwise it would be counted as that frame's.
         with note_if_slow(
             "compiling the tracker's kernels (numba; once per installation, several seconds)",

@@ -11,7 +11,7 @@ import pytest
 from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, run_sequence
-from tracker import cloud_kernels, voxel_kernels
+from tracker import cloud_kernels, mask_kernels, voxel_kernels
 from tracker.compiled import load_kernels
 from tracker.config import GRASPTRACK
 from tracker.io.sources import open_sequences
@@ -23,6 +23,8 @@ CONFIGS = {
     "box projection, stride 3": GRASPTRACK.replace(projection="box", cloud_stride=3),
     "box-centre principal point": GRASPTRACK.replace(principal_point="box_center"),
     "ocr on the last box's mask": GRASPTRACK.replace(ocr_track_cloud="last_box_mask"),
+    "mask IoU": GRASPTRACK.replace(association="mask_iou"),
+    "mask IoU, stride 2": GRASPTRACK.replace(association="mask_iou", cloud_stride=2),
 }
 
 
@@ -32,7 +34,8 @@ def test_the_tracker_calls_only_the_kernels_loaded_up_front(
 ) -> None:
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
     assert load_kernels() > 0
-    loaded = {k: list(k.signatures) for k in (cloud_kernels.measure_windows, voxel_kernels.pair_grid_counts)}
+    kernels = (cloud_kernels.measure_windows, voxel_kernels.pair_grid_counts, mask_kernels.shared_pixels)
+    loaded = {k: list(k.signatures) for k in kernels}
     assert all(len(signatures) == 1 for signatures in loaded.values())
     (sequence,) = open_sequences("demo", frames=12)
     config = CONFIGS[name]
