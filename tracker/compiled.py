@@ -1,10 +1,10 @@
 """Loading the tracker's compiled kernels before the first frame, so that a run's frames/s times frames.
 
-numba compiles `cloud_kernels`, `voxel_kernels` and `mask_kernels` on a fresh checkout (about 7 s) and later processes
-load them from its cache (about 0.7 s, most of it importing numba). Left to the first call, that time
-would land in the first frame's stages and in the tracker's frames/s; a run loads them up front and
-reports it as start-up. Each kernel is reached through the public function that calls it, on a tiny
-input, so the version loaded is the one (argument types) the tracker uses.
+numba compiles `cloud_kernels`, `voxel_kernels` and `mask_kernels` on a fresh checkout (about 7 s) and
+later processes load them from its cache (about 0.7 s, most of it importing numba). Left to the first
+call, that time would land in the first frame's stages and in the tracker's frames/s; a run loads them
+up front and reports it as start-up. Each kernel is reached through the public function that calls it,
+on a tiny input, so the version loaded is the one (argument types) the tracker uses.
 """
 
 from __future__ import annotations
