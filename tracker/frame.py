@@ -6,7 +6,7 @@ shapes and finiteness; errors say what is wrong in one line (callers prefix file
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -18,6 +18,7 @@ from tracker.masks import InstanceMask
 if TYPE_CHECKING:
     from tracker.cloud_stats import CloudStats
     from tracker.geometry import Camera
+    from tracker.stage_counts import StageCounts
     from tracker.trace import FrameTrace
 
 BoxSegmenter = Callable[[np.ndarray], Sequence[InstanceMask]]
@@ -109,6 +110,8 @@ class FrameResult:
     """Every intermediate of this step, when the tracker was created with trace=True."""
     clouds: CloudStats | None = None
     """Empty-cloud counts when the decisions used clouds (voxel association), traced or not."""
+    stages: Mapping[str, StageCounts] = field(default_factory=dict)
+    """Each stage that ran: the pairs it compared, let through and matched, traced or not."""
 
     @property
     def track_ids(self) -> np.ndarray:

@@ -31,6 +31,7 @@ from tracker.cues import iou2d
 from tracker.frame import FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
 from tracker.measurement import FrameMeasurer, MeasuredDetections, TrackShapes
+from tracker.stage_counts import StageCounts
 from tracker.stage_cues import first_stage_cues, geometric_cues
 from tracker.timing import StageTimes
 from tracker.trace import GEOMETRIC_CUE, FrameTrace, StageName, StageTrace, TrackEvent, TrackTrace
@@ -55,6 +56,8 @@ class _Frame:
     """What happened to tracks this frame, in order (None when not tracing)."""
     stages: list[StageTrace]
     """The stages as traced, in order (empty when not tracing)."""
+    counts: dict[str, StageCounts]
+    """Each stage's pair counts, in order (traced or not)."""
 
 
 class StageOutcome(NamedTuple):
@@ -133,6 +136,7 @@ class GraspTracker:
             last_boxes=np.array([t.last_observation for t in self.tracks]).reshape(-1, 5),
             events=[] if self.trace_enabled else None,
             stages=[],
+            counts={},
         )
         times.lap("track clouds")
         high = self._associate_high(frame)
@@ -150,7 +154,7 @@ class GraspTracker:
         if self.trace_enabled:
             trace = self._frame_trace(frame, track_traces, outputs, clouds)
             times.lap("trace")
-        return FrameResult(self.frame_count, outputs, trace, clouds)
+        return FrameResult(self.frame_count, outputs, trace, clouds, frame.counts)
 
     def _split_by_score(self, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows of the high (> det_thresh) and the low (low_score_thresh, det_thresh) detections."""
@@ -183,6 +187,9 @@ class GraspTracker:
         )
         assignment = associate_first_stage(cues[self._geometric_cue], cues["total"], cfg.iou_threshold)
         self._apply_matches(frame, rows, tracks, assignment.matches, update_embedding=True)
+        frame.counts["high"] = StageCounts.of(
+            cues, self._geometric_cue, cfg.iou_threshold, assignment.matches.shape[0]
+        )
         self._trace_stage(
             frame, "high", rows, tracks, cues, assignment.matches, assignment.rejected, assignment.shortcut
         )
@@ -247,6 +254,7 @@ class GraspTracker:
         geometric = cues[self._geometric_cue]
         kept, rejected = associate_leftover(geometric, threshold)
         self._apply_matches(frame, rows, tracks, kept, update_embedding=update_embedding, recovered=recovered)
+        frame.counts[name] = StageCounts.of(cues, self._geometric_cue, threshold, kept.shape[0])
         self._trace_stage(frame, name, rows, tracks, cues, kept, rejected, shortcut=False)
         if geometric.max() > threshold:
             rows = np.setdiff1d(rows, rows[kept[:, 0]])

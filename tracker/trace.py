@@ -28,6 +28,16 @@ GEOMETRIC_CUE = {"iou2d": "iou2d", "mask_iou": "mask_iou", "voxel": "voxel_iou"}
 """The geometric cue of each TrackerConfig.association."""
 CUE_NAMES = (*GEOMETRIC_CUES, "direction", "appearance", "appearance_weight", "total")
 """Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total)."""
+CUE_LABELS: dict[str, str] = {
+    "iou2d": "2D IoU",
+    "mask_iou": "mask IoU",
+    "voxel_iou": "voxel IoU",
+    "direction": "direction",
+    "appearance": "appearance",
+    "appearance_weight": "app. weight",
+    "total": "total",
+}
+"""Display names of the cues, in display order (the direction cue is OCM in 2D, DOCM with depth)."""
 
 
 @dataclass

@@ -10,9 +10,9 @@ from rich.console import Console
 from rich.table import Table
 
 from grasp_viewer.triage.fragment_causes import fragment_counts
-from grasp_viewer.triage.model import CAUSES, CUE_LABELS, REASONS, DiffReport, SwitchEvent
+from grasp_viewer.triage.model import CAUSES, REASONS, DiffReport, SwitchEvent
 from grasp_viewer.triage.switch_causes import cause_counts
-from tracker.trace import GEOMETRIC_CUES
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES
 
 MAX_TABLE_ROWS = 100
 """Rows per terminal table."""
@@ -38,6 +38,8 @@ def print_diff(diff: DiffReport, console: Console) -> None:
     )
     console.print(f"  the runs differ in: {differing or 'nothing'}", markup=False)
     for name, run in diff.runs.items():
+        for stage, counts in run.stages.items():
+            console.print(f"  {name} {stage}: {counts.describe()}", markup=False)
         if run.clouds is not None:
             console.print(f"  {name} depth quality: {run.clouds.describe()}", markup=False)
             if run.clouds.degenerate():

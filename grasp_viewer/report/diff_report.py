@@ -22,9 +22,10 @@ from grasp_viewer.report.crops import crop_region, data_uri, render_crop, render
 from grasp_viewer.report.html import STYLE, count_table, escape, number, table
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.fragment_causes import fragment_counts
-from grasp_viewer.triage.model import CAUSES, CUE_LABELS, REASONS, CueRow, DiffReport, SwitchEvent
+from grasp_viewer.triage.model import CAUSES, REASONS, CueRow, DiffReport, SwitchEvent
 from grasp_viewer.triage.switch_causes import cause_counts
 from grasp_viewer.viewer.links import report_link, view_command_line
+from tracker.trace import CUE_LABELS
 
 MAX_DIVERGENCE_ROWS = 200
 

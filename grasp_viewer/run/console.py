@@ -5,6 +5,7 @@ from __future__ import annotations
 from rich.console import Console
 
 from grasp_viewer.run.service import RunOutcome
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUE
 
 console = Console()
 
@@ -35,6 +36,11 @@ def print_outcome(outcome: RunOutcome) -> None:
         console.print(f"  voxels    {outcome.voxel_size:g} {unit}{default}{clouds}")
         if outcome.clouds is not None and outcome.clouds.degenerate():
             console.print(f"  [yellow]{degenerate_warning(outcome)}[/yellow]")
+    if outcome.stages:
+        for k, (name, counts) in enumerate(outcome.stages.items()):
+            console.print(f"  {'stages' if k == 0 else '':<9} {name:<4} {counts.describe()}")
+        for warning in stage_warnings(outcome):
+            console.print(f"  [yellow]{warning}[/yellow]")
     if outcome.timings is not None:
         for label, text in outcome.timings.lines():
             console.print(f"  {label:<9} {text}")
@@ -55,6 +61,28 @@ def degenerate_warning(outcome: RunOutcome) -> str:
         f"{stats.median_occupied_voxels:g} voxels per object; try another --voxel-size, or "
         "--association iou2d"
     )
+
+
+def stage_warnings(outcome: RunOutcome) -> list[str]:
+    """One line per stage whose boxes offered candidates that its cue let none of through: a stage that
+    cannot match (OCR with clouds from another frame's relative depth is the known case)."""
+    config, lines = outcome.config, []
+    cue = GEOMETRIC_CUE[config.association]
+    for name, counts in outcome.stages.items():
+        if not counts.cannot_match:
+            continue
+        hint = ""
+        if name == "ocr" and config.association != "iou2d" and config.ocr_track_cloud == "last_observed":
+            hint = (
+                "; OCR compares with each track's last observed shape, from another frame's depth: try "
+                "--ocr-track-cloud last_box_mask"
+            )
+        lines.append(
+            f"{outcome.sequence.info.name}: the {name} stage's {CUE_LABELS[cue]} let none of its "
+            f"{counts.box_candidates} box candidates (2D IoU >= {config.iou_threshold:g}) through: it "
+            f"cannot match{hint}"
+        )
+    return lines
 
 
 def print_metrics(outcomes: list[RunOutcome], title: str) -> None:

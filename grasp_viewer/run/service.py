@@ -20,7 +20,7 @@ import contextlib
 import dataclasses
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -44,6 +44,7 @@ from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.intrinsics import FovCamera
 from tracker.perception.pipeline import PerceivedFrame, Perception
+from tracker.stage_counts import StageCounts, add_counts
 from tracker.timing import RunTimings
 from tracker.trace import FrameTrace
 
@@ -114,6 +115,8 @@ class RunOutcome:
     recording_path: Path | None = None
     clouds: CloudStats | None = None
     """Empty-cloud counts summed over the frames (None when the decisions used no clouds)."""
+    stages: dict[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pairs, box candidates, pairs past the gate and matches, summed over the frames."""
     voxel_size: float | None = None
     """The voxel edge the tracker used, in depth_unit (None without clouds)."""
     depth_unit: DepthUnit | None = None
@@ -247,6 +250,7 @@ def _track(request: RunRequest, perception: Perception) -> RunOutcome:
             writer.log_property("metrics", dict(outcome.metrics))
         if outcome.clouds is not None:
             writer.log_property("clouds", outcome.clouds.summary())
+        writer.log_property("stages", {name: asdict(c) for name, c in outcome.stages.items()})
         if outcome.interrupted:
             # run_sequence caught the Ctrl-C and kept the frames done, so the block ends normally.
             writer.close(status="interrupted")
@@ -317,6 +321,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
     tracker = GraspTracker(config, trace=bool(sinks))
     rows: list[tuple[int, int, np.ndarray, float]] = []
     clouds: CloudStats | None = None
+    stages: dict[str, StageCounts] = {}
     frames_done = 0
     tracker_seconds = 0.0
     sink_seconds = 0.0
@@ -360,6 +365,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
                     rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
                     if result.clouds is not None:
                         clouds = result.clouds if clouds is None else clouds + result.clouds
+                    stages = add_counts(stages, result.stages)
                     if result.trace is not None:
                         tick = time.perf_counter()
                         for sink in sinks:
@@ -385,6 +391,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
         perception_seconds={k: v.seconds for k, v in perception.stats.items()},
         perception_cached={k: v.cached for k, v in perception.stats.items()},
         clouds=clouds,
+        stages=stages,
         voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
         depth_unit=unit,
         timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds, start_up),

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from grasp_viewer.triage.model import (
-    CUE_LABELS,
     CuePair,
     CueRow,
     DetectionFacts,
@@ -49,7 +48,7 @@ from tracker.hungarian import linear_sum_assignment
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
-from tracker.trace import StageTrace
+from tracker.trace import CUE_LABELS, StageTrace
 
 GT_MATCH_IOU = 0.5
 """IoU a GT box and a detection need to be the same object (CLEAR's threshold)."""
@@ -296,7 +295,9 @@ def compare_runs(
             for s in switches
         )
         idsw = None if run.switches is None else len(events)
-        summaries[run.name] = RunSummary(run.name, run.config, len(run.frames), idsw, events, run.clouds)
+        summaries[run.name] = RunSummary(
+            run.name, run.config, len(run.frames), idsw, events, run.clouds, stages=run.stages
+        )
         only_in[run.name] = tuple(e for e in events if e.only_in_run)
     return DiffReport(
         sequence=sequence,

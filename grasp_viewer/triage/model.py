@@ -18,18 +18,8 @@ import numpy as np
 from tracker.cloud_stats import CloudStats
 from tracker.decisions import Decisions, decisions
 from tracker.metrics import FragmentEvent, IdSwitchEvent
+from tracker.stage_counts import StageCounts, add_counts, counts_of_trace
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
-
-CUE_LABELS = {
-    "iou2d": "2D IoU",
-    "mask_iou": "mask IoU",
-    "voxel_iou": "voxel IoU",
-    "direction": "direction",
-    "appearance": "appearance",
-    "appearance_weight": "app. weight",
-    "total": "total",
-}
-"""Display names of the cues, in display order (the direction cue is OCM in 2D, DOCM with depth)."""
 
 DivergenceBasis = Literal["ground truth", "tracks"]
 
@@ -107,12 +97,16 @@ class RunDigest:
     """CLEAR's fragmentations of the run (None without ground truth, or read from a recording)."""
     clouds: CloudStats | None = None
     """The depth-quality figures summed over the frames (None for a run without clouds)."""
+    stages: dict[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pair counts summed over the frames (tracker.stage_counts)."""
 
     def add(self, frame: int, trace: FrameTrace) -> None:
         """Keep a frame's digest (a session sink calls this with each frame's trace)."""
         self.frames[frame] = FrameDigest.from_trace(frame, trace)
         if trace.clouds is not None:
             self.clouds = trace.clouds if self.clouds is None else self.clouds + trace.clouds
+        threshold = float(self.config.get("iou_threshold", 0.3))
+        self.stages = add_counts(self.stages, counts_of_trace(trace.stages, threshold))
 
 
 # --- the report ---------------------------------------------------------------------------------------
@@ -230,6 +224,8 @@ class RunSummary:
     """The run's depth-quality figures (None for a run without clouds)."""
     fragments: tuple[ExplainedFragment, ...] | None = None
     """The run's fragmentations with their causes (grasp_viewer.triage.fragment_causes; None when unknown)."""
+    stages: Mapping[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pair counts over the compared frames: what the stage's cue let through and matched."""
 
 
 @dataclass(frozen=True)
@@ -280,6 +276,7 @@ class DiffReport:
                         "config": dict(run.config),
                         "events": [asdict(e) for e in run.events],
                         "depth_quality": None if run.clouds is None else run.clouds.summary(),
+                        "stages": {name: asdict(counts) for name, counts in run.stages.items()},
                         "fragmentations": None
                         if run.fragments is None
                         else [

@@ -37,7 +37,6 @@ from collections.abc import Mapping, Sequence
 from grasp_viewer.triage.compare import compare_runs
 from grasp_viewer.triage.model import (
     CAUSES,
-    CUE_LABELS,
     CuePair,
     DiffReport,
     ObjectDetections,
@@ -45,7 +44,7 @@ from grasp_viewer.triage.model import (
     SwitchCause,
     SwitchEvent,
 )
-from tracker.trace import GEOMETRIC_CUE
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUE
 
 DEPTH_SEPARATION_VOXELS = 2.0
 """Predicted depths further apart than this many voxel edges are separated: the two objects' clouds
