@@ -28,6 +28,7 @@ from tracker.assignment import associate_first_stage, associate_leftover
 from tracker.cloud_stats import CloudStats
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.cues import iou2d
+from tracker.depth_units import valid_depth
 from tracker.frame import FrameInputs, FrameResult
 from tracker.kalman import DepthNoise
 from tracker.measurement import FrameMeasurer, MeasuredDetections, TrackShapes
@@ -392,10 +393,11 @@ class GraspTracker:
         dets = frame.dets
         depth = float(dets.depths[row])
         if cfg.depth_state and not math.isfinite(depth):
-            # No valid depth under the object: start from the frame's median depth rather than NaN.
-            depth_map = frame.measurer.inputs.depth
-            assert depth_map is not None
-            valid = depth_map[np.isfinite(depth_map) & (depth_map > 0)]
+            # No valid depth under the object: start from the frame's median depth rather than NaN (valid
+            # in the frame's unit: relative depth's nearest pixels are 0).
+            inputs = frame.measurer.inputs
+            assert inputs.depth is not None
+            valid = inputs.depth[valid_depth(inputs.depth, inputs.depth_unit)]
             depth = float(np.median(valid)) if valid.size else 1.0
         track = Track(
             self._next_id,

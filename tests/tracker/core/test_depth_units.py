@@ -79,3 +79,19 @@ def test_unknown_depth_unit_is_refused() -> None:
 def test_voxel_size_must_be_a_real_length(bad: float) -> None:
     with pytest.raises(ValueError, match="voxel_size"):
         GRASPTRACK.replace(voxel_size=bad)
+
+
+def test_a_track_born_without_depth_starts_at_the_median_of_the_frames_valid_depth() -> None:
+    """No valid depth under the detection (an empty mask): its track's depth starts at the frame's median
+    depth, counted over what is valid in the frame's unit, so a relative map's nearest pixels (0) count."""
+    depth = np.zeros((HEIGHT, WIDTH), np.float32)
+    depth[:, WIDTH // 3 : 2 * WIDTH // 3] = 100.0
+    depth[:, 2 * WIDTH // 3 :] = 200.0
+    empty = InstanceMask(0, 0, np.zeros((0, 0), bool))
+    inputs = FrameInputs(
+        np.array([[10.0, 10.0, 50.0, 90.0, 0.9]]), depth, "relative255", [empty], camera=CAMERA
+    )
+    tracker = GraspTracker(GRASPTRACK.replace(appearance=False))
+    tracker.update(inputs)
+    (track,) = tracker.tracks
+    assert track.kf.x[4] == pytest.approx(100.0)  # the median with the zeros; 150 without them
