@@ -237,12 +237,33 @@ def _segmenter(
     )
 
 
+def _auto_reid(synthetic: SyntheticPerception | None, wanted: bool) -> str:
+    """`--reid auto`: the scenario's own embeddings, or the default ReID model where its weights are in the
+    model folders; appearance asked for (the grasptrack preset) with neither is an error naming the
+    choices, as for depth and masks: appearance is never dropped silently."""
+    if not wanted:
+        return "none"
+    if synthetic is not None:
+        return "synthetic"
+    from tracker.perception.onnx_models import find_weights
+    from tracker.perception.reid import KNOWN_WEIGHTS
+
+    searched, found = find_weights(KNOWN_WEIGHTS[0].relative_path)
+    if found is not None:
+        return "onnx"
+    raise InputError(
+        "appearance (on in this tracker config) needs ReID embeddings, and no ReID model was found at "
+        f"{', '.join(map(str, searched))}: choose --reid onnx --reid-model PATH or --reid precomputed "
+        "--reid-file PATH, or run without appearance with --reid none or --no-appearance"
+    )
+
+
 def _embedder(
     choice: PerceptionChoice, synthetic: SyntheticPerception | None, wanted: bool
 ) -> Embedder | None:
     kind = _check(choice.reid, REIDS, "--reid")
     if kind == "auto":
-        kind = "synthetic" if (synthetic is not None and wanted) else "none"
+        kind = _auto_reid(synthetic, wanted)
     if kind == "none" or not wanted:
         return None
     if kind == "synthetic":

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from grasp_viewer.recording.reader import open_recording
 from tests.helpers.cli import run_cli
 from tests.helpers.shared_data import MODELS, MOT15
 
@@ -65,3 +66,45 @@ def test_real_models_on_tud_stadtmitte(capsys, tmp_path: Path, monkeypatch: pyte
     assert code == 0, err
     assert "nothing computed" in flat(second)
     assert (tmp_path / "TUD-Stadtmitte.txt").read_text() != ""
+
+
+@pytest.mark.shared("models", "reid", "osnet_x0_25_msmt17.onnx")
+@pytest.mark.shared("mot15", "TUD-Campus")
+def test_reid_auto_never_drops_appearance_silently(
+    capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`--reid auto` (the default) on real footage with appearance on: the default ReID model when its
+    weights are in the model folders; without them one line naming the choices, exit 2, nothing run. With
+    appearance off, or `--reid none`, no model is needed."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # no user model cache either
+    monkeypatch.setenv("GRASP_MODELS_DIR", str(tmp_path / "no-models"))
+    sequence = MOT15 / "TUD-Campus"
+    base = (
+        "run",
+        sequence,
+        "--detector",
+        "public",
+        "--depth",
+        "box-height",
+        "--masks",
+        "box",
+        "--frames",
+        "3",
+    )
+    base += ("--no-progress", "--out", tmp_path / "out")
+    code, _, err = run_cli(capsys, *base, "--no-record")
+    assert code == 2 and err.count("\n") == 1, err
+    assert "appearance (on in this tracker config) needs ReID embeddings" in err
+    assert "--reid onnx --reid-model PATH" in err and "--no-appearance" in err
+    assert not (tmp_path / "out").exists()
+    for without in (("--no-appearance",), ("--reid", "none")):
+        code, _, err = run_cli(capsys, *base, *without)
+        assert code == 0, err
+    monkeypatch.setenv("GRASP_MODELS_DIR", str(MODELS))
+    code, _, err = run_cli(capsys, *base, "--record", "light")
+    assert code == 0, err
+    recording = next((tmp_path / "out").glob("*.rrd"))
+
+    perception = open_recording(recording).properties.run["perception"]
+    assert perception["reid"]["kind"] == "onnx-reid", perception

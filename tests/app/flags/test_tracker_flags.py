@@ -49,14 +49,14 @@ def test_every_config_field_is_a_documented_flag() -> None:
         assert "(default: " in field_help(target)
     assert config_field("use_byte").flag == "--byte/--no-byte"
     assert config_field("voxel-size").flag == "--voxel-size"
-    assert config_field("association").choices == ("iou2d", "voxel")
+    assert config_field("association").choices == ("iou2d", "mask_iou", "voxel")
     assert config_field("voxel_size").optional and config_field("voxel_size").kind is float
     assert not config_field("cloud_stride").optional and config_field("cloud_stride").kind is int
 
 
 def test_help_gives_each_presets_value_where_they_differ() -> None:
     assert field_help(config_field("association")).endswith(
-        "One of: `iou2d`, `voxel`. (default: voxel, ocsort: iou2d)"
+        "One of: `iou2d`, `mask_iou`, `voxel`. (default: voxel, ocsort: iou2d)"
     )
     # The unit and the per-unit defaults, from the docstring.
     voxel_help = field_help(config_field("voxel_size"))
@@ -111,7 +111,10 @@ def test_set_reaches_every_field_and_wins_over_its_flag() -> None:
         (["--set", "voxel_size=abc"], "--set 'voxel_size=abc': 'abc' is not a valid float"),
         (["--set", "danc=maybe"], "--set 'danc=maybe': 'maybe' is not a valid bool"),
         (["--voxel-size", "many"], "--voxel-size 'many': 'many' is not a valid float"),
-        (["--association", "chamfer"], "tracker settings: association must be one of ['iou2d', 'voxel']"),
+        (
+            ["--association", "chamfer"],
+            "tracker settings: association must be one of ['iou2d', 'mask_iou', 'voxel']",
+        ),
         (["--preset", "sort"], "unknown preset 'sort'; known: ocsort, grasptrack"),
     ],
 )
