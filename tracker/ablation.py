@@ -2,10 +2,12 @@
 
 Every row is `GRASPTRACK.replace(**row.changes)`, so what a row switches is exactly its `changes`:
 
-components (the paper's component table, rows in its order, plus the baseline it starts from; BYTE's two
-stages stay on in every row):
+components (the paper's component table, rows in its order, after the two baselines it may start from):
+  OC-SORT                     the reference OC-SORT, BYTE off: the paper's baseline row (52.1 HOTA, 35.3
+                              AssA, 51.6 IDF1 on DanceTrack val are OC-SORT's published no-BYTE figures).
   baseline                    association iou2d, appearance, DANC, DOCM and the depth state off: OC-SORT
-                              with BYTE, no depth cue and no appearance.
+                              with BYTE, no depth cue and no appearance; every row below keeps BYTE's two
+                              stages on, as GRASPTrack does.
   +appearance                 baseline + appearance (ReID cosine in stage 1).
   +appearance+voxel IoU       + association voxel (voxel 3D IoU replaces 2D IoU in every stage).
   +appearance+DANC            + DANC with the 9-d depth state (the paper introduces the extended state as
@@ -76,20 +78,6 @@ _BASELINE: dict[str, Any] = {
 }
 
 
-def _components() -> Study:
-    appearance = {**_BASELINE, "appearance": True}
-    danc = {"danc": True, "depth_state": True}
-    rows = (
-        AblationRow("baseline", _BASELINE),
-        AblationRow("+appearance", appearance),
-        AblationRow("+appearance+voxel IoU", {**appearance, "association": "voxel"}),
-        AblationRow("+appearance+DANC", {**appearance, **danc}),
-        AblationRow("+appearance+voxel IoU+DANC", {**appearance, "association": "voxel", **danc}),
-        AblationRow("all", {}),
-    )
-    return Study("components", "GRASPTrack components", rows, reference="baseline", plot="bars")
-
-
 _OCSORT_CHANGES: dict[str, Any] = {
     "use_byte": False,
     "association": "iou2d",
@@ -101,13 +89,28 @@ _OCSORT_CHANGES: dict[str, Any] = {
 """GRASPTrack's switches back to OC-SORT: GRASPTRACK.replace(**these) is the ocsort preset."""
 
 
+def _components() -> Study:
+    appearance = {**_BASELINE, "appearance": True}
+    danc = {"danc": True, "depth_state": True}
+    rows = (
+        AblationRow("OC-SORT", _OCSORT_CHANGES),
+        AblationRow("baseline", _BASELINE),
+        AblationRow("+appearance", appearance),
+        AblationRow("+appearance+voxel IoU", {**appearance, "association": "voxel"}),
+        AblationRow("+appearance+DANC", {**appearance, **danc}),
+        AblationRow("+appearance+voxel IoU+DANC", {**appearance, "association": "voxel", **danc}),
+        AblationRow("all", {}),
+    )
+    return Study("components", "GRASPTrack components", rows, reference="OC-SORT", plot="bars")
+
+
 def _overview() -> Study:
     presets = (
         AblationRow("ocsort", _OCSORT_CHANGES),
         AblationRow("grasptrack iou2d", {"association": "iou2d"}),
         AblationRow("grasptrack", {}),
     )
-    components = tuple(row for row in _components().rows if row.name != "all")
+    components = tuple(row for row in _components().rows if row.name not in ("OC-SORT", "all"))
     return Study("overview", "OC-SORT, GRASPTrack and its components", presets + components, "ocsort", "bars")
 
 

@@ -39,9 +39,11 @@ def differences(a: TrackerConfig, b: TrackerConfig) -> dict[str, object]:
 
 def test_components_rows_switch_what_is_documented() -> None:
     components = study("components")
-    # The paper's component table, in its order, after the baseline it starts from: appearance is on in
-    # every row but the baseline.
+    # The paper's component table, in its order, after the two baselines it may start from (its baseline
+    # row is OC-SORT's published no-BYTE run; GRASPTrack keeps BYTE): appearance is on in every row but
+    # the baselines.
     assert [row.name for row in components.rows] == [
+        "OC-SORT",
         "baseline",
         "+appearance",
         "+appearance+voxel IoU",
@@ -63,7 +65,8 @@ def test_components_rows_switch_what_is_documented() -> None:
     for name, changes in expected.items():
         assert differences(baseline, components.row(name).config) == changes, name
     assert components.row("all").config == GRASPTRACK
-    assert components.reference == "baseline"
+    assert components.row("OC-SORT").config == OCSORT and not OCSORT.use_byte
+    assert components.reference == "OC-SORT"
 
 
 @pytest.mark.parametrize(
@@ -100,7 +103,7 @@ def test_the_overview_puts_the_presets_beside_the_component_rows() -> None:
         "ocsort",
         "grasptrack iou2d",
         "grasptrack",
-        *(row.name for row in study("components").rows if row.name != "all"),
+        *(row.name for row in study("components").rows if row.name not in ("OC-SORT", "all")),
     ]
     assert overview.row("ocsort").config == OCSORT
     assert overview.row("grasptrack iou2d").config == GRASPTRACK.replace(association="iou2d")
@@ -148,7 +151,7 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
             assert line[column] in printed
         assert line["sequences"] == "demo" and int(line["frames"]) == FRAMES
         assert float(line["tracker_fps"]) > 0
-    assert lines[0]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
+    assert lines[1]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
     with Image.open(out / "components.png") as image:
         image.verify()
         assert image.format == "PNG" and image.size[0] > 400
