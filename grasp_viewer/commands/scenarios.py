@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated
 
@@ -11,6 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from grasp_viewer.flags.options import seed_value
+from tracker.errors import InputError
 from tracker.io.outputs import check_folder
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.export import export_mot_folder
@@ -58,6 +60,17 @@ def export(
         int | None,
         typer.Option("--frames", min=1, help="Render this many frames. (default: the scenario's length)"),
     ] = None,
+    size: Annotated[
+        str | None,
+        typer.Option(
+            "--size",
+            metavar="WIDTHxHEIGHT",
+            help="Render at this image size in pixels: the same view, its focal length scaled with the "
+            "width; the aspect ratio must stay the scenario's (e.g. 1920x1080 for a 960x540 scenario). "
+            "(default: the scenario's size)",
+            show_default=False,
+        ),
+    ] = None,
     overwrite: Annotated[
         bool,
         typer.Option(
@@ -72,7 +85,7 @@ def export(
     det/det.txt (noisy detections with scores), depth/ (16-bit PNG, millimetres), masks/ (16-bit PNG
     GT ids), camera.txt and a README.txt describing the layout. Written atomically."""
     check_folder(directory)  # before rendering
-    sequence = load_scenario(name, seed=seed, frames=frames)
+    sequence = load_scenario(name, seed=seed, frames=frames, size=None if size is None else image_size(size))
     with Progress(
         TextColumn(f"exporting {name}"),
         BarColumn(),
@@ -87,6 +100,14 @@ def export(
             sequence, directory, overwrite=overwrite, on_frame=lambda _: bar.advance(task)
         )
     console.print(f"wrote {folder} ({sequence.info.length} frames)")
+
+
+def image_size(text: str) -> tuple[int, int]:
+    """--size WIDTHxHEIGHT in pixels."""
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if match is None or min(int(match.group(1)), int(match.group(2))) < 1:
+        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT in whole pixels, e.g. 1920x1080")
+    return int(match.group(1)), int(match.group(2))
 
 
 def register(app: typer.Typer) -> None:

@@ -81,3 +81,26 @@ def test_list_and_bad_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert "960x540" in out
     code, _, err = run_cli(capsys, "scenarios", "export", "nope", tmp_path)
     assert code == 2 and "unknown scenario 'nope'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_export_at_another_size_is_the_same_view(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--size 1920x1080 of a 960x540 scenario: twice the focal length, so every box is twice the size
+    (the same people, the same view); another aspect ratio or a malformed size is one line."""
+    code, _, err = run_cli(
+        capsys, "scenarios", "export", "crossing", tmp_path, "--frames", 2, "--size", "1920x1080"
+    )
+    assert code == 0, err
+    folder = tmp_path / "crossing"
+    info = read_seqinfo(folder / "seqinfo.ini")
+    assert (info.width, info.height) == (1920, 1080)
+    big = read_ground_truth(folder / "gt" / "gt.txt")
+    small = load_scenario("crossing", frames=2).ground_truth
+    np.testing.assert_array_equal(big.ids, small.ids)
+    np.testing.assert_allclose(big.boxes, 2 * small.boxes, atol=2.5)
+    assert "1600 0 960" in (folder / "camera.txt").read_text()  # fx = 2 x 800, cx = 1920 / 2
+    for size, message in (
+        ("1000x1000", "is not the aspect ratio of crossing (960x540)"),
+        ("big", "WIDTHxHEIGHT"),
+    ):
+        code, _, err = run_cli(capsys, "scenarios", "export", "crossing", tmp_path / "x", "--size", size)
+        assert code == 2 and message in err and err.count("\n") == 1, err

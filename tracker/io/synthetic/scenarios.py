@@ -204,6 +204,25 @@ class ScenarioSpec:
     def scene(self, frames: int | None = None) -> Scene:
         return self.build(self.default_frames if frames is None else frames)
 
+    def at_size(self, width: int, height: int) -> ScenarioSpec:
+        """The same scenario seen at another image size: the same view, its focal length scaled with the
+        width (so people span the same share of the image); ValueError for another aspect ratio."""
+        rig = self.scene(1).rig
+        if width * rig.height != height * rig.width:
+            raise ValueError(
+                f"{width}x{height} is not the aspect ratio of {self.name} ({rig.width}x{rig.height})"
+            )
+        scale = width / rig.width
+
+        def build(frames: int) -> Scene:
+            scene = self.build(frames)
+            seen = dataclasses.replace(
+                scene.rig, width=width, height=height, focal_px=scene.rig.focal_px * scale
+            )
+            return dataclasses.replace(scene, rig=seen)
+
+        return dataclasses.replace(self, build=build)
+
 
 SCENARIOS: dict[str, ScenarioSpec] = {
     spec.name: spec

@@ -178,9 +178,16 @@ def load_scenario(
     seed: int = 0,
     frames: int | None = None,
     detection_noise: DetectionNoise | None = None,
+    size: tuple[int, int] | None = None,
 ) -> SyntheticSequence:
-    """The named scenario as a sequence; an unknown name raises InputError listing the known ones."""
+    """The named scenario as a sequence, at its own image size or at `size` (width, height: the same view,
+    ScenarioSpec.at_size); an unknown name or another aspect ratio raises InputError."""
     spec = SCENARIOS.get(name)
     if spec is None:
         raise InputError(f"unknown scenario {name!r}; known scenarios: {', '.join(SCENARIOS)}")
+    if size is not None:
+        try:
+            spec = spec.at_size(*size)
+        except ValueError as error:
+            raise InputError(f"--size {size[0]}x{size[1]}: {error}") from None
     return SyntheticSequence(spec, seed=seed, frames=frames, detection_noise=detection_noise)
