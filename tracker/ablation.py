@@ -18,6 +18,19 @@ overview (the real-footage table of the README): the presets side by side with t
   ocsort                      the reference OC-SORT (GRASPTrack's six switches off).
   grasptrack iou2d            GRASPTrack with association iou2d.
   grasptrack                  GRASPTrack (voxel IoU), then the component rows above, named as there.
+cues (what the 3D lift adds beyond the mask; GRASPTrack with each geometric cue, on one perception):
+  box IoU                     association iou2d.
+  mask IoU                    association mask_iou: the 2D IoU of the masks the clouds are built from.
+  voxel IoU                   association voxel (GRASPTrack): voxel IoU minus mask IoU is what depth adds.
+  voxel IoU, box projection   + projection box: clouds of whole boxes (the paper's ablation).
+  voxel IoU, box centre       + principal_point box_center: the paper's back-projection formula read
+                              literally (every cloud relative to its own box).
+ocr-cloud (which track shape OCR compares with, per geometric cue):
+  box IoU                     association iou2d (OC-SORT's OCR on the last observed box).
+  voxel, last observed        voxel IoU with the cloud of the track's last match (another frame's depth).
+  voxel, last box now         voxel IoU with the last observed box's mask prompted on this frame.
+  mask, last observed         mask IoU with the mask of the track's last match.
+  mask, last box now          mask IoU with the last observed box's mask prompted on this frame.
 voxel-size         voxel_size 0.02 .. 1.0 in the depth's unit (the paper's 0.4 is marked; metric depth's
                    default is 0.1 m, tracker.depth_units).
 occlusion-alpha    occlusion_alpha 1, 2, 3, 4, 5 (default: 3).
@@ -130,11 +143,37 @@ def _one_field(
     return Study(name, title, rows, reference=marked, plot=plot, varied=field_name, notes=dict(notes or {}))
 
 
+def _cues() -> Study:
+    voxel = {"association": "voxel"}
+    rows = (
+        AblationRow("box IoU", {"association": "iou2d"}),
+        AblationRow("mask IoU", {"association": "mask_iou"}),
+        AblationRow("voxel IoU", voxel),
+        AblationRow("voxel IoU, box projection", {**voxel, "projection": "box"}),
+        AblationRow("voxel IoU, box centre", {**voxel, "principal_point": "box_center"}),
+    )
+    return Study("cues", "Geometric cue: what the 3D lift adds beyond the mask", rows, "voxel IoU", "bars")
+
+
+def _ocr_cloud() -> Study:
+    rows = (
+        AblationRow("box IoU", {"association": "iou2d"}),
+        *(
+            AblationRow(f"{name}, {label}", {"association": cue, "ocr_track_cloud": source})
+            for name, cue in (("voxel", "voxel"), ("mask", "mask_iou"))
+            for label, source in (("last observed", "last_observed"), ("last box now", "last_box_mask"))
+        ),
+    )
+    return Study("ocr-cloud", "OCR's track shape", rows, "box IoU", "bars")
+
+
 STUDIES: dict[str, Study] = {
     study.name: study
     for study in (
         _components(),
         _overview(),
+        _cues(),
+        _ocr_cloud(),
         _one_field(
             "voxel-size",
             "Voxel size (in the depth's unit)",

@@ -8,8 +8,10 @@ combined over the sequences) and tracker frames/s per row, and writes DIR/<study
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -51,15 +53,15 @@ def ablate(
         str,
         typer.Option(
             "--study",
-            help=f"Which table: {', '.join(STUDIES)}, depth-noise. depth-noise: iou2d vs voxel association "
-            "under --depth synthetic-mono at noise levels "
+            help=f"Which table: {', '.join(STUDIES)}, depth-noise (tracker/ablation.py documents every row). "
+            "components: the paper's rows from OC-SORT (its baseline) and OC-SORT with BYTE to GRASPTrack; "
+            "overview: the presets beside them; cues: box, mask and voxel IoU (with box projection, with "
+            "the box-centre principal point) on one perception, so voxel minus mask IoU is what depth adds; "
+            "ocr-cloud: which track shape OCR compares with; voxel-size 0.02..1.0 (in the depth's unit: "
+            "metres, or relative [0, 255] units); occlusion-alpha 1..5; projection mask vs box. "
+            "depth-noise: iou2d vs voxel association under --depth synthetic-mono at noise levels "
             f"{', '.join(f'{v:g}' for v in depth_noise.LEVELS)} on synthetic scenes (README: "
-            f"{', '.join(depth_noise.SCENES)}), with --seeds. components, the paper's rows: baseline "
-            "(GRASPTrack with association iou2d, no appearance, DANC, DOCM or depth state), +appearance, "
-            "+appearance+voxel IoU, +appearance+DANC (DANC with the depth state), "
-            "+appearance+voxel IoU+DANC, all (= GRASPTrack, adding DOCM); the others vary one field of "
-            "GRASPTrack: voxel size 0.02..1.0 (in the depth's unit: metres, or relative [0, 255] units), "
-            "DANC alpha 1..5, mask vs box projection.",
+            f"{', '.join(depth_noise.SCENES)}), with --seeds.",
         ),
     ] = "components",
     out: Annotated[
@@ -187,21 +189,35 @@ def _display_name(chosen: Study, name: str) -> str:
 
 
 def ablation_table(chosen: Study, rows: list[Summary], sequence_names: list[str]) -> Table:
-    """The study's table: one row per study row, HOTA/AssA/IDF1 in percent (3 decimals) and frames/s."""
+    """The study's table: one row per study row, HOTA/AssA/IDF1 in percent (3 decimals), ID switches,
+    OCR's matches, the share of stage-1 overlapping pairs at voxel IoU exactly 1 (rows with clouds) and
+    frames/s."""
     title = f"{chosen.title} on {', '.join(sequence_names)}"
     table = Table(title=Text(title))
     table.add_column(chosen.varied or "Row", no_wrap=True)
-    for name in SCORES:
+    for name in (*SCORES, "IDSW", "OCR matched", "at IoU 1", "frames/s"):
         table.add_column(name, justify="right")
-    table.add_column("frames/s", justify="right")
     for row in rows:
         table.add_row(
             _display_name(chosen, row.label),
             *(percent(row.metrics[name]) for name in SCORES),
+            str(int(row.metrics["IDSW"])),
+            str(ocr_matches(row)),
+            _share(row.saturated_share),
             f"{row.tracker_fps:.1f}",
             style="bold" if row.label == chosen.reference else None,
         )
     return table
+
+
+def ocr_matches(row: Summary) -> int:
+    """The matches OCR made over the row's runs (0 where it never ran)."""
+    ocr = row.stages.get("ocr")
+    return 0 if ocr is None else ocr.matches
+
+
+def _share(value: float) -> str:
+    return "–" if math.isnan(value) else f"{100 * value:.1f} %"
 
 
 def _changes(chosen: Study, name: str) -> str:
@@ -215,9 +231,24 @@ def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) 
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(
-        ["study", "row", "changes", "sequences", *SCORES, "frames", "tracker_seconds", "tracker_fps"]
+        [
+            "study",
+            "row",
+            "changes",
+            "sequences",
+            *SCORES,
+            "IDSW",
+            "ocr_candidates",
+            "ocr_past_gate",
+            "ocr_matches",
+            "pairs_at_voxel_iou_1_percent",
+            "frames",
+            "tracker_seconds",
+            "tracker_fps",
+        ]
     )
     for row in rows:
+        ocr = row.stages.get("ocr")
         writer.writerow(
             [
                 chosen.name,
@@ -225,6 +256,11 @@ def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) 
                 _changes(chosen, row.label),
                 " ".join(sequence_names),
                 *(percent(row.metrics[name]) for name in SCORES),
+                int(row.metrics["IDSW"]),
+                0 if ocr is None else ocr.box_candidates,
+                0 if ocr is None else ocr.past_gate,
+                ocr_matches(row),
+                "" if math.isnan(row.saturated_share) else f"{100 * row.saturated_share:.1f}",
                 row.frames,
                 f"{row.tracker_seconds:.4f}",
                 f"{row.tracker_fps:.1f}",
@@ -254,6 +290,8 @@ def ablation_json(
                     **{name: dict(m) for name, m in row.per_sequence.items()},
                     COMBINED: dict(row.metrics),
                 },
+                "stages": {name: dataclasses.asdict(counts) for name, counts in row.stages.items()},
+                "clouds": None if row.clouds is None else row.clouds.summary(),
             }
             for row in rows
         ],

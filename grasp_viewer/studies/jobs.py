@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
+import math
+import operator
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +23,14 @@ from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, SequenceSpec, track
 from grasp_viewer.support.progress import progress_bar
+from tracker.cloud_stats import CloudStats
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.metrics import SequenceMetrics, combine_sequences
 from tracker.perception.cache import default_cache_root
+from tracker.stage_counts import StageCounts, add_counts
 
 OBJECTIVE = "HOTA"
 """What searches maximise."""
@@ -78,13 +83,16 @@ class Job:
 
 @dataclass(frozen=True)
 class JobResult:
-    """What a worker sends back of one job: its metrics, frames and tracker seconds."""
+    """What a worker sends back of one job: its metrics, frames and tracker seconds, and how its stages
+    went and its clouds were (for the studies' columns: OCR matches, saturated voxel IoU)."""
 
     label: str
     sequence: str
     metrics: SequenceMetrics
     frames: int
     tracker_seconds: float
+    stages: dict[str, StageCounts] = field(default_factory=dict)
+    clouds: CloudStats | None = None
 
 
 def run_job(job: Job) -> JobResult:
@@ -105,7 +113,13 @@ def run_job(job: Job) -> JobResult:
     if outcome.metrics is None:
         raise InputError(f"{sequence.source}: no ground truth to evaluate against")
     return JobResult(
-        job.label, sequence.info.name, outcome.metrics, outcome.frames_done, outcome.tracker_seconds
+        job.label,
+        sequence.info.name,
+        outcome.metrics,
+        outcome.frames_done,
+        outcome.tracker_seconds,
+        outcome.stages,
+        outcome.clouds,
     )
 
 
@@ -160,6 +174,17 @@ class Summary:
     per_sequence: Mapping[str, Mapping[str, float]]
     frames: int
     tracker_seconds: float
+    stages: Mapping[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pair counts over the row's runs."""
+    clouds: CloudStats | None = None
+    """The row's cloud figures over its runs (None without clouds)."""
+
+    @property
+    def saturated_share(self) -> float:
+        """Share of stage-1 overlapping pairs at voxel IoU exactly 1 (NaN without clouds or pairs)."""
+        if self.clouds is None or self.clouds.pairs == 0:
+            return math.nan
+        return self.clouds.pairs_one / self.clouds.pairs
 
     @property
     def tracker_fps(self) -> float:
@@ -173,12 +198,18 @@ def summarise(label: str, results: list[JobResult]) -> Summary:
     if not chosen:
         raise ValueError(f"no results for {label!r}")
     combined = chosen[0].metrics if len(chosen) == 1 else combine_sequences([r.metrics for r in chosen])
+    stages: dict[str, StageCounts] = {}
+    for result in chosen:
+        stages = add_counts(stages, result.stages)
+    clouds = [r.clouds for r in chosen if r.clouds is not None]
     return Summary(
         label,
         combined,
         {r.sequence: r.metrics for r in chosen},
         sum(r.frames for r in chosen),
         sum(r.tracker_seconds for r in chosen),
+        stages,
+        functools.reduce(operator.add, clouds) if clouds else None,
     )
 
 
