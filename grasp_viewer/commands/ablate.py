@@ -194,18 +194,25 @@ def ablation_table(chosen: Study, rows: list[Summary], sequence_names: list[str]
     frames/s."""
     title = f"{chosen.title} on {', '.join(sequence_names)}"
     table = Table(title=Text(title))
-    table.add_column(chosen.varied or "Row", no_wrap=True)
-    for name in (*SCORES, "IDSW", "OCR matched", "at IoU 1", "frames/s"):
-        table.add_column(name, justify="right")
-    for row in rows:
-        table.add_row(
-            _display_name(chosen, row.label),
+    cells = [
+        [
             *(percent(row.metrics[name]) for name in SCORES),
             str(int(row.metrics["IDSW"])),
             str(ocr_matches(row)),
             _share(row.saturated_share),
             f"{row.tracker_fps:.1f}",
-            style="bold" if row.label == chosen.reference else None,
+        ]
+        for row in rows
+    ]
+    # Numbers are never cut to fit a narrow terminal (what is not a TTY gets 80 columns): the row names
+    # wrap instead.
+    table.add_column(chosen.varied or "Row", overflow="fold")
+    for k, name in enumerate((*SCORES, "IDSW", "OCR", "IoU=1", "frames/s")):
+        width = max(len(line[k]) for line in cells) if cells else 0
+        table.add_column(name, justify="right", no_wrap=True, min_width=width)
+    for row, line in zip(rows, cells, strict=True):
+        table.add_row(
+            _display_name(chosen, row.label), *line, style="bold" if row.label == chosen.reference else None
         )
     return table
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -92,9 +93,19 @@ def test_one_field_studies_vary_only_their_field(name: str, field: str, values: 
 
 
 def test_unknown_study_names_the_known_ones() -> None:
-    with pytest.raises(ValueError, match="components, overview, voxel-size, occlusion-alpha, projection"):
+    with pytest.raises(
+        ValueError, match="components, overview, cues, ocr-cloud, voxel-size, occlusion-alpha, projection"
+    ):
         study("everything")
-    assert list(STUDIES) == ["components", "overview", "voxel-size", "occlusion-alpha", "projection"]
+    assert list(STUDIES) == [
+        "components",
+        "overview",
+        "cues",
+        "ocr-cloud",
+        "voxel-size",
+        "occlusion-alpha",
+        "projection",
+    ]
 
 
 def test_the_overview_puts_the_presets_beside_the_component_rows() -> None:
@@ -143,12 +154,15 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
         lines = list(csv.DictReader(handle))
     names = [line["row"] for line in lines]
     assert names == [row.name for row in study("components").rows]
-    for line in lines:
-        # The printed table holds the CSV's numbers (percent, 3 decimals).
-        printed = next(text for text in stdout.splitlines() if f" {line['row']} " in text)
+    # The printed table holds the CSV's numbers (percent, 3 decimals), uncut on an 80-column terminal
+    # (a long row name wraps instead), in the CSV's order on the first line of each row.
+    printed_rows = [text for text in stdout.splitlines() if re.search(r"│ +\d+\.\d{3} │", text)]
+    assert len(printed_rows) == len(lines)
+    for line, printed in zip(lines, printed_rows, strict=True):
+        for column in ("HOTA", "AssA", "IDF1", "IDSW"):
+            assert f" {line[column]} " in printed, (line["row"], column)
         for column in ("HOTA", "AssA", "IDF1"):
             assert 50.0 < float(line[column]) <= 100.0, (line["row"], column)
-            assert line[column] in printed
         assert line["sequences"] == "demo" and int(line["frames"]) == FRAMES
         assert float(line["tracker_fps"]) > 0
     assert lines[1]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
