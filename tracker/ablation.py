@@ -31,14 +31,16 @@ ocr-cloud (which track shape OCR compares with, per geometric cue):
   voxel, last box now         voxel IoU with the last observed box's mask prompted on this frame.
   mask, last observed         mask IoU with the mask of the track's last match.
   mask, last box now          mask IoU with the last observed box's mask prompted on this frame.
-voxel-size         voxel_size 0.02 .. 1.0 in the depth's unit (the paper's 0.4 is marked; metric depth's
-                   default is 0.1 m, tracker.depth_units).
+voxel-size         the default edge (voxel_size none: the paper's 0.4 for relative depth, the footprint rule
+                   for metres, tracker.voxel_edge) beside voxel_size 0.02 .. 1.0 in the depth's unit.
+voxel-footprint    voxel_footprint_px 1 .. 16: the rule's pixels at the objects' depth (metric depth).
 occlusion-alpha    occlusion_alpha 1, 2, 3, 4, 5 (default: 3).
 projection         projection mask (default) vs box.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -167,6 +169,22 @@ def _ocr_cloud() -> Study:
     return Study("ocr-cloud", "OCR's track shape", rows, "box IoU", "bars")
 
 
+def _voxel_size() -> Study:
+    """The fixed edges beside the default rule (voxel_size none: the paper's 0.4 for relative depth, the
+    footprint rule for metres), which is the reference."""
+    fixed = _one_field(
+        "voxel-size",
+        "Voxel size (in the depth's unit)",
+        "voxel_size",
+        (0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0),
+        "lines",
+        notes={str(DEFAULT_VOXEL_SIZE["relative255"]): "the paper's"},
+    )
+    default = AblationRow("default", {"voxel_size": None})
+    notes = {**fixed.notes, "default": "voxel_size none: 0.4 relative, or the footprint rule for metres"}
+    return dataclasses.replace(fixed, rows=(default, *fixed.rows), reference="default", notes=notes)
+
+
 STUDIES: dict[str, Study] = {
     study.name: study
     for study in (
@@ -174,17 +192,13 @@ STUDIES: dict[str, Study] = {
         _overview(),
         _cues(),
         _ocr_cloud(),
+        _voxel_size(),
         _one_field(
-            "voxel-size",
-            "Voxel size (in the depth's unit)",
-            "voxel_size",
-            (0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0),
+            "voxel-footprint",
+            "Voxel footprint at the objects' depth (pixels; metric depth, voxel_size none)",
+            "voxel_footprint_px",
+            (1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0),
             "lines",
-            reference=DEFAULT_VOXEL_SIZE["relative255"],
-            notes={
-                str(DEFAULT_VOXEL_SIZE["relative255"]): "paper; relative default",
-                str(DEFAULT_VOXEL_SIZE["m"]): "metric default",
-            },
         ),
         _one_field(
             "occlusion-alpha", "DANC occlusion alpha", "occlusion_alpha", (1.0, 2.0, 3.0, 4.0, 5.0), "lines"

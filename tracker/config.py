@@ -13,8 +13,6 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
-from tracker.depth_units import DEFAULT_VOXEL_SIZE, DepthUnit
-
 Association = Literal["iou2d", "mask_iou", "voxel"]
 Projection = Literal["mask", "box"]
 VoxelGrid = Literal["pair", "global"]
@@ -26,6 +24,8 @@ EmptyCloud = Literal["iou2d", "zero", "skip"]
 
 MIN_VOXEL_SIZE = 1e-4
 """Below a tenth of a millimetre (or 1/2550 of the relative range) voxels only split single points."""
+MAX_VOXEL_SIZE = 1e4
+"""Above 10 km (or 40 times the relative range) every cloud is one voxel; larger values overflow the grids."""
 
 
 @dataclass(frozen=True)
@@ -80,8 +80,12 @@ class TrackerConfig:
     projection: Projection = "mask"
     """Pixels back-projected into a detection's cloud: the instance mask, or the whole box (ablation)."""
     voxel_size: float | None = None
-    """Voxel edge length in the depth's unit; None: the unit's default, 0.4 for relative [0, 255] depth
-    (the paper) and 0.2 for metres (measured, tracker.depth_units.DEFAULT_VOXEL_SIZE)."""
+    """Voxel edge length in the depth's unit; None: chosen per frame (tracker.voxel_edge): 0.4 for relative
+    [0, 255] depth (the paper), and for metres the edge that spans voxel_footprint_px pixels at the
+    median depth of the frame's objects."""
+    voxel_footprint_px: float = 3.0
+    """With voxel_size none and metric depth: the pixels a voxel edge spans at the median depth of the
+    frame's objects (edge = footprint x depth / fx), so the voxel cue means the same at every resolution."""
     voxel_grid: VoxelGrid = "pair"
     """Voxel grid anchor: per pair at the min corner of both clouds (paper), or one global grid (each cloud
     voxelised once: faster only where most pairs overlap)."""
@@ -164,8 +168,13 @@ class TrackerConfig:
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"{name} must be positive, got {value}")
-        if self.voxel_size is not None and self.voxel_size < MIN_VOXEL_SIZE:
-            raise ValueError(f"voxel_size must be at least {MIN_VOXEL_SIZE}, got {self.voxel_size}")
+        if self.voxel_size is not None and not MIN_VOXEL_SIZE <= self.voxel_size <= MAX_VOXEL_SIZE:
+            raise ValueError(
+                f"voxel_size must be between {MIN_VOXEL_SIZE} and {MAX_VOXEL_SIZE:g}, got {self.voxel_size:g}"
+            )
+        if not 0.1 <= self.voxel_footprint_px <= 1000:
+            footprint = self.voxel_footprint_px
+            raise ValueError(f"voxel_footprint_px must be between 0.1 and 1000, got {footprint:g}")
         for name, allowed in _CHOICES.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {sorted(allowed)}, got {getattr(self, name)!r}")
@@ -184,10 +193,6 @@ class TrackerConfig:
     def needs_clouds(self) -> bool:
         """Whether per-object point clouds are built (voxel association or voxel occlusion test)."""
         return self.association == "voxel" or (self.danc and self.occlusion_test == "voxel")
-
-    def voxel_size_for(self, unit: DepthUnit) -> float:
-        """The voxel edge used for depth in `unit`: voxel_size if set, else the unit's default."""
-        return DEFAULT_VOXEL_SIZE[unit] if self.voxel_size is None else self.voxel_size
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

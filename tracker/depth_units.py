@@ -8,10 +8,9 @@
   nearest depth, not a missing one.
 
 The voxel edge length is in the depth's unit, because clouds are: X = (u - cx) Z / fx scales with Z.
-The paper sets 0.4 in its [0, 255] units. Metres need their own value, chosen by measurement (README,
-"Voxel size for metric depth"): on TUD-Campus and TUD-Stadtmitte with the box-height prior 0.2 m and
-0.4 m tie for the best HOTA and 0.02-0.1 m lose up to 2; on the synthetic crowd (exact depth) 0.4 m makes
-3x the ID switches of 0.2 m. So 0.2 m.
+The paper sets 0.4 in its [0, 255] units. In metres no fixed edge serves every resolution; the edge is
+chosen per frame from the objects' depth (tracker.voxel_edge), and DEFAULT_VOXEL_SIZE["m"] is only the
+edge of a frame before any object's depth is known.
 """
 
 from __future__ import annotations
@@ -27,7 +26,7 @@ DEPTH_UNITS: tuple[DepthUnit, ...] = ("m", "relative255")
 
 DEFAULT_VOXEL_SIZE: dict[DepthUnit, float] = {"relative255": 0.4, "m": 0.2}
 """Voxel edge per depth unit when the configuration leaves it open: the paper's 0.4 for [0, 255] relative
-depth; 0.2 m for metric depth, chosen by `ablate --study voxel-size` on real footage (README)."""
+depth; for metres the edge of a frame before any object's depth is known (tracker.voxel_edge)."""
 
 
 def valid_depth(z: np.ndarray, unit: DepthUnit) -> np.ndarray:

@@ -112,6 +112,8 @@ class FrameResult:
     """Empty-cloud counts when the decisions used clouds (voxel association), traced or not."""
     stages: Mapping[str, StageCounts] = field(default_factory=dict)
     """Each stage that ran: the pairs it compared, let through and matched, traced or not."""
+    voxel_size: float | None = None
+    """The voxel edge this frame used, in its depth unit (None when the decisions used no clouds)."""
 
     @property
     def track_ids(self) -> np.ndarray:

@@ -96,6 +96,8 @@ class GraspTracker:
         self.tracks: list[Track] = []
         self.frame_count = 0
         self._next_id = 1
+        self._voxel_edge: float | None = None
+        """The last frame's voxel edge (a frame whose objects have no valid depth keeps it)."""
 
     @property
     def _geometric_cue(self) -> str:
@@ -124,8 +126,11 @@ class GraspTracker:
         times = self.stage_times
         times.start()
         self.frame_count += 1
-        measurer = FrameMeasurer(self.config, inputs, tracing=self.trace_enabled, times=times)
+        measurer = FrameMeasurer(
+            self.config, inputs, tracing=self.trace_enabled, times=times, previous_edge=self._voxel_edge
+        )
         dets = measurer.detections(*self._split_by_score(inputs.detections[:, 4]))
+        self._voxel_edge = measurer.voxel_size
         times.lap("measure")
         predicted, track_traces = self._predict()
         times.lap("predict")
@@ -155,7 +160,8 @@ class GraspTracker:
         if self.trace_enabled:
             trace = self._frame_trace(frame, track_traces, outputs, clouds)
             times.lap("trace")
-        return FrameResult(self.frame_count, outputs, trace, clouds, frame.counts)
+        voxel_size = measurer.voxel_size if self.config.needs_clouds else None
+        return FrameResult(self.frame_count, outputs, trace, clouds, frame.counts, voxel_size)
 
     def _split_by_score(self, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows of the high (> det_thresh) and the low (low_score_thresh, det_thresh) detections."""

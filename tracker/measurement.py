@@ -26,6 +26,7 @@ from tracker.mask_iou import PixelSets
 from tracker.masks import InstanceMask
 from tracker.timing import StageTimes
 from tracker.track import Track
+from tracker.voxel_edge import frame_voxel_edge
 from tracker.voxels import occupied_voxel_counts, voxel_iou_matrix
 
 
@@ -82,13 +83,23 @@ class FrameMeasurer:
     box-prompted segmenter's seconds go to `times` under "prompts": they are perception, not tracking."""
 
     def __init__(
-        self, config: TrackerConfig, inputs: FrameInputs, *, tracing: bool, times: StageTimes
+        self,
+        config: TrackerConfig,
+        inputs: FrameInputs,
+        *,
+        tracing: bool,
+        times: StageTimes,
+        previous_edge: float | None = None,
     ) -> None:
         self.config = config
         self.inputs = inputs
         self.tracing = tracing
-        self.voxel_size = config.voxel_size_for(inputs.depth_unit)
-        """Voxel edge used on this frame, in its depth unit (the configured value or the unit's default)."""
+        self._previous_edge = previous_edge
+        self.voxel_size = frame_voxel_edge(
+            config, inputs.depth_unit, inputs.camera, np.empty(0), previous_edge
+        )
+        """Voxel edge used on this frame, in its depth unit (tracker.voxel_edge: the configured value, or
+        chosen from the objects' depth once detections() has measured it)."""
         self.image_shape = inputs.image_shape or UNBOUNDED_IMAGE
         self._times = times
 
@@ -150,6 +161,9 @@ class FrameMeasurer:
         )
         depths[rows] = row_depths
         pixels[rows] = row_pixels
+        self.voxel_size = frame_voxel_edge(
+            cfg, inputs.depth_unit, inputs.camera, row_depths, self._previous_edge
+        )
         if row_clouds is not None:
             clouds = row_clouds.placed(rows, count)
         if cfg.danc and rows.size:

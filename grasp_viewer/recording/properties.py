@@ -5,6 +5,7 @@ camera for replay, the versions that wrote it, and the caller's own properties (
 from __future__ import annotations
 
 import json
+import math
 import platform
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -27,6 +28,7 @@ from tracker.config import TrackerConfig
 from tracker.depth_units import DepthUnit
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
+from tracker.voxel_edge import describe_rule
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,7 @@ def log_recording_properties(
 ) -> None:
     """The writer's own properties, once before the first frame; `extra` becomes the "run" property."""
     sequence = {**asdict(sequence_info), "source": source}
+    fixed = TrackerConfig.from_dict(dict(config))
     camera = None if camera_model is None else asdict(camera_model)
     stride = stored.depth_storage.stride(sequence_info.width)
     rec.send_recording_name(f"{sequence_info.name} ({stored.mode})")
@@ -60,8 +63,10 @@ def log_recording_properties(
             layout_version=LAYOUT_VERSION,
             mode=stored.mode,
             depth_unit=stored.depth_unit,
-            # The voxel edge the tracker used, in the depth's unit (config None = the unit's default).
-            voxel_size=TrackerConfig.from_dict(dict(config)).voxel_size_for(stored.depth_unit),
+            # The fixed voxel edge, in the depth's unit (NaN: chosen per frame, in the summary; the rule
+            # in words beside it).
+            voxel_size=math.nan if fixed.voxel_size is None else fixed.voxel_size,
+            voxel_rule=describe_rule(fixed, stored.depth_unit),
             depth_units_per_unit=DEPTH_STORAGE_SCALE[stored.depth_unit],
             depth_stride=stride,
             depth_encoding=stored.depth_storage.encoding,

@@ -225,7 +225,7 @@ class Recording:
 
     @cached_property
     def _summary(self) -> EntityTable:
-        return self._table(SUMMARY, ["track_ids", "stages", "tracker_frame"])
+        return self._table(SUMMARY, ["track_ids", "stages", "tracker_frame", "voxel_size"])
 
     @property
     def frames(self) -> np.ndarray:
@@ -387,7 +387,7 @@ class Recording:
         ]
         return FrameTrace(
             frame_index=int(self._summary.scalar("tracker_frame", summary)),
-            voxel_size=self.properties.voxel_size,
+            voxel_size=self._frame_voxel_size(summary),
             depth_unit=self.properties.depth_unit,
             clouds=self.cloud_stats(frame),
             detections=detections,
@@ -396,6 +396,12 @@ class Recording:
             events=events,
             outputs=outputs,
         )
+
+    def _frame_voxel_size(self, summary_row: int) -> float:
+        """The frame's voxel edge: from its summary row (recordings that choose it per frame keep it
+        there), else the recording's fixed edge."""
+        value = self._summary.scalar("voxel_size", summary_row)
+        return self.properties.voxel_size if value is None else float(value)
 
     @cached_property
     def _events_by_frame(self) -> dict[int, list[RecordedEvent]]:
@@ -458,15 +464,18 @@ class Recording:
     def voxels(self, frame: int, track_id: int) -> np.ndarray | None:
         """The track's occupied voxels (m, 3) int32 on the global grid (full mode)."""
         path = f"{track_path(track_id)}/voxels"
-        cells = self._cell_at(path, ["Boxes3D:centers"], frame)
+        cells = self._cell_at(path, ["Boxes3D:centers", "Boxes3D:half_sizes"], frame)
         if cells is None:
             return None
         centres = list_values(cells["Boxes3D:centers"], np.float64).reshape(-1, 3)
         if centres.size == 0:
             return np.empty((0, 3), np.int32)
-        # The voxel size is the track's static half size (x2).
-        static = [c.to_record_batch() for c in self._chunks(path, ["Boxes3D:half_sizes"], static=True)]
-        size = 2.0 * list_values(static[-1].column("Boxes3D:half_sizes")[0], np.float64)[0]
+        # The frame's edge is its one half size (x2); older recordings kept it as a static component.
+        if "Boxes3D:half_sizes" in cells:
+            size = 2.0 * list_values(cells["Boxes3D:half_sizes"], np.float64)[0]
+        else:
+            static = [c.to_record_batch() for c in self._chunks(path, ["Boxes3D:half_sizes"], static=True)]
+            size = 2.0 * list_values(static[-1].column("Boxes3D:half_sizes")[0], np.float64)[0]
         # Centres are (ijk + 0.5) * size in float32: half a voxel from any border, so floor is exact.
         return np.floor(centres / size).astype(np.int32)
 

@@ -241,8 +241,8 @@ class RecordingWriter:
         self._rec.log("/", rr.AnnotationContext(infos), static=True)
         self._annotation_capacity = capacity
 
-    def _first_sight(self, track_id: int, voxel_size: float) -> None:
-        """Static per-track components: colours, styles, voxel size, plot series names."""
+    def _first_sight(self, track_id: int) -> None:
+        """Static per-track components: colours, styles, plot series names."""
         rec = self._rec
         base = track_path(track_id)
         if self._with_images:
@@ -251,9 +251,7 @@ class RecordingWriter:
             )
             rec.log(
                 f"{base}/voxels",
-                rr.Boxes3D.from_fields(
-                    half_sizes=[[voxel_size / 2] * 3], class_ids=[track_id], fill_mode="MajorWireframe"
-                ),
+                rr.Boxes3D.from_fields(class_ids=[track_id], fill_mode="MajorWireframe"),
                 static=True,
             )
         rec.log(
@@ -289,7 +287,7 @@ class RecordingWriter:
         for track_id in live:
             if track_id not in self._seen_tracks:
                 self._seen_tracks.add(track_id)
-                self._first_sight(track_id, trace.voxel_size)
+                self._first_sight(track_id)
         det_ids = decisions(trace).track_ids
         if self._with_images:
             self._log_images(trace, det_ids, image, depth, masks)
@@ -313,6 +311,7 @@ class RecordingWriter:
             frame_index,
             any_values(
                 tracker_frame=np.int64(trace.frame_index),
+                voxel_size=np.float64(trace.voxel_size),
                 detections=np.int64(trace.detections.boxes.shape[0]),
                 track_ids=np.array(live, np.int64),
                 reported=np.int64(trace.outputs.shape[0]),
@@ -347,7 +346,11 @@ class RecordingWriter:
         self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): track.cloud})
         voxels = voxel_indices(track.cloud, voxel_size)
         centres = (voxels.astype(np.float64) + 0.5) * voxel_size
-        self._buffer.add(f"{base}/voxels", frame, {(rr.Boxes3D, "centers"): centres})
+        # The frame's edge (it may change from frame to frame): one half size for all of the boxes.
+        half = np.full((1, 3), voxel_size / 2)
+        self._buffer.add(
+            f"{base}/voxels", frame, {(rr.Boxes3D, "centers"): centres, (rr.Boxes3D, "half_sizes"): half}
+        )
 
     def _add_boxes(self, frame: int, trace: FrameTrace, det_ids: np.ndarray) -> None:
         dets = trace.detections

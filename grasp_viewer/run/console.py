@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 from rich.console import Console
 
 from grasp_viewer.run.service import RunOutcome
 from tracker.trace import CUE_LABELS, GEOMETRIC_CUE
+from tracker.voxel_edge import describe_rule
 
 console = Console()
 
@@ -29,11 +31,9 @@ def print_outcome(outcome: RunOutcome) -> None:
     )
     if outcome.camera_note:
         console.print(f"  [yellow]{outcome.camera_note}[/yellow]")
-    if outcome.voxel_size is not None:
-        unit = "m" if outcome.depth_unit == "m" else "relative [0, 255] depth units"
-        default = " (the unit's default)" if outcome.config.voxel_size is None else ""
+    if outcome.voxel_sizes:
         clouds = f"; {outcome.clouds.describe()}" if outcome.clouds is not None else ""
-        console.print(f"  voxels    {outcome.voxel_size:g} {unit}{default}{clouds}")
+        console.print(f"  voxels    {voxel_line(outcome)}{clouds}")
         if outcome.clouds is not None and outcome.clouds.degenerate():
             console.print(f"  [yellow]{degenerate_warning(outcome)}[/yellow]")
     if outcome.stages:
@@ -50,6 +50,18 @@ def print_outcome(outcome: RunOutcome) -> None:
         console.print(f"  recording {outcome.recording_path}")
 
 
+def voxel_line(outcome: RunOutcome) -> str:
+    """The voxel edge the run used and how it was chosen: '0.2 m (voxel_size)', or per frame from the
+    objects' depth: '0.031 m median per frame (0.024-0.040 m): 3 px at the median depth ...'."""
+    edges = np.array(outcome.voxel_sizes)
+    unit = "m" if outcome.depth_unit == "m" else "relative units"
+    rule = describe_rule(outcome.config, outcome.depth_unit)
+    if edges.min() == edges.max():
+        return f"{edges[0]:g} {unit}: {rule}" if outcome.config.voxel_size is None else rule
+    spread = f"{edges.min():.3g}-{edges.max():.3g} {unit}"
+    return f"{np.median(edges):.3g} {unit} median per frame ({spread}): {rule}"
+
+
 def degenerate_warning(outcome: RunOutcome) -> str:
     """The one-line warning for a run whose voxel cue cannot grade overlap with its depth."""
     assert outcome.clouds is not None
@@ -57,7 +69,8 @@ def degenerate_warning(outcome: RunOutcome) -> str:
     share = 100 * stats.degenerate_share
     return (
         f"{outcome.sequence.info.name}: voxel IoU is degenerate with this depth at voxel size "
-        f"{outcome.voxel_size:g}: {share:.0f} % of overlapping pairs are exactly 0 or 1, median "
+        f"{np.median(outcome.voxel_sizes):.3g}: {share:.0f} % of overlapping pairs are exactly 0 or 1, "
+        "median "
         f"{stats.median_occupied_voxels:g} voxels per object; try another --voxel-size, or "
         "--association iou2d"
     )

@@ -117,8 +117,8 @@ class RunOutcome:
     """Empty-cloud counts summed over the frames (None when the decisions used no clouds)."""
     stages: dict[str, StageCounts] = field(default_factory=dict)
     """Each stage's pairs, box candidates, pairs past the gate and matches, summed over the frames."""
-    voxel_size: float | None = None
-    """The voxel edge the tracker used, in depth_unit (None without clouds)."""
+    voxel_sizes: tuple[float, ...] = ()
+    """The voxel edge of each tracked frame, in depth_unit (empty when the decisions used no clouds)."""
     depth_unit: DepthUnit | None = None
     camera_note: str = ""
     """One line about an assumed camera (a field of view nobody gave), empty when it was given."""
@@ -322,6 +322,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
     rows: list[tuple[int, int, np.ndarray, float]] = []
     clouds: CloudStats | None = None
     stages: dict[str, StageCounts] = {}
+    voxel_sizes: list[float] = []
     frames_done = 0
     tracker_seconds = 0.0
     sink_seconds = 0.0
@@ -366,6 +367,8 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
                     if result.clouds is not None:
                         clouds = result.clouds if clouds is None else clouds + result.clouds
                     stages = add_counts(stages, result.stages)
+                    if result.voxel_size is not None:
+                        voxel_sizes.append(result.voxel_size)
                     if result.trace is not None:
                         tick = time.perf_counter()
                         for sink in sinks:
@@ -392,7 +395,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
         perception_cached={k: v.cached for k, v in perception.stats.items()},
         clouds=clouds,
         stages=stages,
-        voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
+        voxel_sizes=tuple(voxel_sizes),
         depth_unit=unit,
         timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds, start_up),
     )

@@ -73,7 +73,8 @@ def test_components_rows_switch_what_is_documented() -> None:
 @pytest.mark.parametrize(
     ("name", "field", "values"),
     [
-        ("voxel-size", "voxel_size", [0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0]),
+        ("voxel-size", "voxel_size", [None, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0]),
+        ("voxel-footprint", "voxel_footprint_px", [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0]),
         ("occlusion-alpha", "occlusion_alpha", [1.0, 2.0, 3.0, 4.0, 5.0]),
         ("projection", "projection", ["mask", "box"]),
     ],
@@ -84,17 +85,15 @@ def test_one_field_studies_vary_only_their_field(name: str, field: str, values: 
     assert [getattr(row.config, field) for row in chosen.rows] == values
     for row in chosen.rows:
         assert set(differences(GRASPTRACK, row.config)) <= {field}
-    # The marked row is GRASPTrack's own value; for the voxel size, whose default depends on the depth
-    # unit, it is the paper's 0.4 (the default of relative depth).
-    if field == "voxel_size":
-        assert chosen.row(chosen.reference).config.voxel_size_for("relative255") == 0.4
-    else:
-        assert chosen.row(chosen.reference).config == GRASPTRACK
+    # The marked row is GRASPTrack's own value (for the voxel size: none, the default rule).
+    assert chosen.row(chosen.reference).config == GRASPTRACK
 
 
 def test_unknown_study_names_the_known_ones() -> None:
     with pytest.raises(
-        ValueError, match="components, overview, cues, ocr-cloud, voxel-size, occlusion-alpha, projection"
+        ValueError,
+        match="components, overview, cues, ocr-cloud, voxel-size, voxel-footprint, occlusion-alpha, "
+        "projection",
     ):
         study("everything")
     assert list(STUDIES) == [
@@ -103,6 +102,7 @@ def test_unknown_study_names_the_known_ones() -> None:
         "cues",
         "ocr-cloud",
         "voxel-size",
+        "voxel-footprint",
         "occlusion-alpha",
         "projection",
     ]
@@ -225,6 +225,9 @@ def test_voxel_size_rows_name_each_units_default() -> None:
     from grasp_viewer.commands.ablate import _display_name
 
     chosen = study("voxel-size")
-    assert chosen.notes == {"0.4": "paper; relative default", "0.2": "metric default"}
-    assert _display_name(chosen, "0.2") == "0.2 (metric default)"
-    assert _display_name(chosen, "0.02") == "0.02"
+    assert chosen.notes == {
+        "0.4": "the paper's",
+        "default": "voxel_size none: 0.4 relative, or the footprint rule for metres",
+    }
+    assert _display_name(chosen, "0.4") == "0.4 (the paper's)"
+    assert _display_name(chosen, "0.2") == "0.2" and _display_name(chosen, "0.02") == "0.02"

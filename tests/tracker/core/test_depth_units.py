@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
+from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH
 from tracker.clouds import measure_objects
 from tracker.config import GRASPTRACK
-from tracker.depth_units import DEFAULT_VOXEL_SIZE, valid_depth
+from tracker.depth_units import valid_depth
 from tracker.frame import FrameInputs
 from tracker.grasptrack import GraspTracker
 from tracker.masks import InstanceMask
@@ -47,27 +47,6 @@ def test_cache_keeps_relative_zero_and_drops_metric_zero() -> None:
     assert decoded[0, 0] == 0.0 and np.isnan(decoded[0, 4])
     metric = decode_depth(encode_depth(np.array([[0.0, 1.234, 70.0]], np.float32), "m"), "m")
     assert np.isnan(metric[0, 0]) and metric[0, 1] == pytest.approx(1.234) and np.isnan(metric[0, 2])
-
-
-def test_voxel_size_follows_the_depth_unit() -> None:
-    assert DEFAULT_VOXEL_SIZE == {"relative255": 0.4, "m": 0.2}
-    assert GRASPTRACK.voxel_size is None
-    assert GRASPTRACK.voxel_size_for("relative255") == 0.4 and GRASPTRACK.voxel_size_for("m") == 0.2
-    assert GRASPTRACK.replace(voxel_size=0.05).voxel_size_for("relative255") == 0.05
-    walkers = [Walker(40, 60, 40, 100, 5.0, 2.0), Walker(200, 50, 50, 120, 8.0, -2.0)]
-    metric = frame_inputs(walkers, 0)
-    relative = FrameInputs(
-        metric.detections,
-        metric.depth * np.float32(10.0),
-        "relative255",
-        metric.masks,
-        metric.embeddings,
-        metric.camera,
-        metric.segment_boxes,
-    )
-    for inputs, size in ((metric, 0.2), (relative, 0.4)):
-        trace = GraspTracker(GRASPTRACK, trace=True).update(inputs).trace
-        assert trace.voxel_size == size and trace.depth_unit == inputs.depth_unit
 
 
 def test_unknown_depth_unit_is_refused() -> None:
