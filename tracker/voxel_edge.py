@@ -41,8 +41,8 @@ def frame_voxel_edge(
 def describe_rule(config: TrackerConfig, unit: DepthUnit | None) -> str:
     """How the edge is chosen, for people: '0.05 m (--voxel-size)', or the rule."""
     if config.voxel_size is not None:
-        return f"{config.voxel_size:g} {'m' if unit != 'relative255' else 'relative units'} (voxel_size)"
+        return f"{config.voxel_size:g} {'relative units' if unit == 'relative255' else 'm'} (voxel_size)"
     if unit == "relative255":
-        return f"{DEFAULT_VOXEL_SIZE['relative255']:g} relative units (the paper's, voxel_size none)"
+        return f"{DEFAULT_VOXEL_SIZE['relative255']:g} relative units (the paper's; voxel_size none)"
     footprint = config.voxel_footprint_px
     return f"{footprint:g} px at the median depth of each frame's objects (voxel_footprint_px)"

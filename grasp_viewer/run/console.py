@@ -53,13 +53,12 @@ def print_outcome(outcome: RunOutcome) -> None:
 def voxel_line(outcome: RunOutcome) -> str:
     """The voxel edge the run used and how it was chosen: '0.2 m (voxel_size)', or per frame from the
     objects' depth: '0.031 m median per frame (0.024-0.040 m): 3 px at the median depth ...'."""
-    edges = np.array(outcome.voxel_sizes)
-    unit = "m" if outcome.depth_unit == "m" else "relative units"
     rule = describe_rule(outcome.config, outcome.depth_unit)
-    if edges.min() == edges.max():
-        return f"{edges[0]:g} {unit}: {rule}" if outcome.config.voxel_size is None else rule
-    spread = f"{edges.min():.3g}-{edges.max():.3g} {unit}"
-    return f"{np.median(edges):.3g} {unit} median per frame ({spread}): {rule}"
+    if outcome.config.voxel_size is not None or outcome.depth_unit == "relative255":
+        return rule
+    edges = np.array(outcome.voxel_sizes)
+    spread = f"{edges.min():.3g}-{edges.max():.3g} m"
+    return f"{np.median(edges):.3g} m median per frame ({spread}): {rule}"
 
 
 def degenerate_warning(outcome: RunOutcome) -> str:

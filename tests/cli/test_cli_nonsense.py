@@ -38,7 +38,9 @@ def run_demo(capsys: pytest.CaptureFixture[str], out: Path, *flags: str) -> tupl
 NONSENSE = {
     ("--voxel-size", "nan"): "tracker settings: voxel_size must be finite, got nan",
     ("--voxel-size", "inf"): "tracker settings: voxel_size must be finite, got inf",
-    ("--voxel-size", "1e-300"): "tracker settings: voxel_size must be at least 0.0001, got 1e-300",
+    ("--voxel-size", "1e-300"): "tracker settings: voxel_size must be between 0.0001 and 10000, got 1e-300",
+    ("--voxel-size", "1e300"): "tracker settings: voxel_size must be between 0.0001 and 10000, got 1e+300",
+    ("--voxel-footprint-px", "0"): "tracker settings: voxel_footprint_px must be between 0.1 and 1000, got 0",
     ("--set", "voxel_size=nan"): "tracker settings: voxel_size must be finite, got nan",
     ("--occlusion-alpha", "nan"): "tracker settings: occlusion_alpha must be finite, got nan",
     ("--detector-min-score", "nan"): "--detector-min-score nan: a score threshold must be a finite number",

@@ -3,6 +3,7 @@ and an assumed camera; and that the recording keeps the same facts."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -28,10 +29,18 @@ def test_voxel_size_unit_and_empty_clouds_are_printed(capsys, tmp_path: Path, ca
     base = ("run", "demo", "--frames", "8", "--no-record", "--no-progress", "--out", tmp_path)
     code, out, err = run_cli(capsys, *base)
     assert code == 0, err
-    assert "voxels 0.2 m (the unit's default); empty clouds " in summary(out)
+    # Chosen per frame from the objects' depth: the median edge, its range, and the rule.
+    pattern = (
+        r"voxels ([0-9.]+) m median per frame \(([0-9.]+)-([0-9.]+) m\): 3 px at the median depth of each "
+        r"frame's objects \(voxel_footprint_px\); empty clouds "
+    )
+    line = re.search(pattern, summary(out))
+    assert line is not None, summary(out)
+    low, median, high = float(line.group(2)), float(line.group(1)), float(line.group(3))
+    assert 0 < low <= median <= high
     assert "depth valid " in summary(out) and "voxels per object; overlapping pairs " in summary(out)
     code, out, _ = run_cli(capsys, *base, "--voxel-size", "0.1")
-    assert "voxels 0.1 m; empty clouds " in summary(out)
+    assert "voxels 0.1 m (voxel_size); empty clouds " in summary(out)
     code, out, _ = run_cli(capsys, *base, "--association", "iou2d")
     assert "voxels" not in out
 
@@ -80,7 +89,10 @@ def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path,
                            "--no-progress")  # fmt: skip
     assert code == 0, err
     recording = open_recording(tmp_path / "demo__grasptrack.rrd")
-    assert recording.properties.voxel_size == 0.2 and recording.properties.depth_unit == "m"
+    # Chosen per frame: the property is NaN beside the rule, each frame's trace has its own edge.
+    assert np.isnan(recording.properties.voxel_size) and recording.properties.depth_unit == "m"
+    edges = {recording.trace(int(f)).voxel_size for f in recording.frames}
+    assert len(edges) > 1 and all(0.005 < e < 0.2 for e in edges)
     per_frame = [recording.cloud_stats(int(f)) for f in recording.frames]
     assert all(c is not None for c in per_frame)
     total = per_frame[0]

@@ -61,7 +61,8 @@ def test_help_gives_each_presets_value_where_they_differ() -> None:
     # The unit and the per-unit defaults, from the docstring.
     voxel_help = field_help(config_field("voxel_size"))
     assert "in the depth's unit" in voxel_help and "0.4 for relative [0, 255] depth" in voxel_help
-    assert "0.2 for metres" in voxel_help and voxel_help.endswith("A number, or `none`. (default: none)")
+    assert "voxel_footprint_px pixels at the median depth" in voxel_help
+    assert voxel_help.endswith("A number, or `none`. (default: none)")
     assert field_help(config_field("cloud_stride")).endswith("(default: 1)")
 
 

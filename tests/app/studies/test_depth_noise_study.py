@@ -50,7 +50,7 @@ def test_monocular_depth_runs_in_relative_units(capsys, tmp_path: Path, cache: P
                              "--depth-noise", "2", "--no-record", "--out", tmp_path,
                              "--no-progress")  # fmt: skip
     assert code == 0, err
-    assert "voxels 0.4 relative [0, 255] depth units (the unit's default)" in " ".join(out.split())
+    assert "voxels 0.4 relative units (the paper's; voxel_size none)" in " ".join(out.split())
 
 
 def test_monocular_depth_needs_a_scenario(capsys, tmp_path: Path, cache: Path) -> None:

@@ -326,7 +326,8 @@ def test_the_depth_state_changes_outputs_on_the_approach_scenario() -> None:
         )
     outputs = {}
     for depth_state in (True, False):
-        tracker = GraspTracker(GRASPTRACK.replace(depth_state=depth_state))
+        # A fixed voxel edge: the default follows the depth's scale, which would hide the jitter's effect.
+        tracker = GraspTracker(GRASPTRACK.replace(depth_state=depth_state, voxel_size=0.2))
         outputs[depth_state] = [tracker.update(inputs).tracks for inputs in frames]
     differing = sum(not np.array_equal(a, b) for a, b in zip(outputs[True], outputs[False], strict=True))
     assert differing > 0
