@@ -198,18 +198,20 @@ def main() -> None:
         exports = args.exports or out / "exports"
         exports.mkdir(parents=True, exist_ok=True)
         groups = tud_groups(args.shared) + exported_groups(exports, args.frames)
-        study, columns = "voxel-size", ("HOTA", "IDSW", "IoU=1")
+        studies, columns = ("voxel-size", "voxel-footprint"), ("HOTA", "IDSW", "IoU=1")
     else:
         groups = scene_groups(seeds) + tud_groups(args.shared)
-        study = "ocr-cloud" if args.table == "ocr" else "cues"
+        studies = ("ocr-cloud",) if args.table == "ocr" else ("cues",)
         columns = ("HOTA", "IDSW", "OCR") if args.table == "ocr" else ("HOTA", "AssA", "IDF1", "IDSW")
-    per_group = [run_study(study, k, group, extra, out) for k, group in enumerate(groups)]
-    print(
-        f"`ablate --study {study}`; scenes over seeds {args.seeds} "
-        "(HOTA, AssA, IDF1 averaged; IDSW, OCR summed)\n"
-    )
-    for what in columns:
-        print(markdown(what, groups, per_group))
+    for study in studies:
+        per_group = [run_study(study, k, group, extra, out) for k, group in enumerate(groups)]
+        print(
+            f"`ablate --study {study}`; scenes over seeds {args.seeds} "
+            "(HOTA, AssA, IDF1 averaged; IDSW, OCR summed)\n",
+            flush=True,
+        )
+        for what in columns:
+            print(markdown(what, groups, per_group), flush=True)
 
 
 if __name__ == "__main__":
