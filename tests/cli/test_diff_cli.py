@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from grasp_viewer.recording.reader import open_recording
@@ -205,3 +206,28 @@ def test_corrupt_or_mismatched_recordings_are_one_line(
     ):
         code, _, err = run_cli(capsys, "diff", first, second)
         assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_mask_iou_run_is_recorded_and_diffable(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """`run --association mask_iou` records its own matrix in every stage, decided by it, and `diff` of its
+    recording with a voxel run's compares them pair by pair: mask IoU and voxel IoU in each, the cue
+    values of each switch read back."""
+    base = ("run", "demo", "--frames", DEMO_FRAMES, "--record", "light", "--no-progress")
+    for name, flags in (("mask", ("--association", "mask_iou")), ("voxel", ())):
+        code, _, err = run_cli(capsys, *base, "--out", tmp_path / name, *flags)
+        assert code == 0, err
+    mask_rrd = next((tmp_path / "mask").glob("*.rrd"))
+    voxel_rrd = next((tmp_path / "voxel").glob("*.rrd"))
+    recording = open_recording(mask_rrd)
+    stage = recording.stage(int(recording.frames[10]), "high")
+    assert stage is not None and stage.geometric_cue == "mask_iou"
+    assert {"iou2d", "mask_iou", "voxel_iou"} <= set(stage.cues)
+    np.testing.assert_array_equal(stage.gate, stage.cues["mask_iou"] >= 0.3)
+    json_path = tmp_path / "diff.json"
+    code, _, err = run_cli(capsys, "diff", mask_rrd, voxel_rrd, "--json", json_path, "--out", tmp_path)
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    configs = {name: run["config"]["association"] for name, run in payload["runs"].items()}
+    assert sorted(configs.values()) == ["mask_iou", "voxel"]
+    assert payload["config_differences"]["association"] is not None
+    assert all(run["stages"]["high"]["pairs"] > 0 for run in payload["runs"].values())
