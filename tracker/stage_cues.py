@@ -35,7 +35,8 @@ def geometric_cues(
     IoU of the pixel sets, voxel IoU of the clouds.
 
     The other cues are computed only for the trace (so that runs can be compared pair by pair and cue by
-    cue); they never enter the decision.
+    cue, and a stage re-solved with another cue: tracker.counterfactual), each as a run deciding with it
+    would compute it (the empty-shape fallback included); they never enter the decision.
     """
     voxel, mask = config.association == "voxel", config.association == "mask_iou"
     # 2D IoU always: the geometric cue of 2D runs, the empty-shape fallback and the depth-quality
@@ -50,7 +51,8 @@ def geometric_cues(
             if nothing
             else mask_iou_matrix(det_masks, track_shapes.masks)
         )
-        if mask and config.empty_cloud == "iou2d":
+        if config.empty_cloud == "iou2d":
+            # Without a pixel on either side the box is the only geometry known: take its 2D IoU.
             empty = (det_masks.areas == 0)[:, None] | (track_shapes.masks.areas == 0)[None, :]
             overlap = np.where(empty, cues["iou2d"], overlap)
         cues["mask_iou"] = overlap
@@ -64,7 +66,7 @@ def geometric_cues(
     elif dets.clouds is not None and track_shapes.clouds is not None:
         det_clouds, track_clouds = dets.clouds.subset(rows), track_shapes.clouds
         overlap = voxel_iou_matrix(det_clouds, track_clouds, voxel_size, config.voxel_grid)
-        if voxel and config.empty_cloud == "iou2d":
+        if config.empty_cloud == "iou2d":
             # Without a cloud on either side the box is the only geometry known: take its 2D IoU.
             empty = (det_clouds.sizes == 0)[:, None] | (track_clouds.sizes == 0)[None, :]
             overlap = np.where(empty, cues["iou2d"], overlap)
@@ -117,6 +119,8 @@ def first_stage_cues(
         )
         similarity = cosine_similarity(dets.embeddings[rows], track_embeddings)
         if config.appearance_needs_overlap:
+            # Kept as it was: zeroed under another geometric cue it would differ (counterfactuals).
+            cues["appearance_raw"] = similarity.copy()
             similarity[geometric <= 0] = 0.0
         weight = adaptive_appearance_weight(similarity, config.appearance_weight, config.appearance_aw_param)
         appearance = similarity * weight

@@ -26,8 +26,9 @@ GEOMETRIC_CUES = ("iou2d", "mask_iou", "voxel_iou")
 """The cues that may gate and assign a stage: 2D box IoU, 2D mask IoU, voxel 3D IoU."""
 GEOMETRIC_CUE = {"iou2d": "iou2d", "mask_iou": "mask_iou", "voxel": "voxel_iou"}
 """The geometric cue of each TrackerConfig.association."""
-CUE_NAMES = (*GEOMETRIC_CUES, "direction", "appearance", "appearance_weight", "total")
-"""Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total)."""
+CUE_NAMES = (*GEOMETRIC_CUES, "direction", "appearance", "appearance_weight", "appearance_raw", "total")
+"""Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total);
+`appearance_raw` is the similarity before appearance_needs_overlap zeroed it (only under that switch)."""
 CUE_LABELS: dict[str, str] = {
     "iou2d": "2D IoU",
     "mask_iou": "mask IoU",

@@ -72,7 +72,7 @@ class SearchParam:
 
 def parse_param(text: str, base: TrackerConfig) -> SearchParam:
     """`FIELD=LOW:HIGH` (a number range) or `FIELD=A,B,...` (choices), each value parsed as the field's
-    (tracker_flags.parse_value); InputError naming the flag for anything else, or for values the config
+    (run.config_fields.parse_value); InputError naming the flag for anything else, or for values the config
     rejects."""
     name, sep, spec = text.partition("=")
     target = config_field(name)
