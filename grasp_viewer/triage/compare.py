@@ -26,8 +26,10 @@ it is the detection the new track took.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -43,12 +45,14 @@ from grasp_viewer.triage.model import (
     RunSummary,
     SwitchEvent,
 )
+from tracker.config import TrackerConfig
+from tracker.counterfactual import verdict
 from tracker.cues import iou2d
 from tracker.hungarian import linear_sum_assignment
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 from tracker.metrics.preprocess import PEDESTRIAN, Benchmark, infer_benchmark, parse_benchmark
-from tracker.trace import CUE_LABELS, StageTrace
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES, StageTrace
 
 GT_MATCH_IOU = 0.5
 """IoU a GT box and a detection need to be the same object (CLEAR's threshold)."""
@@ -224,11 +228,13 @@ def _event(
     frames: Sequence[int],
     agreement: _Agreement,
     objects: ObjectDetections | None,
+    config: TrackerConfig | None,
 ) -> SwitchEvent:
     digest, other_digest = run.frames[switch.frame], other.frames[switch.frame]
     row = digest.taken.row_of_track(switch.new_tracker_id)
     prev = switch.prev_tracker_id
     known = row >= 0
+    stage = digest.taken.decided_by[row] if known else ""
     both = {run.name: digest, other.name: other_digest}
     detection = _detection(row, both) if known else None
     occluded = detection is not None and detection.occluder_row >= 0
@@ -242,7 +248,7 @@ def _event(
         prev_match_frame=switch.prev_match_frame,
         only_in_run=only,
         det_row=row,
-        stage=digest.taken.decided_by[row] if known else "",
+        stage=stage,
         detection=detection,
         occluder=occluder,
         chosen=_decision_pair(digest, row) if known else None,
@@ -266,32 +272,69 @@ def _event(
         decision_rows=tuple(_cue_rows(run.name, digest, row) + _cue_rows(other.name, other_digest, row))
         if known
         else (),
+        counterfactual={
+            cue: verdict(digest.stages, stage, row, prev, switch.new_tracker_id, cue, config)
+            for cue in GEOMETRIC_CUES
+        }
+        if known and stage and config is not None
+        else {},
     )
 
 
+def _divergence_order(divergence: Divergence) -> tuple[int, int, tuple[str, ...], tuple[int, ...]]:
+    return (
+        divergence.first_frame,
+        divergence.last_frame,
+        tuple(divergence.track_ids),
+        tuple(divergence.track_ids.values()),
+    )
+
+
+def _tracker_config(values: Mapping[str, Any]) -> TrackerConfig | None:
+    """The run's tracker config, for its counterfactuals: its known fields (a recording from another
+    version may name others); None when they do not make a config."""
+    known = {f.name for f in dataclasses.fields(TrackerConfig)}
+    try:
+        return TrackerConfig(**{k: v for k, v in values.items() if k in known})
+    except (TypeError, ValueError):
+        return None
+
+
 def compare_runs(
-    first: RunDigest, second: RunDigest, sequence: str, objects: ObjectDetections | None = None
+    runs: Sequence[RunDigest], sequence: str, objects: ObjectDetections | None = None
 ) -> DiffReport:
-    """Compare two runs over the frames both have. objects: gt_detections() when the sequence has
-    ground truth (else the divergence of a switch follows the switching run's previous track).
+    """Compare two or three runs over the frames all of them have. Each run is compared with one
+    counterpart, the first run with the second and every other with the first: a switch's other-run
+    facts and divergence are against it, and the divergences are the first run's against each other.
+    A switch is only in its run when no other run makes it. objects: gt_detections() when the sequence
+    has ground truth (else the divergence of a switch follows the switching run's previous track).
 
     Raises ValueError when the runs saw different detections at a frame (not the same perception).
     """
-    frames = sorted(set(first.frames) & set(second.frames))
+    if not 2 <= len(runs) <= 3:
+        raise ValueError(f"a diff compares two or three runs, not {len(runs)}")
+    first = runs[0]
+    frames = sorted(set.intersection(*(set(run.frames) for run in runs)))
     for frame in frames:
-        a, b = first.frames[frame].boxes, second.frames[frame].boxes
-        if a.shape != b.shape or not np.array_equal(a, b):
-            raise ValueError(f"the runs saw different detections at frame {frame} (not the same perception)")
-    agreement = _agreement(first, second, frames)
-    names = (first.name, second.name)
+        a = first.frames[frame].boxes
+        for run in runs[1:]:
+            b = run.frames[frame].boxes
+            if a.shape != b.shape or not np.array_equal(a, b):
+                raise ValueError(
+                    f"the runs saw different detections at frame {frame} (not the same perception)"
+                )
+    agreements = {run.name: _agreement(first, run, frames) for run in runs[1:]}
     summaries: dict[str, RunSummary] = {}
     only_in: dict[str, tuple[SwitchEvent, ...]] = {}
     compared = set(frames)
-    for run, other in ((first, second), (second, first)):
+    for run in runs:
+        other = runs[1] if run is first else first
+        agreement = agreements[other.name if run is first else run.name]
         switches = [s for s in run.switches or () if s.frame in compared]
-        other_keys = {(s.frame, s.gt_id) for s in other.switches or ()}
+        elsewhere = {(s.frame, s.gt_id) for o in runs if o is not run for s in o.switches or ()}
+        config = _tracker_config(run.config)
         events = tuple(
-            _event(s, run, other, (s.frame, s.gt_id) not in other_keys, frames, agreement, objects)
+            _event(s, run, other, (s.frame, s.gt_id) not in elsewhere, frames, agreement, objects, config)
             for s in switches
         )
         idsw = None if run.switches is None else len(events)
@@ -299,12 +342,16 @@ def compare_runs(
             run.name, run.config, len(run.frames), idsw, events, run.clouds, stages=run.stages
         )
         only_in[run.name] = tuple(e for e in events if e.only_in_run)
+    divergences = [
+        d for run in runs[1:] for d in _divergences(agreements[run.name], frames, (first.name, run.name))
+    ]
+    disagreeing = {f for agreement in agreements.values() for f, _, _ in agreement.disagreements}
     return DiffReport(
         sequence=sequence,
         runs=summaries,
         only_in=only_in,
-        divergences=tuple(_divergences(agreement, frames, names)),
-        divergence_frames=tuple(sorted({f for f, _, _ in agreement.disagreements})),
+        divergences=tuple(sorted(divergences, key=_divergence_order)),
+        divergence_frames=tuple(sorted(disagreeing)),
         divergence_basis="ground truth" if objects is not None else "tracks",
         frames_compared=len(frames),
     )

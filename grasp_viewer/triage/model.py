@@ -16,10 +16,11 @@ from typing import Any, Literal
 import numpy as np
 
 from tracker.cloud_stats import CloudStats
+from tracker.counterfactual import VERDICTS, Verdict
 from tracker.decisions import Decisions, decisions
 from tracker.metrics import FragmentEvent, IdSwitchEvent
 from tracker.stage_counts import StageCounts, add_counts, counts_of_trace
-from tracker.trace import FrameTrace, StageTrace, TrackTrace
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES, FrameTrace, StageTrace, TrackTrace
 
 DivergenceBasis = Literal["ground truth", "tracks"]
 
@@ -192,6 +193,9 @@ class SwitchEvent:
     """The detection's cost-matrix rows in each stage that saw it, this run's first, then the other's."""
     cause: SwitchCause | None = None
     """Why it happened (grasp_viewer.triage.switch_causes.explain_switches fills it in)."""
+    counterfactual: Mapping[str, Verdict] = field(default_factory=dict)
+    """Geometric cue -> where the detection would have gone had that cue decided the switching stage, on
+    this run's own state at the frame (tracker.counterfactual: kept, same, other, unmatched, unknown)."""
 
     @property
     def key(self) -> tuple[int, int]:
@@ -210,6 +214,45 @@ class Divergence:
 
 
 @dataclass(frozen=True)
+class CounterfactualCounts:
+    """What the geometric cues would have done with a run's ID switches, each cue substituted in the
+    switching stage on the run's own state (SwitchEvent.counterfactual), and what voxel IoU's kept
+    switches owe to the mask alone (mask IoU keeps them too) and to depth (only voxel IoU keeps them)."""
+
+    switches: int
+    verdicts: Mapping[str, Mapping[str, int]]
+    """Cue -> verdict (tracker.counterfactual.VERDICTS) -> switches."""
+    voxel_by_mask: int
+    """Switches voxel IoU would have kept that mask IoU would have kept too."""
+    voxel_by_depth: int
+    """Switches voxel IoU would have kept and mask IoU would not: what depth adds."""
+
+    @classmethod
+    def of(cls, events: Sequence[SwitchEvent]) -> CounterfactualCounts:
+        verdicts = {
+            cue: {v: sum(1 for e in events if e.counterfactual.get(cue) == v) for v in VERDICTS}
+            for cue in GEOMETRIC_CUES
+        }
+        voxel_kept = [e for e in events if e.counterfactual.get("voxel_iou") == "kept"]
+        by_mask = sum(1 for e in voxel_kept if e.counterfactual.get("mask_iou") == "kept")
+        return cls(len(events), verdicts, by_mask, len(voxel_kept) - by_mask)
+
+    def kept(self, cue: str) -> int:
+        return self.verdicts[cue]["kept"]
+
+    def sentence(self) -> str:
+        """'of 12 switches, 2D IoU would have kept 1, mask IoU 3, voxel IoU 4 (3 by the mask alone, 1 by
+        depth)'."""
+        first, *rest = (f"{CUE_LABELS[cue]} {self.kept(cue)}" for cue in GEOMETRIC_CUES)
+        label, count = first.rsplit(" ", 1)
+        kept = ", ".join([f"{label} would have kept {count}", *rest])
+        return (
+            f"of {self.switches} switches, {kept} ({self.voxel_by_mask} by the mask alone, "
+            f"{self.voxel_by_depth} by depth)"
+        )
+
+
+@dataclass(frozen=True)
 class RunSummary:
     """One run of a comparison: its config, how many frames it tracked, and its ID switches (each with the
     decision behind it and the other run's view) and fragmentations, with their causes."""
@@ -225,7 +268,11 @@ class RunSummary:
     fragments: tuple[ExplainedFragment, ...] | None = None
     """The run's fragmentations with their causes (grasp_viewer.triage.fragment_causes; None when unknown)."""
     stages: Mapping[str, StageCounts] = field(default_factory=dict)
-    """Each stage's pair counts over the compared frames: what the stage's cue let through and matched."""
+    """Each stage's pair counts over the run's frames: what the stage's cue let through and matched."""
+
+    @property
+    def counterfactuals(self) -> CounterfactualCounts:
+        return CounterfactualCounts.of(self.events)
 
 
 @dataclass(frozen=True)
@@ -254,13 +301,10 @@ class DiffReport:
 
     def config_differences(self) -> dict[str, dict[str, Any]]:
         """Config field -> run -> value, for the fields where the runs differ."""
-        first, second = self.runs.values()
-        keys = sorted(set(first.config) | set(second.config))
-        return {
-            k: {first.name: first.config.get(k), second.name: second.config.get(k)}
-            for k in keys
-            if first.config.get(k) != second.config.get(k)
-        }
+        runs = list(self.runs.values())
+        keys = sorted(set().union(*(run.config for run in runs)))
+        values = {k: {run.name: run.config.get(k) for run in runs} for k in keys}
+        return {k: by_run for k, by_run in values.items() if len({repr(v) for v in by_run.values()}) > 1}
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready: NaN becomes null, tuples lists."""
@@ -277,6 +321,7 @@ class DiffReport:
                         "events": [asdict(e) for e in run.events],
                         "depth_quality": None if run.clouds is None else run.clouds.summary(),
                         "stages": {name: asdict(counts) for name, counts in run.stages.items()},
+                        "counterfactuals": asdict(run.counterfactuals),
                         "fragmentations": None
                         if run.fragments is None
                         else [

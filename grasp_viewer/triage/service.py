@@ -171,7 +171,7 @@ def diff_sequence(
             gt = sequence.ground_truth.until(max(digests[0].frames, default=0))
             objects = gt_detections(gt, digests[0].frames, benchmark, sequence.info.name)
         diff = explain_switches(
-            compare_runs(*digests, sequence=sequence.info.name, objects=objects), digests, objects
+            compare_runs(digests, sequence=sequence.info.name, objects=objects), digests, objects
         )
         if objects is not None and sequence.ground_truth is not None:
             diff = explain_diff_fragments(diff, digests, objects, sequence.ground_truth)
@@ -235,7 +235,7 @@ def diff_recordings(first: Path, second: Path) -> ComparedRuns:
     names = _recording_names(recordings)
     digests = [digest_recording(r, n) for r, n in zip(recordings, names, strict=True)]
     try:
-        diff = explain_switches(compare_runs(*digests, sequence=a.sequence.name), digests, None)
+        diff = explain_switches(compare_runs(digests, sequence=a.sequence.name), digests, None)
     except ValueError as error:
         raise InputError(f"{first} and {second}: {error}") from None
     return ComparedRuns(diff, RecordedFrames(dict(zip(names, recordings, strict=True))))

@@ -156,7 +156,7 @@ def explain_run(digest: RunDigest, objects: ObjectDetections | None = None) -> t
     """One run's ID switches with their causes. The run is compared with itself: that builds each
     switch's decision facts, and the causes read only the switching run's own."""
     twin = dataclasses.replace(digest, name=f"{digest.name} (again)")
-    diff = explain_switches(compare_runs(digest, twin, digest.name, objects), [digest, twin], objects)
+    diff = explain_switches(compare_runs([digest, twin], digest.name, objects), [digest, twin], objects)
     return diff.runs[digest.name].events
 
 

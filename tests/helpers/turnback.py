@@ -180,4 +180,4 @@ def traced_scene() -> dict[str, SceneRun]:
 def scene_comparison() -> DiffReport:
     digests = [traced_scene()[name].digest() for name in RUNS]
     objects = gt_detections(scene_gt(), digests[0].frames, "MOT17", INFO.name)
-    return explain_switches(compare_runs(*digests, sequence=INFO.name, objects=objects), digests, objects)
+    return explain_switches(compare_runs(digests, sequence=INFO.name, objects=objects), digests, objects)

@@ -129,7 +129,7 @@ def test_divergence_is_the_streak_of_disagreement_before_the_switch() -> None:
     # Two objects on detections 0 and 1. Run A swaps their tracks from frame 3 on; run B never does.
     a = _digest("a", [[1, 2], [1, 2], [2, 1], [2, 1], [2, 1]], [IdSwitchEvent(3, 7, 1, 2, 2)])
     b = _digest("b", [[1, 2], [1, 2], [1, 2], [1, 2], [1, 2]], [])
-    diff = compare_runs(a, b, "hand", objects={t: {7: 0, 8: 1} for t in range(1, 6)})
+    diff = compare_runs([a, b], "hand", objects={t: {7: 0, 8: 1} for t in range(1, 6)})
     (event,) = diff.only_in["a"]
     assert event.divergence_frame == 3
     assert diff.divergence_frames == (3, 4, 5)
@@ -145,11 +145,11 @@ def test_frames_without_the_objects_detection_are_skipped_and_agreement_ends_the
     a = _digest("a", [[1, 2], [1, -1], [1, -1], [1], [1, 3]], [IdSwitchEvent(5, 8, 2, 3, 1)])
     b = _digest("b", [[1, 2], [1, 2], [1, 2], [1], [1, 2]], [])
     objects = {1: {8: 1}, 2: {8: 1}, 3: {8: 1}, 5: {8: 1}}
-    (event,) = compare_runs(a, b, "hand", objects=objects).only_in["a"]
+    (event,) = compare_runs([a, b], "hand", objects=objects).only_in["a"]
     assert event.divergence_frame == 2
     # Without GT the object's earlier detections are those its previous track took in run A: only
     # frame 1, where the runs agree, so the streak is the switch frame alone.
-    (event,) = compare_runs(a, b, "hand").only_in["a"]
+    (event,) = compare_runs([a, b], "hand").only_in["a"]
     assert event.divergence_frame == 5
 
 
@@ -157,7 +157,7 @@ def test_a_switch_where_the_runs_agree_goes_back_to_their_last_disagreement() ->
     # Run B makes A's change of track (1 -> 2 for the object on detection 0) two frames later.
     a = _digest("a", [[1, 2], [3, 1], [3, 1], [3, 1]], [IdSwitchEvent(2, 7, 1, 3, 1)])
     b = _digest("b", [[1, 2], [1, 3], [1, 3], [3, 1]], [IdSwitchEvent(4, 7, 1, 3, 3)])
-    diff = compare_runs(a, b, "hand", objects={t: {7: 0} for t in range(1, 5)})
+    diff = compare_runs([a, b], "hand", objects={t: {7: 0} for t in range(1, 5)})
     assert diff.only_in["b"][0].divergence_frame == diff.only_in["a"][0].divergence_frame == 2
 
 
@@ -165,7 +165,7 @@ def test_no_divergence_when_the_runs_agree_up_to_the_switch() -> None:
     switch = IdSwitchEvent(2, 7, 1, 2, 1)
     a = _digest("a", [[1, 2], [2, 1]], [switch])
     b = _digest("b", [[1, 2], [2, 1]], [switch])
-    diff = compare_runs(a, b, "hand", objects={1: {7: 0}, 2: {7: 0}})
+    diff = compare_runs([a, b], "hand", objects={1: {7: 0}, 2: {7: 0}})
     assert diff.only_in == {"a": (), "b": ()}
     assert diff.runs["a"].events[0].divergence_frame is None and diff.divergence_frames == ()
 
@@ -174,11 +174,11 @@ def test_runs_on_different_detections_are_refused() -> None:
     a = _digest("a", [[1, 2]], None)
     b = _digest("b", [[1]], None)
     with pytest.raises(ValueError, match="different detections at frame 1"):
-        compare_runs(a, b, "hand")
+        compare_runs([a, b], "hand")
 
 
 def test_without_gt_there_are_no_events_only_divergences() -> None:
-    diff = compare_runs(_digest("a", [[1, 2], [2, 1]], None), _digest("b", [[1, 2], [1, 2]], None), "hand")
+    diff = compare_runs([_digest("a", [[1, 2], [2, 1]], None), _digest("b", [[1, 2], [1, 2]], None)], "hand")
     assert not diff.has_gt and diff.runs["a"].idsw is None and diff.runs["a"].events == ()
     assert diff.first_divergence == 2
 
