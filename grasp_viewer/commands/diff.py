@@ -23,6 +23,7 @@ from grasp_viewer.studies.split_diff import diff_split, is_split, split_outputs,
 from grasp_viewer.studies.split_report import print_index, write_index
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
+from grasp_viewer.triage.runs import parse_runs
 from grasp_viewer.triage.service import (
     ComparedRuns,
     diff_recordings,
@@ -53,6 +54,16 @@ def diff_command(
             "--out",
             help="Folder of the side-by-side recording and the report. Default: recordings/ (for two "
             "recordings: the first one's folder).",
+            show_default=False,
+        ),
+    ] = None,
+    runs_text: Annotated[
+        str | None,
+        typer.Option(
+            "--runs",
+            help="The runs to compare, two or three, comma-separated: each a cue (iou2d, mask_iou, voxel) "
+            "with any TrackerConfig changes of its own, CUE[:FIELD=VALUE]..., on the tracker flags' config "
+            "(e.g. iou2d,mask_iou,voxel or voxel,voxel:voxel_size=0.05). (default: iou2d,voxel)",
             show_default=False,
         ),
     ] = None,
@@ -128,8 +139,10 @@ def diff_command(
     if recordings:
         if len(given) != 2 or len(recordings) != 2:
             raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
-        if tracker.variant or tracker.preset_name != "grasptrack":
-            raise InputError("tracker flags apply to `diff SEQ`; two recordings are compared as recorded")
+        if tracker.variant or tracker.preset_name != "grasptrack" or runs_text is not None:
+            raise InputError(
+                "tracker flags and --runs apply to `diff SEQ`; two recordings are compared as recorded"
+            )
         first, second = Path(given[0]), Path(given[1])
         folder = out if out is not None else first.parent
         report = (
@@ -142,6 +155,9 @@ def diff_command(
         return
     if len(given) != 1:
         raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
+    if "association" in tracker.changes:
+        raise InputError("diff sets each run's association itself (--runs); leave out --association")
+    runs = parse_runs(runs_text, tracker)
     mode = record_mode(record)
     folder = out if out is not None else DEFAULT_OUT
     runs_on = check_backend(backend, address)
@@ -151,7 +167,7 @@ def diff_command(
                 "--serve serves one sequence's report: diff the split, then `grasp-viewer report "
                 "<out>/<SEQ>__diff.html --serve`"
             )
-        tasks = split_tasks(given[0], tracker, perception, folder=folder, mode=mode, options=options)
+        tasks = split_tasks(given[0], tracker, runs, perception, folder=folder, mode=mode, options=options)
         split = Path(given[0]).resolve().name
         index = report_path or folder / f"{split}__diff-index.html"
         # Every sequence's outputs and the index, checked and claimed before the first run.
@@ -174,13 +190,13 @@ def diff_command(
             raise typer.Exit(INTERRUPTED)
         return
     sequence = one_sequence(given[0], options)
-    stem = output_stem(sequence.info.name, tracker)
+    stem = output_stem(sequence.info.name, tracker, runs)
     recording = folder / f"{stem}.rrd"
     report = report_path or folder / f"{stem}.html"
     # Checked and claimed before the two runs: a folder in the way fails now, not after them.
     with reserve_outputs(None if mode is None else recording, report, json_path):
         compared = diff_sequence(
-            sequence, tracker, perception, recording_path=recording, mode=mode, options=options
+            sequence, runs, perception, recording_path=recording, mode=mode, options=options
         )
         if compared is None:
             Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")

@@ -62,7 +62,7 @@ def print_diff(diff: DiffReport, console: Console) -> None:
         for column in ("first frame", "last frame", "frames", *(f"{n} track" for n in names)):
             table.add_column(column, justify="right")
         for d in diff.divergences[:MAX_TABLE_ROWS]:
-            tracks = [str(d.track_ids[n]) if d.track_ids[n] >= 0 else "none" for n in names]
+            tracks = [d.track_text(n) for n in names]
             table.add_row(str(d.first_frame), str(d.last_frame), str(d.frames), *tracks)
         console.print(table)
         _more(console, len(diff.divergences))

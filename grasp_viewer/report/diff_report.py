@@ -137,8 +137,7 @@ def _divergence_table(diff: DiffReport) -> str:
     header = ["first frame", "last frame", "frames", *(f"{escape(n)} track" for n in names)]
     shown = diff.divergences[:MAX_DIVERGENCE_ROWS]
     rows = [
-        [str(d.first_frame), str(d.last_frame), str(d.frames)]
-        + [str(d.track_ids[n]) if d.track_ids[n] >= 0 else "none" for n in names]
+        [str(d.first_frame), str(d.last_frame), str(d.frames)] + [d.track_text(n) for n in names]
         for d in shown
     ]
     more = len(diff.divergences) - len(shown)

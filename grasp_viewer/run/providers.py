@@ -72,6 +72,23 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
     return Perception(detector, depth, segmenter, embedder, camera, cache)
 
 
+def perception_config(configs: list[TrackerConfig]) -> TrackerConfig:
+    """A config whose perception holds every component any of `configs` needs.
+
+    build_perception chooses components from needs_depth, needs_masks, projection and appearance only; the
+    cached value of a component does not depend on the config, so each job's perception is a subset of
+    this one.
+    """
+    needs_depth = any(c.needs_depth for c in configs)
+    masked = any((c.needs_depth or c.needs_masks) and c.projection == "mask" for c in configs)
+    return TrackerConfig(
+        depth_state=needs_depth,
+        association="mask_iou" if masked and not needs_depth else "iou2d",
+        projection="mask" if masked else "box",
+        appearance=any(c.appearance for c in configs),
+    )
+
+
 def cache_ground_truth(sequence: Sequence, cache: PerceptionCache) -> None:
     """Keep a scenario's ground truth in the cache beside its perception: it takes a render per frame,
     which a run on cached perception would otherwise spend most of its time on. Other sequences read

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_viewer.run.choices import PerceptionChoice
-from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.providers import build_perception, perception_config
 from grasp_viewer.run.service import RunRequest, SequenceSpec, track
 from grasp_viewer.support.progress import progress_bar
 from tracker.cloud_stats import CloudStats
@@ -120,23 +120,6 @@ def run_job(job: Job) -> JobResult:
         outcome.tracker_seconds,
         outcome.stages,
         outcome.clouds,
-    )
-
-
-def perception_config(configs: list[TrackerConfig]) -> TrackerConfig:
-    """A config whose perception holds every component any of `configs` needs.
-
-    build_perception chooses components from needs_depth, needs_masks, projection and appearance only; the
-    cached value of a component does not depend on the config, so each job's perception is a subset of
-    this one.
-    """
-    needs_depth = any(c.needs_depth for c in configs)
-    masked = any((c.needs_depth or c.needs_masks) and c.projection == "mask" for c in configs)
-    return TrackerConfig(
-        depth_state=needs_depth,
-        association="mask_iou" if masked and not needs_depth else "iou2d",
-        projection="mask" if masked else "box",
-        appearance=any(c.appearance for c in configs),
     )
 
 

@@ -21,7 +21,7 @@ from grasp_viewer.run.service import RecordMode, SequenceSpec, check_ground_trut
 from grasp_viewer.studies.backends import Backend, finished_tasks
 from grasp_viewer.studies.jobs import expand_sequences
 from grasp_viewer.triage.fragment_causes import fragment_counts
-from grasp_viewer.triage.service import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
+from grasp_viewer.triage.service import ComparedRuns, diff_sequence, output_stem
 from grasp_viewer.triage.switch_causes import cause_counts
 from tracker.errors import InputError
 from tracker.io.mot_sequence import is_mot_sequence
@@ -41,7 +41,8 @@ class SplitTask:
 
     name: str
     sequence: SequenceSpec
-    tracker: TrackerChoice
+    runs: dict[str, TrackerChoice]
+    """The runs to compare, by name (triage.runs.parse_runs)."""
     perception: PerceptionChoice
     recording: Path
     """The side-by-side recording (not written when mode is None)."""
@@ -69,8 +70,9 @@ class SequenceDiff:
 
     @property
     def difference(self) -> int | None:
-        """ID switches of iou2d minus those of voxel: positive where voxel IoU avoids switches."""
-        first, second = (self.idsw[name] for name in RUN_NAMES)
+        """ID switches of the first run minus those of the second (by default iou2d minus voxel: positive
+        where voxel IoU avoids switches)."""
+        first, second = list(self.idsw.values())[:2]
         return None if first is None or second is None else first - second
 
     @classmethod
@@ -106,6 +108,8 @@ class SplitDiff:
     """What the split's runs gave: the finished sequences (in the split's order) and the others."""
 
     split: str
+    runs: tuple[str, ...]
+    """The compared runs' names, in order."""
     finished: list[SequenceDiff]
     unfinished: list[str] = field(default_factory=list)
 
@@ -123,7 +127,7 @@ class SplitDiff:
     def totals(self) -> dict[str, dict[str, int]]:
         """Run -> IDSW, only-in and each cause, summed over the finished sequences."""
         out: dict[str, dict[str, int]] = {}
-        for name in RUN_NAMES:
+        for name in self.runs:
             total = {"idsw": 0, "only_in": 0}
             for s in self.finished:
                 total["idsw"] += s.idsw[name] or 0
@@ -135,7 +139,7 @@ class SplitDiff:
 
     def fragment_totals(self) -> dict[str, dict[str, int]]:
         """Run -> fragmentation cause -> fragmentations it explains, over the finished sequences."""
-        out: dict[str, dict[str, int]] = {name: {} for name in RUN_NAMES}
+        out: dict[str, dict[str, int]] = {name: {} for name in self.runs}
         for s in self.finished:
             for name, counts in s.fragments.items():
                 for cause, count in counts.items():
@@ -145,7 +149,7 @@ class SplitDiff:
     def to_json(self) -> dict[str, Any]:
         return {
             "split": self.split,
-            "runs": list(RUN_NAMES),
+            "runs": list(self.runs),
             "sequences": [s.to_json() for s in self.ranked()],
             "unfinished": self.unfinished,
             "totals": self.totals(),
@@ -158,7 +162,7 @@ def diff_task(task: SplitTask) -> SequenceDiff:
     options = RunOptions(frames=task.sequence.frames, benchmark=task.benchmark, progress=False)
     compared = diff_sequence(
         task.sequence.open(),
-        task.tracker,
+        task.runs,
         task.perception,
         recording_path=task.recording,
         mode=task.mode,
@@ -175,6 +179,7 @@ def diff_task(task: SplitTask) -> SequenceDiff:
 def split_tasks(
     spec: str,
     tracker: TrackerChoice,
+    runs: dict[str, TrackerChoice],
     choice: PerceptionChoice,
     *,
     folder: Path,
@@ -182,9 +187,7 @@ def split_tasks(
     options: RunOptions,
 ) -> list[SplitTask]:
     """One task per sequence, outputs named as `diff SEQ` names them in `folder`; InputError (before
-    any run) for tracker flags diff refuses or ground truth evaluation would refuse."""
-    if "association" in tracker.changes:
-        raise InputError("diff runs both associations itself; leave out --association")
+    any run) for ground truth evaluation would refuse."""
     if not choice.no_cache:
         # Workers (Ray's above all) may run in another folder: the cache is named absolutely.
         cache = Path(choice.cache_dir or default_cache_root()).resolve()
@@ -195,12 +198,12 @@ def split_tasks(
             # The check renders a scenario's ground truth; its runs then read it from the cache.
             cache_ground_truth(sequence, PerceptionCache(choice.cache_dir, recompute=choice.recompute))
         check_ground_truth_of(sequence, options.benchmark)
-        stem = output_stem(sequence.info.name, tracker)
+        stem = output_stem(sequence.info.name, tracker, runs)
         tasks.append(
             SplitTask(
                 sequence.info.name,
                 sequence_spec,
-                tracker,
+                runs,
                 choice,
                 folder / f"{stem}.rrd",
                 folder / f"{stem}.html",
@@ -249,6 +252,7 @@ def diff_split(
         pass  # the finished sequences are kept; the index names the others
     return SplitDiff(
         split,
+        tuple(tasks[0].runs) if tasks else (),
         [finished[i] for i in sorted(finished)],
         [t.name for i, t in enumerate(tasks) if i not in finished],
     )

@@ -17,7 +17,6 @@ from grasp_viewer.report.html import STYLE, count_table, escape
 from grasp_viewer.studies.split_diff import SequenceDiff, SplitDiff
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.model import CAUSES, REASONS
-from grasp_viewer.triage.service import RUN_NAMES
 from grasp_viewer.viewer.links import view_command_line
 
 
@@ -40,7 +39,7 @@ SWITCH_CAUSES = {**CAUSES, "?": "?"}
 """ID-switch cause id -> its name, the unclassified ('?') last."""
 
 
-def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
+def _sequence_row(rank: int, s: SequenceDiff, folder: Path, runs: tuple[str, ...]) -> str:
     report = f'<a class="report" href="{escape(_href(s.report, folder))}">{escape(s.name)}</a>'
     if s.recording is None:
         recording = "–"
@@ -54,9 +53,9 @@ def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
         str(rank),
         f'<td class="name">{report}</td>',
         str(s.frames),
-        *(_count(s.idsw[name]) for name in RUN_NAMES),
+        *(_count(s.idsw[name]) for name in runs),
         _signed(s.difference),
-        *(str(s.only_in[name]) for name in RUN_NAMES),
+        *(str(s.only_in[name]) for name in runs),
         f'<td class="name">{recording}</td>',
     ]
     body = "".join(c if c.startswith("<td") else f"<td>{c}</td>" for c in cells)
@@ -68,20 +67,20 @@ def _sequence_row(rank: int, s: SequenceDiff, folder: Path) -> str:
 
 def render_index(split: SplitDiff, folder: Path) -> str:
     """The index as one HTML document (no scripts, no external resources) for a file in `folder`."""
-    first, second = RUN_NAMES
+    first, second = split.runs[:2]
     title = f"ID switches: {first} vs {second} on {split.split}"
     header = ["#", '<th class="name">sequence (report)</th>', "frames"]
-    header += [f"IDSW {escape(n)}" for n in RUN_NAMES]
+    header += [f"IDSW {escape(n)}" for n in split.runs]
     header += [f"difference ({escape(first)} − {escape(second)})"]
-    header += [f"only in {escape(n)}" for n in RUN_NAMES]
+    header += [f"only in {escape(n)}" for n in split.runs]
     header += ['<th class="name">side-by-side recording</th>']
     head = "".join(h if h.startswith("<th") else f"<th>{h}</th>" for h in header)
-    rows = [_sequence_row(k, s, folder) for k, s in enumerate(split.ranked(), start=1)]
+    rows = [_sequence_row(k, s, folder, split.runs) for k, s in enumerate(split.ranked(), start=1)]
     totals = split.totals()
     difference = totals[first]["idsw"] - totals[second]["idsw"]
     total_cells = ["", '<td class="name">total</td>', str(sum(s.frames for s in split.finished))]
-    total_cells += [f'<td data-total-idsw="{escape(n)}">{totals[n]["idsw"]}</td>' for n in RUN_NAMES]
-    total_cells += [_signed(difference), *(str(totals[n]["only_in"]) for n in RUN_NAMES), ""]
+    total_cells += [f'<td data-total-idsw="{escape(n)}">{totals[n]["idsw"]}</td>' for n in split.runs]
+    total_cells += [_signed(difference), *(str(totals[n]["only_in"]) for n in split.runs), ""]
     rows.append(
         '<tr class="total">'
         + "".join(c if c.startswith("<td") else f"<td>{c}</td>" for c in total_cells)
@@ -103,7 +102,7 @@ def render_index(split: SplitDiff, folder: Path) -> str:
         ("fragmentations", "fragmentations", "fragment-run", REASONS, split.fragment_totals()),
     )
     for table_id, what, attribute, labels, counts in sections:
-        columns = {name: (name, counts[name]) for name in RUN_NAMES}
+        columns = {name: (name, counts[name]) for name in split.runs}
         shown = count_table(labels, columns, attribute, table_id=table_id)
         if shown:
             body += [f"<h2>Causes of the {what}, over the split (README: Causes of {what})</h2>", shown]
@@ -120,26 +119,26 @@ def write_index(path: Path, split: SplitDiff) -> None:
 
 def print_index(split: SplitDiff, console: Console) -> None:
     """The ranking and the cause totals as terminal tables."""
-    first, second = RUN_NAMES
+    first, second = split.runs[:2]
     table = Table(title=f"ID switches on {split.split}: {first} vs {second}", title_justify="left")
-    for column in ("sequence", "frames", *(f"IDSW {n}" for n in RUN_NAMES), f"{first} − {second}"):
+    for column in ("sequence", "frames", *(f"IDSW {n}" for n in split.runs), f"{first} − {second}"):
         table.add_column(column, justify="left" if column == "sequence" else "right")
     for s in split.ranked():
-        idsw = (_count(s.idsw[n]) for n in RUN_NAMES)
+        idsw = (_count(s.idsw[n]) for n in split.runs)
         table.add_row(s.name, str(s.frames), *idsw, _signed(s.difference))
     totals = split.totals()
     table.add_row(
         "total",
         str(sum(s.frames for s in split.finished)),
-        *(str(totals[n]["idsw"]) for n in RUN_NAMES),
+        *(str(totals[n]["idsw"]) for n in split.runs),
         _signed(totals[first]["idsw"] - totals[second]["idsw"]),
         style="bold",
     )
     console.print(table)
-    print_count_table(console, "causes over the split", SWITCH_CAUSES, {n: totals[n] for n in RUN_NAMES})
+    print_count_table(console, "causes over the split", SWITCH_CAUSES, {n: totals[n] for n in split.runs})
     fragments = split.fragment_totals()
     print_count_table(
-        console, "causes of the fragmentations over the split", REASONS, {n: fragments[n] for n in RUN_NAMES}
+        console, "causes of the fragmentations over the split", REASONS, {n: fragments[n] for n in split.runs}
     )
     if split.unfinished:
         console.print(f"  not compared (interrupted): {', '.join(split.unfinished)}", markup=False)

@@ -211,6 +211,14 @@ class Divergence:
     last_frame: int
     frames: int
     track_ids: dict[str, int]
+    """The two runs' tracks (with three runs each divergence pairs the first run with another)."""
+
+    def track_text(self, run: str) -> str:
+        """The run's track for tables: its id, "none" where it left the detection unassigned, "–" for a
+        run this divergence is not about."""
+        if run not in self.track_ids:
+            return "–"
+        return str(self.track_ids[run]) if self.track_ids[run] >= 0 else "none"
 
 
 @dataclass(frozen=True)

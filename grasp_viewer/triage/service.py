@@ -13,6 +13,7 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,20 +22,18 @@ from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
-from grasp_viewer.run.providers import build_perception
+from grasp_viewer.run.providers import build_perception, perception_config
 from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, track
 from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest
+from grasp_viewer.triage.runs import runs_stem
 from grasp_viewer.triage.switch_causes import explain_switches
 from tracker.errors import InputError
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.perception.pipeline import Perception
-
-RUN_NAMES = ("iou2d", "voxel")
-"""The two runs of `diff SEQ`, named by their association."""
 
 
 @dataclass(frozen=True)
@@ -130,26 +129,23 @@ def one_sequence(spec: str, options: RunOptions) -> Sequence:
 
 def diff_sequence(
     sequence: Sequence,
-    tracker: TrackerChoice,
+    runs: Mapping[str, TrackerChoice],
     choice: PerceptionChoice,
     *,
     recording_path: Path,
     mode: RecordMode | None,
     options: RunOptions,
 ) -> ComparedRuns | None:
-    """Both runs, compared, recorded side by side at recording_path unless mode is None (the runs' own
-    recordings go to a scratch folder beside it meanwhile); None when Ctrl-C stopped a run (then nothing
-    is compared or written)."""
-    if "association" in tracker.changes:
-        raise InputError("diff runs both associations itself; leave out --association")
+    """The runs (triage.runs.parse_runs), compared, recorded side by side at recording_path unless mode is
+    None (the runs' own recordings go to a scratch folder beside it meanwhile); None when Ctrl-C stopped
+    a run (then nothing is compared or written)."""
     frames, benchmark = options.frames, options.benchmark
-    runs = {name: tracker.with_changes(association=name) for name in RUN_NAMES}
-    # Perception for the voxel run is a superset (depth and masks); both runs read the same cache.
-    perception = build_perception(sequence, choice, runs["voxel"].config)
+    # One perception holding what every run needs; all runs read the same cache.
+    perception = build_perception(sequence, choice, perception_config([r.config for r in runs.values()]))
     remove_stale_temporaries(recording_path.parent)  # a killed diff's scratch folder
     digests: list[RunDigest] = []
     with scratch_folder(recording_path) as scratch:
-        paths = {name: scratch / f"{name}.rrd" for name in RUN_NAMES}
+        paths = {name: scratch / f"{name}.rrd" for name in runs}
         for name, run in runs.items():
             digest, interrupted = _run_once(
                 sequence,
@@ -183,16 +179,17 @@ def diff_sequence(
             configs={name: run.config.to_dict() for name, run in runs.items()},
             with_images=mode == "full",
             notes=diff_notes(diff),
-            title=f"{sequence.info.name}: {' | '.join(RUN_NAMES)}",
+            title=f"{sequence.info.name}: {' | '.join(runs)}",
         )
-    recordings = {name: open_recording(recording_path, run=name) for name in RUN_NAMES}
+    recordings = {name: open_recording(recording_path, run=name) for name in runs}
     return ComparedRuns(diff, RecordedFrames(recordings), recording_path)
 
 
-def output_stem(sequence_name: str, tracker: TrackerChoice) -> str:
-    """<seq>__diff for the grasptrack preset as it is, else <seq>__<preset>[__<variant>]__diff."""
+def output_stem(sequence_name: str, tracker: TrackerChoice, runs: Iterable[str]) -> str:
+    """<seq>__diff for the grasptrack preset as it is and the default runs, else with the preset and its
+    variant, and the runs: <seq>[__<preset>[__<variant>]]__diff[__<run>_vs_<run>...]."""
     run = "" if tracker.run_name == "grasptrack" else f"__{tracker.run_name}"
-    return f"{sequence_name}{run}__diff"
+    return f"{sequence_name}{run}__diff{runs_stem(list(runs))}"
 
 
 def diff_notes(diff: DiffReport) -> list[DiffNote]:
