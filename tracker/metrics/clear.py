@@ -54,11 +54,17 @@ class FragmentEvent:
     """The last frame it was tracked before the gap."""
 
 
+NO_MATCHES = np.empty((0, 3), np.int64)
+
+
 @dataclass(frozen=True)
 class ClearResult:
     fields: dict[str, float]
     id_switches: list[IdSwitchEvent]
     fragmentations: list[FragmentEvent] = field(default_factory=list)
+    matches: np.ndarray = field(default_factory=lambda: NO_MATCHES)
+    """(K, 3) int64 frame, gt id, tracker id of every match CLEAR made, in frame order: which track
+    covered each object at each frame (the report's identity timelines)."""
 
 
 def clear(data: EvalData) -> ClearResult:
@@ -77,6 +83,7 @@ def clear(data: EvalData) -> ClearResult:
     motp_sum = 0.0
     switches: list[IdSwitchEvent] = []
     fragmentations: list[FragmentEvent] = []
+    matches: list[np.ndarray] = []
 
     for frame, gt_ids, tracker_ids, similarity in zip(
         data.frames, data.gt_ids, data.tracker_ids, data.similarity, strict=True
@@ -96,6 +103,16 @@ def clear(data: EvalData) -> ClearResult:
         matched = score[rows, cols] > EPS
         rows, cols = rows[matched], cols[matched]
         matched_gt, matched_tracker = gt_ids[rows], tracker_ids[cols]
+        matches.append(
+            np.stack(
+                [
+                    np.full(rows.size, int(frame), np.int64),
+                    data.gt_id_values[matched_gt].astype(np.int64),
+                    data.tracker_id_values[matched_tracker].astype(np.int64),
+                ],
+                axis=1,
+            )
+        )
 
         before = last_tracker[matched_gt]
         switched = (before >= 0) & (before != matched_tracker)
@@ -155,7 +172,8 @@ def clear(data: EvalData) -> ClearResult:
         "CLR_Frames": len(data.frames),
         "MOTP_sum": motp_sum,
     }
-    return ClearResult(clear_from_counts(counts), switches, fragmentations)
+    covered = np.concatenate(matches) if matches else NO_MATCHES
+    return ClearResult(clear_from_counts(counts), switches, fragmentations, covered)
 
 
 def _without_matches(data: EvalData) -> dict[str, float]:

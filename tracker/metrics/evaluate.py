@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tracker.io.mot import GroundTruth, SequenceInfo, TrackResults
-from tracker.metrics.clear import FragmentEvent, IdSwitchEvent, clear
+from tracker.metrics.clear import NO_MATCHES, FragmentEvent, IdSwitchEvent, clear
 from tracker.metrics.count import count
 from tracker.metrics.hota import hota, hota_summary
 from tracker.metrics.identity import identity
@@ -22,13 +22,14 @@ class SequenceMetrics(Mapping[str, float]):
     Mapping keys are TrackEval's scalar field names (HOTA's arrays as their mean over alpha, as TrackEval
     reports them); integer fields (IDSW, CLR_TP, ...) are ints. `per_alpha` holds HOTA's 19-value arrays
     and its counts HOTA_TP/FN/FP; `id_switches` the events CLEAR counted (len == IDSW), in frame order;
-    `fragmentations` likewise (len == Frag).
+    `fragmentations` likewise (len == Frag); `matches` CLEAR's (frame, gt id, tracker id) of every match.
     """
 
     fields: Mapping[str, float]
     per_alpha: Mapping[str, np.ndarray]
     id_switches: tuple[IdSwitchEvent, ...] = field(default=())
     fragmentations: tuple[FragmentEvent, ...] = field(default=())
+    matches: np.ndarray = field(default_factory=lambda: NO_MATCHES)
 
     def __getitem__(self, name: str) -> float:
         return self.fields[name]
@@ -54,7 +55,11 @@ def evaluate_sequence(
     clear_result = clear(data)
     fields = {**hota_summary(per_alpha), **clear_result.fields, **identity(data), **count(data)}
     return SequenceMetrics(
-        fields, per_alpha, tuple(clear_result.id_switches), tuple(clear_result.fragmentations)
+        fields,
+        per_alpha,
+        tuple(clear_result.id_switches),
+        tuple(clear_result.fragmentations),
+        clear_result.matches,
     )
 
 

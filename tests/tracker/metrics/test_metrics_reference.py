@@ -73,6 +73,23 @@ def test_id_switch_events_equal_trackeval_lists(case: str) -> None:
     assert list(metrics.id_switches) == id_switch_events(gt, read_results(CASES[case]))
 
 
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_the_matches_are_clears_own(case: str) -> None:
+    """One (frame, gt id, tracker id) per true positive, each object at most once a frame; every ID switch
+    is the object's tracker changing between its match frames, every fragmentation a gap in them."""
+    metrics = evaluate(CASES[case])
+    matches = metrics.matches
+    assert matches.shape == (metrics["CLR_TP"], 3)
+    assert len({(f, g) for f, g, _ in matches.tolist()}) == len(matches)
+    covered = {(f, g): t for f, g, t in matches.tolist()}
+    for switch in metrics.id_switches:
+        assert covered[(switch.frame, switch.gt_id)] == switch.new_tracker_id
+        assert covered[(switch.prev_match_frame, switch.gt_id)] == switch.prev_tracker_id
+    for fragment in metrics.fragmentations:
+        assert covered[(fragment.frame, fragment.gt_id)] == fragment.tracker_id
+        assert (fragment.frame - 1, fragment.gt_id) not in covered
+
+
 def test_combining_the_one_sequence_changes_nothing() -> None:
     metrics = evaluate(CASES["frcnn"])
     combined = combine_sequences([metrics])
