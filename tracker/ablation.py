@@ -181,7 +181,7 @@ def _voxel_size() -> Study:
         notes={str(DEFAULT_VOXEL_SIZE["relative255"]): "the paper's"},
     )
     default = AblationRow("default", {"voxel_size": None})
-    notes = {**fixed.notes, "default": "voxel_size none: 0.4 relative, or the footprint rule for metres"}
+    notes = {**fixed.notes, "default": "voxel_size none"}
     return dataclasses.replace(fixed, rows=(default, *fixed.rows), reference="default", notes=notes)
 
 

@@ -330,11 +330,27 @@ def plot_study(chosen: Study, rows: list[Summary], sequence_names: list[str], pa
         axes.set_ylim(0, 105)
     else:
         values = [chosen.row(name).changes[chosen.varied] for name in labels]
+        numeric = [i for i, value in enumerate(values) if value is not None]
         for name in SCORES:
-            axes.plot(values, scores[name], marker="o", label=name)
-        axes.axvline(values[reference], color="0.5", linestyle="--", label=f"default ({chosen.reference})")
+            axes.plot(
+                [values[i] for i in numeric], [scores[name][i] for i in numeric], marker="o", label=name
+            )
+        if values[reference] is None:
+            # The default is a rule, not a value on the axis (the voxel edge chosen per frame): its scores
+            # are horizontal lines across the fixed values.
+            for k, name in enumerate(SCORES):
+                label = (
+                    f"{chosen.reference} ({chosen.notes.get(chosen.reference, 'the rule')})"
+                    if k == 0
+                    else None
+                )
+                axes.axhline(scores[name][reference], color=f"C{k}", linestyle="--", linewidth=1, label=label)
+        else:
+            axes.axvline(
+                values[reference], color="0.5", linestyle="--", label=f"default ({chosen.reference})"
+            )
         axes.set_xlabel(chosen.varied or "")
-        axes.set_xticks(values)
+        axes.set_xticks([values[i] for i in numeric])
     axes.set_ylabel("score (%)")
     axes.set_title(f"{chosen.title} on {', '.join(sequence_names)}")
     figure.legend(loc="outside lower center", ncols=len(SCORES) + 1, fontsize=8)

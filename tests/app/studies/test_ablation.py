@@ -227,7 +227,23 @@ def test_voxel_size_rows_name_each_units_default() -> None:
     chosen = study("voxel-size")
     assert chosen.notes == {
         "0.4": "the paper's",
-        "default": "voxel_size none: 0.4 relative, or the footprint rule for metres",
+        "default": "voxel_size none",
     }
     assert _display_name(chosen, "0.4") == "0.4 (the paper's)"
     assert _display_name(chosen, "0.2") == "0.2" and _display_name(chosen, "0.02") == "0.02"
+
+
+def test_the_voxel_size_plot_draws_the_default_rule_beside_the_fixed_edges(capsys, tmp_path: Path) -> None:
+    """The default is no value on the axis (the edge is chosen per frame): it is drawn as the default's
+    scores across the fixed edges, and the table marks it, not 0.4, as the default."""
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(
+        capsys, "ablate", "demo", "--study", "voxel-size", "--frames", 8, "--out", out, "--no-progress"
+    )
+    assert code == 0, err
+    with Image.open(out / "voxel-size.png") as image:
+        image.verify()
+    lines = list(csv.DictReader((out / "voxel-size.csv").open()))
+    assert [line["row"] for line in lines][:2] == ["default", "0.02"]
+    first_row = next(line for line in stdout.splitlines() if line.startswith("│ "))
+    assert first_row.startswith("│ default")
