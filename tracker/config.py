@@ -105,9 +105,10 @@ class TrackerConfig:
     track_cloud: TrackCloudSource = "predicted_box_mask"
     """Track cloud (and mask) in stages 1-2: the mask prompted by the track's predicted box on this frame,
     or the last observed cloud (and mask)."""
-    ocr_track_cloud: OcrCloudSource = "last_observed"
-    """Track cloud (and mask) in OCR: the last observed cloud (and mask), or a mask prompted on the last
-    observed box on this frame (its cloud from this frame's depth)."""
+    ocr_track_cloud: OcrCloudSource = "last_box_mask"
+    """Track cloud (and mask) in OCR: a mask prompted on the track's last observed box on this frame, its
+    cloud from this frame's depth (the paper's "boxes from the detector and tracker on I_t"; measured
+    better, README), or the last observed cloud (and mask), from another frame's depth."""
     occlusion_test: OcclusionTest = "iou2d"
     """DANC occlusion overlap: 2D box IoU (default) or voxel IoU between detections."""
     docm_depth_scale: float = 1.0

@@ -4,7 +4,7 @@ changes of its own, on the tracker flags' config.
     --runs iou2d,voxel                      (the default) 2D IoU against voxel IoU
     --runs iou2d,mask_iou,voxel             the three cues: what the mask adds, what depth adds on top
     --runs voxel,voxel:voxel_size=0.05      one cue at two settings
-    --runs voxel,voxel:ocr_track_cloud=last_box_mask:voxel_size=0.1
+    --runs voxel,voxel:ocr_track_cloud=last_observed:voxel_size=0.1
 
 An item is CUE[:FIELD=VALUE]...: CUE is an association (iou2d, mask_iou, voxel), each FIELD=VALUE a
 TrackerConfig field as `--set` takes it. A run is named by its cue and its changes

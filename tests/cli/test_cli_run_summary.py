@@ -109,23 +109,25 @@ def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path,
 
 
 def test_a_stage_that_cannot_match_is_said_in_one_line(capsys, tmp_path: Path, cache: Path) -> None:
-    """Voxel OCR on clouds from another frame's relative depth (dance, --depth synthetic-mono, the default
-    ocr_track_cloud last_observed): the boxes offer candidates, voxel IoU lets none through. The run says
-    so and names the way out; with it the stage matches and nothing is said. The recording keeps the
-    counts the summary prints."""
+    """Voxel OCR on clouds from another frame's relative depth (dance, --depth synthetic-mono,
+    --ocr-track-cloud last_observed): the boxes offer candidates, voxel IoU lets none through. The run says
+    so and names the way out; with it (the default) the stage matches and nothing is said. The recording
+    keeps the counts the summary prints."""
     base = ("run", "dance", "--frames", "60", "--depth", "synthetic-mono", "--no-progress", "--out", tmp_path)
-    code, out, err = run_cli(capsys, *base, "--record", "light")
+    code, out, err = run_cli(capsys, *base, "--record", "light", "--ocr-track-cloud", "last_observed")
     assert code == 0, err
     text = summary(out)
     assert "ocr" in text and " 0 past the gate, 0 matched" in text
     warning = next(line for line in out.splitlines() if "cannot match" in line)
     assert "the ocr stage's voxel IoU let none of its" in summary(out)
     assert "--ocr-track-cloud last_box_mask" in summary(out), warning
-    recorded = open_recording(tmp_path / "dance__grasptrack.rrd").logged_property("stages")
+    recorded = open_recording(
+        tmp_path / "dance__grasptrack__ocr-track-cloud-last_observed.rrd"
+    ).logged_property("stages")
     assert (
         recorded is not None and recorded["ocr"]["past_gate"] == 0 and recorded["ocr"]["box_candidates"] > 0
     )
-    code, out, err = run_cli(capsys, *base, "--no-record", "--ocr-track-cloud", "last_box_mask")
+    code, out, err = run_cli(capsys, *base, "--no-record")
     assert code == 0, err
     assert "cannot match" not in out
     ocr = next(line for line in out.splitlines() if line.strip().startswith("ocr "))

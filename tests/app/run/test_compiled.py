@@ -22,7 +22,7 @@ CONFIGS = {
     "voxel occlusion": GRASPTRACK.replace(occlusion_test="voxel"),
     "box projection, stride 3": GRASPTRACK.replace(projection="box", cloud_stride=3),
     "box-centre principal point": GRASPTRACK.replace(principal_point="box_center"),
-    "ocr on the last box's mask": GRASPTRACK.replace(ocr_track_cloud="last_box_mask"),
+    "ocr on the last observed cloud": GRASPTRACK.replace(ocr_track_cloud="last_observed"),
     "mask IoU": GRASPTRACK.replace(association="mask_iou"),
     "mask IoU, stride 2": GRASPTRACK.replace(association="mask_iou", cloud_stride=2),
 }

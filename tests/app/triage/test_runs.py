@@ -23,11 +23,11 @@ def test_the_default_is_iou2d_against_voxel() -> None:
 
 
 def test_three_cues_and_changes_of_a_runs_own() -> None:
-    runs = parse_runs("iou2d,mask_iou,voxel:voxel_size=0.05:ocr_track_cloud=last_box_mask", BASE)
-    assert list(runs) == ["iou2d", "mask_iou", "voxel__ocr-track-cloud-last_box_mask_voxel-size-0.05"]
-    last = runs["voxel__ocr-track-cloud-last_box_mask_voxel-size-0.05"].config
-    assert last == GRASPTRACK.replace(voxel_size=0.05, ocr_track_cloud="last_box_mask")
-    assert runs_stem(runs) == "__iou2d_vs_mask_iou_vs_voxel__ocr-track-cloud-last_box_mask_voxel-size-0.05"
+    runs = parse_runs("iou2d,mask_iou,voxel:voxel_size=0.05:ocr_track_cloud=last_observed", BASE)
+    assert list(runs) == ["iou2d", "mask_iou", "voxel__ocr-track-cloud-last_observed_voxel-size-0.05"]
+    last = runs["voxel__ocr-track-cloud-last_observed_voxel-size-0.05"].config
+    assert last == GRASPTRACK.replace(voxel_size=0.05, ocr_track_cloud="last_observed")
+    assert runs_stem(runs) == "__iou2d_vs_mask_iou_vs_voxel__ocr-track-cloud-last_observed_voxel-size-0.05"
     # The tracker flags' config is the base of every run.
     ocsort = TrackerChoice("ocsort", GRASPTRACK.replace(appearance=False))
     assert not parse_runs("iou2d,voxel", ocsort)["voxel"].config.appearance

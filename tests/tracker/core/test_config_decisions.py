@@ -92,10 +92,11 @@ def prompts_at_recovery(config: TrackerConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_ocr_can_prompt_the_last_observed_box() -> None:
-    prompts, last_box = prompts_at_recovery(GRASPTRACK.replace(ocr_track_cloud="last_box_mask"))
-    assert (prompts == last_box).all(axis=1).any()
-    # The default takes the last observed cloud as it is: the segmenter only sees predicted boxes.
+    # The default prompts the segmenter with the track's last observed box on the recovering frame.
     prompts, last_box = prompts_at_recovery(GRASPTRACK)
+    assert (prompts == last_box).all(axis=1).any()
+    # last_observed takes the last observed cloud as it is: the segmenter only sees predicted boxes.
+    prompts, last_box = prompts_at_recovery(GRASPTRACK.replace(ocr_track_cloud="last_observed"))
     assert prompts.size and not (prompts == last_box).all(axis=1).any()
 
 
