@@ -339,7 +339,14 @@ def compare_runs(
         )
         idsw = None if run.switches is None else len(events)
         summaries[run.name] = RunSummary(
-            run.name, run.config, len(run.frames), idsw, events, run.clouds, stages=run.stages
+            run.name,
+            run.config,
+            len(run.frames),
+            idsw,
+            events,
+            run.clouds,
+            stages=run.stages,
+            matches=run.matches,
         )
         only_in[run.name] = tuple(e for e in events if e.only_in_run)
     divergences = [
@@ -354,4 +361,5 @@ def compare_runs(
         divergence_frames=tuple(sorted(disagreeing)),
         divergence_basis="ground truth" if objects is not None else "tracks",
         frames_compared=len(frames),
+        present=first.present,
     )

@@ -100,6 +100,11 @@ class RunDigest:
     """The depth-quality figures summed over the frames (None for a run without clouds)."""
     stages: dict[str, StageCounts] = field(default_factory=dict)
     """Each stage's pair counts summed over the frames (tracker.stage_counts)."""
+    matches: np.ndarray | None = None
+    """CLEAR's (frame, gt id, track id) of every match: which track covered each object when (None without
+    ground truth, or read from a recording)."""
+    present: np.ndarray | None = None
+    """CLEAR's (frame, gt id) of every evaluated ground-truth box (None like matches)."""
 
     def add(self, frame: int, trace: FrameTrace) -> None:
         """Keep a frame's digest (a session sink calls this with each frame's trace)."""
@@ -277,6 +282,8 @@ class RunSummary:
     """The run's fragmentations with their causes (grasp_viewer.triage.fragment_causes; None when unknown)."""
     stages: Mapping[str, StageCounts] = field(default_factory=dict)
     """Each stage's pair counts over the run's frames: what the stage's cue let through and matched."""
+    matches: np.ndarray | None = None
+    """CLEAR's (frame, gt id, track id) of every match (None when unknown): the identity timelines."""
 
     @property
     def counterfactuals(self) -> CounterfactualCounts:
@@ -298,6 +305,9 @@ class DiffReport:
     """The frames with at least one detection the runs disagree about."""
     divergence_basis: DivergenceBasis
     frames_compared: int
+    present: np.ndarray | None = None
+    """CLEAR's (frame, gt id) of every evaluated ground-truth box, the frames of the identity timelines
+    (None when the runs' matches are unknown)."""
 
     @property
     def has_gt(self) -> bool:

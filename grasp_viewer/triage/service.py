@@ -116,6 +116,7 @@ def _run_once(
     if outcome.metrics is not None:
         digest.switches = list(outcome.metrics.id_switches)
         digest.fragmentations = list(outcome.metrics.fragmentations)
+        digest.matches, digest.present = outcome.metrics.matches, outcome.metrics.present
     return digest, outcome.interrupted
 
 

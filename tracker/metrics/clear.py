@@ -55,6 +55,7 @@ class FragmentEvent:
 
 
 NO_MATCHES = np.empty((0, 3), np.int64)
+NO_OBJECTS = np.empty((0, 2), np.int64)
 
 
 @dataclass(frozen=True)
@@ -65,12 +66,16 @@ class ClearResult:
     matches: np.ndarray = field(default_factory=lambda: NO_MATCHES)
     """(K, 3) int64 frame, gt id, tracker id of every match CLEAR made, in frame order: which track
     covered each object at each frame (the report's identity timelines)."""
+    present: np.ndarray = field(default_factory=lambda: NO_OBJECTS)
+    """(G, 2) int64 frame, gt id of every ground-truth box evaluated, in frame order: where each object
+    was there to be covered (a timeline's frames that no match covers are misses)."""
 
 
 def clear(data: EvalData) -> ClearResult:
     """CLEAR fields (TrackEval's names) and ID-switch events of one preprocessed sequence."""
+    present = _present(data)
     if data.num_tracker_dets == 0 or data.num_gt_dets == 0:
-        return ClearResult(_without_matches(data), [])
+        return ClearResult(_without_matches(data), [], present=present)
 
     num_gt_ids = data.num_gt_ids
     last_tracker = np.full(num_gt_ids, -1)  # tracker index each gt id was last matched to (-1: never)
@@ -173,7 +178,18 @@ def clear(data: EvalData) -> ClearResult:
         "MOTP_sum": motp_sum,
     }
     covered = np.concatenate(matches) if matches else NO_MATCHES
-    return ClearResult(clear_from_counts(counts), switches, fragmentations, covered)
+    return ClearResult(clear_from_counts(counts), switches, fragmentations, covered, present)
+
+
+def _present(data: EvalData) -> np.ndarray:
+    """Frame and gt id of every evaluated ground-truth box."""
+    if data.num_gt_dets == 0:
+        return NO_OBJECTS
+    frames = np.concatenate(
+        [np.full(len(ids), int(f), np.int64) for f, ids in zip(data.frames, data.gt_ids, strict=True)]
+    )
+    ids = data.gt_id_values[np.concatenate(data.gt_ids).astype(np.int64)].astype(np.int64)
+    return np.stack([frames, ids], axis=1)
 
 
 def _without_matches(data: EvalData) -> dict[str, float]:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tracker.io.mot import GroundTruth, SequenceInfo, TrackResults
-from tracker.metrics.clear import NO_MATCHES, FragmentEvent, IdSwitchEvent, clear
+from tracker.metrics.clear import NO_MATCHES, NO_OBJECTS, FragmentEvent, IdSwitchEvent, clear
 from tracker.metrics.count import count
 from tracker.metrics.hota import hota, hota_summary
 from tracker.metrics.identity import identity
@@ -22,7 +22,8 @@ class SequenceMetrics(Mapping[str, float]):
     Mapping keys are TrackEval's scalar field names (HOTA's arrays as their mean over alpha, as TrackEval
     reports them); integer fields (IDSW, CLR_TP, ...) are ints. `per_alpha` holds HOTA's 19-value arrays
     and its counts HOTA_TP/FN/FP; `id_switches` the events CLEAR counted (len == IDSW), in frame order;
-    `fragmentations` likewise (len == Frag); `matches` CLEAR's (frame, gt id, tracker id) of every match.
+    `fragmentations` likewise (len == Frag); `matches` CLEAR's (frame, gt id, tracker id) of every match;
+    `present` the (frame, gt id) of every evaluated ground-truth box.
     """
 
     fields: Mapping[str, float]
@@ -30,6 +31,7 @@ class SequenceMetrics(Mapping[str, float]):
     id_switches: tuple[IdSwitchEvent, ...] = field(default=())
     fragmentations: tuple[FragmentEvent, ...] = field(default=())
     matches: np.ndarray = field(default_factory=lambda: NO_MATCHES)
+    present: np.ndarray = field(default_factory=lambda: NO_OBJECTS)
 
     def __getitem__(self, name: str) -> float:
         return self.fields[name]
@@ -60,6 +62,7 @@ def evaluate_sequence(
         tuple(clear_result.id_switches),
         tuple(clear_result.fragmentations),
         clear_result.matches,
+        clear_result.present,
     )
 
 

@@ -88,6 +88,12 @@ def test_the_matches_are_clears_own(case: str) -> None:
     for fragment in metrics.fragmentations:
         assert covered[(fragment.frame, fragment.gt_id)] == fragment.tracker_id
         assert (fragment.frame - 1, fragment.gt_id) not in covered
+    # Every evaluated ground-truth box is present once; the matched ones are the matches, the rest misses.
+    present = {(f, g) for f, g in metrics.present.tolist()}
+    assert len(present) == len(metrics.present) == metrics["CLR_TP"] + metrics["CLR_FN"]
+    assert set(covered) <= present
+    gt = read_ground_truth(SEQUENCE / "gt" / "gt.txt")
+    assert {g for _, g in present} <= set(gt.ids.tolist())
 
 
 def test_combining_the_one_sequence_changes_nothing() -> None:
