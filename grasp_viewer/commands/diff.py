@@ -78,6 +78,15 @@ def diff_command(
         Path | None,
         typer.Option("--json", help="Also write the comparison as JSON to this file.", show_default=False),
     ] = None,
+    wide: Annotated[
+        bool,
+        typer.Option(
+            "--wide",
+            help="Print causes and counterfactual verdicts in full, in lines as long as they need (for a "
+            "wide terminal or a file); by default they are codes with a legend, so every table fits 80 "
+            "columns.",
+        ),
+    ] = False,
     report_path: Annotated[
         Path | None,
         typer.Option(
@@ -149,7 +158,7 @@ def diff_command(
             report_path or folder / f"{recording_file(first).stem}__vs__{recording_file(second).stem}.html"
         )
         with reserve_outputs(report, json_path):
-            write_outputs(diff_recordings(first, second), report, json_path)
+            write_outputs(diff_recordings(first, second), report, json_path, wide=wide)
         if serve:
             serve_report(report, serve_port)
         return
@@ -201,15 +210,21 @@ def diff_command(
         if compared is None:
             Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
             raise typer.Exit(INTERRUPTED)
-        write_outputs(compared, report, json_path)
+        write_outputs(compared, report, json_path, wide=wide)
     if serve:
         serve_report(report, serve_port)
 
 
-def write_outputs(compared: ComparedRuns, report: Path, json_path: Path | None) -> None:
+WIDE_COLUMNS = 250
+"""Line length of `diff --wide`: enough for every cause and verdict in full."""
+
+
+def write_outputs(
+    compared: ComparedRuns, report: Path, json_path: Path | None, *, wide: bool = False
+) -> None:
     """Print the comparison, write its report (and JSON), and say where everything went."""
-    console = Console()
-    print_diff(compared.report, console)
+    console = Console(width=max(Console().width, WIDE_COLUMNS)) if wide else Console()
+    print_diff(compared.report, console, wide=wide)
     write_report(report, compared.report, compared.frames, compared.no_images, compared.linked_recordings)
     if json_path is not None:
         write_text(json_path, json.dumps(compared.report.to_json(), indent=1))

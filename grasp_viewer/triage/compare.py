@@ -277,7 +277,7 @@ def _event(
             for cue in GEOMETRIC_CUES
         }
         if known and stage and config is not None
-        else {},
+        else dict.fromkeys(GEOMETRIC_CUES, "unknown"),
     )
 
 

@@ -259,8 +259,9 @@ class CounterfactualCounts:
         first, *rest = (f"{CUE_LABELS[cue]} {self.kept(cue)}" for cue in GEOMETRIC_CUES)
         label, count = first.rsplit(" ", 1)
         kept = ", ".join([f"{label} would have kept {count}", *rest])
+        noun = "switch" if self.switches == 1 else "switches"
         return (
-            f"of {self.switches} switches, {kept} ({self.voxel_by_mask} by the mask alone, "
+            f"of {self.switches} {noun}, {kept} ({self.voxel_by_mask} by the mask alone, "
             f"{self.voxel_by_depth} by depth)"
         )
 
@@ -393,6 +394,22 @@ CAUSES = {
     "unexplained": "unexplained",
 }
 """Cause id -> its name for people, in the order they are tested."""
+
+CAUSE_CODES = {
+    "rebirth_after_gap": "rebirth",
+    "missed_detections": "missed",
+    "degenerate_cloud": "degen",
+    "wrong_ocr": "bad-ocr",
+    "low_score_stage": "low",
+    "appearance_tipped": "appear",
+    "direction_tipped": "dir",
+    "prediction_drift": "drift",
+    "crossing_similar_depth": "x-same-d",
+    "crossing_depth_separated": "x-sep-d",
+    "crossing_unknown_depth": "x-no-d",
+    "unexplained": "unexpl",
+}
+"""Cause id -> a code of at most 8 characters, for tables that must fit an 80-column terminal."""
 
 
 @dataclass(frozen=True)

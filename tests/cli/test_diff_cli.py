@@ -13,9 +13,13 @@ import numpy as np
 import pytest
 
 from grasp_viewer.recording.reader import open_recording
+from grasp_viewer.triage.model import CAUSE_CODES, CAUSES
 from tests.helpers.cli import run_cli
+from tests.helpers.console_tables import cell_text, table_rows
+from tests.helpers.counterfactuals import check_counterfactuals
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
+from tracker.counterfactual import VERDICTS
 
 DEMO_FRAMES = 30
 RERUN = Path(sys.executable).with_name("rerun")
@@ -26,18 +30,6 @@ def wide_terminal(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """Tables unwrapped (rich reads the width from COLUMNS), and a private perception cache."""
     monkeypatch.setenv("COLUMNS", "250")
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
-
-
-def table_rows(out: str, title: str) -> list[list[str]]:
-    """The body rows of the rich table printed under `title` (cells stripped)."""
-    lines = out.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.strip().startswith(title))
-    rows = []
-    for line in lines[start + 4 :]:
-        if not line.startswith("│"):
-            break
-        rows.append([cell.strip() for cell in line.strip().strip("│").split("│")])
-    return rows
 
 
 def only_in_printed(out: str) -> list[list[str]]:
@@ -112,6 +104,7 @@ def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path
     )
     report = out_dir / "demo__diff.html"
     check_outputs_agree(out, payload, report)
+    check_counterfactuals(payload, out)
     recording = out_dir / "demo__diff.rrd"
     assert f"recording {recording}" in out and f"report    {report}" in out
     verified = subprocess.run([str(RERUN), "rrd", "verify", str(recording)], capture_output=True, check=False)
@@ -231,3 +224,31 @@ def test_a_mask_iou_run_is_recorded_and_diffable(capsys: pytest.CaptureFixture[s
     assert sorted(configs.values()) == ["mask_iou", "voxel"]
     assert payload["config_differences"]["association"] is not None
     assert all(run["stages"]["high"]["pairs"] > 0 for run in payload["runs"].values())
+
+
+@pytest.mark.parametrize("scenario", ["demo", "crossing"])
+def test_every_switch_has_a_verdict_per_cue_and_the_console_fits_80_columns(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path, scenario: str
+) -> None:
+    """Whole scenarios: each switch's verdicts, its own cue's `same`, and the counts printed and in the
+    JSON add up; at 80 columns no line is longer and no cell is cut; --wide spells causes out."""
+    monkeypatch.setenv("COLUMNS", "80")
+    json_path = tmp_path / "diff.json"
+    base = ("diff", scenario, "--record", "off", "--out", tmp_path, "--json", json_path, "--no-progress")
+    code, out, err = run_cli(capsys, *base)
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    assert check_counterfactuals(payload, out) > 0, f"no ID switch on {scenario}: nothing checked"
+    assert max(len(line) for line in out.splitlines()) <= 80
+    assert "…" not in out, next(line for line in out.splitlines() if "…" in line)
+    # The causes table is the legend of the codes: each row's first cell, wrapped or not, in full.
+    causes = {e["cause"]["cause"] for run in payload["runs"].values() for e in run["events"]}
+    legend = cell_text(out, "causes of the ID switches", 0)
+    for cause in causes:
+        assert f"{CAUSE_CODES[cause]}: {CAUSES[cause]}" in legend
+    code, wide, err = run_cli(capsys, *base, "--wide")
+    assert code == 0, err
+    switching = [run for run in RUNS if payload["runs"][run]["idsw"]]
+    rows = [row for run in switching for row in table_rows(wide, f"ID switches of {run}")]
+    assert {row[7] for row in rows} == {CAUSES[c] for c in causes}
+    assert {row[8] for row in rows} <= set(VERDICTS)

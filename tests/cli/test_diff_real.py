@@ -12,9 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from grasp_viewer.triage.model import CAUSES
+from grasp_viewer.triage.model import CAUSE_CODES, CAUSES
 from grasp_viewer.viewer.links import linked_recordings
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
+from tests.helpers.console_tables import cell_text
+from tests.helpers.counterfactuals import check_counterfactuals
 from tests.helpers.report_html import parse
 from tests.helpers.served_report import get, served
 from tests.helpers.shared_data import MODELS, MOT15
@@ -22,9 +24,9 @@ from tests.helpers.shared_data import MODELS, MOT15
 pytestmark = [pytest.mark.slow, pytest.mark.shared("mot15", "TUD-Stadtmitte")]
 
 SEQUENCE = MOT15 / "TUD-Stadtmitte"
-FRAMES = 90
-"""GrabCut is slow (about 0.25 s a frame here). The first ID switches (both runs) are at frame 43; the
-first that only one run makes (a card with images) at frame 86."""
+FRAMES = 179
+"""The whole sequence (GrabCut is slow, about 0.25 s a frame here). The first ID switches (both runs) are
+at frame 43; the first that only one run makes (a card with images) at frame 86."""
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +38,7 @@ def diffed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     command += ["--detector", "file", "--detections", str(SEQUENCE / "det" / "det_sort_frcnn.txt")]
     command += ["--depth", "box-height", "--masks", "grabcut", "--reid", "onnx"]
     command += ["--reid-model", str(MODELS / "reid" / "osnet_x0_25_msmt17.onnx")]
-    env = {**os.environ, "RERUN_ANALYTICS": "0", "COLUMNS": "160"}
+    env = {**os.environ, "RERUN_ANALYTICS": "0", "COLUMNS": "80"}
     env["GRASP_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600, check=False)
     assert done.returncode == 0, done.stderr
@@ -48,9 +50,18 @@ def test_the_causes_are_printed(diffed: tuple[Path, str]) -> None:
     runs = json.loads((report.parent / "diff.json").read_text())["runs"]
     causes = {e["cause"]["cause"] for run in runs.values() for e in run["events"]}
     assert causes, f"no ID switch in {FRAMES} frames: nothing to explain"
-    assert "causes of the ID switches" in stdout
+    legend = cell_text(stdout, "causes of the ID switches", 0)
     for cause in causes:
-        assert CAUSES[cause] in stdout
+        assert f"{CAUSE_CODES[cause]}: {CAUSES[cause]}" in legend
+
+
+def test_every_switch_has_a_verdict_per_cue_in_80_columns(diffed: tuple[Path, str]) -> None:
+    """Each switch's counterfactual per cue, the run's own cue reproducing it, the aggregates adding up;
+    printed in 80 columns with nothing cut."""
+    report, stdout = diffed
+    payload = json.loads((report.parent / "diff.json").read_text())
+    assert check_counterfactuals(payload, stdout) > 0
+    assert max(len(line) for line in stdout.splitlines()) <= 80 and "…" not in stdout
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
