@@ -34,6 +34,7 @@ from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.perception.pipeline import Perception
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES
 
 
 @dataclass(frozen=True)
@@ -194,17 +195,23 @@ def output_stem(sequence_name: str, tracker: TrackerChoice, runs: Iterable[str])
 
 
 def diff_notes(diff: DiffReport) -> list[DiffNote]:
-    """The side-by-side recording's difference log: switches only one run makes, divergence streaks."""
+    """The side-by-side recording's difference log: every run's ID switches, each with its cause and what
+    the other geometric cues would have done (warnings where only that run makes it), and the divergence
+    streaks."""
     notes = []
-    for name, events in diff.only_in.items():
-        for e in events:
+    for name, run in diff.runs.items():
+        for e in run.events:
             other = "no track" if e.other_track_id < 0 else f"track {e.other_track_id}"
+            where = f"only in {name}" if e.only_in_run else f"in {name} and another run"
             cause = "" if e.cause is None else f"; cause: {e.cause.label}"
-            text = (
-                f"only in {name}: GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} "
-                f"({e.stage or '?'}); {e.other_run} gives the detection to {other}{cause}"
+            verdicts = ", ".join(
+                f"{CUE_LABELS[cue]} {e.counterfactual.get(cue, 'unknown')}" for cue in GEOMETRIC_CUES
             )
-            notes.append(DiffNote(e.frame, text, "WARN"))
+            text = (
+                f"{where}: GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} ({e.stage or '?'}); "
+                f"{e.other_run} gives the detection to {other}{cause}; with another cue: {verdicts}"
+            )
+            notes.append(DiffNote(e.frame, text, "WARN" if e.only_in_run else "INFO"))
     for d in diff.divergences:
         tracks = ", ".join(f"{n} track {t}" if t >= 0 else f"{n} none" for n, t in d.track_ids.items())
         notes.append(

@@ -11,10 +11,12 @@ import pytest
 
 from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.model import DiffReport, FrameDigest, RunDigest
+from grasp_viewer.triage.service import diff_notes
 from tests.helpers.turnback import RUNS, SceneRun, scene_comparison, traced_scene
 from tracker.decisions import BIRTH, Decisions
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES
 
 
 @pytest.fixture
@@ -199,3 +201,21 @@ def test_gt_detections_match_by_iou_and_skip_what_clear_ignores() -> None:
         columns=9,
     )
     assert gt_detections(gt, {1: digest}, "MOT17") == {1: {1: 0, 2: 1}}
+
+
+def test_the_recordings_difference_log_has_every_switch_with_its_verdicts(scene_diff: DiffReport) -> None:
+    """One line per switch of every run at its frame, with what each geometric cue would have done; a
+    warning where only that run makes it."""
+    notes = diff_notes(scene_diff)
+    events = [e for run in scene_diff.runs.values() for e in run.events]
+    assert events and any(e.only_in_run for e in events)
+    for e in events:
+        head = f"GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} ({e.stage})"
+        found = [n for n in notes if n.frame == e.frame and head in n.text and e.run in n.text]
+        assert len(found) == 1, head
+        verdicts = ", ".join(f"{CUE_LABELS[c]} {e.counterfactual[c]}" for c in GEOMETRIC_CUES)
+        assert found[0].text.endswith(f"with another cue: {verdicts}")
+        assert found[0].level == ("WARN" if e.only_in_run else "INFO")
+        assert found[0].text.startswith("only in" if e.only_in_run else "in ")
+    assert len(notes) == len(events) + len(scene_diff.divergences)
+    assert [n.frame for n in notes] == sorted(n.frame for n in notes)
