@@ -314,6 +314,9 @@ PRESET_ROWS = {
     "grasptrack last-observed": GRASPTRACK.replace(track_cloud="last_observed"),
     "grasptrack voxel occlusion": GRASPTRACK.replace(occlusion_test="voxel", association="iou2d"),
     **{f"ablation {row.name}": row.config for row in study("components").rows},
+    **{f"cue {row.name}": row.config for row in study("cues").rows},
+    **{f"ocr {row.name}": row.config for row in study("ocr-cloud").rows},
+    "mask_iou last-observed": GRASPTRACK.replace(association="mask_iou", track_cloud="last_observed"),
 }
 MISSING = [
     frozenset(s)
