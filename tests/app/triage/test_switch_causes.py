@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from grasp_viewer.triage.model import CAUSES, CuePair, DetectionFacts, SwitchEvent, TrackFacts
+from grasp_viewer.triage.model import CAUSE_CODES, CAUSES, CuePair, DetectionFacts, SwitchEvent, TrackFacts
 from grasp_viewer.triage.switch_causes import cause_counts, classify, explain_run, missed_frames
 from tests.helpers.shared_data import REPO
 from tests.helpers.turnback import scene_comparison, traced_scene
@@ -108,7 +108,9 @@ def test_every_cause_has_a_case_and_a_readme_definition() -> None:
     section = readme[readme.index("### Causes of ID switches") :]
     assert set(CASES) == set(CAUSES)
     for cause in CAUSES:
-        assert f"`{cause}`" in section, cause
+        assert f"| `{cause}` | `{CAUSE_CODES[cause]}` |" in section, cause
+    assert set(CAUSE_CODES) == set(CAUSES) and len(set(CAUSE_CODES.values())) == len(CAUSES)
+    assert max(len(code) for code in CAUSE_CODES.values()) <= 8
 
 
 def test_a_2d_run_never_blames_the_cloud() -> None:
