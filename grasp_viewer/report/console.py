@@ -24,6 +24,8 @@ VERDICT_LETTERS = {"kept": "K", "same": "S", "other": "O", "unmatched": "U", "un
 CUE_CODES = {"iou2d": "2D", "mask_iou": "m", "voxel_iou": "v"}
 """The geometric cues' order in the table's verdict column, by their one- or two-letter names."""
 VERDICT_LEGEND = (
+    "dec.: the frame the new track took the object, where the switch was decided (CLEAR counts it where "
+    "the track is first reported); div.: the frame the runs' assignments of the object diverged from; "
     "2D m v: what 2D IoU, mask IoU and voxel IoU would have done with the switch's detection in its "
     "stage, on the run's own state: K kept the previous track, S the same new track (a run's own cue "
     "always), O another track, U no track in that stage, - unknown (no matrix of that cue)"
@@ -92,7 +94,7 @@ def _print_events(console: Console, name: str, events: tuple[SwitchEvent, ...], 
         console.print(f"  {name}: no ID switches")
         return
     table = Table(title=f"ID switches of {name}", title_justify="left")
-    for column in ("frame", "GT", "from", "to", "stage", "div.", "only"):
+    for column in ("frame", "dec.", "GT", "from", "to", "stage", "div.", "only"):
         table.add_column(column, justify="right", overflow="fold")
     table.add_column("cause", justify="left", overflow="fold")
     cues = list(CUE_CODES)
@@ -106,6 +108,7 @@ def _print_events(console: Console, name: str, events: tuple[SwitchEvent, ...], 
         verdicts = [e.counterfactual.get(cue, "unknown") for cue in cues]
         cells = [
             str(e.frame),
+            str(e.decision_frame),
             str(e.gt_id),
             str(e.prev_track_id),
             str(e.new_track_id),
@@ -135,7 +138,7 @@ def _print_only_in(console: Console, diff: DiffReport) -> None:
         )
         console.print(
             f"  {e.run}, frame {e.frame}: GT {e.gt_id} went from track {e.prev_track_id} to track "
-            f"{e.new_track_id} ({e.stage}); {diverged}",
+            f"{e.new_track_id} ({e.stage} at frame {e.decision_frame}); {diverged}",
             markup=False,
         )
         if e.cause is not None:

@@ -80,15 +80,26 @@ def _viewer_cell(event: SwitchEvent, recordings: Mapping[str, Path], folder: Pat
     recording = recordings.get(event.run)
     if recording is None:
         return "–"
-    command = escape(view_command_line(recording, event.frame))
+    # Opened where the switch was decided: the frame CLEAR counts it at can be min_hits frames later.
+    command = escape(view_command_line(recording, event.decision_frame))
     if recording.parent.resolve() != folder.resolve():
         return f"<code>{command}</code>"
-    href = escape(report_link(recording, event.frame))
-    return f'<a class="viewer" href="{href}" title="{command}">frame {event.frame}</a>'
+    href = escape(report_link(recording, event.decision_frame))
+    return f'<a class="viewer" href="{href}" title="{command}">frame {event.decision_frame}</a>'
 
 
 def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path) -> str:
-    header = ["run", "frame", "GT id", "previous track", "new track", "stage", "divergence from", "only here"]
+    header = [
+        "run",
+        "frame",
+        "decided at",
+        "GT id",
+        "previous track",
+        "new track",
+        "stage",
+        "divergence from",
+    ]
+    header += ["only here"]
     header += ["cause", "viewer"]
     rows = []
     for run in diff.runs.values():
@@ -97,6 +108,7 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
             cells = [
                 escape(e.run),
                 str(e.frame),
+                str(e.decision_frame),
                 str(e.gt_id),
                 str(e.prev_track_id),
                 str(e.new_track_id),
@@ -109,7 +121,8 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
             attributes = (
                 f'class="event{" only" if e.only_in_run else ""}" data-run="{escape(e.run)}" '
                 f'data-cause="{cause}" '
-                f'data-frame="{e.frame}" data-gt="{e.gt_id}" data-prev="{e.prev_track_id}" '
+                f'data-frame="{e.frame}" data-decided="{e.decision_frame}" data-gt="{e.gt_id}" '
+                f'data-prev="{e.prev_track_id}" '
                 f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"'
             )
             rows.append(f"<tr {attributes}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
@@ -249,7 +262,7 @@ def _figures(
     before_frame = _before_frame(event)
     # Earlier frame first: the recordings are read forwards (see render_report).
     before = {run: frames.view(run, before_frame) if before_frame >= 1 else None for run in runs}
-    after = {run: frames.view(run, event.frame) for run in runs}
+    after = {run: frames.view(run, event.decision_frame) for run in runs}
     shown = after[event.run]
     if shown is None or shown.rgb is None:
         return missing
@@ -273,7 +286,7 @@ def _figures(
         figures = []
         for label, frame, view, row in (
             ("before", before_frame, before[run], before_row),
-            ("switch", event.frame, after[run], event.det_row),
+            ("decided", event.decision_frame, after[run], event.det_row),
         ):
             if view is not None and view.rgb is not None:
                 caption = f"{run}, frame {frame} ({label}): boxes labelled with {run}'s track ids"
@@ -281,7 +294,7 @@ def _figures(
         if run == event.run and shown.depth is not None:
             image, low, high = render_depth(shown.depth, region)
             unit = shown.depth_unit
-            caption = f"depth at frame {event.frame}, {low:.2f} (blue) to {high:.2f} (red) {unit}"
+            caption = f"depth at frame {event.decision_frame}, {low:.2f} (blue) to {high:.2f} (red) {unit}"
             figures.append(_figure(image, caption))
         rows.append(f'<div class="figures">{"".join(figures)}</div>')
     return "".join(rows)
@@ -292,9 +305,14 @@ def _figure(image: np.ndarray, caption: str) -> str:
     return f'<figure><img src="{data_uri(image)}" alt="{text}"><figcaption>{text}</figcaption></figure>'
 
 
+def _decided(event: SwitchEvent) -> str:
+    """' (decided at frame D)' where the decision was before the frame CLEAR counts the switch at."""
+    return "" if event.decision_frame == event.frame else f" (decided at frame {event.decision_frame})"
+
+
 def _card(event: SwitchEvent, runs: Sequence[str], frames: FrameSource | None, no_images: str | None) -> str:
     title = (
-        f"Only in {event.run}: frame {event.frame}, GT {event.gt_id}: "
+        f"Only in {event.run}: frame {event.frame}{_decided(event)}, GT {event.gt_id}: "
         f"track {event.prev_track_id} → {event.new_track_id}"
     )
     rows = "".join(
@@ -329,7 +347,9 @@ def render_report(
     # images are read by a forward pass, and a frame behind the pass costs a new pass from the start.
     rendered = {
         i: _card(events[i], runs, frames, no_images)
-        for i in sorted(range(len(events)), key=lambda i: (_before_frame(events[i]), events[i].frame))
+        for i in sorted(
+            range(len(events)), key=lambda i: (_before_frame(events[i]), events[i].decision_frame)
+        )
     }
     cards = "".join(rendered[i] for i in range(len(events)))
     body = [f"<h1>{escape(title)}</h1>", _summary(diff)]

@@ -209,6 +209,31 @@ def _object_rows(
             yield frame, row
 
 
+def _decision_frame(
+    switch: IdSwitchEvent, run: RunDigest, frames: Sequence[int], objects: ObjectDetections | None
+) -> int:
+    """The first frame of the new track's streak on the switch's object, after the object's last match
+    to its previous track: walking back from the switch, frames where the object's detection (its GT
+    match; without ground truth, whatever the new track took) went to the new track, frames without the
+    object's detection passed over."""
+    decided = switch.frame
+    earlier = frames[
+        bisect.bisect_right(frames, switch.prev_match_frame) : bisect.bisect_left(frames, switch.frame)
+    ]
+    for frame in reversed(earlier):
+        taken = run.frames[frame].taken
+        if objects is not None:
+            row = objects.get(frame, {}).get(switch.gt_id, -1)
+            if row < 0:
+                continue
+            if int(taken.track_ids[row]) != switch.new_tracker_id:
+                break
+        elif taken.row_of_track(switch.new_tracker_id) < 0:
+            break
+        decided = frame
+    return decided
+
+
 def _divergence_frame(rows: Iterable[tuple[int, int]], agreement: _Agreement) -> int | None:
     """rows: (frame, detection of the object), latest first."""
     start = None
@@ -230,7 +255,8 @@ def _event(
     objects: ObjectDetections | None,
     config: TrackerConfig | None,
 ) -> SwitchEvent:
-    digest, other_digest = run.frames[switch.frame], other.frames[switch.frame]
+    decided = _decision_frame(switch, run, frames, objects)
+    digest, other_digest = run.frames[decided], other.frames[decided]
     row = digest.taken.row_of_track(switch.new_tracker_id)
     prev = switch.prev_tracker_id
     known = row >= 0
@@ -246,6 +272,7 @@ def _event(
         prev_track_id=prev,
         new_track_id=switch.new_tracker_id,
         prev_match_frame=switch.prev_match_frame,
+        decision_frame=decided,
         only_in_run=only,
         det_row=row,
         stage=stage,

@@ -167,10 +167,14 @@ class SwitchEvent:
     new_track_id: int
     prev_match_frame: int
     """Where gt_id was last matched, to prev_track_id (-1 unknown)."""
+    decision_frame: int
+    """Where the new track took the object's detection, the first frame of its streak on the object up to
+    the switch: the decision that made the switch. CLEAR counts the switch when the new track is first
+    reported, which for a newborn track is min_hits frames later; the facts below are this frame's."""
     only_in_run: bool
     """No switch of the same (frame, gt_id) in the other run."""
     det_row: int
-    """The detection the new track took at the frame (-1 unknown)."""
+    """The detection the new track took at the decision frame (-1 unknown)."""
     stage: str
     """What gave the detection to the new track: high, low, ocr (stages) or birth."""
     detection: DetectionFacts | None

@@ -78,7 +78,7 @@ def _favours_new(chosen: CuePair, previous: CuePair, cue: str) -> bool:
 
 def classify(event: SwitchEvent, config: Mapping, missed: int, voxel_size: float) -> SwitchCause:
     """The cause of one switch (see the module docstring). missed: missed_frames() of its object."""
-    gap = event.frame - event.prev_match_frame if event.prev_match_frame > 0 else 0
+    gap = event.decision_frame - event.prev_match_frame if event.prev_match_frame > 0 else 0
     max_age = int(config.get("max_age", 30))
     chosen, previous = event.chosen, event.previous
     geometric = GEOMETRIC_CUE[config.get("association", "iou2d")]
@@ -141,8 +141,8 @@ def explain_switches(
                 cause=classify(
                     event,
                     run.config,
-                    missed_frames(frames, event.gt_id, event.prev_match_frame, event.frame, objects),
-                    digest.frames[event.frame].voxel_size,
+                    missed_frames(frames, event.gt_id, event.prev_match_frame, event.decision_frame, objects),
+                    digest.frames[event.decision_frame].voxel_size,
                 ),
             )
             for event in run.events

@@ -50,15 +50,16 @@ def check_outputs_agree(out: str, payload: dict, report: Path) -> None:
             len(only)
         )
         events = [
-            [str(e["frame"]), str(e["gt_id"]), str(e["prev_track_id"]), str(e["new_track_id"])]
+            [str(e[k]) for k in ("frame", "decision_frame", "gt_id", "prev_track_id", "new_track_id")]
             for e in run["events"]
         ]
         if events:
-            assert [row[:4] for row in table_rows(out, f"ID switches of {name}")] == events
+            assert [row[:5] for row in table_rows(out, f"ID switches of {name}")] == events
         else:
             assert f"{name}: no ID switches" in out
         rows = [r for r in parsed.events if r["data-run"] == name]
-        assert [[r["data-frame"], r["data-gt"], r["data-prev"], r["data-new"]] for r in rows] == events
+        keys = ("data-frame", "data-decided", "data-gt", "data-prev", "data-new")
+        assert [[r[k] for k in keys] for r in rows] == events
         assert {e["frame"] for e in only} <= {e["frame"] for e in run["events"]}
     only_rows = [
         [e["run"], str(e["frame"]), str(e["gt_id"]), f"{e['prev_track_id']} -> {e['new_track_id']}"]
@@ -250,5 +251,5 @@ def test_every_switch_has_a_verdict_per_cue_and_the_console_fits_80_columns(
     assert code == 0, err
     switching = [run for run in RUNS if payload["runs"][run]["idsw"]]
     rows = [row for run in switching for row in table_rows(wide, f"ID switches of {run}")]
-    assert {row[7] for row in rows} == {CAUSES[c] for c in causes}
-    assert {row[8] for row in rows} <= set(VERDICTS)
+    assert {row[8] for row in rows} == {CAUSES[c] for c in causes}
+    assert {row[9] for row in rows} <= set(VERDICTS)

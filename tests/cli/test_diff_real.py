@@ -81,10 +81,10 @@ def test_every_link_answers_when_served(diffed: tuple[Path, str]) -> None:
     assert [p.name for p in recordings] == ["TUD-Stadtmitte__diff.rrd"]
     with served(report) as (port, services):
         for event in links:
-            path = f"/open?recording=TUD-Stadtmitte__diff.rrd&frame={event['data-frame']}"
+            path = f"/open?recording=TUD-Stadtmitte__diff.rrd&frame={event['data-decided']}"
             assert path.replace("&", "&amp;")[1:] in html
             answer = get(port, path)
             assert answer.status == 302
             target = answer.getheader("Location")
-            assert target == services.url("TUD-Stadtmitte__diff.rrd", int(event["data-frame"]))
+            assert target == services.url("TUD-Stadtmitte__diff.rrd", int(event["data-decided"]))
         assert get(services.viewer_port, "/").status == 200

@@ -74,8 +74,8 @@ class LoggedFrames:
 
 
 def test_cards_are_rendered_reading_each_recording_forwards(compared: ComparedRuns) -> None:
-    """Listed in the report's order, but read in frame order: here the first card's switch (frame 34)
-    is later than the second's (30), and reading it first would send every cursor back to the start."""
+    """Listed in the report's order, but read in frame order: here the first card's switch is later than
+    the second's, and reading it first would send every cursor back to the start."""
     diff = compared.report
     late, early = diff.only_in["voxel"][0], diff.only_in["iou2d"][0]
     assert late.frame > early.frame

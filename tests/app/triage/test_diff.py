@@ -13,7 +13,7 @@ from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.model import DiffReport, FrameDigest, RunDigest
 from grasp_viewer.triage.service import diff_notes
 from tests.helpers.turnback import RUNS, SceneRun, scene_comparison, traced_scene
-from tracker.decisions import BIRTH, Decisions
+from tracker.decisions import BIRTH, Decisions, decisions
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
 from tracker.trace import CUE_LABELS, GEOMETRIC_CUES
@@ -64,12 +64,11 @@ def test_cue_values_are_the_traced_cost_matrices(
     for name in RUNS:
         other = RUNS[1 - RUNS.index(name)]
         for event in scene_diff.runs[name].events:
-            trace = scene_runs[name].frames[event.frame - 1].trace
-            # The event's detection is the one the tracker reported the new track with.
-            output = trace.outputs[trace.outputs[:, 4] == event.new_track_id]
-            assert event.det_row == int(output[0, 6])
+            trace = scene_runs[name].frames[event.decision_frame - 1].trace
+            # The event's detection is the one the new track took where it took the object.
+            assert event.det_row == decisions(trace).row_of_track(event.new_track_id) >= 0
             pairs = [(event.chosen, trace), (event.previous, trace)]
-            pairs.append((event.other_chosen, scene_runs[other].frames[event.frame - 1].trace))
+            pairs.append((event.other_chosen, scene_runs[other].frames[event.decision_frame - 1].trace))
             for pair, source in pairs:
                 if pair is None:
                     continue
@@ -84,7 +83,9 @@ def test_cue_values_are_the_traced_cost_matrices(
                 stage = trace.stage(event.stage)
                 assert stage is not None and [event.det_row, event.new_track_id] in stage.matches.tolist()
             for row in event.decision_rows:
-                source = trace if row.run == name else scene_runs[other].frames[event.frame - 1].trace
+                source = (
+                    trace if row.run == name else scene_runs[other].frames[event.decision_frame - 1].trace
+                )
                 stage = source.stage(row.stage)
                 assert stage is not None
                 i = int(np.flatnonzero(stage.det_rows == row.det_row)[0])
@@ -170,6 +171,25 @@ def test_no_divergence_when_the_runs_agree_up_to_the_switch() -> None:
     diff = compare_runs([a, b], "hand", objects={1: {7: 0}, 2: {7: 0}})
     assert diff.only_in == {"a": (), "b": ()}
     assert diff.runs["a"].events[0].divergence_frame is None and diff.divergence_frames == ()
+
+
+def test_a_switch_is_read_where_the_new_track_took_the_object() -> None:
+    """CLEAR counts a newborn track's switch where it is first reported (min_hits frames on); the decision
+    was at its birth. The object (GT 7 on detection 0) leaves track 1 at frame 3 for a new track 3, goes
+    undetected at frame 4, and is counted at frame 6: the decision frame is 3, where the facts are read."""
+    a = _digest("a", [[1, 2], [1, 2], [3, 2], [2], [3, 2], [3, 2]], [IdSwitchEvent(6, 7, 1, 3, 2)])
+    b = _digest("b", [[1, 2], [1, 2], [1, 2], [2], [1, 2], [1, 2]], [])
+    objects = {t: {7: 0} for t in (1, 2, 3, 5, 6)}
+    (event,) = compare_runs([a, b], "hand", objects=objects).only_in["a"]
+    assert (event.frame, event.decision_frame, event.det_row, event.stage) == (6, 3, 0, BIRTH)
+    assert event.other_track_id == 1
+    # A streak broken by another track: the object went to track 2 at frame 3 first, to 3 from frame 5.
+    c = _digest("c", [[1, 2], [1, 2], [2, 1], [2], [3, 1], [3, 1]], [IdSwitchEvent(6, 7, 1, 3, 2)])
+    (event,) = compare_runs([c, b], "hand", objects=objects).only_in["c"]
+    assert event.decision_frame == 5
+    # Without ground truth: the frames the new track took a detection, back to the last match.
+    (event,) = compare_runs([a, b], "hand").only_in["a"]
+    assert event.decision_frame == 5
 
 
 def test_runs_on_different_detections_are_refused() -> None:

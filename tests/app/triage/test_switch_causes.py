@@ -31,6 +31,7 @@ def switch(**changes: object) -> SwitchEvent:
         prev_track_id=1,
         new_track_id=2,
         prev_match_frame=39,
+        decision_frame=40,
         only_in_run=True,
         det_row=0,
         stage="high",
@@ -146,14 +147,26 @@ def test_the_turnback_scene_switches_are_explained() -> None:
     events = [e for run in diff.runs.values() for e in run.events]
     causes = {(e.run, e.frame, e.gt_id): e.cause.cause for e in events if e.cause is not None}
     # Turning back, the KF's velocity carries the predictions past each other: direction (OCM/DOCM)
-    # outweighs the geometric cue; the voxel run's later switch is the two walkers crossing 5 m apart.
+    # outweighs the geometric cue in the 2D run. The voxel run's switches are counted at frame 32, where
+    # its new track is first reported; they were decided at 29 and 30: GT 1's detection started a track
+    # although its previous track's box overlapped it at 2D IoU 0.67 (its prompted mask had left the
+    # person: voxel IoU 0, which box IoU would not have let happen), and GT 2's went to the near person's
+    # track, 5 m apart, where the mask alone would have kept it.
     assert causes == {
         ("iou2d", 30, 1): "direction_tipped",
         ("iou2d", 30, 2): "direction_tipped",
-        ("voxel", 30, 2): "direction_tipped",
-        ("voxel", 34, 1): "crossing_depth_separated",
+        ("voxel", 32, 1): "degenerate_cloud",
+        ("voxel", 32, 2): "crossing_depth_separated",
     }
-    assert cause_counts(diff.runs["voxel"].events) == {"direction_tipped": 1, "crossing_depth_separated": 1}
+    voxel = {e.gt_id: e for e in diff.runs["voxel"].events}
+    assert (voxel[1].decision_frame, voxel[1].stage, voxel[2].decision_frame, voxel[2].stage) == (
+        29,
+        "birth",
+        30,
+        "high",
+    )
+    assert voxel[1].counterfactual["iou2d"] == "kept" and voxel[2].counterfactual["mask_iou"] == "kept"
+    assert cause_counts(diff.runs["voxel"].events) == {"degenerate_cloud": 1, "crossing_depth_separated": 1}
 
 
 def test_one_run_explained_alone_gets_the_same_causes() -> None:
