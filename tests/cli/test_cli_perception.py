@@ -65,3 +65,24 @@ def test_real_models_on_tud_stadtmitte(capsys, tmp_path: Path, monkeypatch: pyte
     assert code == 0, err
     assert "nothing computed" in flat(second)
     assert (tmp_path / "TUD-Stadtmitte.txt").read_text() != ""
+
+
+@pytest.mark.shared("mot15", "TUD-Campus")
+def test_cached_and_uncached_runs_agree_beyond_65_metres(
+    capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 25, item 1: at a 5 degree field of view box-height depth is 100-600 m, which the 16-bit
+    millimetre cache stored as invalid (74 of 321 detections without a cloud, HOTA 46.925 against 48.868)."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    seq = MOT15 / "TUD-Campus"
+    args = (
+        *("run", seq, "--detections", seq / "det" / "det_sort_frcnn.txt", "--depth", "box-height"),
+        *("--masks", "box", "--reid", "none", "--camera", "fov", "--fov", "5", "--no-record", "--no-progress"),
+    )
+    outputs = {}
+    for name, extra in {"cached": (), "again": (), "uncached": ("--no-cache",)}.items():
+        code, out, err = run_cli(capsys, *args, "--out", tmp_path / name, *extra)
+        assert code == 0, err
+        assert "empty clouds 0 of 321 detections" in flat(out) and "depth valid 100.0 %" in flat(out)
+        outputs[name] = (tmp_path / name / "TUD-Campus.txt").read_text()
+    assert outputs["cached"] == outputs["again"] == outputs["uncached"]

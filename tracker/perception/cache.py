@@ -15,10 +15,12 @@ whose images changed since they were cached have their chunks dropped and recomp
 `changed_frames` says which. A chunk that cannot be read (truncated, bad CRC, not a zip) is removed
 and recomputed with an InputWarning saying so.
 
-Encodings are compact and lossy only where stated: depth as uint16 (metres in millimetres, relative
-depth in 1/256 units counted from code 1, so that relative depth 0, the nearest pixel, stays valid;
-code 0 = invalid), masks as bit-packed crops, embeddings as float32. Every consumer
-sees the decoded values, so a run on freshly computed perception equals a run on cached perception.
+Encodings are exact for what the tracker reads, so a cache never changes a result: depth as the float32
+the tracker reads (FrameInputs holds depth as float32), every value kept as it is (NaN, infinities,
+depths beyond any range: which pixels are valid is the tracker's rule, not the cache's), stored as its
+four byte planes, which deflate a third smaller than the interleaved floats; masks as bit-packed crops;
+detections and annotations as float64, embeddings as float32 (the pipeline hands the tracker the same
+dtypes whether or not a cache is used). Every consumer sees the decoded values.
 """
 
 from __future__ import annotations
@@ -36,22 +38,14 @@ from typing import Any
 
 import numpy as np
 
-from tracker.depth_units import DepthUnit
 from tracker.errors import InputError, InputWarning
 from tracker.io.atomic import atomic_file, remove_stale_temporaries
 from tracker.masks import InstanceMask
 
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 """Bumped whenever an encoding or the manifest changes, so old caches are recomputed rather than misread
-(2: the manifest keeps image fingerprints, and relative depth 0 is stored as a valid code)."""
-
-DEPTH_STEPS_PER_UNIT: dict[str, float] = {"m": 1000.0, "relative255": 256.0}
-"""uint16 steps per depth unit: millimetres for metric depth, 1/256 for [0, 255] relative depth."""
-DEPTH_CODE_OFFSET: dict[str, int] = {"m": 0, "relative255": 1}
-"""Code of depth 0: metric depth 0 is invalid (code 0), relative depth 0 is the nearest pixel (code 1)."""
-DEPTH_INVALID = 0
-DEPTH_MAX_CODE = 65534
-"""Codes 1..65534 are depths; values beyond the range (e.g. > 65.5 m) are stored as invalid (0)."""
+(2: the manifest keeps image fingerprints; 3: depth is stored exactly as float32, where 16-bit
+millimetres had turned depth beyond 65.5 m into invalid pixels)."""
 
 _ZIP_MAGIC = b"PK\x03\x04"
 """How every .npz chunk starts."""
@@ -82,19 +76,19 @@ def settings_key(description: dict[str, Any]) -> str:
 
 
 # --- encodings ------------------------------------------------------------------------------------
-def encode_depth(depth: np.ndarray, unit: DepthUnit) -> np.ndarray:
-    steps = DEPTH_STEPS_PER_UNIT[unit]
-    with np.errstate(invalid="ignore"):
-        code = np.rint(depth.astype(np.float64) * steps) + DEPTH_CODE_OFFSET[unit]
-        valid = np.isfinite(code) & (code >= 1) & (code <= DEPTH_MAX_CODE)
-    return np.where(valid, code, DEPTH_INVALID).astype(np.uint16)
+def encode_depth(depth: np.ndarray) -> np.ndarray:
+    """(H, W) depth as the tracker reads it (float32) in its four byte planes, (4, H, W) uint8: lossless.
+
+    Planes apart, the sign-and-exponent bytes of a smooth map are long runs that deflate well, where
+    interleaved floats break every run every four bytes."""
+    floats = np.ascontiguousarray(depth, dtype="<f4")
+    return np.ascontiguousarray(np.moveaxis(floats.view(np.uint8).reshape(*floats.shape, 4), -1, 0))
 
 
-def decode_depth(code: np.ndarray, unit: DepthUnit) -> np.ndarray:
-    offset = np.float32(DEPTH_CODE_OFFSET[unit])
-    depth = (code.astype(np.float32) - offset) / np.float32(DEPTH_STEPS_PER_UNIT[unit])
-    depth[code == DEPTH_INVALID] = np.nan
-    return depth
+def decode_depth(planes: np.ndarray) -> np.ndarray:
+    """encode_depth's (4, H, W) byte planes back to the (H, W) float32 map, bit for bit."""
+    interleaved = np.ascontiguousarray(np.moveaxis(planes, 0, -1))
+    return interleaved.view("<f4")[..., 0].astype(np.float32)
 
 
 def _pack_masks(masks: list[list[InstanceMask]]) -> dict[str, np.ndarray]:
@@ -163,12 +157,11 @@ def _unpack_prompts(data: dict[str, np.ndarray]) -> list[tuple[np.ndarray, list[
     return [(data["boxes"][bounds[i] : bounds[i + 1]], masks[i]) for i in range(len(masks))]
 
 
-def _codec(component: str, unit: DepthUnit | None) -> _Codec:
+def _codec(component: str) -> _Codec:
     if component == "depth":
-        assert unit is not None
         return _Codec(
-            lambda maps: {"depth": np.stack([encode_depth(d, unit) for d in maps])},
-            lambda data: [decode_depth(code, unit) for code in data["depth"]],
+            lambda maps: {"depth": np.stack([encode_depth(d) for d in maps])},
+            lambda data: [decode_depth(planes) for planes in data["depth"]],
         )
     if component == "masks":
         return _Codec(_pack_masks, _unpack_masks)
@@ -188,14 +181,13 @@ class ComponentCache:
         component: str,
         *,
         recompute: bool = False,
-        depth_unit: DepthUnit | None = None,
         fingerprints: list[str] | None = None,
     ) -> None:
         """fingerprints: per frame 1..length, what identifies its image now (None: not known)."""
         self.folder = folder
         self.component = component
         self.chunk_frames = CHUNK_FRAMES[component]
-        self.codec = _codec(component, depth_unit)
+        self.codec = _codec(component)
         self._loaded: dict[int, dict[int, Any]] = {}
         self._unsaved: set[int] = set()
         self._lock = threading.Lock()
@@ -378,7 +370,6 @@ class PerceptionCache:
         sequence_identity: dict[str, Any],
         component: str,
         description: dict[str, Any],
-        depth_unit: DepthUnit | None = None,
         fingerprints: list[str] | None = None,
     ) -> ComponentCache:
         name = folder_name(str(sequence_identity.get("name", "sequence")))
@@ -390,6 +381,5 @@ class PerceptionCache:
             full,
             component,
             recompute=self.recompute,
-            depth_unit=depth_unit,
             fingerprints=fingerprints,
         )

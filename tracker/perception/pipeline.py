@@ -253,7 +253,7 @@ class Perception:
             depth_description = {"depth": self.depth.describe()}
             if self.depth.uses_detections:
                 depth_description["detections"] = detector_key
-            caches["depth"] = component("depth", depth_description, depth_unit=self.depth.unit)
+            caches["depth"] = component("depth", depth_description)
         if self.segmenter is not None:
             caches["masks"] = component(
                 "masks", {"masks": self.segmenter.describe(), "detections": detector_key}
@@ -315,8 +315,13 @@ class Perception:
         # The providers are bound to locals: a closure sees them as narrowed from None.
         if (estimator := self.depth) is not None:
             unit = estimator.unit
+            # As float32, the tracker's dtype and the cache's: a map is the same with or without the cache.
             depth = self._cached(
-                "depth", caches, context.index, last, lambda: estimator.estimate(context, detections)
+                "depth",
+                caches,
+                context.index,
+                last,
+                lambda: np.asarray(estimator.estimate(context, detections), dtype=np.float32),
             )
             if depth.shape != (height, width):
                 raise InputError(
@@ -336,7 +341,11 @@ class Perception:
         embeddings = None
         if (embedder := self.embedder) is not None:
             embeddings = self._cached(
-                "embeddings", caches, context.index, last, lambda: embedder.embed(context, detections[:, :4])
+                "embeddings",
+                caches,
+                context.index,
+                last,
+                lambda: np.asarray(embedder.embed(context, detections[:, :4]), dtype=np.float32),
             )
             if embeddings.shape[0] != detections.shape[0]:
                 raise InputError(

@@ -1,5 +1,5 @@
 """Depth in the paper's units: relative depth in [0, 255] keeps its nearest pixel, the voxel size follows
-the depth's unit, and the cache stores both units without losing the nearest pixel."""
+the depth's unit, and the cache stores both units as they are, the nearest pixel included."""
 
 from __future__ import annotations
 
@@ -40,13 +40,13 @@ def test_the_nearest_object_of_a_relative_map_keeps_its_cloud() -> None:
     assert metric is not None and metric.sizes[0] == 0
 
 
-def test_cache_keeps_relative_zero_and_drops_metric_zero() -> None:
-    relative = np.array([[0.0, 0.001, 127.3, 255.0, np.nan]], np.float32)
-    decoded = decode_depth(encode_depth(relative, "relative255"), "relative255")
-    np.testing.assert_allclose(decoded[0, :4], np.rint(relative[0, :4] * 256) / 256, atol=1e-6)
-    assert decoded[0, 0] == 0.0 and np.isnan(decoded[0, 4])
-    metric = decode_depth(encode_depth(np.array([[0.0, 1.234, 70.0]], np.float32), "m"), "m")
-    assert np.isnan(metric[0, 0]) and metric[0, 1] == pytest.approx(1.234) and np.isnan(metric[0, 2])
+def test_cache_keeps_relative_zero_and_leaves_metric_zero_to_the_tracker() -> None:
+    """The cache stores depth as it is; which pixels are valid is the unit's rule (valid_depth)."""
+    depths = np.array([[0.0, 0.001, 127.3, 255.0, np.nan, 70.0]], np.float32)
+    decoded = decode_depth(encode_depth(depths))
+    assert decoded.view(np.uint32).tolist() == depths.view(np.uint32).tolist()
+    assert valid_depth(decoded, "relative255")[0].tolist() == [True] * 4 + [False, True]
+    assert valid_depth(decoded, "m")[0].tolist() == [False] + [True] * 3 + [False, True]
 
 
 def test_voxel_size_follows_the_depth_unit() -> None:

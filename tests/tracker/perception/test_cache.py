@@ -11,18 +11,8 @@ import pytest
 from tracker.errors import InputError, InputWarning
 from tracker.io.mot import SequenceInfo
 from tracker.masks import InstanceMask
-from tracker.perception.cache import PerceptionCache, decode_depth, encode_depth
+from tracker.perception.cache import PerceptionCache
 from tracker.perception.pipeline import Perception
-
-
-def test_depth_encoding_is_millimetres_and_marks_invalid() -> None:
-    depth = np.array([[1.2344, np.nan, -1.0], [0.0, 65.6, np.inf]], np.float32)
-    code = encode_depth(depth, "m")
-    assert code.tolist() == [[1234, 0, 0], [0, 0, 0]]
-    decoded = decode_depth(code, "m")
-    assert decoded[0, 0] == pytest.approx(1.234) and np.isnan(decoded[1]).all()
-    relative = np.array([[0.5, 255.0]], np.float32)
-    np.testing.assert_allclose(decode_depth(encode_depth(relative, "relative255"), "relative255"), relative)
 
 
 class CountingSequence:
@@ -197,10 +187,10 @@ def test_reading_in_order_keeps_a_chunk_or_two_in_memory_whatever_the_length(tmp
 
     length = 5 * CHUNK_FRAMES["depth"]
     maps = {f: np.full((4, 6), float(f), np.float32) for f in range(1, length + 1)}
-    writer = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    writer = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth")
     for frame in range(1, length + 1):
         writer.get(frame, lambda frame=frame: maps[frame], length)
-    reader = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    reader = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth")
     held = []
     for frame in range(1, length + 1):
         np.testing.assert_allclose(reader.get(frame, lambda: pytest.fail("cached"), length), maps[frame])
@@ -222,12 +212,12 @@ def test_a_frame_computed_while_another_chunk_is_read_is_kept(tmp_path: Path) ->
     length = 2 * chunk
     maps = {f: np.full((2, 3), float(f), np.float32) for f in range(1, length + 1)}
     folder = tmp_path / "depth"
-    filled = ComponentCache(folder, {"kind": "test"}, "depth", depth_unit="m")
+    filled = ComponentCache(folder, {"kind": "test"}, "depth")
     for frame in (1, 2):  # an interrupted run: the first chunk holds frames 1 and 2
         filled.get(frame, lambda frame=frame: maps[frame], length)
     filled.flush()
 
-    cache = ComponentCache(folder, {"kind": "test"}, "depth", depth_unit="m")
+    cache = ComponentCache(folder, {"kind": "test"}, "depth")
     computing, read = threading.Event(), threading.Event()
 
     def compute_frame_3() -> np.ndarray:
@@ -245,7 +235,7 @@ def test_a_frame_computed_while_another_chunk_is_read_is_kept(tmp_path: Path) ->
     thread.join()
     cache.flush()
 
-    reread = ComponentCache(folder, {"kind": "test"}, "depth", depth_unit="m")
+    reread = ComponentCache(folder, {"kind": "test"}, "depth")
     for frame in (1, 2, 3, next_start):
         np.testing.assert_allclose(reread.get(frame, lambda: pytest.fail("not kept"), length), maps[frame])
 
@@ -258,7 +248,7 @@ def test_frames_got_by_many_threads_at_once_are_each_computed_once_and_kept(tmp_
     length = 4 * CHUNK_FRAMES["depth"] + 3
     maps = {f: np.full((2, 3), float(f), np.float32) for f in range(1, length + 1)}
     computed: list[int] = []
-    cache = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    cache = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth")
 
     def get(frame: int) -> np.ndarray:
         return cache.get(frame, lambda: computed.append(frame) or maps[frame], length)
@@ -269,6 +259,6 @@ def test_frames_got_by_many_threads_at_once_are_each_computed_once_and_kept(tmp_
     assert sorted(computed) == list(range(1, length + 1)) and cache.misses == length
     for frame, value in zip(range(1, length + 1), got, strict=True):
         np.testing.assert_allclose(value, maps[frame])
-    reread = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth", depth_unit="m")
+    reread = ComponentCache(tmp_path / "depth", {"kind": "test"}, "depth")
     for frame in range(1, length + 1):
         np.testing.assert_allclose(reread.get(frame, lambda: pytest.fail("not kept"), length), maps[frame])

@@ -278,7 +278,7 @@ def test_a_box_prior_is_cached_per_detector(tmp_path: Path) -> None:
         perception = Perception(DetectionFileDetector(det_file), BoxHeightDepth(camera), cache=cache)
         maps[name] = [frame.depth for frame in perception.frames(sequence, last=2)]
         assert perception.stats["depth"].computed == 2 and perception.stats["depth"].cached == 0
-    # 1000 px * 1.7 m / 200 px and / 100 px, to the cache's millimetres
+    # 1000 px * 1.7 m / 200 px and / 100 px
     assert maps["tall"][0][50, 20] == pytest.approx(8.5, abs=1e-3)
     assert maps["short"][0][50, 20] == pytest.approx(17.0, abs=1e-3)
 
