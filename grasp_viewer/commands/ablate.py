@@ -2,7 +2,9 @@
 
 Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
 tracker run on the process pool or on Ray (grasp_viewer.studies.backends). Prints HOTA, AssA, IDF1 (percent,
-combined over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
+combined over the sequences) and tracker frames/s per row, and writes DIR/<SEQS>__<study>.csv and .png,
+<SEQS> naming the sequences and the flags that are not the defaults (output_names.sweep_stem), so that
+a study of other sequences never overwrites them.
 """
 
 from __future__ import annotations
@@ -14,33 +16,34 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
 from grasp_viewer.run.choices import DEFAULT_PRESET, PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.output_names import sweep_stem
 from grasp_viewer.studies import depth_noise
 from grasp_viewer.studies.backends import check_backend, run_jobs
 from grasp_viewer.studies.jobs import (
     SCORES,
     Job,
     Summary,
+    check_sweep_outputs,
     percent,
     prepare_perception,
     sequences_with_gt,
     summarise,
 )
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.output_files import write_text
 from tracker.ablation import STUDIES, Study, study
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file
-from tracker.io.outputs import check_output
 from tracker.metrics import COMBINED
 
 DEFAULT_OUT = Path("recordings") / "ablations"
-console = Console()
+console = make_console()
 
 
 # --- the command ----------------------------------------------------------------------------------------
@@ -63,7 +66,12 @@ def ablate(
         ),
     ] = "components",
     out: Annotated[
-        Path, typer.Option("--out", help="Folder for <study>.csv and <study>.png (written atomically).")
+        Path,
+        typer.Option(
+            "--out",
+            help="Folder for <SEQS>__<study>.csv and .png (written atomically; <SEQS>: the sequences, and "
+            "the tracker and perception flags that are not the defaults).",
+        ),
     ] = DEFAULT_OUT,
     seeds: Annotated[
         str | None,
@@ -79,20 +87,28 @@ def ablate(
     perception: PerceptionChoice,
 ) -> None:
     """Re-run the tracker on cached perception for each row of an ablation study and print its table."""
+    seed_list = _seeds(seeds, options.seed)
     if study_name == "depth-noise":
-        _depth_noise(seqs, out, _seeds(seeds, options.seed), options, sweep, tracker, perception)
+        _depth_noise(seqs, out, seed_list, options, sweep, tracker, perception)
         return
+    if seeds is not None:
+        raise InputError(
+            "--seeds: only --study depth-noise runs every scenario once per seed; for this study choose "
+            "one with --seed"
+        )
     if study_name not in STUDIES:
         known = ", ".join([*STUDIES, "depth-noise"])
         raise InputError(f"--study: unknown study {study_name!r}; known: {known}")
     chosen = study(study_name)
     configs = row_configs(chosen, tracker)
-    csv_path, png_path = out / f"{chosen.name}.csv", out / f"{chosen.name}.png"
-    for path in (csv_path, png_path, sweep.json_path):
-        if path is not None:
-            check_output(path)  # before the runs, not after them
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = sequences_with_gt(seqs, options.seed, options.frames)
+    names = [sequence.info.name for _, sequence in sequences]
+    stem = sweep_stem(names, tracker.run_name, perception, options.frames, seed_list)
+    csv_path, png_path = out / f"{stem}__{chosen.name}.csv", out / f"{stem}__{chosen.name}.png"
+    check_sweep_outputs(
+        {"the table": csv_path, "the plot": png_path, "--json": sweep.json_path}, sequences, perception
+    )
     choice = prepare_perception(sequences, perception, list(configs.values()), progress=options.progress)
     jobs = [
         Job(name, spec, config.to_dict(), choice, options.benchmark)
@@ -108,7 +124,6 @@ def ablate(
         description=chosen.name,
     )
     rows = [summarise(name, results) for name in configs]
-    names = [sequence.info.name for _, sequence in sequences]
     if tracker.run_name != DEFAULT_PRESET:
         names.append(f"from {tracker.run_name}")  # the titles say which base the rows changed
     console.print(ablation_table(chosen, rows, names))
@@ -145,6 +160,10 @@ def _depth_noise(
         raise InputError("--study depth-noise varies association itself; leave out --association")
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = depth_noise.sequences_over_seeds(seqs, seeds, options.frames)
+    names = sorted({sequence.info.name for _, sequence in sequences})
+    stem = sweep_stem(names, tracker.run_name, perception, options.frames, seeds)
+    csv_path, png_path = out / f"{stem}__depth-noise.csv", out / f"{stem}__depth-noise.png"
+    check_sweep_outputs({"the table": csv_path, "the plot": png_path}, sequences, perception)
     cells = depth_noise.run_study(
         sequences,
         tracker.config,
@@ -155,12 +174,10 @@ def _depth_noise(
         address=sweep.address,
         progress=options.progress,
     )
-    names = sorted({sequence.info.name for _, sequence in sequences})
     title = (
         f"iou2d vs voxel under monocular-like depth on {', '.join(names)}, seeds {', '.join(map(str, seeds))}"
     )
     console.print(depth_noise.noise_table(cells, title))
-    csv_path, png_path = out / "depth-noise.csv", out / "depth-noise.png"
     write_text(csv_path, depth_noise.noise_csv(cells))
     depth_noise.plot_noise(cells, title, png_path)
     console.print(f"  table {csv_path}\n  plot  {png_path}")

@@ -10,17 +10,18 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from grasp_viewer.flags.options import expand_options
 from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.report.console import print_diff
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.inputs import run_inputs
 from grasp_viewer.run.service import DEFAULT_OUT, record_mode
 from grasp_viewer.studies.backends import check_backend
 from grasp_viewer.studies.split_diff import diff_split, is_split, split_outputs, split_tasks
 from grasp_viewer.studies.split_report import print_index, write_index
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.service import (
@@ -32,7 +33,7 @@ from grasp_viewer.triage.service import (
 )
 from grasp_viewer.viewer.serve import serve_report
 from tracker.errors import InputError
-from tracker.io.outputs import reserve_outputs
+from tracker.io.outputs import check_apart, reserve_outputs
 
 
 # --- the command --------------------------------------------------------------------------------------
@@ -135,6 +136,10 @@ def diff_command(
         report = (
             report_path or folder / f"{recording_file(first).stem}__vs__{recording_file(second).stem}.html"
         )
+        check_apart(
+            {"--report": report, "--json": json_path},
+            {first: "a compared recording", second: "a compared recording"},
+        )
         with reserve_outputs(report, json_path):
             write_outputs(diff_recordings(first, second), report, json_path)
         if serve:
@@ -151,39 +156,51 @@ def diff_command(
                 "--serve serves one sequence's report: diff the split, then `grasp-viewer report "
                 "<out>/<SEQ>__diff.html --serve`"
             )
-        tasks = split_tasks(given[0], tracker, perception, folder=folder, mode=mode, options=options)
         split = Path(given[0]).resolve().name
         index = report_path or folder / f"{split}__diff-index.html"
+        tasks = split_tasks(
+            given[0],
+            tracker,
+            perception,
+            folder=folder,
+            mode=mode,
+            options=options,
+            index={"--report": index, "--json": json_path},
+        )
         # Every sequence's outputs and the index, checked and claimed before the first run.
         with reserve_outputs(*split_outputs(tasks, (index, json_path))):
             result = diff_split(
                 tasks, split, backend=runs_on, workers=workers, address=address, progress=options.progress
             )
-            print_index(result, Console())
+            print_index(result, make_console())
             write_index(index, result)
             if json_path is not None:
                 write_text(json_path, json.dumps(result.to_json(), indent=1))
-        Console().print(f"  index     {index}", markup=False)
+        make_console().print(f"  index     {index}", markup=False)
         if json_path is not None:
-            Console().print(f"  json      {json_path}", markup=False)
+            make_console().print(f"  json      {json_path}", markup=False)
         if result.interrupted:
-            Console(stderr=True).print(
+            make_console(stderr=True).print(
                 f"[yellow]interrupted: {len(result.finished)} of {len(tasks)} sequences compared; "
                 "the index lists them[/yellow]"
             )
             raise typer.Exit(INTERRUPTED)
         return
     sequence = one_sequence(given[0], options)
-    stem = output_stem(sequence.info.name, tracker)
+    stem = output_stem(sequence, tracker, perception, options.frames)
     recording = folder / f"{stem}.rrd"
     report = report_path or folder / f"{stem}.html"
+    check_apart(
+        {"the recording": None if mode is None else recording, "--report": report, "--json": json_path},
+        run_inputs(sequence, perception),
+    )
     # Checked and claimed before the two runs: a folder in the way fails now, not after them.
     with reserve_outputs(None if mode is None else recording, report, json_path):
         compared = diff_sequence(
             sequence, tracker, perception, recording_path=recording, mode=mode, options=options
         )
         if compared is None:
-            Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
+            make_console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
             raise typer.Exit(INTERRUPTED)
         write_outputs(compared, report, json_path)
     if serve:
@@ -192,7 +209,7 @@ def diff_command(
 
 def write_outputs(compared: ComparedRuns, report: Path, json_path: Path | None) -> None:
     """Print the comparison, write its report (and JSON), and say where everything went."""
-    console = Console()
+    console = make_console()
     print_diff(compared.report, console)
     write_report(report, compared.report, compared.frames, compared.no_images, compared.linked_recordings)
     if json_path is not None:

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.output_files import write_text
-from tracker.io.outputs import check_output
+from tracker.io.outputs import check_apart, check_output
 from tracker.metrics import COMBINED, Benchmark, evaluate_layout, evaluation_layout, metrics_table
 
 _BENCHMARK_HELP = (
@@ -70,14 +70,16 @@ def eval_command(
     ] = None,
 ) -> None:
     """Evaluate results files against MOTChallenge ground truth: HOTA, DetA, AssA, MOTA, IDF1, IDSW."""
-    if json_path is not None:
-        check_output(json_path)
     layout = evaluation_layout(gt, results, seqmap)
+    if json_path is not None:
+        read = layout.inputs() if seqmap is None else {**layout.inputs(), seqmap: "the --seqmap file"}
+        check_apart({"--json": json_path}, read)
+        check_output(json_path)
     started = time.perf_counter()
     evaluated = evaluate_layout(layout, benchmark)
     elapsed = time.perf_counter() - started
 
-    console = Console()
+    console = make_console()
     per_sequence = evaluated.per_sequence
     title = f"{layout.results_folder} ({evaluated.benchmark.value} rules)"
     console.print(metrics_table(per_sequence, evaluated.combined, title=title))

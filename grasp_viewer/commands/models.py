@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
+from grasp_viewer.support.consoles import make_console
 from tracker.perception.base import ModelStatus
 from tracker.perception.onnx_models import MODELS_DIR_ENV
 
@@ -83,7 +83,7 @@ def models(
 ) -> None:
     """List the model adapters, where each looks for its weights, and how to get missing weights."""
     configure_model_dirs(models_dir or [])
-    console = Console(soft_wrap=False)
+    console = make_console(soft_wrap=False)
     table = Table(title="Model weights (local files only; nothing is downloaded)", show_lines=True)
     # Folding instead of ellipses: a cut path is useless to the reader.
     table.add_column("adapter", style="bold", overflow="fold")

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
@@ -17,6 +16,7 @@ from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
 from grasp_viewer.run.console import print_metrics, print_outcome
 from grasp_viewer.run.service import RunRequest, SequenceSpec, record_mode, track
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.service import digest_recording
@@ -24,7 +24,7 @@ from grasp_viewer.triage.switch_causes import explain_run
 from tracker.decisions import decisions
 from tracker.errors import InputError
 from tracker.io.mot import format_results
-from tracker.io.outputs import check_output
+from tracker.io.outputs import check_apart, check_output
 from tracker.trace import (
     DETECTION_TIER_DROPPED,
     DETECTION_TIER_HIGH,
@@ -33,7 +33,7 @@ from tracker.trace import (
     StageTrace,
 )
 
-console = Console()
+console = make_console()
 PERCENT_FIELDS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1")
 STAGE_TITLES = {"high": "stage 1 (high scores)", "low": "stage 2 (BYTE, low scores)", "ocr": "stage 3 (OCR)"}
 SUMMARY_FIELDS = (
@@ -88,6 +88,7 @@ def replay(
 ) -> None:
     """Summarise a recording; with options, one frame's decisions, the results, or a re-run."""
     if export is not None:
+        check_apart({"--export": export}, {recording: "the recording"})
         check_output(export)  # before anything is read or re-run
     rec = open_recording(recording)
     if frame is not None:
@@ -273,7 +274,13 @@ def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str
         label=sequence.info.name,
         progress=progress,
     )
-    outcome = track(request.with_outputs(tracker, out, record))
+    request = request.with_outputs(tracker, out, record)
+    recorded = request.recording.path if request.recording is not None else None
+    check_apart(
+        {"the results file": request.results_path, "the recording": recorded},
+        {rec.path: "the replayed recording"},
+    )
+    outcome = track(request)
     print_outcome(outcome)
     print_metrics(
         [outcome], title=f"{tracker.run_name} on {sequence_spec.source} (re-run of {rec.path.name})"

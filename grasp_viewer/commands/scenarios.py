@@ -6,16 +6,16 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from grasp_viewer.flags.options import seed_value
+from grasp_viewer.support.consoles import make_console
 from tracker.io.outputs import check_folder
 from tracker.io.synthetic import SCENARIOS, load_scenario
 from tracker.io.synthetic.export import export_mot_folder
 
-console = Console()
+console = make_console()
 scenarios_app = typer.Typer(
     help="Synthetic scenarios: people walking past each other at different depths, with exact depth, "
     "masks and ground truth. `list` shows them; `export` writes one as a MOTChallenge folder.",

@@ -3,7 +3,7 @@
 The trials (seeded random draws, or a grid) are drawn up front and run on cached perception like the
 ablation rows: on the process pool, or through Ray Tune with `--backend ray` (the same trials, so the
 same table). Prints the trials ranked by HOTA and the best config as `grasp-viewer run` flags, and writes
-DIR/tune.csv.
+DIR/<sequences>[__<run>][__<inputs>]__tune.csv (grasp_viewer.run.output_names.sweep_stem).
 """
 
 from __future__ import annotations
@@ -15,30 +15,31 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.output_names import sweep_stem
 from grasp_viewer.studies.backends import check_backend
 from grasp_viewer.studies.jobs import (
     OBJECTIVE,
     SCORES,
     Summary,
+    check_sweep_outputs,
     percent,
     prepare_perception,
     sequences_with_gt,
 )
 from grasp_viewer.studies.searches import SearchKind, SearchParam, parse_param, run_search, search_trials
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.output_files import write_text
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
-from tracker.io.outputs import check_output
 
 DEFAULT_OUT = Path("recordings") / "tune"
 SEARCHES: tuple[SearchKind, ...] = ("random", "grid")
-console = Console()
+console = make_console()
 
 
 def tune(
@@ -69,7 +70,12 @@ def tune(
     ] = 3,
     search_seed: Annotated[int, typer.Option("--search-seed", help="Seed of the random search.")] = 0,
     out: Annotated[
-        Path, typer.Option("--out", help="Folder for tune.csv (every trial; written atomically).")
+        Path,
+        typer.Option(
+            "--out",
+            help="Folder for <SEQS>__tune.csv (every trial; written atomically; <SEQS>: the sequences, and "
+            "the tracker and perception flags that are not the defaults).",
+        ),
     ] = DEFAULT_OUT,
     options: RunOptions,
     sweep: SweepOptions,
@@ -80,10 +86,6 @@ def tune(
     kind = next((k for k in SEARCHES if k == search), None)
     if kind is None:
         raise InputError(f"--search must be one of {', '.join(SEARCHES)}; got {search!r}")
-    csv_path = out / "tune.csv"
-    for path in (csv_path, sweep.json_path):
-        if path is not None:
-            check_output(path)  # before the trials, not after them
     base = tracker.config
     params = [parse_param(text, base) for text in param]
     trials = search_trials(
@@ -95,6 +97,10 @@ def tune(
     )
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = sequences_with_gt(seqs, options.seed, options.frames)
+    names = [sequence.info.name for _, sequence in sequences]
+    seeds = () if options.seed is None else (options.seed,)
+    csv_path = out / f"{sweep_stem(names, tracker.run_name, perception, options.frames, seeds)}__tune.csv"
+    check_sweep_outputs({"the trials table": csv_path, "--json": sweep.json_path}, sequences, perception)
     configs = [base.replace(**values) for values in trials]
     choice = prepare_perception(sequences, perception, configs, progress=options.progress)
     rows = run_search(
@@ -109,7 +115,6 @@ def tune(
         address=sweep.address,
         progress=options.progress,
     )
-    names = [sequence.info.name for _, sequence in sequences]
     ranking = ranked(rows)
     how = f"{search}, seed {search_seed}" if search == "random" else f"grid, {grid_points} points per range"
     console.print(

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from rich.console import Console
-
 from grasp_viewer.run.service import RunOutcome
+from grasp_viewer.support.consoles import make_console
 
-console = Console()
+console = make_console()
 
 # Prompts are counted per box (the tracker prompts several boxes a frame), the rest per frame.
 _CACHED_UNITS = {"prompts": "boxes"}

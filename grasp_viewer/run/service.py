@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
+from grasp_viewer.run.inputs import run_inputs
+from grasp_viewer.run.output_names import run_label
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.support.interrupts import held_interrupts
 from grasp_viewer.support.progress import note_if_slow, progress_bar, stderr
@@ -38,7 +40,7 @@ from tracker.errors import InputError
 from tracker.grasptrack import GraspTracker
 from tracker.io.atomic import remove_stale_temporaries
 from tracker.io.mot import TrackResults, format_results, write_atomic
-from tracker.io.outputs import reserve_outputs
+from tracker.io.outputs import check_apart, reserve_outputs
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
@@ -152,13 +154,14 @@ class RecordingTarget:
         return cls(path, mode, tracker.preset_name, tracker.variant, run or tracker.run_name, recording_id)
 
 
-def output_paths(sequence: Sequence, run_name: str, out: Path | None) -> tuple[Path, Path]:
-    """(results file, recording): with --out, DIR/<seq>.txt (TrackEval's layout) and DIR/<seq>__<run>.rrd;
-    without, both in recordings/ named <seq>__<run> so that runs do not overwrite each other."""
+def output_paths(sequence: Sequence, label: str, out: Path | None) -> tuple[Path, Path]:
+    """(results file, recording): with --out, DIR/<seq>.txt (TrackEval's layout) and DIR/<seq>__<label>.rrd;
+    without, both in recordings/ named <seq>__<label>, the label saying what made the run
+    (output_names.run_label), so that runs do not overwrite each other."""
     name = sequence.info.name
     folder = DEFAULT_OUT if out is None else out
-    results = folder / (f"{name}.txt" if out is not None else f"{name}__{run_name}.txt")
-    return results, folder / f"{name}__{run_name}.rrd"
+    results = folder / (f"{name}.txt" if out is not None else f"{name}__{label}.txt")
+    return results, folder / f"{name}__{label}.rrd"
 
 
 @dataclass(frozen=True)
@@ -184,13 +187,21 @@ class RunRequest:
     label: str = ""
     """The progress bar's name (default: the sequence's)."""
     progress: bool = True
+    unpaired_recording: Path | None = None
+    """A run without a recording: the recording its results file's name pairs with, removed once the
+    results are written (an earlier run's, which they would no longer match)."""
 
     def with_outputs(self, tracker: TrackerChoice, out: Path | None, mode: RecordMode | None) -> RunRequest:
         """The request with `grasp-viewer run`'s outputs (output_paths): the results file, and the
-        recording unless mode is None."""
-        results_path, recording_path = output_paths(self.sequence, tracker.run_name, out)
+        recording unless mode is None (then that name's earlier recording is removed)."""
+        seed = SequenceSpec.of(self.sequence, self.last_frame).seed
+        label = run_label(tracker.run_name, self.perception, self.last_frame, seed)
+        results_path, recording_path = output_paths(self.sequence, label, out)
         recording = None if mode is None else RecordingTarget.of(tracker, recording_path, mode)
-        return dataclasses.replace(self, results_path=results_path, recording=recording)
+        unpaired = recording_path if mode is None else None
+        return dataclasses.replace(
+            self, results_path=results_path, recording=recording, unpaired_recording=unpaired
+        )
 
 
 def track(request: RunRequest, perception: Perception | None = None) -> RunOutcome:
@@ -201,6 +212,10 @@ def track(request: RunRequest, perception: Perception | None = None) -> RunOutco
     """
     sequence = request.sequence
     outputs = (request.results_path, None if request.recording is None else request.recording.path)
+    check_apart(
+        dict(zip(("the results file", "the recording"), outputs, strict=True)),
+        run_inputs(sequence, request.perception),
+    )
     with reserve_outputs(*outputs):
         for folder in {path.parent for path in outputs if path is not None}:
             remove_stale_temporaries(folder)  # what a killed run left behind
@@ -368,11 +383,13 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
                 advance()
     except KeyboardInterrupt:
         interrupted = True
-        stderr.print(f"[yellow]interrupted after {frames_done} frames; keeping what was done[/yellow]")
+        stderr.print(f"[yellow]{_interrupted_note(frames_done, results_path)}[/yellow]")
     results = _as_results(rows)
-    if results_path is not None:
+    # A run stopped before its first frame leaves the results file as it was: an empty one says nothing.
+    if results_path is not None and (frames_done or not interrupted):
         with held_interrupts():  # a second Ctrl-C waits for the results to be written
             write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
+            _remove_unpaired(request.unpaired_recording)
     return RunOutcome(
         sequence=sequence,
         config=config,
@@ -388,6 +405,34 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
         voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
         depth_unit=unit,
         timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds, start_up),
+    )
+
+
+def _interrupted_note(frames_done: int, results_path: Path | None) -> str:
+    """What an interrupted run says it keeps: nothing before its first frame, the frames done in the
+    results file when it writes one (a diff or a sweep decides itself what it keeps)."""
+    if results_path is None:
+        return f"interrupted after {frames_done} frames"
+    if frames_done == 0:
+        return "interrupted before the first frame; no results written"
+    return f"interrupted after {frames_done} frames; keeping what was done in {results_path}"
+
+
+def _remove_unpaired(recording: Path | None) -> None:
+    """Remove an earlier run's recording beside results that no longer match it, and say so."""
+    if recording is None or not recording.is_file():
+        return
+    try:
+        recording.unlink()
+    except OSError as error:
+        raise InputError(
+            f"{recording}: cannot remove this earlier run's recording ({error.strerror})"
+        ) from None
+    stderr.print(
+        f"removed {recording}: an earlier run's recording, which the new results beside it would not match "
+        "(this run records nothing)",
+        markup=False,
+        highlight=False,
     )
 
 

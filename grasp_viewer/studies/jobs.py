@@ -17,11 +17,13 @@ from pathlib import Path
 from typing import Any
 
 from grasp_viewer.run.choices import PerceptionChoice
+from grasp_viewer.run.inputs import run_inputs
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, SequenceSpec, track
 from grasp_viewer.support.progress import progress_bar
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
+from tracker.io.outputs import check_apart, check_output
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.metrics import SequenceMetrics, combine_sequences
@@ -63,6 +65,20 @@ def sequences_with_gt(
                 f"{sequence.source}: no ground truth (gt/gt.txt); ablations and searches need metrics"
             )
     return sequences
+
+
+def check_sweep_outputs(
+    outputs: Mapping[str, Path | None],
+    sequences: list[tuple[SequenceSpec, Sequence]],
+    choice: PerceptionChoice,
+) -> None:
+    """A sweep's tables and plots (what names each -> path), checked before its runs: none replaces an input
+    of a run, and each can be written (InputError in one line)."""
+    for _, sequence in sequences:
+        check_apart(outputs, run_inputs(sequence, choice))
+    for path in outputs.values():
+        if path is not None:
+            check_output(path)
 
 
 @dataclass(frozen=True)

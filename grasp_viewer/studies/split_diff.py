@@ -10,12 +10,14 @@ sequences that finished: their files stay, and the index lists them and names th
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.inputs import run_inputs
 from grasp_viewer.run.providers import cache_ground_truth
 from grasp_viewer.run.service import RecordMode, SequenceSpec, check_ground_truth_of
 from grasp_viewer.studies.backends import Backend, finished_tasks
@@ -25,6 +27,7 @@ from grasp_viewer.triage.service import RUN_NAMES, ComparedRuns, diff_sequence, 
 from grasp_viewer.triage.switch_causes import cause_counts
 from tracker.errors import InputError
 from tracker.io.mot_sequence import is_mot_sequence
+from tracker.io.outputs import check_apart
 from tracker.metrics import Benchmark
 from tracker.perception.cache import PerceptionCache, default_cache_root
 
@@ -180,9 +183,11 @@ def split_tasks(
     folder: Path,
     mode: RecordMode | None,
     options: RunOptions,
+    index: Mapping[str, Path | None],
 ) -> list[SplitTask]:
     """One task per sequence, outputs named as `diff SEQ` names them in `folder`; InputError (before
-    any run) for tracker flags diff refuses or ground truth evaluation would refuse."""
+    any run) for tracker flags diff refuses, ground truth evaluation would refuse, or an output (a
+    sequence's, or the index files: flag -> path) that would replace an input."""
     if "association" in tracker.changes:
         raise InputError("diff runs both associations itself; leave out --association")
     if not choice.no_cache:
@@ -195,7 +200,10 @@ def split_tasks(
             # The check renders a scenario's ground truth; its runs then read it from the cache.
             cache_ground_truth(sequence, PerceptionCache(choice.cache_dir, recompute=choice.recompute))
         check_ground_truth_of(sequence, options.benchmark)
-        stem = output_stem(sequence.info.name, tracker)
+        stem = output_stem(sequence, tracker, choice, options.frames)
+        inputs = run_inputs(sequence, choice)
+        check_apart({"the recording": folder / f"{stem}.rrd", "the report": folder / f"{stem}.html"}, inputs)
+        check_apart(index, inputs)
         tasks.append(
             SplitTask(
                 sequence.info.name,

@@ -21,8 +21,9 @@ from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.output_names import inputs_label
 from grasp_viewer.run.providers import build_perception
-from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, track
+from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, SequenceSpec, track
 from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest
@@ -189,10 +190,15 @@ def diff_sequence(
     return ComparedRuns(diff, RecordedFrames(recordings), recording_path)
 
 
-def output_stem(sequence_name: str, tracker: TrackerChoice) -> str:
-    """<seq>__diff for the grasptrack preset as it is, else <seq>__<preset>[__<variant>]__diff."""
+def output_stem(
+    sequence: Sequence, tracker: TrackerChoice, choice: PerceptionChoice, frames: int | None
+) -> str:
+    """<seq>__diff for the grasptrack preset as it is on the default perception over every frame, else
+    <seq>[__<preset>[__<variant>]][__<inputs>]__diff (output_names.inputs_label)."""
     run = "" if tracker.run_name == "grasptrack" else f"__{tracker.run_name}"
-    return f"{sequence_name}{run}__diff"
+    seed = SequenceSpec.of(sequence, frames).seed
+    inputs = inputs_label(choice, frames, () if seed is None else (seed,))
+    return f"{sequence.info.name}{run}{f'__{inputs}' if inputs else ''}__diff"
 
 
 def diff_notes(diff: DiffReport) -> list[DiffNote]:

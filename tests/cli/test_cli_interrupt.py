@@ -111,7 +111,10 @@ def test_a_killed_run_leaves_readable_frames_that_diff_compares(
     for name in (partial, legacy):
         if name == legacy:
             partial.rename(legacy)
-        code, out, err = run_cli(capsys, "diff", name, complete / "demo__grasptrack.rrd", "--out", tmp_path)
+        code, out, err = run_cli(
+            capsys, "diff", name, complete / "demo__grasptrack__frames-5.rrd", "--out", tmp_path
+        )
         assert code == 0, err
-        assert (tmp_path / "demo__grasptrack__vs__demo__grasptrack.html").is_file()
-        assert "demo__grasptrack (A)" in out and "assignments never diverge" in out  # same frames 1..5
+        assert (tmp_path / "demo__grasptrack__vs__demo__grasptrack__frames-5.html").is_file()
+        flat = " ".join(out.split())
+        assert "demo__grasptrack (A)" in flat and "assignments never diverge" in flat  # same frames 1..5

@@ -60,10 +60,12 @@ def test_a_second_run_on_the_same_output_stops_at_once_and_the_first_publishes(t
     )
     _, err = first.communicate(timeout=300)
     assert first.returncode == 0, err.decode()
-    assert sorted(p.name for p in same.iterdir()) == ["demo.txt", "demo__grasptrack.rrd"]
-    recording = open_recording(same / "demo__grasptrack.rrd")
+    assert sorted(p.name for p in same.iterdir()) == ["demo.txt", "demo__grasptrack__frames-20.rrd"]
+    recording = open_recording(same / "demo__grasptrack__frames-20.rrd")
     assert recording.complete and recording.frames.tolist() == list(range(1, 21))
-    verified = subprocess.run([str(RERUN), "rrd", "verify", str(same / "demo__grasptrack.rrd")], check=False)
+    verified = subprocess.run(
+        [str(RERUN), "rrd", "verify", str(same / "demo__grasptrack__frames-20.rrd")], check=False
+    )
     assert verified.returncode == 0
 
 
@@ -88,7 +90,7 @@ def test_a_read_only_empty_cache(capsys, tmp_path: Path, monkeypatch: pytest.Mon
     assert code == 0, err
 
 
-@pytest.mark.parametrize("in_the_way", ["demo.txt", "demo__grasptrack.rrd"])
+@pytest.mark.parametrize("in_the_way", ["demo.txt", "demo__grasptrack__frames-3.rrd"])
 def test_a_folder_where_an_output_file_goes(capsys, tmp_path: Path, cache: Path, in_the_way: str) -> None:
     (tmp_path / "out" / in_the_way).mkdir(parents=True)
     code, printed, err = run_demo(capsys, tmp_path / "out")
@@ -111,7 +113,7 @@ def light_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     env = {**os.environ, "GRASP_CACHE_DIR": str(folder / "cache")}
     command = [str(GRASP_VIEWER), "run", "demo", "--frames", "3", "--record", "light", "--out", str(folder)]
     subprocess.run([*command, "--no-progress"], env=env, check=True, capture_output=True)
-    return folder / "demo__grasptrack.rrd"
+    return folder / "demo__grasptrack__frames-3.rrd"
 
 
 def test_replay_export_to_a_folder(capsys, tmp_path: Path, light_recording: Path) -> None:
@@ -155,9 +157,9 @@ def test_diff_of_two_recordings_checks_its_report_first(
 
 
 SWEEPS = {
-    "components.csv": ("ablate", "demo"),
-    "components.png": ("ablate", "demo"),
-    "tune.csv": ("tune", "demo", "--param", "occlusion_alpha=1:5"),
+    "demo__frames-3__components.csv": ("ablate", "demo"),
+    "demo__frames-3__components.png": ("ablate", "demo"),
+    "demo__frames-3__tune.csv": ("tune", "demo", "--param", "occlusion_alpha=1:5"),
 }
 
 
@@ -196,4 +198,6 @@ def test_a_run_clears_what_a_killed_run_left_and_keeps_a_live_writers(
     code, _, err = run_demo(capsys, out)
     assert code == 0, err
     assert not any(p.exists() for p in stale) and live.exists()
-    assert sorted(p.name for p in out.iterdir()) == sorted([live.name, "demo.txt", "demo__grasptrack.rrd"])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [live.name, "demo.txt", "demo__grasptrack__frames-3.rrd"]
+    )

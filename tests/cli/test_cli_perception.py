@@ -59,7 +59,8 @@ def test_real_models_on_tud_stadtmitte(capsys, tmp_path: Path, monkeypatch: pyte
     code, first, err = run_cli(capsys, *args)
     assert code == 0, err
     assert (tmp_path / "TUD-Stadtmitte.txt").stat().st_size > 0
-    assert (tmp_path / "TUD-Stadtmitte__grasptrack.rrd").is_file()
+    stem = "TUD-Stadtmitte__grasptrack__detector-yolox_depth-box-height_masks-grabcut_reid-onnx_frames-12"
+    assert len(list(tmp_path.glob(f"{stem}_*.rrd"))) == 1  # the models' paths digested
     assert "TUD-Stadtmitte" in first and "HOTA" in first  # evaluated against the sequence's GT
     code, second, err = run_cli(capsys, *args)
     assert code == 0, err
@@ -77,7 +78,18 @@ def test_cached_and_uncached_runs_agree_beyond_65_metres(
     seq = MOT15 / "TUD-Campus"
     args = (
         *("run", seq, "--detections", seq / "det" / "det_sort_frcnn.txt", "--depth", "box-height"),
-        *("--masks", "box", "--reid", "none", "--camera", "fov", "--fov", "5", "--no-record", "--no-progress"),
+        *(
+            "--masks",
+            "box",
+            "--reid",
+            "none",
+            "--camera",
+            "fov",
+            "--fov",
+            "5",
+            "--no-record",
+            "--no-progress",
+        ),
     )
     outputs = {}
     for name, extra in {"cached": (), "again": (), "uncached": ("--no-cache",)}.items():

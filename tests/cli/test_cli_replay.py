@@ -11,6 +11,8 @@ from tests.helpers.cli import run_cli
 from tracker.config import TrackerConfig
 
 FRAMES = "24"
+RECORDING = f"demo__grasptrack__frames-{FRAMES}.rrd"
+"""Its name says the frames: a 24-frame demo is not the 120-frame one."""
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +32,7 @@ def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_summary_names_sequence_run_tracks_and_metrics(capsys, demo_run: Path) -> None:
-    code, out, err = run_cli(capsys, "replay", demo_run / "demo__grasptrack.rrd")
+    code, out, err = run_cli(capsys, "replay", demo_run / RECORDING)
     assert code == 0, err
     assert "demo (scenario:demo), 960x540" in out and "grasptrack" in out
     assert f"{FRAMES} recorded (1..{FRAMES})" in out
@@ -38,19 +40,17 @@ def test_summary_names_sequence_run_tracks_and_metrics(capsys, demo_run: Path) -
 
 
 def test_frame_prints_detections_cost_matrices_and_decisions(capsys, demo_run: Path) -> None:
-    code, out, err = run_cli(capsys, "replay", demo_run / "demo__grasptrack.rrd", "--frame", "12")
+    code, out, err = run_cli(capsys, "replay", demo_run / RECORDING, "--frame", "12")
     assert code == 0, err
     assert "frame 12: detections" in out and "stage 1 (high scores)" in out
     for cue in ("iou2d", "voxel_iou", "direction", "appearance", "total"):
         assert f"high / {cue}" in out
-    code, _, err = run_cli(capsys, "replay", demo_run / "demo__grasptrack.rrd", "--frame", "999")
+    code, _, err = run_cli(capsys, "replay", demo_run / RECORDING, "--frame", "999")
     assert code == 2 and "frame 999 is not in the recording" in err and err.count("\n") == 1
 
 
 def test_export_equals_the_runs_results_file(capsys, demo_run: Path, tmp_path: Path) -> None:
-    code, _, err = run_cli(
-        capsys, "replay", demo_run / "demo__grasptrack.rrd", "--export", tmp_path / "r.txt"
-    )
+    code, _, err = run_cli(capsys, "replay", demo_run / RECORDING, "--export", tmp_path / "r.txt")
     assert code == 0, err
     assert (tmp_path / "r.txt").read_bytes() == (demo_run / "demo.txt").read_bytes()
 
@@ -60,7 +60,7 @@ def test_rerun_tracker_uses_the_cached_perception(capsys, demo_run: Path, monkey
     code, out, err = run_cli(
         capsys,
         "replay",
-        demo_run / "demo__grasptrack.rrd",
+        demo_run / RECORDING,
         "--rerun-tracker",
         "--association",
         "iou2d",
@@ -71,7 +71,7 @@ def test_rerun_tracker_uses_the_cached_perception(capsys, demo_run: Path, monkey
         "--no-progress",
     )
     assert code == 0, err
-    assert (demo_run / "rerun" / "demo__grasptrack__association-iou2d.rrd").is_file()
+    assert (demo_run / "rerun" / f"demo__grasptrack__association-iou2d__frames-{FRAMES}.rrd").is_file()
     assert (demo_run / "rerun" / "demo.txt").is_file()
     # Detections, depth, masks and embeddings all come from the cache: nothing of them is computed.
     first_line = " ".join(out.split())

@@ -67,7 +67,9 @@ def test_an_assumed_camera_is_said_and_recorded(
                              "--masks", "box", "--no-appearance", "--record", "light", "--out",
                              tmp_path / "out", "--no-progress", *flags)  # fmt: skip
     assert code == 0, err
-    recorded = open_recording(tmp_path / "out" / "seq__grasptrack__appearance-off.rrd").properties.run
+    # Named by what made it: the tracker's change, the providers chosen, a digest of the files and numbers.
+    (path,) = (tmp_path / "out").glob("seq__grasptrack__appearance-off__depth-box-height_masks-box_*.rrd")
+    recorded = open_recording(path).properties.run
     if note is None:
         assert "assuming" not in out and recorded["camera_note"] == ""
     else:
@@ -79,7 +81,7 @@ def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path,
     code, _, err = run_cli(capsys, "run", "demo", "--frames", "8", "--record", "light", "--out", tmp_path,
                            "--no-progress")  # fmt: skip
     assert code == 0, err
-    recording = open_recording(tmp_path / "demo__grasptrack.rrd")
+    recording = open_recording(tmp_path / "demo__grasptrack__frames-8.rrd")
     assert recording.properties.voxel_size == 0.2 and recording.properties.depth_unit == "m"
     per_frame = [recording.cloud_stats(int(f)) for f in recording.frames]
     assert all(c is not None for c in per_frame)

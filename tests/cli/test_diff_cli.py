@@ -109,9 +109,9 @@ def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path
     assert f"voxel depth quality: empty clouds {quality['empty_detections']} of {quality['detections']}" in (
         " ".join(out.split())
     )
-    report = out_dir / "demo__diff.html"
+    report = out_dir / f"demo__frames-{DEMO_FRAMES}__diff.html"  # named by the frames it compared
     check_outputs_agree(out, payload, report)
-    recording = out_dir / "demo__diff.rrd"
+    recording = out_dir / f"demo__frames-{DEMO_FRAMES}__diff.rrd"
     assert f"recording {recording}" in out and f"report    {report}" in out
     verified = subprocess.run([str(RERUN), "rrd", "verify", str(recording)], capture_output=True, check=False)
     assert verified.returncode == 0, verified.stderr
@@ -131,7 +131,7 @@ def test_without_a_recording_the_report_says_why_it_has_no_images(
     )
     assert code == 0, err
     assert not list(tmp_path.glob("*.rrd"))
-    text = (tmp_path / "demo__diff.html").read_text()
+    text = (tmp_path / "demo__frames-6__diff.html").read_text()
     assert not parse(text).images and "no images: --record off writes no recording" in text
 
 

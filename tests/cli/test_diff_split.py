@@ -19,7 +19,7 @@ from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.cli import run_cli
 from tests.helpers.paused_run import start, wait_until_paused
 from tests.helpers.report_html import parse, parse_index
-from tests.helpers.split_scenes import PERCEPTION, SCENES
+from tests.helpers.split_scenes import DIFF_STEM, PERCEPTION, SCENES
 
 pytestmark = pytest.mark.slow
 
@@ -64,7 +64,7 @@ def test_every_sequence_has_its_report_and_recording_and_the_index_ranks_them(
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(
         ["index.json", "synthetic-train__diff-index.html"]
-        + [f"{s}__diff.{ext}" for s in SCENES for ext in ("html", "rrd")]
+        + [f"{DIFF_STEM.format(s)}.{ext}" for s in SCENES for ext in ("html", "rrd")]
     )
     index = parse_index((out / "synthetic-train__diff-index.html").read_text())
     assert sorted(r["data-sequence"] for r in index.rows) == sorted(SCENES)
@@ -73,7 +73,7 @@ def test_every_sequence_has_its_report_and_recording_and_the_index_ranks_them(
     causes: dict[tuple[str, str], int] = {}
     differences = []
     for row in index.rows:
-        report = parse((out / f"{row['data-sequence']}__diff.html").read_text())
+        report = parse((out / f"{DIFF_STEM.format(row['data-sequence'])}.html").read_text())
         idsw = {run: int(report.counts[("idsw", run)]) for run in RUNS}
         assert row["data-difference"] == f"{idsw['iou2d'] - idsw['voxel']:+d}"
         differences.append(abs(idsw["iou2d"] - idsw["voxel"]))
@@ -105,8 +105,8 @@ def test_every_link_of_the_index_resolves(diffed: tuple[Path, str]) -> None:
         target = out / urllib.parse.unquote(href)
         assert "/" not in href and target.is_file(), href
     for row in index.rows:
-        assert row["report"] == f"{row['data-sequence']}__diff.html"
-        assert row["recording"] == f"{row['data-sequence']}__diff.rrd"
+        assert row["report"] == f"{DIFF_STEM.format(row['data-sequence'])}.html"
+        assert row["recording"] == f"{DIFF_STEM.format(row['data-sequence'])}.rrd"
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
@@ -117,7 +117,7 @@ def test_headless_chromium_loads_the_index_and_every_image_of_the_reports(
     assert loaded_images(out / "synthetic-train__diff-index.html", tmp_path / "index") == (0, 0)
     shown = 0
     for scene in SCENES:
-        report = out / f"{scene}__diff.html"
+        report = out / f"{DIFF_STEM.format(scene)}.html"
         images, broken = loaded_images(report, tmp_path / scene)
         assert (images, broken) == (len(parse(report.read_text()).images), 0)
         shown += images
@@ -143,10 +143,11 @@ def test_outputs_in_the_way_are_refused_before_any_run(
     split: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    (out / "crossing__diff.html").mkdir(parents=True)
+    in_the_way = f"{DIFF_STEM.format('crossing')}.html"
+    (out / in_the_way).mkdir(parents=True)
     code, _, err = run_cli(capsys, "diff", split, "--out", out, "--no-progress", *PERCEPTION)
-    assert code == 2 and "crossing__diff.html: is a folder" in err and len(err.strip().splitlines()) == 1
-    assert sorted(p.name for p in out.iterdir()) == ["crossing__diff.html"]  # nothing ran, nothing left
+    assert code == 2 and f"{in_the_way}: is a folder" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == [in_the_way]  # nothing ran, nothing left
 
 
 @pytest.mark.parametrize(
@@ -190,7 +191,11 @@ def test_ctrl_c_keeps_the_finished_sequences(split: Path, tmp_path: Path) -> Non
     assert b"Traceback" not in err
     first, second = SCENES
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"{first}__diff.html", f"{first}__diff.rrd", "synthetic-train__diff-index.html"]
+        [
+            f"{DIFF_STEM.format(first)}.html",
+            f"{DIFF_STEM.format(first)}.rrd",
+            "synthetic-train__diff-index.html",
+        ]
     )  # no partial file, lock or scratch folder of the second
     index = parse_index((out / "synthetic-train__diff-index.html").read_text())
     assert [r["data-sequence"] for r in index.rows] == [first]

@@ -37,7 +37,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Recording, dict[int,
     tracker = GraspTracker(GRASPTRACK, trace=True)
     traces = {frame.index: tracker.update(frame.inputs()).trace for frame in perception.frames(sequence)}
     patch.undo()
-    return open_recording(out / "demo__grasptrack.rrd"), traces
+    return open_recording(out / f"demo__grasptrack__frames-{FRAMES}.rrd"), traces
 
 
 def test_every_frame_has_depth_masks_clouds_voxels_covariances_and_matrices(demo) -> None:

@@ -66,6 +66,15 @@ class EvaluationLayout:
     ignored: tuple[Path, ...]
     """Entries of the results folder (and of a tracker folder around data/) that are not results files."""
 
+    def inputs(self) -> dict[Path, str]:
+        """Every file evaluating this layout reads -> what it is (no output may replace one)."""
+        read: dict[Path, str] = {}
+        for files in self.sequences:
+            read[files.results] = f"the results of {files.name}"
+            read[files.folder / "gt" / "gt.txt"] = f"the ground truth of {files.name}"
+            read[files.folder / "seqinfo.ini"] = f"the seqinfo.ini of {files.name}"
+        return read
+
     def notes(self) -> list[str]:
         """One line each about what was left out, for the CLI to print."""
         notes = []

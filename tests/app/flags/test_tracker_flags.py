@@ -180,4 +180,4 @@ def test_a_new_config_field_is_a_flag_of_every_tracker_command(tmp_path: Path) -
         words = " ".join(text.replace("│", " ").split())
         assert "--halo-px" in words and "Pixels of halo grown around each mask" in words, command
         assert "Unit: px. (default: 2)" in words, command
-    assert (tmp_path / "recordings" / "demo__grasptrack__halo-px-5.txt").is_file()
+    assert (tmp_path / "recordings" / "demo__grasptrack__halo-px-5__frames-2.txt").is_file()

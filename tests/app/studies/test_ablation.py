@@ -136,7 +136,8 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
         "--no-progress",
     )
     assert code == 0, err
-    with (out / "components.csv").open() as handle:
+    # Named by the sequences and frames: a study of other sequences does not overwrite it.
+    with (out / f"demo__frames-{FRAMES}__components.csv").open() as handle:
         lines = list(csv.DictReader(handle))
     names = [line["row"] for line in lines]
     assert names == [row.name for row in study("components").rows]
@@ -149,7 +150,7 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
         assert line["sequences"] == "demo" and int(line["frames"]) == FRAMES
         assert float(line["tracker_fps"]) > 0
     assert lines[0]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
-    with Image.open(out / "components.png") as image:
+    with Image.open(out / f"demo__frames-{FRAMES}__components.png") as image:
         image.verify()
         assert image.format == "PNG" and image.size[0] > 400
     rows = json.loads((tmp_path / "components.json").read_text())["rows"]

@@ -22,13 +22,13 @@ def test_the_study_runs_both_associations_at_every_level(capsys, tmp_path: Path,
     code, out, err = run_cli(capsys, "ablate", "demo", "--study", "depth-noise", "--frames", "10", "--seeds",
                              "0,1", "--out", tmp_path, "--no-progress", "--workers", "1")  # fmt: skip
     assert code == 0, err
-    rows = list(csv.DictReader((tmp_path / "depth-noise.csv").open()))
+    rows = list(csv.DictReader((tmp_path / "demo__frames-10_seeds-0-1__depth-noise.csv").open()))
     combined = [(r["noise"], r["association"]) for r in rows if r["sequence"] == "COMBINED"]
     assert combined == [(level, a) for level in ("0", "0.5", "1", "2", "4") for a in ("iou2d", "voxel")]
     per_sequence = {r["sequence"] for r in rows if r["sequence"] != "COMBINED"}
     assert per_sequence == {"demo seed 0", "demo seed 1"}
     assert all(0 <= float(r["HOTA"]) <= 100 and int(r["IDSW"]) >= 0 for r in rows)
-    assert (tmp_path / "depth-noise.png").read_bytes().startswith(b"\x89PNG")
+    assert (tmp_path / "demo__frames-10_seeds-0-1__depth-noise.png").read_bytes().startswith(b"\x89PNG")
     assert "IDSW" in out and "voxel" in out and "seeds 0, 1" in out
 
 

@@ -154,7 +154,7 @@ def test_tune_on_the_process_pool(capsys, tmp_path: Path) -> None:
         "--no-progress",
     )
     assert code == 0, err
-    with (tmp_path / "tune.csv").open() as handle:
+    with (tmp_path / f"demo__frames-{FRAMES}__tune.csv").open() as handle:
         trials = list(csv.DictReader(handle))
     assert [t["trial"] for t in trials] == ["1", "2", "3"]
     best = max(trials, key=lambda t: (float(t["HOTA"]), -int(t["trial"])))

@@ -78,7 +78,8 @@ def test_ablate_ray_equals_process(capsys, local_ray: None, tmp_path: Path) -> N
         assert code == 0, err
         outputs[backend] = out
     process, ray_out = outputs["process"], outputs["ray"]
-    assert without_timings(process / "projection.csv") == without_timings(ray_out / "projection.csv")
+    table = f"demo+crossing__frames-{FRAMES}__projection.csv"
+    assert without_timings(process / table) == without_timings(ray_out / table)
     # Every TrackEval field of every row, per sequence and combined, to the last bit.
     metrics = [
         [row["metrics"] for row in json.loads((folder / "projection.json").read_text())["rows"]]
@@ -112,7 +113,7 @@ def test_tune_ray_equals_process(capsys, local_ray: None, tmp_path: Path) -> Non
             "--no-progress",
         )
         assert code == 0, err
-        tables.append(without_timings(tmp_path / backend / "tune.csv"))
+        tables.append(without_timings(tmp_path / backend / f"demo__frames-{FRAMES}__tune.csv"))
         best = next(line for line in out.splitlines() if line.startswith("best:"))
         tables[-1].append({"best": best})
     assert tables[0] == tables[1]

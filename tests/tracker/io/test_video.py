@@ -108,4 +108,6 @@ def test_run_on_a_video_with_the_onnx_detector(capsys, tmp_path: Path, monkeypat
     assert code == 0, err
     rows = (tmp_path / "out" / "campus.txt").read_text().splitlines()
     assert rows and {int(r.split(",")[0]) for r in rows} <= set(range(1, 13))
-    assert (tmp_path / "out" / "campus__ocsort.rrd").is_file()
+    assert (
+        len(list((tmp_path / "out").glob("campus__ocsort__detector-yolox_*.rrd"))) == 1
+    )  # the model digested

@@ -91,7 +91,9 @@ PROVIDERS: dict[str, Callable[[SyntheticSequence, Path], DepthEstimator]] = {
 }
 
 
-def perception(sequence: SyntheticSequence, depth: DepthEstimator, cache: PerceptionCache | None) -> Perception:
+def perception(
+    sequence: SyntheticSequence, depth: DepthEstimator, cache: PerceptionCache | None
+) -> Perception:
     providers = SyntheticPerception.for_sequence(sequence)
     return Perception(
         providers.detector, depth, providers.segmenter, providers.embedder, providers.camera, cache
