@@ -6,6 +6,7 @@ split's sequences and studies.split_report writes their index)."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -185,6 +186,14 @@ def diff_command(
                 "the index lists them[/yellow]"
             )
             raise typer.Exit(INTERRUPTED)
+        if result.failed:
+            for failure in result.failed:
+                print(
+                    f"grasp-viewer: error: {failure.name}: {' '.join(failure.reason.split())}",
+                    file=sys.stderr,
+                )
+            # Bad input is 2, as for one sequence; a failure that is not (a bug) is 1.
+            raise typer.Exit(2 if all(f.input_error for f in result.failed) else 1)
         return
     sequence = one_sequence(given[0], options)
     stem = output_stem(sequence, tracker, perception, options.frames)

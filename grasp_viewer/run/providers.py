@@ -1,8 +1,9 @@
 """Perception providers from command-line choices (`--detector`, `--depth`, `--masks`, `--reid`, `--camera`).
 
 `auto` means: the exact synthetic provider on a synthetic scenario; on real footage, the sequence's own
-files where they exist (det/det.txt) and nothing where a choice is needed but not given - then the
-error names the choices. Nothing falls back silently: a model that is asked for must load.
+files where they exist (det/det.txt; depth/, masks/ and camera.txt, as an exported scenario has them)
+and nothing where a choice is needed but not given - then the error names the choices. Nothing falls
+back silently: a model that is asked for must load.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import TYPE_CHECKING
 from grasp_viewer.run.choices import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
+from tracker.io.mot_sequence import MotSequence
 from tracker.io.outputs import check_folder
 from tracker.io.sequence import Sequence
 from tracker.io.synthetic.sequence import SyntheticSequence
@@ -22,6 +24,11 @@ from tracker.perception.pipeline import Perception, sequence_identity
 
 if TYPE_CHECKING:
     from tracker.perception.synthetic import SyntheticPerception
+
+
+def _own(sequence: Sequence, name: str) -> Path | None:
+    """A perception input a MOTChallenge folder holds itself (MotSequence.own_file), else None."""
+    return sequence.own_file(name) if isinstance(sequence, MotSequence) else None
 
 
 def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:
@@ -59,7 +66,7 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
     needs_depth = config.needs_depth
     depth = _depth(sequence, choice, synthetic, camera, needs_depth)
     needs_masks = depth is not None and config.projection == "mask"
-    segmenter = _segmenter(choice, synthetic, needs_masks)
+    segmenter = _segmenter(sequence, choice, synthetic, needs_masks)
     embedder = _embedder(choice, synthetic, config.appearance)
     cache = None if choice.no_cache else PerceptionCache(choice.cache_dir, recompute=choice.recompute)
     if cache is not None:
@@ -123,21 +130,24 @@ def _camera(
     from tracker.perception import intrinsics
 
     kind = _check(choice.camera, CAMERAS, "--camera")
+    own = _own(sequence, "camera.txt")
     if kind == "auto":
         kind = (
             _first_of(
                 (choice.camera_file is not None, "ucmc"),
                 (choice.intrinsics is not None, "explicit"),
                 (synthetic is not None or sequence.camera is not None, "sequence"),
+                (own is not None, "ucmc"),
             )
             or "fov"
         )
     if kind == "sequence":
         return synthetic.camera if synthetic is not None else intrinsics.SequenceCamera(sequence)
     if kind == "ucmc":
-        if choice.camera_file is None:
+        camera_file = choice.camera_file or (own if choice.camera == "auto" else None)
+        if camera_file is None:
             raise InputError("--camera ucmc needs --camera-file PATH (a UCMCTrack camera file)")
-        return intrinsics.UcmcCameraSource(choice.camera_file)
+        return intrinsics.UcmcCameraSource(camera_file)
     if kind == "explicit":
         if choice.intrinsics is None:
             raise InputError("--camera explicit needs --intrinsics FX,FY,CX,CY")
@@ -152,8 +162,12 @@ def _depth(
     camera: CameraSource,
     needed: bool,
 ) -> DepthEstimator | None:
+    kind = _check(choice.depth, DEPTHS, "--depth")
+    depth_dir = choice.depth_dir
+    if kind == "auto" and needed and _own(sequence, "depth") is not None:
+        kind, depth_dir = "precomputed", depth_dir or _own(sequence, "depth")
     kind = _resolve_auto(
-        _check(choice.depth, DEPTHS, "--depth"),
+        kind,
         synthetic,
         needed,
         f"{sequence.source}: this tracker configuration needs depth; choose --depth "
@@ -187,19 +201,23 @@ def _depth(
     if kind == "precomputed":
         from tracker.perception.precomputed import PrecomputedDepth
 
-        if choice.depth_dir is None:
+        if depth_dir is None:
             raise InputError("--depth precomputed needs --depth-dir FOLDER")
-        return PrecomputedDepth(choice.depth_dir, unit=choice.depth_unit)
+        return PrecomputedDepth(depth_dir, unit=choice.depth_unit)
     from tracker.perception.depth_anything import DepthAnythingV2
 
     return DepthAnythingV2(choice.depth_model) if choice.depth_model is not None else DepthAnythingV2()
 
 
 def _segmenter(
-    choice: PerceptionChoice, synthetic: SyntheticPerception | None, needed: bool
+    sequence: Sequence, choice: PerceptionChoice, synthetic: SyntheticPerception | None, needed: bool
 ) -> Segmenter | None:
+    kind = _check(choice.masks, MASKS, "--masks")
+    masks_dir = choice.masks_dir
+    if kind == "auto" and needed and _own(sequence, "masks") is not None:
+        kind, masks_dir = "precomputed", masks_dir or _own(sequence, "masks")
     kind = _resolve_auto(
-        _check(choice.masks, MASKS, "--masks"),
+        kind,
         synthetic,
         needed,
         "mask-guided projection needs masks: choose --masks efficienttam, grabcut, box or "
@@ -224,9 +242,9 @@ def _segmenter(
     if kind == "precomputed":
         from tracker.perception.precomputed import PrecomputedMasks
 
-        if choice.masks_dir is None:
+        if masks_dir is None:
             raise InputError("--masks precomputed needs --masks-dir FOLDER")
-        return PrecomputedMasks(choice.masks_dir)
+        return PrecomputedMasks(masks_dir)
     from tracker.perception.efficienttam import EfficientTAMSegmenter
 
     return (

@@ -3,13 +3,16 @@
 Each sequence is one task (backends.finished_tasks: the process pool, or Ray) that does what `diff SEQ`
 does (triage.service.diff_sequence on the sequence's own cached perception) and writes the sequence's
 side-by-side recording and report; it sends back a SequenceDiff, the sequence's row of the index report
-(split_report). Every output is checked and claimed here before the first task starts. Ctrl-C keeps the
-sequences that finished: their files stay, and the index lists them and names the others.
+(split_report), or a SequenceFailure saying in one line why it failed (the other sequences go on, and
+the index lists it with its reason). Every output is checked and claimed here before the first task
+starts. Ctrl-C keeps the sequences that finished: their files stay, and the index lists them and names
+the others.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import traceback
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +28,7 @@ from grasp_viewer.studies.jobs import expand_sequences
 from grasp_viewer.triage.fragment_causes import fragment_counts
 from grasp_viewer.triage.service import RUN_NAMES, ComparedRuns, diff_sequence, output_stem
 from grasp_viewer.triage.switch_causes import cause_counts
-from tracker.errors import InputError
+from tracker.errors import InputError, first_line
 from tracker.io.mot_sequence import is_mot_sequence
 from tracker.io.outputs import check_apart
 from tracker.metrics import Benchmark
@@ -105,16 +108,33 @@ class SequenceDiff:
 
 
 @dataclass(frozen=True)
+class SequenceFailure:
+    """A sequence whose diff failed: its name and why, in one line."""
+
+    name: str
+    reason: str
+    input_error: bool = True
+    """False for a failure that is not bad input (a bug: its traceback went to stderr)."""
+
+
+@dataclass(frozen=True)
 class SplitDiff:
-    """What the split's runs gave: the finished sequences (in the split's order) and the others."""
+    """What the split's runs gave: the finished sequences (in the split's order), those that failed and
+    the ones never compared (Ctrl-C)."""
 
     split: str
     finished: list[SequenceDiff]
     unfinished: list[str] = field(default_factory=list)
+    failed: list[SequenceFailure] = field(default_factory=list)
 
     @property
     def interrupted(self) -> bool:
         return bool(self.unfinished)
+
+    @property
+    def total(self) -> int:
+        """The split's sequences: compared, failed or not reached."""
+        return len(self.finished) + len(self.failed) + len(self.unfinished)
 
     def ranked(self) -> list[SequenceDiff]:
         """Largest ID-switch difference (either sign) first; sequences without GT last; then by name."""
@@ -151,22 +171,31 @@ class SplitDiff:
             "runs": list(RUN_NAMES),
             "sequences": [s.to_json() for s in self.ranked()],
             "unfinished": self.unfinished,
+            "failed": [{"name": f.name, "reason": f.reason} for f in self.failed],
             "totals": self.totals(),
         }
 
 
-def diff_task(task: SplitTask) -> SequenceDiff:
+def diff_task(task: SplitTask) -> SequenceDiff | SequenceFailure:
     """In a worker: both runs on one sequence, its recording and report written; KeyboardInterrupt when
-    Ctrl-C stopped a run (then nothing of the sequence is written)."""
+    Ctrl-C stopped a run (then nothing of the sequence is written). A sequence that fails gives its reason
+    instead, so that the others go on: bad input in its one line, anything else (a bug) as the
+    exception's first line, its traceback printed here."""
     options = RunOptions(frames=task.sequence.frames, benchmark=task.benchmark, progress=False)
-    compared = diff_sequence(
-        task.sequence.open(),
-        task.tracker,
-        task.perception,
-        recording_path=task.recording,
-        mode=task.mode,
-        options=options,
-    )
+    try:
+        compared = diff_sequence(
+            task.sequence.open(),
+            task.tracker,
+            task.perception,
+            recording_path=task.recording,
+            mode=task.mode,
+            options=options,
+        )
+    except InputError as error:
+        return SequenceFailure(task.name, str(error))
+    except Exception as error:
+        traceback.print_exc()
+        return SequenceFailure(task.name, f"{type(error).__name__}: {first_line(error)}", input_error=False)
     if compared is None:
         raise KeyboardInterrupt  # the run kept its frames; a sequence's diff of part of it is not shown
     write_report(
@@ -239,8 +268,9 @@ def diff_split(
     progress: bool,
 ) -> SplitDiff:
     """Every task on the backend (their outputs claimed by the caller, split_outputs): what finished,
-    and, when Ctrl-C stopped it, what did not."""
+    what failed (each with its reason), and, when Ctrl-C stopped it, what was not compared."""
     finished: dict[int, SequenceDiff] = {}
+    failed: dict[int, SequenceFailure] = {}
     try:
         for i, result in finished_tasks(
             diff_task,
@@ -252,11 +282,15 @@ def diff_split(
             description=f"diff {split}",
             unit="sequences",
         ):
-            finished[i] = result
+            if isinstance(result, SequenceFailure):
+                failed[i] = result
+            else:
+                finished[i] = result
     except KeyboardInterrupt:
         pass  # the finished sequences are kept; the index names the others
     return SplitDiff(
         split,
         [finished[i] for i in sorted(finished)],
-        [t.name for i, t in enumerate(tasks) if i not in finished],
+        [t.name for i, t in enumerate(tasks) if i not in finished and i not in failed],
+        [failed[i] for i in sorted(failed)],
     )

@@ -1,7 +1,8 @@
 """The index report of `grasp-viewer diff SPLIT_DIR`: the sequences ranked by the difference in ID
 switches between the runs, the totals per run and per cause, and links into each sequence's report and
 side-by-side recording (files beside the index, linked by relative URLs so the folder can move); the same
-ranking printed as a table. An interrupted split's index lists what finished and names the rest.
+ranking printed as a table. An interrupted split's index lists what finished and names the rest; a
+sequence that failed is listed with its reason.
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ def render_index(split: SplitDiff, folder: Path) -> str:
     )
     body = [
         f"<h1>{escape(title)}</h1>",
-        f"<p>{len(split.finished)} of {len(split.finished) + len(split.unfinished)} sequences compared, "
+        f"<p>{len(split.finished)} of {split.total} sequences compared, "
         f"ranked by the difference in ID switches (either sign, largest first); each name opens the "
         f"sequence's report. Serve a report to open its switches in the web viewer: "
         f"<code>grasp-viewer report REPORT.html --serve</code>.</p>",
@@ -97,6 +98,12 @@ def render_index(split: SplitDiff, folder: Path) -> str:
     if split.unfinished:
         missing = escape(", ".join(split.unfinished))
         body.append(f'<p class="note" id="unfinished">Interrupted: not compared: {missing}.</p>')
+    if split.failed:
+        items = "".join(
+            f'<li data-sequence="{escape(f.name)}"><b>{escape(f.name)}</b>: {escape(f.reason)}</li>'
+            for f in split.failed
+        )
+        body.append(f'<p class="note">Failed, not compared:</p><ul id="failed">{items}</ul>')
     body.append(f'<table id="sequences"><tr>{head}</tr>{"".join(rows)}</table>')
     sections = (
         ("causes", "ID switches", "cause-run", SWITCH_CAUSES, totals),
@@ -143,3 +150,5 @@ def print_index(split: SplitDiff, console: Console) -> None:
     )
     if split.unfinished:
         console.print(f"  not compared (interrupted): {', '.join(split.unfinished)}", markup=False)
+    for failure in split.failed:
+        console.print(f"  failed: {failure.name}: {failure.reason}", markup=False, highlight=False)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.triage.model import CAUSES, REASONS
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.cli import run_cli
@@ -201,3 +203,49 @@ def test_ctrl_c_keeps_the_finished_sequences(split: Path, tmp_path: Path) -> Non
     assert [r["data-sequence"] for r in index.rows] == [first]
     assert second in index.unfinished
     assert f"not compared (interrupted): {second}" in stdout.decode()
+
+
+def test_a_failing_sequence_is_listed_and_the_others_finish(split: Path, tmp_path: Path) -> None:
+    """Issue 25, item 9: a zero-byte image in one sequence had aborted the split with a remote traceback
+    and no index; now the other sequences finish, the index lists the failed one with its one-line reason,
+    and the command exits 2, naming it."""
+    broken = tmp_path / "synthetic-train"
+    shutil.copytree(split, broken)
+    image = broken / "approach" / "img1" / "000004.jpg"
+    image.write_bytes(b"")
+    out = tmp_path / "out"
+    done = grasp_viewer(
+        "diff", broken, "--out", out, "--workers", 2, "--no-progress", "--json", out / "index.json",
+        *PERCEPTION, cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    reason = f"{image}: the image of frame 4 is empty (0 bytes)"
+    assert done.stderr.splitlines() == [f"grasp-viewer: error: approach: {reason}"]
+    payload = json.loads((out / "index.json").read_text())
+    assert [s["name"] for s in payload["sequences"]] == ["crossing"]
+    assert payload["failed"] == [{"name": "approach", "reason": reason}]
+    index = parse_index((out / "synthetic-train__diff-index.html").read_text())
+    assert [r["data-sequence"] for r in index.rows] == ["crossing"]
+    assert f"{DIFF_STEM.format('crossing')}.html" in {p.name for p in out.iterdir()}
+    assert not any(p.name.startswith(DIFF_STEM.format("approach")) for p in out.iterdir())
+
+
+def test_an_exported_split_runs_on_its_own_depth_masks_and_camera(
+    split: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 25, item 9: `auto` uses the sequence's own files; an exported scenario's depth/, masks/ and
+    camera.txt were not picked up, so `diff DIR` of exported scenes failed, asking for --depth."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    code, _, err = run_cli(
+        capsys, "diff", split, "--out", tmp_path / "out", "--workers", "1", "--record", "off", "--no-progress"
+    )
+    assert code == 0, err
+    code, _, err = run_cli(capsys, "run", split / "crossing", "--frames", "3", "--record", "light", "--out",
+                           tmp_path / "run", "--no-progress")  # fmt: skip
+    assert code == 0, err
+    (path,) = (tmp_path / "run").glob("*.rrd")
+    used = open_recording(path).properties.run["perception"]
+    assert used["depth"]["kind"] == "precomputed" and used["depth"]["folder"] == str(
+        split / "crossing" / "depth"
+    )
+    assert used["masks"]["kind"] == "precomputed" and used["camera"]["kind"] == "ucmc"

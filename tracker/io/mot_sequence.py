@@ -1,6 +1,7 @@
 """A MOTChallenge sequence folder (MOT15/16/17/20, DanceTrack) and benchmark split folders.
 
-Layout: `seqinfo.ini`, `img1/000001.jpg...`, optionally `det/det.txt` and `gt/gt.txt`. Images are read
+Layout: `seqinfo.ini`, `img1/000001.jpg...`, optionally `det/det.txt` and `gt/gt.txt`, and (as an
+exported scenario has them) `depth/`, `masks/` and `camera.txt`. Images are read
 on demand and checked: against seqinfo.ini's size, and a JPEG for its end marker (libjpeg decodes a
 truncated file with only a warning). image_fingerprints() says cheaply, by size and modification time,
 whether frames changed since a cache was written. A split folder's sequences must have distinct names.
@@ -36,6 +37,21 @@ class MotSequence:
             raise InputError(f"{self.folder}: not a MOTChallenge sequence (no seqinfo.ini)")
         self.info: SequenceInfo = read_seqinfo(seqinfo)
         self.source = str(self.folder)
+        self._check_length_against_images()
+
+    def _check_length_against_images(self) -> None:
+        """InputError when the images end before the last frame seqinfo.ini names: the length is wrong,
+        and a run would fail there (or, reading no images, track empty frames to the end). A sequence
+        without images (a detections file and no recording read none) has only MAX_SEQUENCE_FRAMES."""
+        if not self.image_dir.is_dir() or self.image_path(self.info.length).is_file():
+            return
+        ext = self.info.image_ext
+        last = max((int(p.stem) for p in self.image_dir.glob(f"*{ext}") if p.stem.isdigit()), default=0)
+        if last:
+            raise InputError(
+                f"{self.folder / 'seqinfo.ini'}: seqLength={self.info.length}, but the last image in "
+                f"{self.info.image_dir}/ is {last:06d}{ext}; correct seqLength"
+            )
 
     @property
     def image_dir(self) -> Path:
@@ -56,9 +72,14 @@ class MotSequence:
             data = path.read_bytes()
         except OSError as error:
             raise InputError(f"{path}: cannot read the image of frame {frame} ({error.strerror})") from None
+        if not data:
+            raise InputError(f"{path}: the image of frame {frame} is empty (0 bytes)")
         if is_truncated_jpeg(data):
             raise InputError(f"{path}: the JPEG of frame {frame} is truncated (no end marker)")
-        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        try:
+            bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        except cv2.error:
+            bgr = None  # OpenCV refuses some damaged headers with an exception, others with None
         if bgr is None:
             raise InputError(f"{path}: cannot decode the image of frame {frame}")
         height, width = bgr.shape[:2]
@@ -99,6 +120,13 @@ class MotSequence:
     @property
     def public_detections_file(self) -> Path:
         return self.folder / "det" / "det.txt"
+
+    def own_file(self, name: str) -> Path | None:
+        """A perception input the folder holds beside the MOTChallenge layout, or None: `depth/` and
+        `masks/` (per-frame maps) and `camera.txt` (a UCMCTrack camera file), as `scenarios export`
+        writes them; `--depth`, `--masks` and `--camera` auto use them."""
+        path = self.folder / name
+        return path if (path.is_file() if "." in name else path.is_dir()) else None
 
     @property
     def camera(self) -> Camera | None:

@@ -91,7 +91,8 @@ def test_a_percent_sign_in_seqinfo_is_a_character(tmp_path: Path) -> None:
         ("frameRate", "nan", "frameRate='nan' must be a positive finite number"),
         ("frameRate", "inf", "frameRate='inf' must be a positive finite number"),
         ("seqLength", "1e20", "seqLength='1e20' is not a number"),
-        ("seqLength", "99999999999", "seqLength='99999999999' is beyond 2147483647"),
+        ("seqLength", "99999999999", "seqLength='99999999999' is beyond 1000000"),
+        ("seqLength", "2000000000", "seqLength='2000000000' is beyond 1000000"),  # issue 25, item 10
         ("imWidth", "100000", "imWidth='100000' is beyond 65535"),
     ],
 )
@@ -249,3 +250,36 @@ def test_detections_beyond_the_sequence_are_said_once(tmp_path: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         list(Perception(DetectionFileDetector(det)).frames(MotSequence(folder)))
+
+
+def test_a_seqlength_beyond_the_images_is_refused_naming_the_last_image(tmp_path: Path) -> None:
+    """Issue 25, item 10: seqLength=2000000000 beside 3 images (and a detections file, so that no image
+    is read) tracked empty frames for days; the images say how long the sequence is."""
+    folder = tmp_path / "S"
+    (folder / "img1").mkdir(parents=True)
+    for frame in (1, 2, 3):
+        cv2.imwrite(str(folder / "img1" / f"{frame:06d}.jpg"), np.zeros((48, 64, 3), np.uint8))
+    (folder / "seqinfo.ini").write_text(SEQINFO.format(name="S", rate="25", length=5))
+    with pytest.raises(InputError) as error:
+        MotSequence(folder)
+    assert one_line(error) == (
+        f"{folder / 'seqinfo.ini'}: seqLength=5, but the last image in img1/ is 000003.jpg; correct seqLength"
+    )
+    (folder / "seqinfo.ini").write_text(SEQINFO.format(name="S", rate="25", length=3))
+    assert MotSequence(folder).info.length == 3
+    for image in (folder / "img1").iterdir():
+        image.unlink()  # no images at all: nothing to check against (detections alone are run)
+    (folder / "seqinfo.ini").write_text(SEQINFO.format(name="S", rate="25", length=5))
+    assert MotSequence(folder).info.length == 5
+
+
+def test_a_zero_byte_image_is_one_line(tmp_path: Path) -> None:
+    """Issue 25, item 6: OpenCV's `!buf.empty()` assertion had come out as a traceback."""
+    folder = tmp_path / "S"
+    (folder / "img1").mkdir(parents=True)
+    cv2.imwrite(str(folder / "img1" / "000001.jpg"), np.zeros((48, 64, 3), np.uint8))
+    (folder / "img1" / "000002.jpg").write_bytes(b"")
+    (folder / "seqinfo.ini").write_text(SEQINFO.format(name="S", rate="25", length=2))
+    with pytest.raises(InputError) as error:
+        MotSequence(folder).image(2)
+    assert one_line(error) == f"{folder / 'img1' / '000002.jpg'}: the image of frame 2 is empty (0 bytes)"

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests.helpers.shared_data import MOT15
+from tracker.errors import InputWarning
 from tracker.io.mot import (
     MotFormatError,
     format_results,
@@ -28,12 +29,59 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
 def test_detection_column_variants(tmp_path: Path) -> None:
     ten = write(tmp_path, "ten.txt", "1,-1,10,20,30,40,0.9,-1,-1,-1\n2,-1,0,0,5,5,0.5,-1,-1,-1\n")
     seven = write(tmp_path, "seven.txt", "1,-1,10,20,30,40,0.9\n")
-    five = write(tmp_path, "five.txt", "1 10 20 30 40\n")
     np.testing.assert_array_equal(read_detections(ten).frame(1), [[10, 20, 40, 60, 0.9]])
     np.testing.assert_array_equal(read_detections(ten).frame(2), [[0, 0, 5, 5, 0.5]])
     np.testing.assert_array_equal(read_detections(seven).frame(1), [[10, 20, 40, 60, 0.9]])
-    np.testing.assert_array_equal(read_detections(five).frame(1), [[10, 20, 40, 60, 1.0]])
     assert read_detections(ten).frame(7).shape == (0, 5)
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "1,-1,10,20,30,40,0.9,-1,-1,-1,7",  # 11 columns, where 6 were refused
+        "1,3,10,20,30",  # frame, id, x, y, w that lost h: had been read as frame, x, y, w, h
+        "1,10,20,30,40",  # frame, x, y, w, h is the same count: ambiguous, so neither is read
+        "1,-1,10,20,30,40,0.9,1",
+    ],
+)
+def test_only_seven_or_ten_detection_columns_are_read(tmp_path: Path, line: str) -> None:
+    """Issue 25, item 11: one rule for every column count, said in one line."""
+    path = write(tmp_path, "det.txt", f"{line}\n")
+    columns = len(line.split(","))
+    with pytest.raises(MotFormatError, match=rf"det.txt:1: detection line has {columns} columns; expected 7"):
+        read_detections(path)
+
+
+def test_repeated_detection_rows_and_an_empty_file_are_said(tmp_path: Path) -> None:
+    """Issue 25, item 11: each repeated row becomes a second detection of the same person (TUD-Campus's
+    detections twice: HOTA 49.9 -> 33.2), and an empty file tracks nothing; both were silent."""
+    rows = "1,-1,10,20,30,40,0.9\n1,-1,50,20,30,40,0.8\n1,-1,10,20,30,40,0.9\n2,-1,50,20,30,40,0.8\n"
+    path = write(tmp_path, "det.txt", rows + "1,-1,50,20,30,40,0.8\n")
+    with pytest.warns(InputWarning) as caught:
+        detections = read_detections(path)
+    assert [str(w.message) for w in caught] == [
+        f"{path}:3: repeats line 1 exactly (2 repeated rows in the file); each is tracked as a detection of "
+        "its own"
+    ]
+    assert detections.frame(1).shape == (4, 5)  # kept: the file says what was detected
+    empty = write(tmp_path, "empty.txt", "\n\n")
+    with pytest.warns(InputWarning, match=r"empty.txt: no detections at all; every frame is tracked empty"):
+        assert read_detections(empty).count == 0
+
+
+@pytest.mark.parametrize("box", ["10,20,-30,40", "10,20,30,0"])
+def test_ground_truth_and_results_boxes_need_a_positive_size(tmp_path: Path, box: str) -> None:
+    """Issue 25, item 11: a GT box of negative width was read while the same detection was refused."""
+    w, h = box.split(",")[2:]
+    for reader, line in (
+        (read_ground_truth, f"1,3,{box},1,-1,-1,-1"),
+        (read_results, f"1,3,{box},1,-1,-1,-1"),
+    ):
+        path = write(tmp_path, "rows.txt", f"1,4,5,5,10,10,1,-1,-1,-1\n{line}\n")
+        with pytest.raises(
+            MotFormatError, match=rf"rows.txt:2: box width {w} and height {h} must be positive"
+        ):
+            reader(path)
 
 
 @pytest.mark.parametrize(
