@@ -17,6 +17,7 @@ Files get the permissions a plain open() would give (the umask applies), not mks
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import secrets
@@ -24,6 +25,8 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
+
+from tracker.errors import InputError
 
 _EXCLUSIVE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 _STALE_NAME = re.compile(r"^\..+\.(?P<pid>\d+)-[0-9a-f]{8}\.(tmp|staging)$")
@@ -66,19 +69,38 @@ def temporary_target(path: Path, *, suffix: str = ".tmp", hidden: bool = True) -
     return path.with_name(match["target"])
 
 
+FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+"""Errors of a write that found no room: a full disk, a quota, a file-size limit."""
+
+
 @contextlib.contextmanager
 def atomic_file(path: Path, *, text: bool = False) -> Iterator[IO]:
-    """Yield a file to write; it replaces `path` only if the block completes."""
+    """Yield a file to write; it replaces `path` only if the block completes. A write that finds no room
+    (FULL) is an InputError naming the file (the previous version, or none, stays)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary, handle = create_temporary(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary, handle = create_temporary(path)
+    except OSError as error:
+        if error.errno in FULL:
+            raise _unwritable(path, error) from None
+        raise  # the caller says what the folder was for (a read-only cache, say)
     try:
         with os.fdopen(handle, "w" if text else "wb", **({"encoding": "utf-8"} if text else {})) as out:
             yield out
         temporary.replace(path)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        if error.errno in FULL:
+            raise _unwritable(path, error) from None
+        raise
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+
+
+def _unwritable(path: Path, error: OSError) -> InputError:
+    return InputError(f"{path}: cannot write ({error.strerror or error})")
 
 
 @contextlib.contextmanager

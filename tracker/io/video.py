@@ -9,6 +9,7 @@ a lock, so a thread asking for frame t + 2 decodes t + 1 on the way and keeps it
 from __future__ import annotations
 
 import math
+import os
 import threading
 from collections import OrderedDict
 from pathlib import Path
@@ -21,6 +22,10 @@ from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.mot import GroundTruth, SequenceInfo
 from tracker.io.names import check_sequence_name
+
+# FFmpeg's own log lines ("moov atom not found") would come before the one line that says what is wrong
+# with the file; read when OpenCV opens its first video. Set the variable to see them.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"}
 FRAMES_KEPT = 8

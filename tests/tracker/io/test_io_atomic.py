@@ -3,6 +3,7 @@ symlink followed, complete files only, one line when another run owns an output,
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import subprocess
@@ -266,3 +267,15 @@ def test_check_output_names_the_problem_in_one_line(tmp_path: Path) -> None:
         assert str(error.value).startswith(message) and "\n" not in str(error.value)
     check_output(tmp_path / "new" / "demo.txt")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "folder.txt"]  # nothing was created
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EDQUOT, errno.EFBIG])
+def test_a_write_that_finds_no_room_names_the_file_and_keeps_the_old_one(tmp_path: Path, code: int) -> None:
+    """Issue 25, item 6: a full disk, a quota or a size limit is bad luck, not a bug: one line."""
+    target = tmp_path / "results.txt"
+    target.write_text("previous")
+    with pytest.raises(InputError) as error, atomic_file(target, text=True) as out:
+        out.write("new")
+        raise OSError(code, os.strerror(code))
+    assert str(error.value) == f"{target}: cannot write ({os.strerror(code)})"
+    assert target.read_text() == "previous" and sorted(p.name for p in tmp_path.iterdir()) == ["results.txt"]
