@@ -2,8 +2,9 @@
 
 Each command module exposes `register(app)`. Bad input anywhere surfaces as tracker.errors.InputError
 and becomes one line on stderr and exit code 2, and so does a flag the command line parser refuses (a
-word where a number goes, an unknown option): Typer would draw a box of several lines around it. Ctrl-C
-ends a command with exit code 130. Nothing else is caught here, so bugs keep their tracebacks.
+word where a number goes, an unknown option): Typer would draw a box of several lines around it. Ctrl-C,
+SIGTERM and SIGHUP stop a command at a safe point (support.interrupts) with exit code 130, 143 or 129,
+never a traceback. Nothing else is caught here, so bugs keep their tracebacks.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import NoReturn
 
 import typer
 
-from grasp_viewer.support.interrupts import INTERRUPTED
+from grasp_viewer.support.interrupts import INTERRUPTED, stop_code, stop_name, stop_signals_handled
 from tracker.errors import InputError
 
 try:  # Typer 0.2x carries its own copy of Click, whose exceptions the parser raises
@@ -78,11 +79,14 @@ def main(argv: Sequence[str] | None = None) -> None:
             # standalone_mode=False: the parser's errors come here instead of into Typer's box; an exit
             # code (typer.Exit, Ctrl-C's 130) comes back as the return value.
             args = list(argv) if argv is not None else sys.argv[1:]
-            try:
-                command = typer.main.get_command(build_app(commands_for(args)))
-            except KeyboardInterrupt:  # while the command's modules are imported, as Ctrl-C later
-                sys.exit(INTERRUPTED)
-            code = command.main(args=args, prog_name="grasp-viewer", standalone_mode=False)
+            with stop_signals_handled():
+                try:
+                    command = typer.main.get_command(build_app(commands_for(args)))
+                    code = command.main(args=args, prog_name="grasp-viewer", standalone_mode=False)
+                except KeyboardInterrupt:  # while the command's modules import
+                    stopped()
+                if code == INTERRUPTED:
+                    code = stop_code()  # a command that kept what it had: which signal stopped it
         except InputError as error:
             fail(str(error))
         except parser_errors.NoArgsIsHelpError as error:
@@ -94,8 +98,15 @@ def main(argv: Sequence[str] | None = None) -> None:
         except parser_errors.ClickException as error:
             fail(error.format_message(), error.exit_code)
         except typer.Abort:
-            sys.exit(INTERRUPTED)  # Ctrl-C at a prompt, or end of input there
+            stopped()  # the parser's word for a KeyboardInterrupt the command did not keep anything of
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def stopped() -> NoReturn:
+    """A stop that no command turned into kept outputs (its modules importing, a sweep's runs; every output
+    is written whole or not at all): one line, and the stop's exit code."""
+    print(f"grasp-viewer: stopped by {stop_name()}; no output written", file=sys.stderr)
+    sys.exit(stop_code())
 
 
 def fail(message: str, code: int = 2) -> NoReturn:

@@ -35,6 +35,7 @@ from grasp_viewer.studies.jobs import (
     summarise,
 )
 from grasp_viewer.support.consoles import make_console
+from grasp_viewer.support.interrupts import said_when_stopped
 from grasp_viewer.support.output_files import write_text
 from tracker.ablation import STUDIES, Study, study
 from tracker.config import TrackerConfig
@@ -47,6 +48,7 @@ console = make_console()
 
 
 # --- the command ----------------------------------------------------------------------------------------
+@said_when_stopped("no table written")  # a table of some rows' runs would be wrong
 def ablate(
     seqs: Sequences,
     *,

@@ -33,6 +33,7 @@ from grasp_viewer.studies.jobs import (
 )
 from grasp_viewer.studies.searches import SearchKind, SearchParam, parse_param, run_search, search_trials
 from grasp_viewer.support.consoles import make_console
+from grasp_viewer.support.interrupts import said_when_stopped
 from grasp_viewer.support.output_files import write_text
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
@@ -42,6 +43,7 @@ SEARCHES: tuple[SearchKind, ...] = ("random", "grid")
 console = make_console()
 
 
+@said_when_stopped("no table written")  # the best of some trials is not the search's best
 def tune(
     seqs: Sequences,
     *,

@@ -11,8 +11,11 @@ per sequence) and yields each result as it finishes, so a caller keeps what fini
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import multiprocessing
+import multiprocessing.forkserver
+import multiprocessing.resource_tracker
 import os
 import shutil
 import signal
@@ -26,6 +29,7 @@ from types import FrameType
 from typing import Any, Literal, TypeVar
 
 from grasp_viewer.studies.jobs import Job, JobResult, run_job
+from grasp_viewer.support.interrupts import STOP_SIGNALS
 from grasp_viewer.support.progress import progress_bar
 from tracker.errors import InputError, first_line
 
@@ -168,17 +172,25 @@ def finished_tasks(
 
 
 _busy = False
-"""In a pool worker: whether it is running a task (SIGINT stops a task, not an idle worker)."""
+"""In a pool worker: whether it is running a task (a stop signal stops a task, not an idle worker)."""
+_stopping = False
+"""In a pool worker: whether its task was told to stop (once: a terminal's Ctrl-C reaches the worker and
+the command forwards its stop too)."""
 
 
 def _start_worker() -> None:
-    # An idle worker that Ctrl-C reached would die with a traceback inside the pool's own loop; a busy
-    # one gets KeyboardInterrupt, which stops its run at a frame boundary as in the main process.
+    # An idle worker that a stop signal reached would die with a traceback inside the pool's own loop; a
+    # busy one gets KeyboardInterrupt, which stops its run at a frame boundary as in the main process. A
+    # signal the command was started with ignored stays ignored here too (the forkserver passes it on).
     def interrupt(signum: int, frame: FrameType | None) -> None:
-        if _busy:
+        global _stopping
+        if _busy and not _stopping:
+            _stopping = True
             raise KeyboardInterrupt
 
-    signal.signal(signal.SIGINT, interrupt)
+    for signum in STOP_SIGNALS:
+        if signal.getsignal(signum) != signal.SIG_IGN:
+            signal.signal(signum, interrupt)
 
 
 def _in_worker(function: Callable[[T], R], item: T) -> R:
@@ -197,29 +209,49 @@ def _run_on_pool(
     # that has imported the tracker once for all of them.
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload([__name__])
-    with ProcessPoolExecutor(
+    pool = ProcessPoolExecutor(
         max_workers=min(workers, len(items)), mp_context=context, initializer=_start_worker
-    ) as pool:
-        pending: dict[Future[R], int] = {
-            pool.submit(_in_worker, function, item): i for i, item in enumerate(items)
-        }
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    index = pending.pop(future)
-                    result = future.result()
-                    advance()
-                    yield index, result
-        except KeyboardInterrupt:
-            pool.shutdown(wait=True, cancel_futures=True)
-            for future, index in pending.items():
-                if future.done() and not future.cancelled() and future.exception() is None:
-                    yield index, future.result()
-            raise
-        except BaseException:
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
+    )
+    pending: dict[Future[R], int] = {
+        pool.submit(_in_worker, function, item): i for i, item in enumerate(items)
+    }
+    try:
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                index = pending.pop(future)
+                result = future.result()
+                advance()
+                yield index, result
+    except KeyboardInterrupt:
+        # Ctrl-C in a terminal reached the workers too; SIGTERM or SIGHUP to this process alone did not:
+        # each busy worker is told to stop its run, and the finished ones are kept.
+        _stop_workers(pool)
+        pool.shutdown(wait=True, cancel_futures=True)
+        for future, index in pending.items():
+            if future.done() and not future.cancelled() and future.exception() is None:
+                yield index, future.result()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        del pool  # its queues' semaphores go with it (the resource tracker then has nothing left to free)
+        _stop_helper_processes()
+
+
+def _stop_helper_processes() -> None:
+    """End the forkserver and the resource tracker the pool started: each would outlive the command until
+    it noticed the command's end (the workers are gone by now). Both are started again on demand."""
+    gc.collect()  # the pool's queues, in reference cycles: their semaphores are unregistered now
+    multiprocessing.forkserver._forkserver._stop()
+    multiprocessing.resource_tracker._resource_tracker._stop()
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """SIGTERM to each live worker of the pool (each stops its task at a frame boundary, once)."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        if process.is_alive() and process.pid is not None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(process.pid, signal.SIGTERM)
 
 
 def _run_on_ray(

@@ -117,4 +117,6 @@ def test_a_killed_run_leaves_readable_frames_that_diff_compares(
         assert code == 0, err
         assert (tmp_path / "demo__grasptrack__vs__demo__grasptrack__frames-5.html").is_file()
         flat = " ".join(out.split())
-        assert "demo__grasptrack (A)" in flat and "assignments never diverge" in flat  # same frames 1..5
+        # The runs are named by their files (a 5-frame demo says so); the same frames 1..5.
+        assert "demo__grasptrack vs demo__grasptrack__frames-5" in flat
+        assert "assignments never diverge" in flat

@@ -13,19 +13,24 @@ Pause points:
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 SCRIPT = """
+import os
 import signal
 import sys
 
 # Ctrl-C as in a terminal: a test runner started in the background (`cmd &` in a script, as CI or a
 # load test may do) passes SIGINT on ignored, and Python then installs no KeyboardInterrupt handler.
-signal.signal(signal.SIGINT, signal.default_int_handler)
+# start(..., sigint_ignored=True) keeps it ignored, as such a parent would pass it on.
+if os.environ.get("PAUSED_RUN_SIGINT") != "ignored":
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 point, frame = sys.argv[1], int(sys.argv[2])
 sys.argv = ["grasp-viewer", *sys.argv[3:]]
 
@@ -91,13 +96,37 @@ main()
 """
 
 
-def start(cache: Path, point: str, frame: int, *args: str | Path) -> subprocess.Popen[bytes]:
-    """`grasp-viewer ARGS` in a new process that pauses at `point` (see the module docstring)."""
+def start(
+    cache: Path, point: str, frame: int, *args: str | Path, ignored: tuple[int, ...] = ()
+) -> subprocess.Popen[bytes]:
+    """`grasp-viewer ARGS` in a new process that pauses at `point` (see the module docstring).
+
+    ignored: signals it starts with ignored, as a parent that ignores them passes them on (a script's
+    background job has SIGINT ignored, `nohup` SIGHUP); SIGINT is otherwise as in a terminal."""
     env = {**os.environ, "GRASP_CACHE_DIR": str(cache), "RERUN_ANALYTICS": "0"}
+    if signal.SIGINT in ignored:
+        env["PAUSED_RUN_SIGINT"] = "ignored"
     command = [sys.executable, "-c", SCRIPT, point, str(frame), *map(str, args)]
     return subprocess.Popen(
-        command, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        command,
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=ignoring(ignored),
     )
+
+
+def ignoring(signals: tuple[int, ...]) -> Callable[[], None] | None:
+    """What a child runs before the command: `signals` ignored (None for none)."""
+    if not signals:
+        return None
+
+    def ignore() -> None:
+        for signum in signals:
+            signal.signal(signum, signal.SIG_IGN)
+
+    return ignore
 
 
 def wait_until_paused(process: subprocess.Popen[bytes]) -> None:
