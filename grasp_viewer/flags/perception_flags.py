@@ -11,6 +11,7 @@ import typer
 
 from grasp_viewer.run.choices import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.errors import InputError
+from tracker.perception.intrinsics import fov_range_error
 
 PERCEPTION_PANEL = "Perception (detections, depth, masks, ReID, camera) and its cache"
 
@@ -154,8 +155,9 @@ def _check_numbers(values: dict[str, Any]) -> None:
     if score is not None and not math.isfinite(score):
         raise InputError(f"--detector-min-score {score:g}: a score threshold must be a finite number")
     fov = values.get("fov_deg", 60.0)
-    if not (math.isfinite(fov) and 0 < fov < 180):
-        raise InputError(f"--fov {fov:g}: a horizontal field of view lies between 0 and 180 degrees")
+    problem = fov_range_error(fov)  # the camera's own rule, so both say the same
+    if problem is not None:
+        raise InputError(f"--fov {fov:g}: {problem}")
     height = values.get("person_height_m", 1.7)
     if not (math.isfinite(height) and height > 0):
         raise InputError(f"--person-height {height:g}: a height must be a positive finite number of metres")

@@ -12,17 +12,18 @@ from tracker.io.sequence import Sequence
 from tracker.io.video import VideoSequence
 
 PERCEPTION_FILES = {
-    "detections": "--detections",
-    "detector_model": "--detector-model",
-    "depth_model": "--depth-model",
-    "depth_dir": "--depth-dir",
-    "masks_model": "--masks-model",
-    "masks_dir": "--masks-dir",
-    "reid_model": "--reid-model",
-    "reid_file": "--reid-file",
-    "camera_file": "--camera-file",
+    "detections": ("--detections", "file"),
+    "detector_model": ("--detector-model", "file"),
+    "depth_model": ("--depth-model", "either"),
+    "depth_dir": ("--depth-dir", "folder"),
+    "masks_model": ("--masks-model", "either"),
+    "masks_dir": ("--masks-dir", "folder"),
+    "reid_model": ("--reid-model", "file"),
+    "reid_file": ("--reid-file", "either"),
+    "camera_file": ("--camera-file", "file"),
 }
-"""PerceptionChoice fields that name files or folders -> their flags."""
+"""PerceptionChoice fields that name inputs -> their flags and what they name (a folder covers what is in
+it). One that is not what its flag needs is left to the provider, which says so."""
 
 
 def run_inputs(sequence: Sequence, choice: PerceptionChoice) -> dict[Path, str]:
@@ -36,8 +37,8 @@ def run_inputs(sequence: Sequence, choice: PerceptionChoice) -> dict[Path, str]:
         inputs[sequence.image_dir] = "the sequence's image folder"
     elif isinstance(sequence, VideoSequence):
         inputs[sequence.path] = "the video"
-    for field, flag in PERCEPTION_FILES.items():
+    for field, (flag, kind) in PERCEPTION_FILES.items():
         path = getattr(choice, field)
-        if path is not None:
+        if path is not None and (kind == "either" or Path(path).is_file() == (kind == "file")):
             inputs[Path(path)] = f"the {flag} input"
     return {path: what for path, what in inputs.items() if path.exists()}

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from grasp_viewer.run.choices import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
+from tracker.io.file_kinds import not_a_file
 from tracker.io.mot_sequence import MotSequence
 from tracker.io.outputs import check_folder
 from tracker.io.sequence import Sequence
@@ -116,8 +117,9 @@ def _detector(
             path = sequence.public_detections_file
             if path is None:
                 raise InputError(f"--detector {kind} needs --detections FILE for {sequence.source}")
-        if not Path(path).is_file():
-            raise InputError(f"{path}: detections file does not exist")
+        problem = not_a_file(Path(path))
+        if problem is not None:
+            raise InputError(f"{path}: detections file {problem}")
         return DetectionFileDetector(Path(path), min_score=choice.detector_min_score)
     from tracker.perception.yolox import YoloxDetector
 

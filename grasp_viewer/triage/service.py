@@ -13,6 +13,7 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest
 from grasp_viewer.triage.switch_causes import explain_switches
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
@@ -239,12 +240,30 @@ def diff_recordings(first: Path, second: Path) -> ComparedRuns:
             f"{b.sequence.name} from {b.source or '?'})"
         )
     names = _recording_names(recordings)
+    _warn_other_frames(first, second, recordings)
     digests = [digest_recording(r, n) for r, n in zip(recordings, names, strict=True)]
     try:
         diff = explain_switches(compare_runs(*digests, sequence=a.sequence.name), digests, None)
     except ValueError as error:
         raise InputError(f"{first} and {second}: {error}") from None
     return ComparedRuns(diff, RecordedFrames(dict(zip(names, recordings, strict=True))))
+
+
+def _warn_other_frames(first: Path, second: Path, recordings: list[Recording]) -> None:
+    """One InputWarning when the recordings hold different frames: only those both hold are compared, and
+    each run's recorded ID switches are its whole run's."""
+    a, b = (set(r.frames.tolist()) for r in recordings)
+    if a == b:
+        return
+
+    def span(frames: set[int]) -> str:
+        return f"{len(frames)} frames ({min(frames)}..{max(frames)})" if frames else "no frames"
+
+    warnings.warn(
+        f"{first} holds {span(a)}, {second} {span(b)}: only the {len(a & b)} frames both hold are compared",
+        InputWarning,
+        stacklevel=3,
+    )
 
 
 def _recording_names(recordings: list[Recording]) -> list[str]:

@@ -15,6 +15,7 @@ from tracker.io.synthetic.export import export_mot_folder
 
 SEQINFO = "[Sequence]\nname=S\nimDir=img1\nframeRate=25\nseqLength=3\nimWidth=640\nimHeight=480\n"
 DETECTIONS = "1,-1,10,20,30,60,0.9\n2,-1,12,20,30,60,0.9\n3,-1,14,20,30,60,0.9\n"
+FOV_RULE = "a horizontal field of view must lie between 1 and 179 degrees, ends excluded"
 GT = "1,1,10,20,30,60,1,1,1\n2,1,12,20,30,60,1,1,1\n3,1,14,20,30,60,1,1,1\n"
 
 
@@ -42,8 +43,11 @@ NONSENSE = {
     ("--set", "voxel_size=nan"): "tracker settings: voxel_size must be finite, got nan",
     ("--occlusion-alpha", "nan"): "tracker settings: occlusion_alpha must be finite, got nan",
     ("--detector-min-score", "nan"): "--detector-min-score nan: a score threshold must be a finite number",
-    ("--fov", "nan"): "--fov nan: a horizontal field of view lies between 0 and 180 degrees",
-    ("--fov", "180"): "--fov 180: a horizontal field of view lies between 0 and 180 degrees",
+    ("--fov", "nan"): f"--fov nan: {FOV_RULE}",
+    ("--fov", "180"): f"--fov 180: {FOV_RULE}",
+    # Issue 25, item 12: the flag had allowed (0, 180) and the camera then refused 0.5 in other words.
+    ("--fov", "0.5"): f"--fov 0.5: {FOV_RULE}",
+    ("--fov", "179.5"): f"--fov 179.5: {FOV_RULE}",
     ("--person-height", "0"): "--person-height 0: a height must be a positive finite number of metres",
     ("--intrinsics", "500,500,nan,240"): (
         "--intrinsics '500,500,nan,240': focal lengths must be positive and every value finite"

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from tracker.errors import InputError
 from tracker.io.atomic import create_temporary
+from tracker.io.file_kinds import what_it_is
 
 _OPEN_LOCK = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 
@@ -92,7 +93,9 @@ def check_folder(
     with _too_long(named or folder, what, end):
         existing = next(p for p in (folder, *folder.parents) if p.exists() or p.is_symlink())
         if not existing.is_dir():
-            raise InputError(f"{existing}: is a file, not a folder for {what}{end}")
+            kind = what_it_is(existing)
+            kind = "is a file" if kind == "is a regular file" else kind  # a link loop had been "a file"
+            raise InputError(f"{existing}: {kind}, not a folder for {what}{end}")
         try:
             temporary, handle = create_temporary(existing / probe)
         except OSError as error:

@@ -22,7 +22,13 @@ def open_sequences(spec: str, seed: int | None = None, frames: int | None = None
     (their seed and rendered length)."""
     name = spec.removeprefix("scenario:")
     path = Path(spec)
-    if spec.startswith("scenario:") or (not path.exists() and name in scenario_names()):
+    if not spec.startswith("scenario:") and name in scenario_names() and (path.exists() or path.is_symlink()):
+        kind = "folder" if path.is_dir() else "file"
+        raise InputError(
+            f"{spec}: names both the scenario {name} and the {kind} ./{spec} here; write scenario:{name} "
+            f"for the scenario or ./{spec} for the {kind}"
+        )
+    if spec.startswith("scenario:") or name in scenario_names():
         from tracker.io.synthetic import load_scenario
 
         return [load_scenario(name, seed=0 if seed is None else seed, frames=frames)]

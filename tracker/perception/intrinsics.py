@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,19 @@ from tracker.io.mot import SequenceInfo
 from tracker.io.sequence import Sequence
 
 DEFAULT_HORIZONTAL_FOV_DEG = 60.0
+FOV_RANGE_DEG = (1.0, 179.0)
+"""The horizontal fields of view an assumed camera may have, ends excluded: beyond them the focal length
+is below a pixel or beyond a million pixels."""
+
+
+def fov_range_error(horizontal_fov_deg: float) -> str | None:
+    """Why a field of view cannot be assumed (one phrase), or None when it can."""
+    low, high = FOV_RANGE_DEG
+    if math.isfinite(horizontal_fov_deg) and low < horizontal_fov_deg < high:
+        return None
+    return f"a horizontal field of view must lie between {low:g} and {high:g} degrees, ends excluded"
+
+
 # The files print rotations to 5 decimals, so R^T R is the identity only to about 1e-4.
 ROTATION_TOLERANCE = 1e-3
 _SECTIONS = (("RotationMatrices", 3, 3), ("TranslationVectors", 1, 3), ("IntrinsicMatrix", 3, 3))
@@ -168,10 +182,9 @@ class FovCamera:
     def __init__(
         self, horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG, *, assumed: bool = False
     ) -> None:
-        if not 1.0 < horizontal_fov_deg < 179.0:
-            raise InputError(
-                f"horizontal field of view must be in (1, 179) degrees, got {horizontal_fov_deg}"
-            )
+        problem = fov_range_error(horizontal_fov_deg)
+        if problem is not None:
+            raise InputError(f"field of view {horizontal_fov_deg:g}: {problem}")
         self.horizontal_fov_deg = float(horizontal_fov_deg)
         self.assumed = assumed
 
