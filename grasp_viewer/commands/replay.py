@@ -83,6 +83,15 @@ def replay(
             help="Recording mode of --rerun-tracker: full, light or off. Default: the recording's own mode.",
         ),
     ] = None,
+    run: Annotated[
+        str | None,
+        typer.Option(
+            "--run",
+            help="Of a side-by-side recording (`diff`), the run to replay (iou2d, voxel). Without it the "
+            "summary and --frame show every run; --export and --rerun-tracker need one.",
+            show_default=False,
+        ),
+    ] = None,
     progress: ShowProgress = True,
     tracker: TrackerChoice,
 ) -> None:
@@ -90,16 +99,28 @@ def replay(
     if export is not None:
         check_apart({"--export": export}, {recording: "the recording"})
         check_output(export)  # before anything is read or re-run
-    rec = open_recording(recording)
-    if frame is not None:
-        print_frame(rec, frame)
+    first = open_recording(recording, run=run)
+    runs = (
+        [first]
+        if run is not None or len(first.runs) < 2
+        else [open_recording(recording, run=n) for n in first.runs]
+    )
+    if len(runs) > 1 and (export is not None or rerun_tracker):
+        raise InputError(
+            f"{recording}: holds the runs {', '.join(first.runs)} side by side; choose one with --run"
+        )
+    for rec in runs:
+        if len(runs) > 1:
+            console.print(Text(f"run {rec.run}", style="bold underline"))
+        if frame is not None:
+            print_frame(rec, frame)
+        if frame is None and export is None and not rerun_tracker:
+            print_summary(rec)
     if export is not None:
-        write_text(export, format_results((r.frame, r.track_id, r.box) for r in rec.results()))
+        write_text(export, format_results((r.frame, r.track_id, r.box) for r in first.results()))
         console.print(f"results read back from the recording: {export}")
     if rerun_tracker:
-        rerun(rec, tracker, out=out, mode=record or rec.properties.mode, progress=progress)
-    if frame is None and export is None and not rerun_tracker:
-        print_summary(rec)
+        rerun(first, tracker, out=out, mode=record or first.properties.mode, progress=progress)
 
 
 def print_summary(rec: Recording) -> None:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -91,3 +94,46 @@ def test_the_summary_names_fields_the_config_has() -> None:
     from grasp_viewer.commands.replay import SUMMARY_FIELDS
 
     assert set(SUMMARY_FIELDS) <= {f.name for f in dataclasses.fields(TrackerConfig)}
+
+
+def test_off_a_terminal_tables_keep_every_digit(demo_run: Path) -> None:
+    """Issue 25, item 13: piped (no terminal, no COLUMNS), rich had squeezed the tables into 80 columns,
+    cutting cells: x1 `456…`, score `0.9…`."""
+    env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
+    command = [sys.executable, "-m", "grasp_viewer", "replay", str(demo_run / RECORDING), "--frame", "12"]
+    done = subprocess.run(command, env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    assert done.returncode == 0, done.stderr
+    assert "…" not in done.stdout and "frame 12: detections" in done.stdout
+    assert max(len(line) for line in done.stdout.splitlines()) > 80  # a table as wide as its content
+
+
+@pytest.fixture(scope="module")
+def diff_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("diff")
+    monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(out / "cache"))
+    from grasp_viewer.cli import main
+
+    try:
+        main(["diff", "demo", "--frames", "6", "--record", "light", "--out", str(out), "--no-progress"])
+    except SystemExit as exit_:
+        assert exit_.code in (0, None)
+    monkeypatch.undo()
+    return out / "demo__frames-6__diff.rrd"
+
+
+def test_replay_of_a_diff_recording_describes_every_run(capsys, diff_recording: Path, tmp_path: Path) -> None:
+    """Issue 25, item 13: it had described the first run alone, and exported the first run's results."""
+    code, out, err = run_cli(capsys, "replay", diff_recording)
+    assert code == 0, err
+    flat = " ".join(out.split())
+    assert "run iou2d" in flat and "run voxel" in flat and flat.count("6 recorded (1..6)") == 2
+    code, _, err = run_cli(capsys, "replay", diff_recording, "--export", tmp_path / "r.txt")
+    refusal = f"{diff_recording}: holds the runs iou2d, voxel side by side; choose one with --run"
+    assert code == 2 and err.strip() == f"grasp-viewer: error: {refusal}"
+    for run in ("iou2d", "voxel"):
+        code, _, err = run_cli(
+            capsys, "replay", diff_recording, "--run", run, "--export", tmp_path / f"{run}.txt"
+        )
+        assert code == 0, err
+    assert (tmp_path / "iou2d.txt").read_text() != (tmp_path / "voxel.txt").read_text()
