@@ -16,6 +16,7 @@ from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, run_sequence
 from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import REPO
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.io.sources import open_sequences
@@ -212,3 +213,11 @@ def test_voxel_size_rows_name_each_units_default() -> None:
     assert chosen.notes == {"0.4": "paper; relative default", "0.2": "metric default"}
     assert _display_name(chosen, "0.2") == "0.2 (metric default)"
     assert _display_name(chosen, "0.02") == "0.02"
+
+
+def test_the_readmes_overview_table_has_the_rows_the_study_prints() -> None:
+    """Issue 25, item 13: the README's table had a row (`all (+DOCM) = grasptrack`) the CLI never prints."""
+    readme = (REPO / "README.md").read_text()
+    table = readme[readme.index("The paper's rows (`--study overview`") :].split("\n\n")[1]
+    rows = [line.split("|")[1].strip() for line in table.splitlines()[2:]]
+    assert [row.split("`")[1] for row in rows] == [row.name for row in study("overview").rows]
