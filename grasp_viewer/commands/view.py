@@ -25,6 +25,7 @@ from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.viewer.links import LOCALHOST, check_frame, event_frame, rerun_binary
 from grasp_viewer.viewer.serve import ViewerServices, free_port
 from tracker.errors import InputError
+from tracker.io.outputs import check_apart
 
 CONTROL_SECONDS = 60.0
 """How long the native viewer may take to start and load the recording before its time is set."""
@@ -141,6 +142,7 @@ def view_command(
     ] = None,
 ) -> None:
     """Open a recording in the Rerun viewer (native window, or --web for a browser), at a frame or event."""
+    check_apart({"--screenshot": screenshot_to}, {recording: "the recording"})
     opened = open_recording(recording)
     if opened.notice is not None:
         print(f"grasp-viewer: note: {opened.notice}", file=sys.stderr)

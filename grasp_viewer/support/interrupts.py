@@ -47,6 +47,9 @@ def stop_signals_handled() -> Iterator[None]:
     ignored (an inherited SIG_IGN is kept); the previous handlers come back afterwards. Main thread only."""
     _stopped_by.clear()
     previous = {}
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set handlers (a command run from a thread keeps Python's)
+        return
     for signum in STOP_SIGNALS:
         current = signal.getsignal(signum)
         # SIGINT: Python's own handler, installed only where SIGINT was not ignored; the others: the default.

@@ -65,6 +65,16 @@ def test_replay_export_onto_the_recording_it_reads(capsys, recordings: Path, tmp
         assert out == "" and unchanged(a, before)
 
 
+def test_view_screenshot_onto_the_recording_it_opens(capsys, recordings: Path) -> None:
+    a = recordings / "A.rrd"
+    before = a.read_bytes()
+    code, out, err = run_cli(capsys, "view", a, "--screenshot", a)
+    assert one_line_error(code, err) == (
+        f"{a}: --screenshot would overwrite the recording, an input of this command; choose another file"
+    )
+    assert out == "" and unchanged(a, before)
+
+
 @pytest.mark.parametrize(
     ("args", "flag"),
     [

@@ -40,7 +40,11 @@ def diffed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     env["GRASP_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600, check=False)
     assert done.returncode == 0, done.stderr
-    return out / "TUD-Stadtmitte__diff.html", done.stdout
+    # Named by the providers chosen and a digest of the files given (output_names).
+    (report,) = out.glob(
+        "TUD-Stadtmitte__detector-file_depth-box-height_masks-grabcut_reid-onnx_frames-90_*__diff.html"
+    )
+    return report, done.stdout
 
 
 def test_the_causes_are_printed(diffed: tuple[Path, str]) -> None:
@@ -67,13 +71,14 @@ def test_every_link_answers_when_served(diffed: tuple[Path, str]) -> None:
     links = parse(html).events
     assert links, "no switch rows to link"
     recordings = linked_recordings(html, report.parent)
-    assert [p.name for p in recordings] == ["TUD-Stadtmitte__diff.rrd"]
+    recording = report.with_suffix(".rrd").name
+    assert [p.name for p in recordings] == [recording]
     with served(report) as (port, services):
         for event in links:
-            path = f"/open?recording=TUD-Stadtmitte__diff.rrd&frame={event['data-frame']}"
+            path = f"/open?recording={recording}&frame={event['data-frame']}"
             assert path.replace("&", "&amp;")[1:] in html
             answer = get(port, path)
             assert answer.status == 302
             target = answer.getheader("Location")
-            assert target == services.url("TUD-Stadtmitte__diff.rrd", int(event["data-frame"]))
+            assert target == services.url(recording, int(event["data-frame"]))
         assert get(services.viewer_port, "/").status == 200

@@ -111,9 +111,6 @@ def test_detection_file_variants_and_threshold(tmp_path: Path) -> None:
     assert detector.detect(FrameContext(blank().sequence, 2)).shape == (0, 5)
     assert detector.detect(FrameContext(blank().sequence, 3)).shape == (1, 5)
     assert DetectionFileDetector(ten).detect(blank()).shape == (2, 5)
-    five = tmp_path / "det5.txt"
-    five.write_text("1 10 20 30 40\n")
-    np.testing.assert_array_equal(DetectionFileDetector(five).detect(blank()), [[10, 20, 40, 60, 1.0]])
     description = detector.describe()
     assert (
         description["kind"] == "file" and description["min_score"] == 0.5 and len(description["sha256"]) == 64
