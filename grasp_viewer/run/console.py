@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from rich.console import Console
 
 from grasp_viewer.run.service import RunOutcome
+from grasp_viewer.support.consoles import make_console
 from tracker.trace import CUE_LABELS, GEOMETRIC_CUE
 from tracker.voxel_edge import describe_rule
 
-console = Console()
+console = make_console()
 
 # Prompts are counted per box (the tracker prompts several boxes a frame), the rest per frame.
 _CACHED_UNITS = {"prompts": "boxes"}

@@ -13,6 +13,7 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,14 +23,15 @@ from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.output_names import inputs_label
 from grasp_viewer.run.providers import build_perception, perception_config
-from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, track
+from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, SequenceSpec, track
 from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest
 from grasp_viewer.triage.runs import runs_stem
 from grasp_viewer.triage.switch_causes import explain_switches
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
@@ -187,11 +189,20 @@ def diff_sequence(
     return ComparedRuns(diff, RecordedFrames(recordings), recording_path)
 
 
-def output_stem(sequence_name: str, tracker: TrackerChoice, runs: Iterable[str]) -> str:
-    """<seq>__diff for the grasptrack preset as it is and the default runs, else with the preset and its
-    variant, and the runs: <seq>[__<preset>[__<variant>]]__diff[__<run>_vs_<run>...]."""
+def output_stem(
+    sequence: Sequence,
+    tracker: TrackerChoice,
+    choice: PerceptionChoice,
+    frames: int | None,
+    runs: Iterable[str],
+) -> str:
+    """<seq>__diff for the grasptrack preset as it is on the default perception over every frame and the
+    default runs, else <seq>[__<preset>[__<variant>]][__<inputs>]__diff[__<run>_vs_<run>...]
+    (output_names.inputs_label, triage.runs.runs_stem)."""
     run = "" if tracker.run_name == "grasptrack" else f"__{tracker.run_name}"
-    return f"{sequence_name}{run}__diff{runs_stem(list(runs))}"
+    seed = SequenceSpec.of(sequence, frames).seed
+    inputs = inputs_label(choice, frames, () if seed is None else (seed,))
+    return f"{sequence.info.name}{run}{f'__{inputs}' if inputs else ''}__diff{runs_stem(list(runs))}"
 
 
 def diff_notes(diff: DiffReport) -> list[DiffNote]:
@@ -238,12 +249,30 @@ def diff_recordings(first: Path, second: Path) -> ComparedRuns:
             f"{b.sequence.name} from {b.source or '?'})"
         )
     names = _recording_names(recordings)
+    _warn_other_frames(first, second, recordings)
     digests = [digest_recording(r, n) for r, n in zip(recordings, names, strict=True)]
     try:
         diff = explain_switches(compare_runs(digests, sequence=a.sequence.name), digests, None)
     except ValueError as error:
         raise InputError(f"{first} and {second}: {error}") from None
     return ComparedRuns(diff, RecordedFrames(dict(zip(names, recordings, strict=True))))
+
+
+def _warn_other_frames(first: Path, second: Path, recordings: list[Recording]) -> None:
+    """One InputWarning when the recordings hold different frames: only those both hold are compared, and
+    each run's recorded ID switches are its whole run's."""
+    a, b = (set(r.frames.tolist()) for r in recordings)
+    if a == b:
+        return
+
+    def span(frames: set[int]) -> str:
+        return f"{len(frames)} frames ({min(frames)}..{max(frames)})" if frames else "no frames"
+
+    warnings.warn(
+        f"{first} holds {span(a)}, {second} {span(b)}: only the {len(a & b)} frames both hold are compared",
+        InputWarning,
+        stacklevel=3,
+    )
 
 
 def _recording_names(recordings: list[Recording]) -> list[str]:

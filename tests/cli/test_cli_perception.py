@@ -60,7 +60,8 @@ def test_real_models_on_tud_stadtmitte(capsys, tmp_path: Path, monkeypatch: pyte
     code, first, err = run_cli(capsys, *args)
     assert code == 0, err
     assert (tmp_path / "TUD-Stadtmitte.txt").stat().st_size > 0
-    assert (tmp_path / "TUD-Stadtmitte__grasptrack.rrd").is_file()
+    stem = "TUD-Stadtmitte__grasptrack__detector-yolox_depth-box-height_masks-grabcut_reid-onnx_frames-12"
+    assert len(list(tmp_path.glob(f"{stem}_*.rrd"))) == 1  # the models' paths digested
     assert "TUD-Stadtmitte" in first and "HOTA" in first  # evaluated against the sequence's GT
     code, second, err = run_cli(capsys, *args)
     assert code == 0, err
@@ -108,3 +109,35 @@ def test_reid_auto_never_drops_appearance_silently(
 
     perception = open_recording(recording).properties.run["perception"]
     assert perception["reid"]["kind"] == "onnx-reid", perception
+
+
+@pytest.mark.shared("mot15", "TUD-Campus")
+def test_cached_and_uncached_runs_agree_beyond_65_metres(
+    capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 25, item 1: at a 5 degree field of view box-height depth is 100-600 m, which the 16-bit
+    millimetre cache stored as invalid (74 of 321 detections without a cloud, HOTA 46.925 against 48.868)."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    seq = MOT15 / "TUD-Campus"
+    args = (
+        *("run", seq, "--detections", seq / "det" / "det_sort_frcnn.txt", "--depth", "box-height"),
+        *(
+            "--masks",
+            "box",
+            "--reid",
+            "none",
+            "--camera",
+            "fov",
+            "--fov",
+            "5",
+            "--no-record",
+            "--no-progress",
+        ),
+    )
+    outputs = {}
+    for name, extra in {"cached": (), "again": (), "uncached": ("--no-cache",)}.items():
+        code, out, err = run_cli(capsys, *args, "--out", tmp_path / name, *extra)
+        assert code == 0, err
+        assert "empty clouds 0 of 321 detections" in flat(out) and "depth valid 100.0 %" in flat(out)
+        outputs[name] = (tmp_path / name / "TUD-Campus.txt").read_text()
+    assert outputs["cached"] == outputs["again"] == outputs["uncached"]

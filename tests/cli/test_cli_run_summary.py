@@ -76,7 +76,9 @@ def test_an_assumed_camera_is_said_and_recorded(
                              "--masks", "box", "--no-appearance", "--record", "light", "--out",
                              tmp_path / "out", "--no-progress", *flags)  # fmt: skip
     assert code == 0, err
-    recorded = open_recording(tmp_path / "out" / "seq__grasptrack__appearance-off.rrd").properties.run
+    # Named by what made it: the tracker's change, the providers chosen, a digest of the files and numbers.
+    (path,) = (tmp_path / "out").glob("seq__grasptrack__appearance-off__depth-box-height_masks-box_*.rrd")
+    recorded = open_recording(path).properties.run
     if note is None:
         assert "assuming" not in out and recorded["camera_note"] == ""
     else:
@@ -88,7 +90,7 @@ def test_the_recording_keeps_voxel_size_and_cloud_counts(capsys, tmp_path: Path,
     code, _, err = run_cli(capsys, "run", "demo", "--frames", "8", "--record", "light", "--out", tmp_path,
                            "--no-progress")  # fmt: skip
     assert code == 0, err
-    recording = open_recording(tmp_path / "demo__grasptrack.rrd")
+    recording = open_recording(tmp_path / "demo__grasptrack__frames-8.rrd")
     # Chosen per frame: the property is NaN beside the rule, each frame's trace has its own edge.
     assert np.isnan(recording.properties.voxel_size) and recording.properties.depth_unit == "m"
     edges = {recording.trace(int(f)).voxel_size for f in recording.frames}
@@ -121,9 +123,8 @@ def test_a_stage_that_cannot_match_is_said_in_one_line(capsys, tmp_path: Path, c
     warning = next(line for line in out.splitlines() if "cannot match" in line)
     assert "the ocr stage's voxel IoU let none of its" in summary(out)
     assert "--ocr-track-cloud last_box_mask" in summary(out), warning
-    recorded = open_recording(
-        tmp_path / "dance__grasptrack__ocr-track-cloud-last_observed.rrd"
-    ).logged_property("stages")
+    (recording,) = tmp_path.glob("dance__grasptrack__ocr-track-cloud-last_observed*.rrd")
+    recorded = open_recording(recording).logged_property("stages")
     assert (
         recorded is not None and recorded["ocr"]["past_gate"] == 0 and recorded["ocr"]["box_candidates"] > 0
     )

@@ -17,6 +17,7 @@ from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, run_sequence
 from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import REPO
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.io.sources import open_sequences
@@ -150,7 +151,8 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
         "--no-progress",
     )
     assert code == 0, err
-    with (out / "components.csv").open() as handle:
+    # Named by the sequences and frames: a study of other sequences does not overwrite it.
+    with (out / f"demo__frames-{FRAMES}__components.csv").open() as handle:
         lines = list(csv.DictReader(handle))
     names = [line["row"] for line in lines]
     assert names == [row.name for row in study("components").rows]
@@ -166,7 +168,7 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
         assert line["sequences"] == "demo" and int(line["frames"]) == FRAMES
         assert float(line["tracker_fps"]) > 0
     assert lines[1]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
-    with Image.open(out / "components.png") as image:
+    with Image.open(out / f"demo__frames-{FRAMES}__components.png") as image:
         image.verify()
         assert image.format == "PNG" and image.size[0] > 400
     rows = json.loads((tmp_path / "components.json").read_text())["rows"]
@@ -241,9 +243,17 @@ def test_the_voxel_size_plot_draws_the_default_rule_beside_the_fixed_edges(capsy
         capsys, "ablate", "demo", "--study", "voxel-size", "--frames", 8, "--out", out, "--no-progress"
     )
     assert code == 0, err
-    with Image.open(out / "voxel-size.png") as image:
+    with Image.open(out / "demo__frames-8__voxel-size.png") as image:
         image.verify()
-    lines = list(csv.DictReader((out / "voxel-size.csv").open()))
+    lines = list(csv.DictReader((out / "demo__frames-8__voxel-size.csv").open()))
     assert [line["row"] for line in lines][:2] == ["default", "0.02"]
     first_row = next(line for line in stdout.splitlines() if line.startswith("│ "))
     assert first_row.startswith("│ default")
+
+
+def test_the_readmes_overview_table_has_the_rows_the_study_prints() -> None:
+    """Issue 25, item 13: the README's table had a row (`all (+DOCM) = grasptrack`) the CLI never prints."""
+    readme = (REPO / "README.md").read_text()
+    table = readme[readme.index("The paper's rows (`--study overview`") :].split("\n\n")[1]
+    rows = [line.split("|")[1].strip() for line in table.splitlines()[2:]]
+    assert [row.split("`")[1] for row in rows] == [row.name for row in study("overview").rows]
