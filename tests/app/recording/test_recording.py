@@ -19,7 +19,7 @@ from grasp_viewer.recording.layout import UNMATCHED_DETECTION_ID
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.scene_geometry import COVARIANCE_SIGMAS, strided_camera
 from grasp_viewer.recording.writer import DepthStorage, RecordingWriter
-from tests.helpers.walkers import TracedRun, traced_run
+from tests.helpers.walkers import SCENE_CONFIG, TracedRun, traced_run
 from tracker.config import TrackerConfig
 from tracker.decisions import decisions
 from tracker.io.mot import format_results
@@ -41,7 +41,10 @@ def strict_rerun():
 
 @pytest.fixture(scope="module")
 def run() -> TracedRun:
-    return traced_run(frames=30)
+    # OCR on the last observed clouds, so that the recording gets every kind of event: here the walkers
+    # reappear from behind an occluder, whose mask a box prompt on their last box returns (the default
+    # last_box_mask then recovers none of them; README, OCR's track shape).
+    return traced_run(frames=30, config=SCENE_CONFIG.replace(ocr_track_cloud="last_observed"))
 
 
 def write(run: TracedRun, path: Path, mode: str = "full", evaluated: bool = True, **options) -> Path:
