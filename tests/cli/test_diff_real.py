@@ -44,7 +44,7 @@ def diffed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     assert done.returncode == 0, done.stderr
     # Named by the providers chosen and a digest of the files given (output_names).
     (report,) = out.glob(
-        "TUD-Stadtmitte__detector-file_depth-box-height_masks-grabcut_reid-onnx_frames-90_*__diff.html"
+        f"TUD-Stadtmitte__detector-file_depth-box-height_masks-grabcut_reid-onnx_frames-{FRAMES}_*__diff.html"
     )
     return report, done.stdout
 

@@ -236,12 +236,14 @@ def test_an_exported_split_runs_on_its_own_depth_masks_and_camera(
     """Issue 25, item 9: `auto` uses the sequence's own files; an exported scenario's depth/, masks/ and
     camera.txt were not picked up, so `diff DIR` of exported scenes failed, asking for --depth."""
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    # --reid none: an exported scene has no embeddings and a fresh machine no ReID model.
     code, _, err = run_cli(
-        capsys, "diff", split, "--out", tmp_path / "out", "--workers", "1", "--record", "off", "--no-progress"
-    )
+        capsys, "diff", split, "--out", tmp_path / "out", "--workers", "1", "--record", "off",
+        "--no-progress", "--reid", "none",
+    )  # fmt: skip
     assert code == 0, err
     code, _, err = run_cli(capsys, "run", split / "crossing", "--frames", "3", "--record", "light", "--out",
-                           tmp_path / "run", "--no-progress")  # fmt: skip
+                           tmp_path / "run", "--no-progress", "--reid", "none")  # fmt: skip
     assert code == 0, err
     (path,) = (tmp_path / "run").glob("*.rrd")
     used = open_recording(path).properties.run["perception"]

@@ -22,7 +22,7 @@ from grasp_viewer.viewer.links import (
 )
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM
 from tests.helpers.served_report import get, served
-from tests.helpers.turnback import RUNS, record_scene, traced_scene
+from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
 from tests.helpers.web_viewer import (
     BLUEPRINT_DATASET,
     HAS_PLAYWRIGHT,
@@ -73,19 +73,21 @@ def test_the_served_report_links_each_switch_to_the_viewer_at_its_frame(report: 
     with served(report) as (port, services):
         page = get(port, "/")
         assert page.status == 200 and page.read().decode() == html
-        switches = [e for name in RUNS for e in traced_scene()[name].switches]
-        assert switches
-        for run, switch in [(n, s) for n in RUNS for s in traced_scene()[n].switches]:
-            link = report_link(report.parent / f"turnback__{run}.rrd", switch.frame)
+        # A switch links to where it was decided (SwitchEvent.decision_frame), not where CLEAR counts it.
+        events = [(n, e) for n in RUNS for e in scene_comparison().runs[n].events]
+        assert events and any(e.decision_frame != e.frame for _, e in events)
+        switches = [(n, e.decision_frame) for n, e in events]
+        for run, frame in switches:
+            link = report_link(report.parent / f"turnback__{run}.rrd", frame)
             assert f'href="{link.replace("&", "&amp;")}"' in html
             answer = get(port, "/" + link)
             assert answer.status == 302
             target = answer.getheader("Location")
-            assert target == services.url(f"turnback__{run}.rrd", switch.frame)
+            assert target == services.url(f"turnback__{run}.rrd", frame)
             data = urllib.parse.parse_qs(urllib.parse.urlsplit(target).query)["url"][0]
             dataset = services.dataset_ids[f"turnback__{run}.rrd"]
             assert data.startswith(f"{services.catalog}/dataset/{dataset}?segment_id=")
-            assert data.endswith(f"#when=frame@{switch.frame}")
+            assert data.endswith(f"#when=frame@{frame}")
         viewer = get(services.viewer_port, "/")
         assert viewer.status == 200 and b"re_viewer" in viewer.read()
         assert get(port, "/open?recording=../secret.rrd&frame=1").status == 404

@@ -94,14 +94,15 @@ def test_a_detection_with_an_empty_mask(policy: str, matched: bool, tracks_after
 
 
 def test_ocr_compares_with_the_last_observed_mask_and_not_a_birth_mask() -> None:
-    """A track lost for a frame is recovered in OCR on the mask of its last match; a track never matched
-    has no last observation, so its birth mask does not stand in for one."""
+    """With ocr_track_cloud=last_observed, a track lost for a frame is recovered in OCR on the mask of its
+    last match; a track never matched has no last observation, so its birth mask does not stand in for
+    one. (The default, last_box_mask, prompts this frame's masks at the last boxes: test_config_decisions.)"""
     walker = WALKERS[:1]
 
     def empty_prompts(boxes: np.ndarray) -> list[InstanceMask]:
         return [EMPTY] * len(boxes)
 
-    config = MASK_RUN.replace(empty_cloud="zero")
+    config = MASK_RUN.replace(empty_cloud="zero", ocr_track_cloud="last_observed")
     tracker = GraspTracker(config, trace=True)
     tracker.update(frame_inputs(walker, 0))
     tracker.update(frame_inputs(walker, 1))  # matched: the mask of frame 1 is its last

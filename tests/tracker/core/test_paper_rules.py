@@ -327,7 +327,11 @@ def test_the_depth_state_changes_outputs_on_the_approach_scenario() -> None:
     outputs = {}
     for depth_state in (True, False):
         # A fixed voxel edge: the default follows the depth's scale, which would hide the jitter's effect.
-        tracker = GraspTracker(GRASPTRACK.replace(depth_state=depth_state, voxel_size=0.2))
+        # OCR on last observed clouds: the decisions that differ are recoveries; with the default
+        # (last_box_mask, both clouds on this frame's depth) the outputs on this scene were equal for
+        # seeds 0-3 at 10 % and 20 % jitter, so the unit tests above guard the state itself.
+        config = GRASPTRACK.replace(depth_state=depth_state, voxel_size=0.2, ocr_track_cloud="last_observed")
+        tracker = GraspTracker(config)
         outputs[depth_state] = [tracker.update(inputs).tracks for inputs in frames]
     differing = sum(not np.array_equal(a, b) for a, b in zip(outputs[True], outputs[False], strict=True))
     assert differing > 0
