@@ -18,6 +18,15 @@ from pathlib import Path
 import numpy as np
 
 from grasp_viewer.recording.frame_view import FrameSource
+from grasp_viewer.report.counterfactuals import (
+    VERDICT_STYLE,
+    counterfactual_summary,
+    own_cue,
+    verdict_attributes,
+    verdict_cells,
+    verdict_headers,
+    verdict_legend,
+)
 from grasp_viewer.report.crops import crop_region, data_uri, render_crop, render_depth
 from grasp_viewer.report.html import STYLE, count_table, escape, number, table
 from grasp_viewer.support.output_files import write_text
@@ -62,6 +71,8 @@ def _summary(diff: DiffReport) -> str:
         parts.append("<p>The runs' assignments never diverge.</p>")
     if not diff.has_gt:
         parts.append('<p class="note">No ground truth: no ID switches, only where the runs diverge.</p>')
+    else:
+        parts.append(counterfactual_summary(diff))
     first = diff.runs[names[0]].config
     differing = diff.config_differences()
     items = []
@@ -89,34 +100,38 @@ def _viewer_cell(event: SwitchEvent, recordings: Mapping[str, Path], folder: Pat
 
 def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path) -> str:
     header = ["run", "frame", "GT id", "previous track", "new track", "stage", "divergence from", "only here"]
-    header += ["cause", "viewer"]
+    header += ["cause", *verdict_headers(), "viewer"]
     rows = []
     for run in diff.runs.values():
+        own = own_cue(run)
         for e in run.events:
             cause = "?" if e.cause is None else e.cause.cause
             cells = [
-                escape(e.run),
-                str(e.frame),
-                str(e.gt_id),
-                str(e.prev_track_id),
-                str(e.new_track_id),
-                escape(e.stage or "?"),
-                "–" if e.divergence_frame is None else str(e.divergence_frame),
-                f'<a href="#{_anchor(e)}">yes</a>' if e.only_in_run else "",
-                escape(CAUSES.get(cause, cause)),
-                _viewer_cell(e, recordings, folder),
+                f"<td>{c}</td>"
+                for c in (
+                    escape(e.run),
+                    str(e.frame),
+                    str(e.gt_id),
+                    str(e.prev_track_id),
+                    str(e.new_track_id),
+                    escape(e.stage or "?"),
+                    "–" if e.divergence_frame is None else str(e.divergence_frame),
+                    f'<a href="#{_anchor(e)}">yes</a>' if e.only_in_run else "",
+                    escape(CAUSES.get(cause, cause)),
+                )
             ]
+            cells += [*verdict_cells(e, own), f"<td>{_viewer_cell(e, recordings, folder)}</td>"]
             attributes = (
                 f'class="event{" only" if e.only_in_run else ""}" data-run="{escape(e.run)}" '
                 f'data-cause="{cause}" '
                 f'data-frame="{e.frame}" data-gt="{e.gt_id}" data-prev="{e.prev_track_id}" '
-                f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"'
+                f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"{verdict_attributes(e)}'
             )
-            rows.append(f"<tr {attributes}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-    head = "".join(f"<th>{h}</th>" for h in header)
+            rows.append(f"<tr {attributes}>{''.join(cells)}</tr>")
+    head = "".join(f"<th>{h}</th>" if not h.startswith("<") else h for h in header)
     if not rows:
         return "<p>No ID switches in either run.</p>"
-    return f'<table id="switches"><tr>{head}</tr>{"".join(rows)}</table>'
+    return f'<table id="switches"><tr>{head}</tr>{"".join(rows)}</table>{verdict_legend()}'
 
 
 def _causes_table(diff: DiffReport) -> str:
@@ -349,7 +364,7 @@ def render_report(
         body += ["<h2>Where the assignments diverge</h2>", _divergence_table(diff)]
     return (
         f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>'
-        f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>\n"
+        f"<style>{STYLE}{VERDICT_STYLE}</style></head><body>{''.join(body)}</body></html>\n"
     )
 
 

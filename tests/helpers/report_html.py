@@ -1,4 +1,5 @@
-"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources."""
+"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources, and the
+counterfactual verdicts."""
 
 from __future__ import annotations
 
@@ -6,21 +7,31 @@ from html.parser import HTMLParser
 
 
 class ReportParser(HTMLParser):
-    """The report's machine-readable parts: event rows, cards, per-run counts, image sources."""
+    """The report's machine-readable parts: event rows (each with its verdict cells' texts), cards, per-run
+    counts, image sources, each run's counterfactual counts and sentence."""
 
     def __init__(self) -> None:
         super().__init__()
         self.events: list[dict[str, str]] = []
+        self.verdict_texts: list[list[str]] = []
         self.cards: list[dict[str, str]] = []
         self.images: list[str] = []
         self.card_images: list[int] = []
         self.counts: dict[tuple[str, str], str] = {}
+        self.sentences: dict[str, str] = {}
         self._count: tuple[str, str] | None = None
+        self._verdict = False
+        self._sentence: str | None = None
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         values = {k: v or "" for k, v in attrs}
         if tag == "tr" and "event" in values.get("class", ""):
             self.events.append(values)
+            self.verdict_texts.append([])
+        elif tag == "td" and "verdict" in values.get("class", "").split():
+            self._verdict = True
+        elif tag == "p" and "data-cf-sentence" in values:
+            self._sentence = values["data-cf-sentence"]
         elif tag == "section" and values.get("class") == "card":
             self.cards.append(values)
             self.card_images.append(0)
@@ -36,11 +47,25 @@ class ReportParser(HTMLParser):
                 self._count = (f"cause:{values['data-cause']}", values["data-cause-run"])
             if "data-fragment-run" in values:
                 self._count = (f"fragment:{values['data-cause']}", values["data-fragment-run"])
+            if "data-cf-run" in values:
+                self._count = (
+                    f"verdict:{values['data-cue']}:{values['data-verdict']}",
+                    values["data-cf-run"],
+                )
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "td":
+            self._verdict = False
 
     def handle_data(self, data: str) -> None:
         if self._count is not None:
             self.counts[self._count] = data.strip()
             self._count = None
+        if self._verdict:
+            self.verdict_texts[-1].append(data.strip())
+        if self._sentence is not None:
+            self.sentences[self._sentence] = data
+            self._sentence = None
 
 
 def parse(text: str) -> ReportParser:
