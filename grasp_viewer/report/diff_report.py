@@ -1,13 +1,15 @@
 """The HTML failure report of a diff, for people who would rather look than read.
 
 One self-contained file (images embedded as JPEG data URIs, no scripts, no external resources): a
-summary (ID switches per run, those only one run makes, where the runs diverge, the config), every ID
-switch in a table, then one card per switch that only one run makes: image crops of the frame before
-(where the GT object was last matched to its previous track) and the switch frame, with the masks and
-the detection boxes of each run drawn and labelled with that run's track ids, the depth crop
-(colour-mapped), the cue values of the deciding pairs and the cost-matrix rows that decided it, with
-the chosen pair highlighted. Images come from a FrameSource (the recordings); without one the report
-says why there are none. Written atomically.
+summary (ID switches per run, those only one run makes, where the runs diverge, what each geometric
+cue would have done with each run's switches, the config), the causes per run, whose counts choose the
+rows shown (rows.py: CSS only), every ID switch in a table with a counterfactual verdict per cue
+(counterfactuals.py), every fragmentation, then one card per switch that only one run makes: image
+crops of the frame before (where the GT object was last matched to its previous track) and the switch
+frame, with the masks and the detection boxes of each run drawn and labelled with that run's track
+ids, the depth crop (colour-mapped), the cue values of the deciding pairs and the cost-matrix rows
+that decided it, with the chosen pair highlighted. Images come from a FrameSource (the recordings);
+without one the report says why there are none. Written atomically.
 """
 
 from __future__ import annotations
@@ -28,7 +30,18 @@ from grasp_viewer.report.counterfactuals import (
     verdict_legend,
 )
 from grasp_viewer.report.crops import crop_region, data_uri, render_crop, render_depth
-from grasp_viewer.report.html import STYLE, count_table, escape, number, table
+from grasp_viewer.report.html import STYLE, escape, number, table
+from grasp_viewer.report.rows import (
+    RowFilter,
+    filter_bar,
+    filter_count_table,
+    filter_inputs,
+    filter_style,
+    fragment_row_id,
+    row_filters,
+    switch_cause,
+    switch_row_id,
+)
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.fragment_causes import fragment_counts
 from grasp_viewer.triage.model import CAUSES, REASONS, CueRow, DiffReport, SwitchEvent
@@ -102,10 +115,10 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
     header = ["run", "frame", "GT id", "previous track", "new track", "stage", "divergence from", "only here"]
     header += ["cause", *verdict_headers(), "viewer"]
     rows = []
-    for run in diff.runs.values():
+    for i, run in enumerate(diff.runs.values()):
         own = own_cue(run)
         for e in run.events:
-            cause = "?" if e.cause is None else e.cause.cause
+            cause = switch_cause(e)
             cells = [
                 f"<td>{c}</td>"
                 for c in (
@@ -122,8 +135,8 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
             ]
             cells += [*verdict_cells(e, own), f"<td>{_viewer_cell(e, recordings, folder)}</td>"]
             attributes = (
-                f'class="event{" only" if e.only_in_run else ""}" data-run="{escape(e.run)}" '
-                f'data-cause="{cause}" '
+                f'id="{switch_row_id(i, e)}" class="event{" only" if e.only_in_run else ""}" '
+                f'data-run="{escape(e.run)}" data-run-index="{i}" data-cause="{cause}" '
                 f'data-frame="{e.frame}" data-gt="{e.gt_id}" data-prev="{e.prev_track_id}" '
                 f'data-new="{e.new_track_id}" data-only="{int(e.only_in_run)}"{verdict_attributes(e)}'
             )
@@ -134,17 +147,53 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
     return f'<table id="switches"><tr>{head}</tr>{"".join(rows)}</table>{verdict_legend()}'
 
 
-def _causes_table(diff: DiffReport) -> str:
-    """Cause x run: how many of each run's ID switches each cause explains."""
-    counts = {name: (name, cause_counts(run.events)) for name, run in diff.runs.items()}
-    return count_table({**CAUSES, "?": "?"}, counts, "cause-run")
+def _fragment_rows(diff: DiffReport) -> str:
+    """Every fragmentation of every run, a row each."""
+    header = ["run", "frame", "GT id", "track", "track before the gap", "last tracked", "gap", "cause"]
+    header.append("gap frames by reason")
+    rows = []
+    for i, run in enumerate(diff.runs.values()):
+        for f in run.fragments or ():
+            event = f.event
+            reasons = ", ".join(f"{REASONS[r]} {n}" for r, n in f.reasons.items() if n)
+            cells = [escape(run.name), event.frame, event.gt_id, event.tracker_id, event.prev_tracker_id]
+            cells += [event.prev_match_frame, f.gap, escape(REASONS[f.cause]), escape(reasons)]
+            attributes = (
+                f'id="{fragment_row_id(i, f)}" class="fragment" data-run="{escape(run.name)}" '
+                f'data-run-index="{i}" data-cause="{f.cause}" data-frame="{event.frame}" '
+                f'data-gt="{event.gt_id}"'
+            )
+            rows.append(f"<tr {attributes}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    if not rows:
+        return ""
+    head = "".join(f"<th>{h}</th>" for h in header)
+    return (
+        f"<details><summary>{len(rows)} fragmentations, a row each</summary>"
+        f'<table id="fragmentations"><tr>{head}</tr>{"".join(rows)}</table></details>'
+    )
 
 
-def _fragments_table(diff: DiffReport) -> str:
+def _causes_by_run(diff: DiffReport) -> list[dict[str, int]]:
+    """Each run's ID switches and fragmentations by cause (the ids of the two never coincide)."""
+    return [
+        {**cause_counts(run.events), **fragment_counts(run.fragments or ())} for run in diff.runs.values()
+    ]
+
+
+def _causes_table(diff: DiffReport, offered: set[RowFilter]) -> str:
+    """Cause x run: how many of each run's ID switches each cause explains, each count a filter."""
+    columns = [(i, run.name, run.name, cause_counts(run.events)) for i, run in enumerate(diff.runs.values())]
+    return filter_count_table({**CAUSES, "?": "?"}, columns, "cause-run", offered)
+
+
+def _fragments_table(diff: DiffReport, offered: set[RowFilter]) -> str:
     """Cause x run: how many of each run's fragmentations each cause explains ("" when unknown)."""
-    runs = {name: run.fragments for name, run in diff.runs.items() if run.fragments is not None}
-    counts = {name: (f"{name} ({len(f)})", fragment_counts(f)) for name, f in runs.items()}
-    return count_table(REASONS, counts, "fragment-run")
+    columns = [
+        (i, run.name, f"{run.name} ({len(run.fragments)})", fragment_counts(run.fragments))
+        for i, run in enumerate(diff.runs.values())
+        if run.fragments is not None
+    ]
+    return filter_count_table(REASONS, columns, "fragment-run", offered) if columns else ""
 
 
 def _divergence_table(diff: DiffReport) -> str:
@@ -347,24 +396,30 @@ def render_report(
         for i in sorted(range(len(events)), key=lambda i: (_before_frame(events[i]), events[i].frame))
     }
     cards = "".join(rendered[i] for i in range(len(events)))
-    body = [f"<h1>{escape(title)}</h1>", _summary(diff)]
+    filters = row_filters(_causes_by_run(diff)) if diff.has_gt else []
+    offered = set(filters)
+    body = [filter_inputs(filters), f"<h1>{escape(title)}</h1>", _summary(diff)]
     if no_images:
         body.append(f'<p class="note">{escape(no_images)}</p>')
-    body += ["<h2>ID switches</h2>", _events_table(diff, recordings or {}, folder)]
     if diff.has_gt:
-        body += ["<h3>Causes (README: Causes of ID switches)</h3>", _causes_table(diff)]
-        fragments = _fragments_table(diff)
+        body += ["<h2>Causes (README: Causes of ID switches)</h2>", filter_bar(runs)]
+        body.append(_causes_table(diff, offered))
+        fragments = _fragments_table(diff, offered)
         if fragments:
             body += ["<h3>Fragmentations and their causes (README: Causes of fragmentations)</h3>", fragments]
+    body += ["<h2>ID switches</h2>", _events_table(diff, recordings or {}, folder)]
+    if diff.has_gt:
+        body.append(_fragment_rows(diff))
     if cards:
         body += ["<h2>Switches only one run makes</h2>", cards]
     elif diff.has_gt:
         body.append("<p>Both runs make the same ID switches.</p>")
     if diff.divergences:
         body += ["<h2>Where the assignments diverge</h2>", _divergence_table(diff)]
+    style = "".join([STYLE, VERDICT_STYLE, filter_style(filters)])
     return (
         f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>'
-        f"<style>{STYLE}{VERDICT_STYLE}</style></head><body>{''.join(body)}</body></html>\n"
+        f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n"
     )
 
 

@@ -1,6 +1,6 @@
 """The pieces every HTML page of this tool is made of: one style sheet, escaping, numbers, tables, and the
-cause x run table of counts that the diff report and the split's index both show. Pages are one
-self-contained file each: no scripts, no external resources."""
+cause x run table of counts of the split's index (the diff report's counts choose its rows: rows.py).
+Pages are one self-contained file each: no scripts, no external resources."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources, and the
-counterfactual verdicts."""
+"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources, the
+counterfactual verdicts, the filter's inputs and labels."""
 
 from __future__ import annotations
 
@@ -7,29 +7,45 @@ from html.parser import HTMLParser
 
 
 class ReportParser(HTMLParser):
-    """The report's machine-readable parts: event rows (each with its verdict cells' texts), cards, per-run
-    counts, image sources, each run's counterfactual counts and sentence."""
+    """The report's machine-readable parts: event rows (each with its verdict cells' texts), fragmentation
+    rows, cards, per-run counts, image sources, each run's counterfactual counts and sentence; the ids of
+    every element, every link, the filter's inputs and what each label is for."""
 
     def __init__(self) -> None:
         super().__init__()
         self.events: list[dict[str, str]] = []
         self.verdict_texts: list[list[str]] = []
+        self.fragments: list[dict[str, str]] = []
         self.cards: list[dict[str, str]] = []
         self.images: list[str] = []
         self.card_images: list[int] = []
         self.counts: dict[tuple[str, str], str] = {}
         self.sentences: dict[str, str] = {}
+        self.ids: set[str] = set()
+        self.inputs: list[dict[str, str]] = []
+        self.labels: list[str] = []
+        self.links: list[str] = []
         self._count: tuple[str, str] | None = None
         self._verdict = False
         self._sentence: str | None = None
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         values = {k: v or "" for k, v in attrs}
+        if "id" in values:
+            self.ids.add(values["id"])
+        if "href" in values:
+            self.links.append(values["href"])
         if tag == "tr" and "event" in values.get("class", ""):
             self.events.append(values)
             self.verdict_texts.append([])
+        elif tag == "tr" and values.get("class") == "fragment":
+            self.fragments.append(values)
         elif tag == "td" and "verdict" in values.get("class", "").split():
             self._verdict = True
+        elif tag == "input":
+            self.inputs.append(values)
+        elif tag == "label":
+            self.labels.append(values["for"])
         elif tag == "p" and "data-cf-sentence" in values:
             self._sentence = values["data-cf-sentence"]
         elif tag == "section" and values.get("class") == "card":
