@@ -1,15 +1,17 @@
 """The HTML failure report of a diff, for people who would rather look than read.
 
-One self-contained file (images embedded as JPEG data URIs, no scripts, no external resources): a
-summary (ID switches per run, those only one run makes, where the runs diverge, what each geometric
-cue would have done with each run's switches, the config), the causes per run, whose counts choose the
-rows shown (rows.py: CSS only), every ID switch in a table with a counterfactual verdict per cue
-(counterfactuals.py), every fragmentation, then one card per switch that only one run makes: image
-crops of the frame before (where the GT object was last matched to its previous track) and the switch
-frame, with the masks and the detection boxes of each run drawn and labelled with that run's track
-ids, the depth crop (colour-mapped), the cue values of the deciding pairs and the cost-matrix rows
-that decided it, with the chosen pair highlighted. Images come from a FrameSource (the recordings);
-without one the report says why there are none. Written atomically.
+One self-contained file (images embedded as JPEG data URIs, pictures as inline SVG, no scripts, no
+external resources): a summary (ID switches per run, those only one run makes, where the runs
+diverge, what each geometric cue would have done with each run's switches, the config), the pictures
+(timelines.py: an identity timeline per ground-truth object, the switches per 50 frames), the causes
+per run, whose counts choose the rows and markers shown (rows.py: CSS only), every ID switch in a
+table with a counterfactual verdict per cue (counterfactuals.py), every fragmentation, then one card
+per switch that only one run makes: image crops of the frame before (where the GT object was last
+matched to its previous track) and the switch frame, with the masks and the detection boxes of each
+run drawn and labelled with that run's track ids, the depth crop (colour-mapped), the cue values of
+the deciding pairs and the cost-matrix rows that decided it, with the chosen pair highlighted. Images
+come from a FrameSource (the recordings); without one the report says why there are none. Written
+atomically.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from grasp_viewer.report.rows import (
     switch_cause,
     switch_row_id,
 )
+from grasp_viewer.report.timelines import TIMELINE_STYLE, identity_timelines, switch_bars
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.fragment_causes import fragment_counts
 from grasp_viewer.triage.model import CAUSES, REASONS, CueRow, DiffReport, SwitchEvent
@@ -148,7 +151,7 @@ def _events_table(diff: DiffReport, recordings: Mapping[str, Path], folder: Path
 
 
 def _fragment_rows(diff: DiffReport) -> str:
-    """Every fragmentation of every run, a row each."""
+    """Every fragmentation of every run, a row each (what the timelines' dots link to)."""
     header = ["run", "frame", "GT id", "track", "track before the gap", "last tracked", "gap", "cause"]
     header.append("gap frames by reason")
     rows = []
@@ -402,6 +405,8 @@ def render_report(
     if no_images:
         body.append(f'<p class="note">{escape(no_images)}</p>')
     if diff.has_gt:
+        body += ['<h2 id="timelines">Identity timelines</h2>', identity_timelines(diff)]
+        body += ["<h3>ID switches per 50 frames</h3>", switch_bars(diff)]
         body += ["<h2>Causes (README: Causes of ID switches)</h2>", filter_bar(runs)]
         body.append(_causes_table(diff, offered))
         fragments = _fragments_table(diff, offered)
@@ -416,7 +421,7 @@ def render_report(
         body.append("<p>Both runs make the same ID switches.</p>")
     if diff.divergences:
         body += ["<h2>Where the assignments diverge</h2>", _divergence_table(diff)]
-    style = "".join([STYLE, VERDICT_STYLE, filter_style(filters)])
+    style = "".join([STYLE, VERDICT_STYLE, TIMELINE_STYLE, filter_style(filters)])
     return (
         f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>'
         f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n"

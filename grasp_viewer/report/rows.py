@@ -1,10 +1,10 @@
-"""The report's event rows (ID switches, fragmentations): their ids, and a filter that shows only some of
-them, in CSS alone.
+"""The report's event rows (ID switches, fragmentations) and the markers that stand for them in the
+timelines: their ids, which the markers link to, and a filter that shows only some of them, in CSS alone.
 
 The filter is one group of hidden radio inputs: `all` (checked), a cause, a run, or a cause in a run.
 Labels for them sit anywhere in the page (the cause x run count tables, the bar above the switch
-table); a `body:has(#input:checked)` rule per input hides every row the choice leaves out. Rows
-carry data-cause and data-run-index (the run's position, so that run names, which may
+table); a `body:has(#input:checked)` rule per input hides every row and marker the choice leaves out.
+Rows and markers carry data-cause and data-run-index (the run's position, so that run names, which may
 hold any character, never enter the style sheet).
 """
 
@@ -18,7 +18,7 @@ from grasp_viewer.triage.model import ExplainedFragment, SwitchEvent
 
 UNKNOWN_CAUSE = "?"
 """The data-cause of a switch whose cause is unknown."""
-FILTERED = "tr.event, tr.fragment"
+FILTERED = "tr.event, tr.fragment, a.marker"
 """What the filter shows or hides."""
 
 
@@ -91,7 +91,7 @@ def filter_inputs(filters: Iterable[RowFilter]) -> str:
 def filter_style(filters: Iterable[RowFilter]) -> str:
     """The style sheet of the filter: the inputs hidden, a label that chooses shown as a control, the
     checked one dark, and what each input leaves out hidden; a row a link leads to is shown whatever the
-    filter (a link into a hidden row would otherwise go nowhere)."""
+    filter (a marker's link into a hidden row would otherwise go nowhere)."""
     rules = [f.rules() for f in filters]
     return "\n".join(
         [
@@ -114,9 +114,10 @@ def filter_label(choice: RowFilter, text: str, title: str = "") -> str:
 
 def filter_bar(runs: Sequence[str]) -> str:
     """Show: all, or one run's rows (a cause, or a cause in a run: the count tables' labels)."""
-    chips = [filter_label(ALL, "all", "every row")]
+    chips = [filter_label(ALL, "all", "every row and marker")]
     chips += [
-        filter_label(RowFilter(None, i), escape(name), f"only {name}'s rows") for i, name in enumerate(runs)
+        filter_label(RowFilter(None, i), escape(name), f"only {name}'s rows and markers")
+        for i, name in enumerate(runs)
     ]
     return (
         f'<p class="filter-bar">Show: {" · ".join(chips)} — or a cause, or a cause in one run, in the '

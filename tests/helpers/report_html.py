@@ -1,5 +1,5 @@
-"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources, the
-counterfactual verdicts, the filter's inputs and labels."""
+"""Reads the diff's HTML report back for tests: event rows, cards, per-run counts, image sources, and its
+pictures: timeline lanes and markers, switch bars, counterfactual verdicts, the filter's inputs and labels."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ from html.parser import HTMLParser
 
 class ReportParser(HTMLParser):
     """The report's machine-readable parts: event rows (each with its verdict cells' texts), fragmentation
-    rows, cards, per-run counts, image sources, each run's counterfactual counts and sentence; the ids of
-    every element, every link, the filter's inputs and what each label is for."""
+    rows, cards, per-run counts, image sources; the timelines' lanes ((gt id, run index) -> its stretches
+    (first, last, track)) and markers, the switch bars, each run's counterfactual counts and sentence;
+    the ids of every element, the filter's inputs and what each label is for."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -20,12 +21,16 @@ class ReportParser(HTMLParser):
         self.images: list[str] = []
         self.card_images: list[int] = []
         self.counts: dict[tuple[str, str], str] = {}
+        self.lanes: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
+        self.markers: list[dict[str, str]] = []
+        self.bars: list[dict[str, str]] = []
         self.sentences: dict[str, str] = {}
         self.ids: set[str] = set()
         self.inputs: list[dict[str, str]] = []
         self.labels: list[str] = []
         self.links: list[str] = []
         self._count: tuple[str, str] | None = None
+        self._lane: tuple[int, int] | None = None
         self._verdict = False
         self._sentence: str | None = None
 
@@ -42,6 +47,16 @@ class ReportParser(HTMLParser):
             self.fragments.append(values)
         elif tag == "td" and "verdict" in values.get("class", "").split():
             self._verdict = True
+        elif tag == "g" and values.get("class") == "lane":
+            self._lane = (int(values["data-gt"]), int(values["data-run-index"]))
+            self.lanes[self._lane] = []
+        elif tag == "rect" and self._lane is not None and "data-track" in values:
+            stretch = (int(values["data-first"]), int(values["data-last"]), int(values["data-track"]))
+            self.lanes[self._lane].append(stretch)
+        elif tag == "a" and "marker" in values.get("class", "").split():
+            self.markers.append(values)
+        elif tag == "rect" and "data-count" in values:
+            self.bars.append(values)
         elif tag == "input":
             self.inputs.append(values)
         elif tag == "label":
@@ -70,7 +85,9 @@ class ReportParser(HTMLParser):
                 )
 
     def handle_endtag(self, tag: str) -> None:
-        if tag == "td":
+        if tag == "g":
+            self._lane = None
+        elif tag == "td":
             self._verdict = False
 
     def handle_data(self, data: str) -> None:

@@ -1,21 +1,26 @@
-"""The report's pictures and filters say what the diff says: the counterfactual verdicts per switch and
-per run, a row per fragmentation; the page stays self-contained, and its CSS-only filter works in
-Chromium."""
+"""The report's pictures and filters say what the diff says: identity timelines that are CLEAR's matches,
+a marker per switch and fragmentation, bars that add up to the switches, the counterfactual verdicts
+per switch and per run, a row per fragmentation; the page stays self-contained, and its CSS-only
+filter works in Chromium."""
 
 from __future__ import annotations
 
 import re
+from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from grasp_viewer.report.counterfactuals import VERDICT_MEANINGS, own_cue
-from grasp_viewer.report.diff_report import write_report
+from grasp_viewer.report.diff_report import render_report, write_report
 from grasp_viewer.report.rows import RowFilter, switch_cause
+from grasp_viewer.report.timelines import BIN_FRAMES, MISSED, identity_segments
 from grasp_viewer.triage.model import CAUSES, REASONS, DiffReport
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, run_in_page
 from tests.helpers.dance_diff import dance_diff
 from tests.helpers.report_html import ReportParser, parse
+from tests.helpers.turnback import scene_comparison
 from tracker.counterfactual import VERDICTS
 from tracker.trace import GEOMETRIC_CUES
 
@@ -38,13 +43,94 @@ def parsed(page: Path) -> ReportParser:
 
 
 def test_the_scene_has_what_the_pictures_show(diff: DiffReport) -> None:
-    """Three runs, each with switches of more than one cause and fragmentations: if the tracker changes
-    so that the scene no longer has them, the tests below prove less."""
-    assert len(diff.runs) == 3
+    """Three runs, each with switches of more than one cause, fragmentations and matches: if the tracker
+    changes so that the scene no longer has them, the tests below prove less."""
+    assert len(diff.runs) == 3 and diff.present is not None
     for run in diff.runs.values():
-        assert run.fragments and len({switch_cause(e) for e in run.events}) > 1
+        assert run.matches is not None and run.fragments
+        assert len({switch_cause(e) for e in run.events}) > 1
     verdicts = {v for run in diff.runs.values() for e in run.events for v in e.counterfactual.values()}
     assert {"kept", "same"} <= verdicts
+
+
+def test_the_lanes_are_run_length_encoded_present_frames() -> None:
+    # GT 1: frames 1-10, track 5 then a miss, track 5 again, track 7; GT 2: frames 3-4 and 8-9 (absent
+    # between), all track 2.
+    present = np.array([[f, 1] for f in range(1, 11)] + [[3, 2], [4, 2], [8, 2], [9, 2]])
+    matches = np.array(
+        [[f, 1, 5] for f in (1, 2, 3, 6, 7, 8)] + [[9, 1, 7], [10, 1, 7]] + [[f, 2, 2] for f in (3, 4, 8, 9)]
+    )
+    lanes = identity_segments(present[::-1], matches[::-1])  # in any order
+    stretches = list(zip(lanes.gt_ids, lanes.first, lanes.last, lanes.track_ids, strict=True))
+    assert [tuple(map(int, s)) for s in stretches] == [
+        (1, 1, 3, 5),
+        (1, 4, 5, MISSED),
+        (1, 6, 8, 5),
+        (1, 9, 10, 7),
+        (2, 3, 4, 2),
+        (2, 8, 9, 2),
+    ]
+    assert identity_segments(present, np.empty((0, 3))).track_ids.tolist() == [MISSED, MISSED, MISSED]
+    assert identity_segments(np.empty((0, 2)), matches).gt_ids.size == 0
+
+
+def test_every_lane_is_clears_matches(diff: DiffReport, parsed: ReportParser) -> None:
+    """For each object and run, the coloured frames and their tracks are exactly CLEAR's matches, the
+    hatched ones the rest of the object's present frames; every object has its lanes on the page."""
+    assert diff.present is not None
+    objects = sorted(set(diff.present[:, 1].tolist()))
+    assert sorted({gt for gt, _ in parsed.lanes}) == objects
+    for i, run in enumerate(diff.runs.values()):
+        assert run.matches is not None
+        for gt in objects:
+            stretches = parsed.lanes[(gt, i)]
+            covered = {f: t for first, last, t in stretches if t != MISSED for f in range(first, last + 1)}
+            missed = [f for first, last, t in stretches if t == MISSED for f in range(first, last + 1)]
+            mine = run.matches[run.matches[:, 1] == gt]
+            assert covered == dict(zip(mine[:, 0].tolist(), mine[:, 2].tolist(), strict=True))
+            present = diff.present[diff.present[:, 1] == gt, 0].tolist()
+            assert sorted([*covered, *missed]) == sorted(present)
+
+
+def test_a_marker_per_switch_and_fragmentation_linking_to_its_row(
+    diff: DiffReport, parsed: ReportParser
+) -> None:
+    want = []
+    for i, run in enumerate(diff.runs.values()):
+        want += [("switch", i, e.frame, e.gt_id, switch_cause(e)) for e in run.events]
+        want += [("fragment", i, f.event.frame, f.event.gt_id, f.cause) for f in run.fragments or ()]
+    got = [
+        (
+            m["class"].split()[1],
+            int(m["data-run-index"]),
+            int(m["data-frame"]),
+            int(m["data-gt"]),
+            m["data-cause"],
+        )
+        for m in parsed.markers
+    ]
+    assert sorted(got) == sorted(want)
+    assert len(parsed.markers) == sum(len(r.events) + len(r.fragments or ()) for r in diff.runs.values())
+    rows = {r["id"]: r for r in [*parsed.events, *parsed.fragments]}
+    for marker in parsed.markers:
+        row = rows[marker["href"].removeprefix("#")]
+        assert (row["data-run-index"], row["data-frame"], row["data-gt"], row["data-cause"]) == (
+            marker["data-run-index"],
+            marker["data-frame"],
+            marker["data-gt"],
+            marker["data-cause"],
+        )
+
+
+def test_the_bars_add_up_to_each_runs_switches(diff: DiffReport, parsed: ReportParser) -> None:
+    for i, run in enumerate(diff.runs.values()):
+        bars = sorted(
+            (int(b["data-bin"]), int(b["data-count"])) for b in parsed.bars if b["data-run-index"] == str(i)
+        )
+        assert sum(count for _, count in bars) == len(run.events) == run.idsw
+        per_bin = Counter((e.frame - 1) // BIN_FRAMES for e in run.events)
+        assert bars == [(b, per_bin[b]) for b in range(len(bars))]
+        assert len(bars) == -(-diff.frames_compared // BIN_FRAMES)
 
 
 def test_the_cue_columns_are_each_switchs_counterfactual(diff: DiffReport, parsed: ReportParser) -> None:
@@ -102,14 +188,23 @@ def test_the_page_is_self_contained(page: Path, parsed: ReportParser) -> None:
     assert re.findall(r"url\((?!#)", text) == []
 
 
+def test_without_matches_the_report_says_why_it_has_no_timelines() -> None:
+    """A diff whose runs' matches are unknown (as of two recordings) still has its bars and verdicts."""
+    diff = scene_comparison()
+    assert diff.present is None and diff.has_gt
+    parsed = parse(render_report(diff, None))
+    assert "no-timelines" in parsed.ids and not parsed.lanes and not parsed.markers
+    assert sum(int(b["data-count"]) for b in parsed.bars) == sum(len(r.events) for r in diff.runs.values())
+
+
 # The filter in a real render: each label clicked in turn, and what the browser then shows of the rows
-# (the fragmentation rows' <details> opened first, so that they could show).
+# and markers (the fragmentation rows' <details> opened first, so that they could show).
 FILTER_SCRIPT = """
 document.querySelectorAll('details').forEach(d => { d.open = true; });
-const shown = () => [...document.querySelectorAll('tr.event, tr.fragment')]
+const kind = e => e.tagName === 'TR' ? e.className.split(' ')[0] : 'marker-' + e.classList[1];
+const shown = () => [...document.querySelectorAll('tr.event, tr.fragment, a.marker')]
   .filter(e => e.getClientRects().length > 0)
-  .map(e => [e.className.split(' ')[0], +e.dataset.runIndex, e.dataset.cause, +e.dataset.frame,
-    +e.dataset.gt].join(' '));
+  .map(e => [kind(e), +e.dataset.runIndex, e.dataset.cause, +e.dataset.frame, +e.dataset.gt].join(' '));
 const result = {};
 for (const input of document.querySelectorAll('.filters input')) {
   document.querySelector(`label[for="${input.id}"]`).click();
@@ -122,11 +217,16 @@ return result;
 
 
 def filtered_items(diff: DiffReport) -> list[tuple[str, int, str, int, int]]:
-    """(kind, run index, cause, frame, gt id) of everything the filter shows or hides."""
+    """(kind, run index, cause, frame, gt id) of everything the filter shows or hides: the rows and the
+    timelines' markers."""
     items = []
     for i, run in enumerate(diff.runs.values()):
-        items += [("event", i, switch_cause(e), e.frame, e.gt_id) for e in run.events]
-        items += [("fragment", i, f.cause, f.event.frame, f.event.gt_id) for f in run.fragments or ()]
+        for e in run.events:
+            items += [(kind, i, switch_cause(e), e.frame, e.gt_id) for kind in ("event", "marker-switch")]
+        for f in run.fragments or ():
+            items += [
+                (kind, i, f.cause, f.event.frame, f.event.gt_id) for kind in ("fragment", "marker-fragment")
+            ]
     return items
 
 
