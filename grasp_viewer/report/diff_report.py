@@ -405,8 +405,11 @@ def render_report(
     if no_images:
         body.append(f'<p class="note">{escape(no_images)}</p>')
     if diff.has_gt:
-        body += ['<h2 id="timelines">Identity timelines</h2>', identity_timelines(diff)]
-        body += ["<h3>ID switches per 50 frames</h3>", switch_bars(diff)]
+        body += [
+            '<section id="pictures"><h2 id="timelines">Identity timelines</h2>',
+            identity_timelines(diff),
+        ]
+        body += ["<h3>ID switches per 50 frames</h3>", switch_bars(diff), "</section>"]
         body += ["<h2>Causes (README: Causes of ID switches)</h2>", filter_bar(runs)]
         body.append(_causes_table(diff, offered))
         fragments = _fragments_table(diff, offered)

@@ -50,3 +50,12 @@ def loaded_images(page: Path, scratch: Path) -> tuple[int, int]:
     """(images, images not loaded) of the HTML file `page` in headless Chromium."""
     images, broken = run_in_page(page, scratch, _IMAGES)
     return int(images), int(broken)
+
+
+def screenshot(page: Path, out: Path, scratch: Path, width: int, height: int) -> None:
+    """A PNG of the HTML file `page` in a headless Chromium window of width x height pixels."""
+    assert CHROMIUM is not None
+    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--no-first-run"]
+    command += [f"--user-data-dir={scratch / 'profile'}", f"--window-size={width},{height}"]
+    command += [f"--screenshot={out}", page.as_uri()]
+    subprocess.run(command, capture_output=True, timeout=120, check=True)

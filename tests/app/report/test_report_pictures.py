@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grasp_viewer.recording.scene_geometry import track_colors
 from grasp_viewer.report.counterfactuals import VERDICT_MEANINGS, own_cue
 from grasp_viewer.report.diff_report import render_report, write_report
 from grasp_viewer.report.rows import RowFilter, switch_cause
@@ -20,6 +21,7 @@ from grasp_viewer.triage.model import CAUSES, REASONS, DiffReport
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, run_in_page
 from tests.helpers.dance_diff import dance_diff
 from tests.helpers.report_html import ReportParser, parse
+from tests.helpers.report_pictures import pictures_png
 from tests.helpers.turnback import scene_comparison
 from tracker.counterfactual import VERDICTS
 from tracker.trace import GEOMETRIC_CUES
@@ -253,3 +255,18 @@ def test_the_css_filter_shows_just_the_chosen_rows_in_chromium(
             assert result[choice]["height"] < result["filter-all"]["height"], choice
     everything = sorted(" ".join(map(str, item)) for item in items)
     assert sorted(result["filter-all"]["shown"]) == everything == sorted(result["again"]["shown"])
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+def test_chromium_draws_each_lane_in_its_tracks_colours(
+    parsed: ReportParser, page: Path, tmp_path: Path
+) -> None:
+    picture = pictures_png(page, tmp_path / "pictures.png")
+    drawn = {tuple(c) for c in np.unique(picture.reshape(-1, 3), axis=0).tolist()}
+    # The lanes shown open: those of the objects with a marker (the others are under a closed <details>).
+    shown = {int(m["data-gt"]) for m in parsed.markers}
+    tracks = {
+        t for (gt, _), stretches in parsed.lanes.items() if gt in shown for *_, t in stretches if t != MISSED
+    }
+    colours = {tuple(c) for c in track_colors(np.array(sorted(tracks))).tolist()}
+    assert len(colours) > 5 and colours <= drawn
