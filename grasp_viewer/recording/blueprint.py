@@ -96,7 +96,7 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="paused"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
     )
 
 
@@ -132,5 +132,5 @@ def side_by_side_blueprint(configs: Mapping[str, Mapping[str, Any]], *, with_ima
         rrb.Horizontal(*columns, differences, column_shares=[5] * len(columns) + [2]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="paused"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
     )

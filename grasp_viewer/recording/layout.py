@@ -20,7 +20,7 @@ sequence's frame number, 1-based for MOT):
     /world/camera/tracks/<id>/points        Points3D, the track's cloud (full mode)
     /world/camera/tracks/<id>/voxels        Boxes3D, its occupied voxels (full mode)
     /world/camera/tracks/<id>/covariance    Ellipsoids3D, KF (x, y, d) 2-sigma in camera space
-                                            (the subtree is Clear'ed on the first frame without the track)
+                                            (each cleared on the first frame without the track)
     /tracks/<id>/kf                         AnyValues: predicted and posterior state and covariance, ...
     /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, its sigma, centre sigma, DANC)
     /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
@@ -105,6 +105,11 @@ exist only with the 9-d depth state."""
 GEOMETRIC_CUES = ("iou2d", "voxel_iou")
 FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
 """Stage-1 cue views, the decisive total first (the appearance weight is left to the selection panel)."""
+
+
+TRACK_PARTS = ("points", "voxels", "covariance")
+"""The entities under track_path(id) in a full recording; a light one has the covariance only."""
+LIGHT_TRACK_PARTS = ("covariance",)
 
 
 def track_path(track_id: int) -> str:

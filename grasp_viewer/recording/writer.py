@@ -59,6 +59,7 @@ from grasp_viewer.recording.layout import (
     IMAGE,
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
+    LIGHT_TRACK_PARTS,
     MASKS,
     MATRIX_TABLE,
     PARTIAL_SUFFIX,
@@ -67,6 +68,7 @@ from grasp_viewer.recording.layout import (
     SUMMARY,
     TIMELINE,
     TRACK_BOXES,
+    TRACK_PARTS,
     UNMATCHED_DETECTION_ID,
     WORLD,
     association_path,
@@ -389,7 +391,9 @@ class RecordingWriter:
         """Clear the tracks that are gone; keep each live track's filter and ellipsoid for sending."""
         live = {t.track_id for t in trace.tracks}
         for track_id in sorted(self._live_tracks - live):
-            self._rec.log(track_path(track_id), rr.Clear(recursive=True))
+            # Flat clears of each entity the track has (Rerun 0.47 deprecates recursive ones).
+            for part in TRACK_PARTS if self._with_images else LIGHT_TRACK_PARTS:
+                self._rec.log(f"{track_path(track_id)}/{part}", rr.Clear(recursive=False))
         self._live_tracks = live
         if not trace.tracks:
             return

@@ -101,7 +101,7 @@ def test_properties_hold_config_sequence_versions_and_mode(run: TracedRun, full:
     assert props.source == "scenario:walkers"
     assert props.camera == run.camera
     assert props.mode == "full" and props.depth_unit == "m"
-    assert props.versions["rerun_sdk"] == rr.__version__ == "0.41.0"
+    assert props.versions["rerun_sdk"] == rr.__version__
     assert {"grasp_viewer", "numpy", "python"} <= set(props.versions)
     assert props.run == {"preset": "grasptrack", "variant": "max_age=8"}
     assert full.logged_property("metrics") == METRICS and full.logged_property("absent") is None
@@ -296,11 +296,13 @@ def test_tracks_and_detections(run: TracedRun, full: Recording) -> None:
 
 def test_a_dead_track_is_cleared_in_the_3d_view(full: Recording) -> None:
     # The viewer's latest-at would keep a dead track's cloud forever; this reads the layout directly.
-    clears = [
-        chunk.to_record_batch().column("frame").to_pylist()
-        for chunk in rr.chunk.RrdReader(full.path).store().stream().filter(content="/world/camera/tracks/4")
-    ]
-    assert clears == [[16]]
+    # Flat clears of each of its entities (Rerun 0.47 deprecates recursive ones).
+    stream = rr.chunk.RrdReader(full.path).store().stream()
+    clears = {
+        chunk.entity_path: chunk.to_record_batch().column("frame").to_pylist()
+        for chunk in stream.filter(content="/world/camera/tracks/4/**", components="Clear:is_recursive")
+    }
+    assert clears == {f"/world/camera/tracks/4/{part}": [16] for part in ("points", "voxels", "covariance")}
     assert full.points(16, 4) is None and full.covariance(16, 4) is None
 
 
