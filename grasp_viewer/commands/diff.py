@@ -30,7 +30,8 @@ from grasp_viewer.triage.service import (
     one_sequence,
     output_stem,
 )
-from grasp_viewer.viewer.serve import serve_report
+from grasp_viewer.viewer.ports import MAX_PORT, chosen_port
+from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
 from tracker.errors import InputError
 from tracker.io.outputs import reserve_outputs
 
@@ -86,8 +87,16 @@ def diff_command(
         ),
     ] = False,
     serve_port: Annotated[
-        int, typer.Option("--serve-port", help="HTTP port of the served report (0 picks a free one).")
-    ] = 8765,
+        int | None,
+        typer.Option(
+            "--serve-port",
+            min=0,
+            max=MAX_PORT,
+            help=f"HTTP port of the served report: default {DEFAULT_REPORT_PORT}, or a free one when it is "
+            "taken; 0 picks a free one.",
+            show_default=False,
+        ),
+    ] = None,
     backend: Annotated[
         str,
         typer.Option(
@@ -123,6 +132,8 @@ def diff_command(
     """Run 2D-IoU and voxel-IoU association on the same perception (or compare two recordings) and list
     the ID switches each makes that the other does not, with the cue values behind each decision."""
     given = targets or ["demo"]
+    if serve:  # a port that is taken fails now, not after the runs
+        chosen_port("--serve-port", serve_port, DEFAULT_REPORT_PORT)
     # A partial recording (X.rrd.<pid>-<token>.partial, left by a killed run) is a recording too.
     recordings = [t for t in given if recording_file(t).suffix.lower() == ".rrd"]
     if recordings:

@@ -1,5 +1,6 @@
 """`grasp-viewer report REPORT.html --serve`: serve a report written by `diff` with the web viewer beside
-it, on 127.0.0.1 only (grasp_viewer.viewer.serve): each event row opens its recording at the event's frame."""
+it, on 127.0.0.1 only (grasp_viewer.viewer.serve): each event row opens its recording at the event's frame.
+Ctrl-C ends it with exit code 130, SIGTERM with 143, SIGHUP with 129; no server outlives it."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.viewer.serve import serve_report
+from grasp_viewer.viewer.ports import MAX_PORT
+from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
 from tracker.errors import InputError
 
 
@@ -21,8 +23,16 @@ def report_command(
         typer.Option("--serve", help="Serve it and the web viewer on 127.0.0.1 until Ctrl-C (required)."),
     ] = False,
     serve_port: Annotated[
-        int, typer.Option("--serve-port", help="HTTP port of the served report (0 picks a free one).")
-    ] = 8765,
+        int | None,
+        typer.Option(
+            "--serve-port",
+            min=0,
+            max=MAX_PORT,
+            help=f"HTTP port of the served report: default {DEFAULT_REPORT_PORT}, or a free one when it is "
+            "taken; 0 picks a free one.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Serve a diff report with the web viewer, so that its links open the recordings at the switches."""
     if not serve:

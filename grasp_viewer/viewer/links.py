@@ -1,12 +1,13 @@
-"""Where the viewer opens: the frame of an event, and the Rerun 0.41 URLs and command lines that put the
+"""Where the viewer opens: the frame of an event, and the Rerun URLs and command lines that put the
 time cursor there.
 
-Rerun 0.41 sets the time cursor from a `#when=<timeline>@<value>` fragment only on a dataset segment URL
-of a catalog server (`rerun+http://HOST:PORT/dataset/<ENTRY_ID>?segment_id=<ID>#when=frame@N`); the
-same fragment on an .rrd file's URL or on a proxy URL is ignored (tried in the web viewer). So the web
-viewer reaches a frame through a local catalog server (serve.py), and the native viewer through its
-control API (rerun.experimental.ViewerClient.set_time), after opening the file. A served report links
-each event to `open?recording=NAME&frame=N` (report_link), which the server resolves.
+Rerun sets the web viewer's time cursor from a `#when=<timeline>@<value>` fragment on a dataset segment
+URL of a catalog server (`rerun+http://HOST:PORT/dataset/<ENTRY_ID>?segment_id=<ID>#when=frame@N`), as
+0.41 did and 0.47 still does; so the web viewer reaches a frame through a local catalog server
+(serve.py), and the native viewer through its control API (rerun.Viewer.set_time) once the file has
+loaded. A served report links each event to `open?recording=NAME&frame=N` (report_link), which the
+server resolves. Every web viewer URL asks for analytics off (`analytics=off`, which the page reads when
+the server that serves it does not set the mode itself).
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from grasp_viewer.recording.reader import Recording
 from grasp_viewer.recording.recorded import RecordedEvent
 from tracker.errors import InputError
 
-LOCALHOST = "127.0.0.1"
+ANALYTICS_OFF = "analytics=off"
+"""The web viewer page's query parameter that turns Rerun's analytics off."""
 
 
 def rerun_binary() -> Path:
@@ -51,9 +53,9 @@ def segment_url(catalog: str, dataset_id: str, segment_id: str, frame: int | Non
 
 
 def web_viewer_url(viewer: str, data_url: str) -> str:
-    """The web viewer page (served at `viewer`) opening `data_url`; the viewer takes it, fragment
-    included, URL-encoded in its `url` query parameter."""
-    return f"{viewer}/?url={urllib.parse.quote(data_url, safe='')}"
+    """The web viewer page (served at `viewer`) opening `data_url`, with analytics off; the viewer takes
+    the data URL, fragment included, URL-encoded in its `url` query parameter."""
+    return f"{viewer}/?url={urllib.parse.quote(data_url, safe='')}&{ANALYTICS_OFF}"
 
 
 def view_command_line(recording: Path, frame: int | None) -> str:

@@ -2,8 +2,8 @@
 recording in the web viewer with the time cursor at the event's frame, in the recording's own layout.
 
 Three local servers, each bound to 127.0.0.1 on a free port (or the one asked for):
-- a Rerun catalog server (`rerun server`) with each linked recording as a dataset of its own: in Rerun
-  0.41 only a dataset segment URL takes the `#when=frame@N` fragment (links.py);
+- a Rerun catalog server (`rerun server`) with each linked recording as a dataset of its own: only a
+  dataset segment URL takes the `#when=frame@N` fragment (links.py);
 - the Rerun web viewer (`rerun --serve-web`);
 - the report itself (http.server): `/` and `/<report>.html` serve the page, `/open?recording=NAME&frame=N`
   redirects to the web viewer at that segment and frame. Nothing else is served.
@@ -14,7 +14,9 @@ copied out to an .rbl and registered as its dataset's default blueprint: one dat
 a dataset has one default and the runs of a report have layouts of their own (their cues differ).
 
 The catalog server reads a folder of .rrd files and follows no symbolic links, so the recordings are
-hard-linked (copied across file systems) into a temporary folder that is removed at the end.
+hard-linked (copied across file systems) into the Rerun processes' temporary folder (rerun_processes.py:
+analytics off, removed at the end, no process outliving the command). Nothing says "serving" before
+every server answers; SIGTERM and SIGHUP end serving as Ctrl-C does (stop_signals.py).
 """
 
 from __future__ import annotations
@@ -24,9 +26,6 @@ import errno
 import http.server
 import os
 import shutil
-import socket
-import subprocess
-import tempfile
 import threading
 import time
 import urllib.parse
@@ -39,32 +38,17 @@ from rerun.catalog import DatasetEntry
 from rerun_bindings import CatalogClientInternal, DatasetEntryInternal
 
 from grasp_viewer.recording.reader import open_recording
-from grasp_viewer.viewer.links import (
-    LOCALHOST,
-    OPEN_ROUTE,
-    linked_recordings,
-    rerun_binary,
-    segment_url,
-    web_viewer_url,
-)
+from grasp_viewer.viewer.links import OPEN_ROUTE, linked_recordings, segment_url, web_viewer_url
+from grasp_viewer.viewer.ports import LOCALHOST, answers, chosen_port, free_port
+from grasp_viewer.viewer.rerun_processes import RerunProcesses, rerun_processes
+from grasp_viewer.viewer.stop_signals import stop_signals_raised
 from tracker.errors import InputError
 
 DATASET_PREFIX = "recording"
+DEFAULT_REPORT_PORT = 8765
+"""The served report's port when none is asked for (a free one when it is taken)."""
 STARTUP_SECONDS = 60.0
 """How long the catalog server may take to load the recordings."""
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind((LOCALHOST, 0))
-        return int(probe.getsockname()[1])
-
-
-def _answers(port: int) -> bool:
-    with contextlib.suppress(OSError), socket.create_connection((LOCALHOST, port), timeout=0.5):
-        return True
-    return False
 
 
 def _link_or_copy(source: Path, target: Path) -> None:
@@ -98,19 +82,18 @@ def extract_blueprint(recording: Path, target: Path) -> bool:
 
 
 class ViewerServices:
-    """The catalog server and the web viewer for some recordings; a context manager."""
+    """The catalog server and the web viewer for some recordings; a context manager (running())."""
 
-    def __init__(self, recordings: Sequence[Path]) -> None:
-        self.rerun = rerun_binary()
+    def __init__(self, recordings: Sequence[Path], viewer_port: int | None = None) -> None:
+        """viewer_port: the web viewer's (checked by the caller: ports.chosen_port); default a free one."""
         self.recordings = list(recordings)
         self.segments = {p.name: open_recording(p).recording_id for p in self.recordings}
         if len(set(self.segments.values())) != len(self.segments):
             raise InputError("the linked recordings share a Rerun recording id; serve them one at a time")
         self._datasets = {p.name: f"{DATASET_PREFIX}-{i}" for i, p in enumerate(self.recordings)}
         """Recording file name -> the name of its dataset on the catalog server."""
-        self._processes: list[subprocess.Popen] = []
         self.catalog_port = free_port()
-        self.viewer_port = free_port()
+        self.viewer_port = viewer_port or free_port()
         self.dataset_ids: dict[str, str] = {}
         """Recording file name -> the entry id of its dataset, once running."""
 
@@ -128,67 +111,45 @@ class ViewerServices:
             self.viewer, segment_url(self.catalog, self.dataset_ids[name], self.segments[name], frame)
         )
 
-    def _start(self, *arguments: str) -> None:
-        self._processes.append(
-            subprocess.Popen(
-                [str(self.rerun), *arguments], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-            )
-        )
-
     @contextlib.contextmanager
     def running(self) -> Iterator[ViewerServices]:
-        with tempfile.TemporaryDirectory(prefix="grasp-serve-") as folder:
+        with rerun_processes() as processes:
+            folder = processes.folder / "datasets"
             datasets: list[str] = []
             blueprints: dict[str, Path] = {}
             for path in self.recordings:
                 name = self._datasets[path.name]
-                (Path(folder) / name).mkdir()
-                _link_or_copy(path, Path(folder) / name / path.name)
-                datasets += ["-d", f"{name}={Path(folder) / name}"]
+                (folder / name).mkdir(parents=True)
+                _link_or_copy(path, folder / name / path.name)
+                datasets += ["-d", f"{name}={folder / name}"]
                 # Beside the dataset folders, so the catalog server does not load it as a recording.
-                blueprint = Path(folder) / f"{name}.rbl"
+                blueprint = folder / f"{name}.rbl"
                 if extract_blueprint(path, blueprint):
                     blueprints[path.name] = blueprint
-            try:
-                self._start("server", "--host", LOCALHOST, "-p", str(self.catalog_port), *datasets)
-                # The web viewer's own gRPC proxy is not used, but it starts one: keep it local too.
-                grpc = str(free_port())
-                self._start(
-                    "--serve-web",
-                    "--bind",
-                    LOCALHOST,
-                    "--web-viewer-port",
-                    str(self.viewer_port),
-                    "--port",
-                    grpc,
-                )
-                entries = self._wait_for_datasets()
-                for path in self.recordings:
-                    entry = entries[self._datasets[path.name]]
-                    self.dataset_ids[path.name] = str(entry.entry_details().id)
-                    blueprint = blueprints.get(path.name)
-                    if blueprint is not None:
-                        DatasetEntry(entry).register_blueprint(blueprint.as_uri())
-                yield self
-            finally:
-                for process in self._processes:
-                    process.terminate()
-                for process in self._processes:
-                    try:
-                        process.wait(timeout=10)
-                    except subprocess.TimeoutExpired:
-                        process.kill()
-                self._processes.clear()
+            server = ["server", "--host", LOCALHOST, "-p", str(self.catalog_port), *datasets]
+            processes.start("catalog server", server)
+            # The web viewer's own gRPC relay is not used, but it starts one: on a free port, local too.
+            viewer = ["--serve-web", "--bind", LOCALHOST, "--web-viewer-port", str(self.viewer_port)]
+            processes.start("web viewer", [*viewer, "--port", str(free_port())])
+            entries = self._wait_for_datasets(processes)
+            for path in self.recordings:
+                entry = entries[self._datasets[path.name]]
+                self.dataset_ids[path.name] = str(entry.entry_details().id)
+                blueprint = blueprints.get(path.name)
+                if blueprint is not None:
+                    DatasetEntry(entry).register_blueprint(blueprint.as_uri(), name=f"{path.stem} layout")
+            yield self
 
-    def _wait_for_datasets(self) -> dict[str, DatasetEntryInternal]:
+    def _wait_for_datasets(self, processes: RerunProcesses) -> dict[str, DatasetEntryInternal]:
         """Dataset name -> its catalog entry, once every recording is loaded."""
         wanted = {self._datasets[name]: segment for name, segment in self.segments.items()}
         deadline = time.monotonic() + STARTUP_SECONDS
         while time.monotonic() < deadline:
-            if _answers(self.catalog_port) and _answers(self.viewer_port):
+            processes.check()
+            if answers(self.catalog_port) and answers(self.viewer_port):
                 with contextlib.suppress(Exception):
                     # The public catalog client needs the [catalog] extra (DataFusion); its binding does not.
-                    listed = CatalogClientInternal(self.catalog).datasets(False)
+                    listed = CatalogClientInternal(self.catalog, None, None, None).datasets(False)
                     found = {d.entry_details().name: d for d in listed}
                     if all(n in found and s in found[n].segment_ids() for n, s in wanted.items()):
                         return {n: found[n] for n in wanted}
@@ -204,7 +165,8 @@ class _ReportHandler(http.server.BaseHTTPRequestHandler):
 
     def do_GET(self) -> None:
         parsed = urllib.parse.urlsplit(self.path)
-        route = parsed.path.lstrip("/")
+        # A name with spaces or non-ASCII letters arrives percent-encoded (UTF-8).
+        route = urllib.parse.unquote(parsed.path).lstrip("/")
         if route in ("", self.report.name):
             body = self.report.read_bytes()
             self._reply(200, body, "text/html; charset=utf-8")
@@ -235,29 +197,38 @@ class _ReportHandler(http.server.BaseHTTPRequestHandler):
 def report_server(report: Path, services: ViewerServices, port: int) -> http.server.ThreadingHTTPServer:
     """The report's HTTP server on 127.0.0.1:port (0: a free one), not yet serving."""
     handler = type("ReportHandler", (_ReportHandler,), {"report": report, "services": services})
+    port = chosen_port("--serve-port", port, 0)
     try:
         return http.server.ThreadingHTTPServer((LOCALHOST, port), handler)
     except OSError as error:
         raise InputError(f"--serve-port {port}: cannot listen on {LOCALHOST} ({error.strerror})") from None
 
 
-def serve_report(report: Path, port: int) -> None:
-    """Serve the report and its recordings until Ctrl-C."""
+def report_url(server: http.server.ThreadingHTTPServer, report: Path) -> str:
+    """The served report's address, its name percent-encoded (spaces, non-ASCII letters)."""
+    return f"http://{LOCALHOST}:{server.server_address[1]}/{urllib.parse.quote(report.name)}"
+
+
+def serve_report(report: Path, port: int | None) -> None:
+    """Serve the report and its recordings until Ctrl-C (exit 130), SIGTERM or SIGHUP (StopSignal).
+
+    port: the report's HTTP port (0: a free one; None: DEFAULT_REPORT_PORT, or a free one when it is
+    taken). Every port is checked before anything starts, and nothing says "serving" before all answer.
+    """
     if not report.is_file():
         raise InputError(f"{report}: no such report")
+    port = chosen_port("--serve-port", port, DEFAULT_REPORT_PORT)
     recordings = [p for p in linked_recordings(report.read_text(), report.parent) if p.is_file()]
     services = ViewerServices(recordings)
-    with services.running():
+    with stop_signals_raised(), services.running():
         server = report_server(report, services, port)
-        address = f"http://{LOCALHOST}:{server.server_address[1]}/{report.name}"
-        print(f"grasp-viewer: serving {address} (web viewer {services.viewer}); Ctrl-C stops")
+        where = f"{report_url(server, report)} (web viewer {services.viewer})"
+        print(f"grasp-viewer: serving {where}; Ctrl-C stops")
         thread = threading.Thread(target=server.serve_forever, daemon=True)
         thread.start()
         try:
             while thread.is_alive():
                 thread.join(0.5)
-        except KeyboardInterrupt:
-            pass
         finally:
             server.shutdown()
             server.server_close()

@@ -30,7 +30,7 @@ _ARGUMENTS = [
     "--use-angle=swiftshader",
     "--ignore-gpu-blocklist",
 ]
-# What the 0.41 web viewer logs (its console runs at debug level) as it streams a segment: the dataset's
+# What the web viewer logs (its console runs at debug level) as it streams a segment: the dataset's
 # blueprint (or "No blueprint dataset found", and then Rerun's automatic layout), then the recording.
 BLUEPRINT_DATASET = "Streaming blueprint dataset"
 NO_BLUEPRINT = "No blueprint dataset found"

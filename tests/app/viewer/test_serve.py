@@ -1,5 +1,6 @@
 """The served report: it answers on 127.0.0.1 and on no other interface, its event links redirect to the
-web viewer at the recording's segment and frame, and the viewer URLs are built as Rerun 0.41 reads them."""
+web viewer at the recording's segment and frame, and the viewer URLs are built as Rerun reads them, with
+its analytics off."""
 
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ def test_urls_for_a_frame() -> None:
     assert url == "rerun+http://127.0.0.1:5000/dataset/ABC?segment_id=demo__diff#when=frame@31"
     page = web_viewer_url("http://127.0.0.1:9090", url)
     assert page.startswith("http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A5000%2Fdataset")
-    assert urllib.parse.parse_qs(urllib.parse.urlsplit(page).query)["url"] == [url]
+    query = urllib.parse.parse_qs(urllib.parse.urlsplit(page).query)
+    assert query["url"] == [url] and query["analytics"] == ["off"]
     assert view_command_line(Path("out/a b.rrd"), 7) == "grasp-viewer view 'out/a b.rrd' --frame 7"
     assert report_link(Path("x/demo__diff.rrd"), 31) == "open?recording=demo__diff.rrd&frame=31"
 
@@ -87,7 +89,10 @@ def test_the_served_report_links_each_switch_to_the_viewer_at_its_frame(report: 
             assert data.startswith(f"{services.catalog}/dataset/{dataset}?segment_id=")
             assert data.endswith(f"#when=frame@{switch.frame}")
         viewer = get(services.viewer_port, "/")
-        assert viewer.status == 200 and b"re_viewer" in viewer.read()
+        page = viewer.read()
+        assert viewer.status == 200 and b"re_viewer" in page
+        # The page takes its analytics mode from the server, which has settings of its own with them off.
+        assert b'<meta name="rerun-analytics" content="off"' in page
         assert get(port, "/open?recording=../secret.rrd&frame=1").status == 404
         assert get(port, "/turnback__iou2d.rrd").status == 404  # only the page and its links are served
         address = other_address()
