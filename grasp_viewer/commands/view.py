@@ -8,13 +8,15 @@ ports (one that is taken or not a port: one line, before anything says it is ser
 user's own Rerun settings; a frame is reached through its control API once the file has loaded. The web
 viewer (its page with analytics off) opens the file as it is, or, at a frame, through a local catalog
 server (grasp_viewer.viewer.serve; see viewer.links for why). --screenshot runs the native viewer
-headless, saves a PNG of it at the frame and quits. No Rerun process outlives the command: Ctrl-C
+headless, saves a PNG of it at the frame and quits. A recording written by another Rerun release is
+opened through a migrated copy (viewer.migration). No Rerun process outlives the command: Ctrl-C
 (exit 130), SIGTERM (143) and SIGHUP (129) stop them and remove their temporary folder
 (viewer.rerun_processes, viewer.stop_signals).
 """
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 import time
@@ -28,6 +30,7 @@ import typer
 from grasp_viewer.recording.layout import TIMELINE
 from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.viewer.links import check_frame, event_frame, rerun_binary, web_viewer_url
+from grasp_viewer.viewer.migration import for_this_viewer, needs_migration
 from grasp_viewer.viewer.ports import LOCALHOST, MAX_PORT, answers, chosen_port, free_port
 from grasp_viewer.viewer.rerun_processes import RerunProcesses, die_with_parent, rerun_processes
 from grasp_viewer.viewer.serve import ViewerServices
@@ -107,8 +110,9 @@ def screenshot(recording: Path, frame: int, target: Path) -> None:
     with rerun_processes() as processes:
         port = free_port()
         processes.start("headless viewer", ["--headless", "--bind", LOCALHOST, "--port", str(port)])
+        source = for_this_viewer(recording, processes)
         try:
-            viewer = seek_started(processes, f"rerun+http://{LOCALHOST}:{port}/relay", recording, frame)
+            viewer = seek_started(processes, f"rerun+http://{LOCALHOST}:{port}/relay", source, frame)
             time.sleep(SETTLE_SECONDS)
             processes.check()
             viewer.save_screenshot(str(target.resolve()))
@@ -221,8 +225,11 @@ def view_command(
             else:
                 serve_web(recording, port, memory_limit)
         return
-    with stop_signals_raised():
-        code = open_native(recording, frame, memory_limit)
+    with stop_signals_raised(), contextlib.ExitStack() as stack:
+        source = recording
+        if needs_migration(recording):
+            source = for_this_viewer(recording, stack.enter_context(rerun_processes()))
+        code = open_native(source, frame, memory_limit)
     if code != 0:
         raise typer.Exit(code)
 
@@ -247,7 +254,8 @@ def serve_web(recording: Path, port: int, memory_limit: str | None) -> None:
     """The web viewer on the recording (from its start) on 127.0.0.1:port, until Ctrl-C."""
     with rerun_processes() as processes:
         grpc = free_port()
-        process = processes.start("web viewer", web_viewer_arguments(recording, port, grpc, memory_limit))
+        source = for_this_viewer(recording, processes)
+        process = processes.start("web viewer", web_viewer_arguments(source, port, grpc, memory_limit))
         deadline = time.monotonic() + CONTROL_SECONDS
         while not answers(port):
             processes.check()

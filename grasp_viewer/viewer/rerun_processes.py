@@ -66,6 +66,20 @@ class RerunProcesses:
             check=False,
         )
 
+    def run(self, arguments: Sequence[str]) -> subprocess.CompletedProcess[str]:
+        """`rerun ARGUMENTS` to its end (a tool such as `rrd migrate`), its output as text."""
+        command = [str(self.rerun), *arguments]
+        return subprocess.run(
+            command,
+            env=self._environment,
+            cwd=self.folder,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            check=False,
+        )
+
     def start(self, name: str, arguments: Sequence[str]) -> subprocess.Popen:
         """Start `rerun ARGUMENTS`; `name` says what it is in an error."""
         log = self.folder / f"{name}.log"
@@ -109,19 +123,23 @@ class RerunProcesses:
 
 
 def last_line(log: Path) -> str:
+    """What a failed Rerun process said last in its log (last_words)."""
+    try:
+        return last_words(log.read_text(errors="replace"))
+    except OSError:
+        return "it printed nothing"
+
+
+def last_words(output: str) -> str:
     """What a failed Rerun process said last: a panic's message (not its backtrace), else its last error,
-    else its last line, without colour codes."""
-    with contextlib.suppress(OSError):
-        lines = [_ANSI.sub("", line).strip() for line in log.read_text(errors="replace").splitlines()]
-        lines = [_TIMESTAMP.sub("", line) for line in lines]
-        said = [line for line in lines if line and not _BACKTRACE.match(line)]
-        for marks in (("panicked",), ("ERROR", "Error", "error:")):
-            found = [line for line in said if any(mark in line for mark in marks)]
-            if found:
-                return found[-1]
-        if said:
-            return said[-1]
-    return "it printed nothing"
+    else its last line, without colour codes and time stamps."""
+    lines = [_TIMESTAMP.sub("", _ANSI.sub("", line).strip()) for line in output.splitlines()]
+    said = [line for line in lines if line and not _BACKTRACE.match(line)]
+    for marks in (("panicked",), ("ERROR", "Error", "error:")):
+        found = [line for line in said if any(mark in line for mark in marks)]
+        if found:
+            return found[-1]
+    return said[-1] if said else "it printed nothing"
 
 
 @contextlib.contextmanager

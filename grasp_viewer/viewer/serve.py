@@ -14,7 +14,8 @@ copied out to an .rbl and registered as its dataset's default blueprint: one dat
 a dataset has one default and the runs of a report have layouts of their own (their cues differ).
 
 The catalog server reads a folder of .rrd files and follows no symbolic links, so the recordings are
-hard-linked (copied across file systems) into the Rerun processes' temporary folder (rerun_processes.py:
+hard-linked (copied across file systems; migrated copies of recordings written by another Rerun release,
+migration.py) into the Rerun processes' temporary folder (rerun_processes.py:
 analytics off, removed at the end, no process outliving the command). Nothing says "serving" before
 every server answers; SIGTERM and SIGHUP end serving as Ctrl-C does (stop_signals.py).
 """
@@ -39,6 +40,7 @@ from rerun_bindings import CatalogClientInternal, DatasetEntryInternal
 
 from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.viewer.links import OPEN_ROUTE, linked_recordings, segment_url, web_viewer_url
+from grasp_viewer.viewer.migration import for_this_viewer
 from grasp_viewer.viewer.ports import LOCALHOST, answers, chosen_port, free_port
 from grasp_viewer.viewer.rerun_processes import RerunProcesses, rerun_processes
 from grasp_viewer.viewer.stop_signals import stop_signals_raised
@@ -120,11 +122,16 @@ class ViewerServices:
             for path in self.recordings:
                 name = self._datasets[path.name]
                 (folder / name).mkdir(parents=True)
-                _link_or_copy(path, folder / name / path.name)
+                served = folder / name / path.name
+                source = for_this_viewer(path, processes)
+                if source == path:
+                    _link_or_copy(path, served)
+                else:
+                    source.replace(served)  # a migrated copy (migration.py)
                 datasets += ["-d", f"{name}={folder / name}"]
                 # Beside the dataset folders, so the catalog server does not load it as a recording.
                 blueprint = folder / f"{name}.rbl"
-                if extract_blueprint(path, blueprint):
+                if extract_blueprint(served, blueprint):
                     blueprints[path.name] = blueprint
             server = ["server", "--host", LOCALHOST, "-p", str(self.catalog_port), *datasets]
             processes.start("catalog server", server)
