@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tracker.io.atomic import temporary_target
+from tracker.io.atomic import stale_temporaries_of, temporary_target
 
 APPLICATION_ID = "grasptrack"
 TOOL = "grasp-viewer"
@@ -144,3 +144,10 @@ def recording_file(path: Path | str) -> Path:
     if target is None and path.name.endswith(PARTIAL_SUFFIX):
         target = path.with_name(path.name.removesuffix(PARTIAL_SUFFIX))
     return path if target is None else target
+
+
+def remove_stale_partials(path: Path) -> None:
+    """Remove the partial files that killed writers left for `path`: a complete recording stands there
+    now (a live writer's partial file stays)."""
+    for stale in stale_temporaries_of(path, suffix=PARTIAL_SUFFIX, hidden=False):
+        stale.unlink(missing_ok=True)

@@ -120,9 +120,11 @@ class Recording:
     def notice(self) -> str | None:
         """A one-line warning for people when the recording is not a complete run, else None."""
         status = self.properties.status
-        if status == "killed":
+        if not self.complete:
+            # A kill, or a disk that filled up, ends the file without its footer, perhaps inside a
+            # message (which Rerun skips); the frames whose rows were all sent before it are read.
             return (
-                f"{self.path}: no footer (the writing process was killed); "
+                f"{self.path}: no footer (the writing process was killed or its disk filled up); "
                 f"read the {len(self.frames)} frames it completed by a linear scan"
             )
         if status != "complete":

@@ -25,6 +25,7 @@ from grasp_viewer.recording.layout import (
     PARTIAL_SUFFIX,
     TIMELINE,
     TOOL,
+    remove_stale_partials,
     run_root,
 )
 from tracker.io.atomic import create_temporary
@@ -91,6 +92,7 @@ def write_side_by_side(
         rec.flush()
         rec.disconnect()
         partial.replace(path)
+        remove_stale_partials(path)
     except BaseException:
         rec.disconnect()
         partial.unlink(missing_ok=True)

@@ -15,9 +15,12 @@ are not listed).
 
 The file is written to `<path>.<pid>-<token>.partial`, a name of this process alone, created exclusively
 (tracker.io.atomic), and renamed on close; so a concurrent writer of the same path never renames a file
-this one is writing. Normal end and Ctrl-C (KeyboardInterrupt in the `with` block) publish it at `path`;
-another exception leaves the closed partial file; a killed process leaves the partial file, footer-less.
-recording_file() tells which recording a partial file was to become.
+this one is writing. A normal end and a stop (Ctrl-C's KeyboardInterrupt, or any other exception that is
+not an Exception, such as a SystemExit raised for a SIGTERM, in the `with` block) publish it at `path`;
+an error (an Exception: a missing image, a truncated video, a full disk) removes it, so nothing
+half-written stays. A killed process leaves the partial file, footer-less, whose completed frames the
+reader reads; it stays until a later writer publishes the same `path`, which removes the partial files
+that dead writers left for it. recording_file() tells which recording a partial file was to become.
 
 The side-by-side recording of `grasp-viewer diff` is put together from such files (side_by_side.py);
 the geometry and colours drawn here come from scene_geometry.py, the images' encodings from images.py.
@@ -72,6 +75,7 @@ from grasp_viewer.recording.layout import (
     UNMATCHED_DETECTION_ID,
     WORLD,
     association_path,
+    remove_stale_partials,
     track_path,
 )
 from grasp_viewer.recording.matrix_text import stage_markdown
@@ -186,10 +190,10 @@ class RecordingWriter:
     ) -> None:
         if kind is None:
             self.close()
-        elif issubclass(kind, KeyboardInterrupt):
-            self.close(status="interrupted")
+        elif issubclass(kind, Exception):
+            self.close(status="failed")
         else:
-            self.close(status="failed", detail=f"{kind.__name__}: {error}")
+            self.close(status="interrupted")
 
     # --- static content -----------------------------------------------------------------------------
     def _log_static_scene(self) -> None:
@@ -520,11 +524,14 @@ class RecordingWriter:
     def _send(self) -> None:
         """Send everything buffered; the per-frame buffer (and so the summary) goes last."""
         started = time.monotonic()
+        # The images logged since the last send (Rerun's batcher holds them) go into the file before the
+        # rows that list their frames, so that a file cut short has the images of every frame it lists.
+        self._rec.flush(timeout_sec=0.0)
         self._send_tracks()
         self._buffer.send(self._rec)
         self._buffer.last_send_seconds = time.monotonic() - started
 
-    def close(self, status: CloseStatus = "complete", detail: str = "") -> None:
+    def close(self, status: CloseStatus = "complete") -> None:
         """Send what is buffered, write the footer, and publish the file (see the module docstring)."""
         if self._closed:
             return
@@ -532,9 +539,13 @@ class RecordingWriter:
         rec = self._rec
         # A second Ctrl-C waits: a recording interrupted half-way through its close would not open.
         with held_interrupts():
+            if status == "failed":
+                rec.disconnect()
+                self.partial_path.unlink(missing_ok=True)
+                return
             self._send()
-            rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
+            rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged))
             rec.flush()
             rec.disconnect()
-            if status != "failed":
-                self.partial_path.replace(self.path)
+            self.partial_path.replace(self.path)
+            remove_stale_partials(self.path)

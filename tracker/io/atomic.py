@@ -127,6 +127,25 @@ def _new_folder(target: Path) -> Path:
             continue
 
 
+def stale_temporaries_of(path: Path, *, suffix: str, hidden: bool) -> list[Path]:
+    """The temporaries create_temporary(path, suffix=..., hidden=...) made for `path` whose writer is no
+    longer running (what a killed writer of the same target left behind)."""
+    path = Path(path)
+    prefix = f"{'.' if hidden else ''}{path.name}."
+    stale = []
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        for entry in path.parent.iterdir():
+            if (
+                not entry.name.startswith(prefix)
+                or temporary_target(entry, suffix=suffix, hidden=hidden) != path
+            ):
+                continue
+            pid = int(entry.name[len(prefix) :].split("-", 1)[0])
+            if not _is_running(pid):
+                stale.append(entry)
+    return stale
+
+
 def remove_stale_temporaries(folder: Path) -> list[Path]:
     """Remove the temporaries (files and staging folders) in `folder` whose writer is no longer running.
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -14,8 +13,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
+from grasp_viewer.recording import columns as recording_columns
 from grasp_viewer.recording import properties as recording_properties
-from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.recording.writer import RecordingWriter
 from tests.helpers.shared_data import REPO
@@ -75,16 +74,45 @@ def test_ctrl_c_inside_the_writer_leaves_a_recording_that_opens(run: TracedRun, 
     np.testing.assert_array_equal(opened.track(5, track.track_id).state, track.state)
 
 
-def test_an_exception_leaves_only_the_closed_partial_file(run: TracedRun, tmp_path: Path) -> None:
+def test_an_error_inside_the_writer_leaves_no_file(run: TracedRun, tmp_path: Path) -> None:
+    """A run that fails half-way (a truncated image, a full disk) leaves nothing half-written."""
     target = tmp_path / "failed.rrd"
     with pytest.raises(InputError), writer(run, target) as rec:
         log(rec, run, 3)
         raise InputError("frame 4: depth map has NaN rows")
-    (partial,) = tmp_path.iterdir()
-    assert re.fullmatch(rf"failed\.rrd\.{os.getpid()}-[0-9a-f]{{8}}\.partial", partial.name)
-    assert recording_file(partial) == target and verifies(partial)
-    opened = open_recording(partial)
-    assert opened.properties.status == "failed" and opened.frames.tolist() == [1, 2, 3]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_stop_raised_as_system_exit_publishes_what_was_done(run: TracedRun, tmp_path: Path) -> None:
+    """SIGTERM turned into an exit (not an error) ends the recording as Ctrl-C does."""
+    target = tmp_path / "stopped.rrd"
+    with pytest.raises(SystemExit), writer(run, target) as rec:
+        log(rec, run, 4)
+        raise SystemExit(143)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["stopped.rrd"]
+    opened = open_recording(target)
+    assert opened.properties.status == "interrupted" and opened.frames.tolist() == [1, 2, 3, 4]
+
+
+def test_publishing_removes_the_partial_files_dead_writers_left_for_it(
+    run: TracedRun, tmp_path: Path
+) -> None:
+    target = tmp_path / "again.rrd"
+    finished = subprocess.run([sys.executable, "-c", "pass"], check=True)
+    dead = finished.args and subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f"again.rrd.{dead.pid}-0123abcd.partial"
+    other = tmp_path / f"other.rrd.{dead.pid}-0123abcd.partial"  # another recording's: not ours to remove
+    for path in (stale, other):
+        path.write_bytes(b"what a killed writer left")
+    live = writer(run, target)  # this process's own partial file, open: kept while it writes
+    with writer(run, target) as rec:
+        log(rec, run, 2)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["again.rrd", other.name, live.partial_path.name]
+    )
+    live.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["again.rrd", other.name])
 
 
 @pytest.mark.parametrize("failure", [KeyboardInterrupt, RuntimeError])
@@ -193,25 +221,47 @@ def read_everything(path: Path) -> None:
             recording.points(frame, span.track_id)
 
 
-def test_corrupted_and_truncated_recordings(run: TracedRun, tmp_path: Path) -> None:
+def test_a_corrupted_recording_is_one_line(run: TracedRun, tmp_path: Path) -> None:
     good = tmp_path / "good.rrd"
     with writer(run, good) as rec:
         log(rec, run, 3)
     read_everything(good)
     data = bytearray(good.read_bytes())
-    truncated = tmp_path / "truncated.rrd"
-    truncated.write_bytes(data[: len(data) // 2])
     # Zero the middle third: LZ4 frames of the images there no longer decode.
     data[len(data) // 3 : 2 * len(data) // 3] = bytes(2 * len(data) // 3 - len(data) // 3)
     corrupted = tmp_path / "corrupted.rrd"
     corrupted.write_bytes(data)
-    for path, message in (
-        (truncated, "not a readable Rerun recording"),
-        (corrupted, "corrupt|not a readable"),
-    ):
-        with pytest.raises(InputError, match=message) as error:
-            read_everything(path)
-        assert str(path) in str(error.value) and "\n" not in str(error.value)
+    with pytest.raises(InputError, match=r"corrupt|not a readable") as error:
+        read_everything(corrupted)
+    assert str(corrupted) in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_damaged_tail_loses_only_the_frames_after_the_last_complete_message(
+    run: TracedRun, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What a kill or a full disk leaves: the file ends inside a message. Every frame sent before it is
+    read (issue 25, item 5: rerun 0.41 called the whole file not a readable recording)."""
+    monkeypatch.setattr(recording_columns, "FLUSH_FRAMES", 1)  # each frame in messages of its own
+    whole = tmp_path / "whole.rrd"
+    with writer(run, whole) as rec:
+        log(rec, run, 8)
+    data = whole.read_bytes()
+    for kept in (0.5, 0.7, 0.9):
+        damaged = tmp_path / f"damaged-{kept}.rrd.12345-0123abcd.partial"
+        damaged.write_bytes(data[: int(len(data) * kept)])
+        opened = open_recording(damaged)
+        assert not opened.complete and "no footer" in opened.notice
+        frames = opened.frames.tolist()
+        assert frames == list(range(1, len(frames) + 1)) and len(frames) >= 3, frames
+        read_everything(damaged)
+        last = run.frames[frames[-1] - 1].result.trace
+        np.testing.assert_array_equal(
+            opened.stage(frames[-1], "high").cues["iou2d"], last.stage("high").cues["iou2d"]
+        )
+        # Images go through Rerun's batcher, flushed before the rows that list their frames.
+        for frame in frames:
+            np.testing.assert_array_equal(opened.masks(frame), open_recording(whole).masks(frame))
+            assert opened.rgb(frame) is not None and opened.depth(frame) is not None
 
 
 def test_missing_file_and_folder(tmp_path: Path) -> None:
