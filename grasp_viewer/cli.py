@@ -71,9 +71,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Entry point; `argv` (without the program name) is for tests, default sys.argv[1:]."""
     # Rerun's SDK phones home unless told not to; a debugging tool for offline labs must not.
     os.environ.setdefault("RERUN_ANALYTICS", "0")
-    # Rerun's own log lines (a truncated recording's "Ignoring the incomplete last message...") would
-    # come before ours; the reader says what it found in one line of its own.
-    os.environ.setdefault("RUST_LOG", "error")
+    # Rerun's own log lines (a truncated recording's "Ignoring the incomplete last message...", a full
+    # disk's "Failed to write log stream") would come before ours, which say what happened in one line
+    # (RUST_LOG=warn shows them).
+    os.environ.setdefault("RUST_LOG", "off")
     with warnings.catch_warnings():
         warnings.simplefilter("default", UserWarning)
         warnings.showwarning = _one_line_warning

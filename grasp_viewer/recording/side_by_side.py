@@ -18,6 +18,7 @@ from typing import Any
 import rerun as rr
 
 from grasp_viewer.recording.blueprint import side_by_side_blueprint
+from grasp_viewer.recording.file_sink import flush
 from grasp_viewer.recording.layout import (
     APPLICATION_ID,
     DIFF_LOG,
@@ -85,11 +86,11 @@ def write_side_by_side(
             for count, chunk in enumerate(rr.chunk.RrdReader(source).stream(), start=1):
                 rec.send_chunks([chunk.with_entity_path(root + chunk.entity_path.rstrip("/"))])
                 if count % CHUNKS_PER_FLUSH == 0:
-                    rec.flush()
+                    flush(rec, partial)
         for note in notes:
             rec.set_time(TIMELINE, sequence=note.frame)
             rec.log(DIFF_LOG, rr.TextLog(note.text, level=note.level))
-        rec.flush()
+        flush(rec, partial)
         rec.disconnect()
         partial.replace(path)
         remove_stale_partials(path)

@@ -48,6 +48,7 @@ from grasp_viewer.recording.columns import (
     boxes_cells,
     send_track,
 )
+from grasp_viewer.recording.file_sink import flush
 from grasp_viewer.recording.images import JPEG_QUALITY, DepthStorage, encode_depth, jpeg
 from grasp_viewer.recording.layout import (
     APPLICATION_ID,
@@ -90,6 +91,7 @@ from grasp_viewer.support.interrupts import held_interrupts
 from tracker.cloud_stats import CloudStats
 from tracker.decisions import decisions
 from tracker.depth_units import DepthUnit
+from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.atomic import create_temporary
 from tracker.io.mot import SequenceInfo
@@ -174,7 +176,7 @@ class RecordingWriter:
             )
             self._log_static_scene()
             # On disk before the first frame, so even a file whose writer is killed at once says what it is.
-            self._rec.flush()
+            flush(self._rec, self.partial_path)
         except BaseException:
             # Ctrl-C or an error before the first frame: a file with no frames helps nobody.
             self._rec.disconnect()
@@ -524,9 +526,10 @@ class RecordingWriter:
     def _send(self) -> None:
         """Send everything buffered; the per-frame buffer (and so the summary) goes last."""
         started = time.monotonic()
-        # The images logged since the last send (Rerun's batcher holds them) go into the file before the
-        # rows that list their frames, so that a file cut short has the images of every frame it lists.
-        self._rec.flush(timeout_sec=0.0)
+        # What was sent before, and the images logged since (Rerun's batcher holds them), are in the file
+        # before the rows that list their frames: a file cut short has the images of every frame it
+        # lists, and a file sink stopped by a full disk is found here (file_sink), at most a send late.
+        flush(self._rec, self.partial_path)
         self._send_tracks()
         self._buffer.send(self._rec)
         self._buffer.last_send_seconds = time.monotonic() - started
@@ -543,9 +546,14 @@ class RecordingWriter:
                 rec.disconnect()
                 self.partial_path.unlink(missing_ok=True)
                 return
-            self._send()
-            rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged))
-            rec.flush()
+            try:
+                self._send()
+                rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged))
+                flush(rec, self.partial_path)
+            except InputError:  # a full disk: nothing half-written stays
+                rec.disconnect()
+                self.partial_path.unlink(missing_ok=True)
+                raise
             rec.disconnect()
             self.partial_path.replace(self.path)
             remove_stale_partials(self.path)
