@@ -61,9 +61,11 @@ def diff_command(
         str,
         typer.Option(
             "--record",
-            help="Side-by-side recording: `full` (with images, which the report shows), `light` or `off`.",
+            help="Side-by-side recording: `compact` (with images, which the report shows, sized for the "
+            "viewer as `run --record compact`), `full` (every mask pixel and cloud point), `light` or "
+            "`off`.",
         ),
-    ] = "full",
+    ] = "compact",
     json_path: Annotated[
         Path | None,
         typer.Option("--json", help="Also write the comparison as JSON to this file.", show_default=False),

@@ -80,7 +80,8 @@ def replay(
         str | None,
         typer.Option(
             "--record",
-            help="Recording mode of --rerun-tracker: full, light or off. Default: the recording's own mode.",
+            help="Recording mode of --rerun-tracker: compact, full, light or off. Default: the recording's "
+            "own mode.",
         ),
     ] = None,
     progress: ShowProgress = True,

@@ -36,10 +36,11 @@ def run(
         str,
         typer.Option(
             "--record",
-            help="Recording: `full` (images, depth, masks, clouds and all tracker internals), `light` (no "
-            "images, no clouds) or `off`.",
+            help="Recording: `compact` (images, depth, masks, clouds and all tracker internals, sized for "
+            "the viewer: masks at most 960 px wide, clouds of at most 1,000 points a track for display), "
+            "`full` (every mask pixel and cloud point), `light` (no images, no clouds) or `off`.",
         ),
-    ] = "full",
+    ] = "compact",
     no_record: Annotated[bool, typer.Option("--no-record", help="Same as --record off.")] = False,
     options: RunOptions,
     tracker: TrackerChoice,

@@ -3,21 +3,22 @@ and how a recording's file is named while it is written. No Rerun import, so any
 entities (links into the viewer, the report) needs no SDK.
 
 The entity paths are the contract between the writer (writer.py) and the reader (reader.py); the
-blueprint (blueprint.py) arranges them in the viewer. The layout (rerun-sdk 0.41; timeline `frame` = the
-sequence's frame number, 1-based for MOT):
+blueprint (blueprint.py) arranges them in the viewer. The layout (rerun-sdk 0.47; timeline `frame` = the
+sequence's frame number, 1-based for MOT; "full mode" below means compact or full, not light):
 
     /                                       AnnotationContext: id t -> "track t" + stable colour (static)
     /world                                  ViewCoordinates.RDF (static); the camera is the world origin
     /world/camera                           Transform3D identity (static)
     /world/camera/image                     Pinhole(K, W, H) (static)
     /world/camera/image/rgb                 EncodedImage JPEG (full mode)
-    /world/camera/image/masks               SegmentationImage u16: pixel = track id (full mode)
+    /world/camera/image/masks               SegmentationImage u16: pixel = track id, on every mask_stride-th
+                                            pixel with a static Transform3D scale (compact mode)
     /world/camera/image/detections          Boxes2D + AnyValues(boxes, tier, depth, occlusion, ...)
     /world/camera/image/predicted           Boxes2D: every live track's predicted box
     /world/camera/image/tracks              Boxes2D + AnyValues(track_id, box, score, det_index): outputs
     /world/camera/depth                     Pinhole(K / stride) (static): depth is stored strided
     /world/camera/depth/map                 EncodedDepthImage PNG-16 or DepthImage u16 (full mode)
-    /world/camera/tracks/<id>/points        Points3D, the track's cloud (full mode)
+    /world/camera/tracks/<id>/points        Points3D, the track's cloud (a display cloud in compact mode)
     /world/camera/tracks/<id>/voxels        Boxes3D, its occupied voxels (full mode)
     /world/camera/tracks/<id>/covariance    Ellipsoids3D, KF (x, y, d) 2-sigma in camera space
                                             (each cleared on the first frame without the track)
@@ -42,9 +43,14 @@ from tracker.io.atomic import stale_temporaries_of, temporary_target
 
 APPLICATION_ID = "grasptrack"
 TOOL = "grasp-viewer"
-LAYOUT_VERSION = 2
-"""Bumped whenever entity paths or their components change; the reader refuses other layouts.
-2: events carry prev_match_frame (an ID switch's last match), which 1 only wrote into the text."""
+LAYOUT_VERSION = 3
+"""Bumped whenever entity paths or their components change; the reader refuses layouts it does not know
+(READ_LAYOUTS). 2: events carry prev_match_frame (an ID switch's last match), which 1 only wrote into
+the text. 3 (rerun-sdk 0.47): masks may be stored strided (mask_stride) under a scale transform, clouds
+may be display clouds (display_clouds), a dead track's entities are cleared one by one, stages have cue
+pictures, tracks have life states."""
+READ_LAYOUTS = frozenset({2, 3})
+"""The layouts the reader reads: 2 is what rerun-sdk 0.41 versions of this tool wrote."""
 
 UNMATCHED_DETECTION_ID = 65535
 """Mask and box class id of a detection that no track took (uint16 max; track ids stay below it)."""

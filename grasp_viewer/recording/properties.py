@@ -37,6 +37,10 @@ class StoredAs:
     depth_unit: DepthUnit
     depth_storage: DepthStorage
     jpeg_quality: int
+    mask_stride: int = 1
+    """Masks are stored on every mask_stride-th pixel (compact mode at more than DISPLAY_WIDTH)."""
+    display_clouds: bool = False
+    """Clouds are display clouds (every k-th point, compact.py), not every point."""
 
 
 def log_recording_properties(
@@ -66,6 +70,8 @@ def log_recording_properties(
             depth_stride=stride,
             depth_encoding=stored.depth_storage.encoding,
             jpeg_quality=stored.jpeg_quality,
+            mask_stride=stored.mask_stride,
+            display_clouds=stored.display_clouds,
             unmatched_detection_id=UNMATCHED_DETECTION_ID,
             covariance_sigmas=COVARIANCE_SIGMAS,
             # Exact copies (None, int vs float) for replay; the fields below are for people.

@@ -44,9 +44,9 @@ from grasp_viewer.recording.layout import (
     DEPTH,
     DETECTIONS,
     EVENTS,
-    LAYOUT_VERSION,
     MASKS,
     PROPERTIES,
+    READ_LAYOUTS,
     RGB,
     SUMMARY,
     TOOL,
@@ -451,7 +451,8 @@ class Recording:
         return None if series is None else series.at(frame)
 
     def points(self, frame: int, track_id: int) -> np.ndarray | None:
-        """The track's camera-frame cloud (n, 3) float32 at a frame (full mode)."""
+        """The track's camera-frame cloud (n, 3) float32 at a frame as recorded: every point (full mode) or
+        its display cloud, every k-th point (compact mode, recording.compact); None in light mode."""
         cells = self._cell_at(f"{track_path(track_id)}/points", ["Points3D:positions"], frame)
         if cells is None:
             return None
@@ -521,12 +522,19 @@ class Recording:
         return np.repeat(np.repeat(metric, stride, axis=0), stride, axis=1)[:height, :width]
 
     def masks(self, frame: int) -> np.ndarray | None:
-        """The segmentation image (H, W) uint16: track ids, 0 background, 65535 unmatched (full mode)."""
+        """The segmentation image (H, W) uint16: track ids, 0 background, 65535 unmatched (compact and full
+        mode). A compact recording stores every mask_stride-th pixel; here each is repeated back to full
+        size (nearest neighbour), as for the depth map."""
         names = ["SegmentationImage:buffer", "SegmentationImage:format"]
         cells = self._cell_at(MASKS, names, frame, raw=True)
         if cells is None:
             return None
-        return image_of(cells[names[0]], cells[names[1]])
+        stored = image_of(cells[names[0]], cells[names[1]])
+        stride = int(self._raw_properties["grasp_viewer"].get("mask_stride", 1))
+        if stride == 1:
+            return stored
+        height, width = self.properties.sequence.height, self.properties.sequence.width
+        return np.repeat(np.repeat(stored, stride, axis=0), stride, axis=1)[:height, :width]
 
 
 def open_recording(
@@ -578,8 +586,8 @@ def _check_layout(recording: Recording) -> None:
     own = recording._raw_properties.get("grasp_viewer", {})
     if own.get("tool") != TOOL:
         raise InputError(f"{where}: not written by {TOOL} (no {TOOL} recording properties)")
-    if own.get("layout_version") != LAYOUT_VERSION:
+    if own.get("layout_version") not in READ_LAYOUTS:
         raise InputError(
-            f"{where}: recording layout version {own.get('layout_version')} is not the one this "
-            f"{TOOL} reads ({LAYOUT_VERSION}); use the {TOOL} version that wrote it"
+            f"{where}: recording layout version {own.get('layout_version')} is not one this {TOOL} reads "
+            f"({', '.join(map(str, sorted(READ_LAYOUTS)))}); use the {TOOL} version that wrote it"
         )

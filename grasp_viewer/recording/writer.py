@@ -4,7 +4,9 @@ The entities it writes are listed in layout.py.
 
 Mask ids are track ids; the pixels of a detection matched to no track (and not starting one) are
 UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
-Light mode drops the images (rgb, depth, masks) and the clouds and voxels; everything else stays.
+Modes: `compact` (the default) stores masks at the display width and display clouds (compact.py),
+`full` every mask pixel and cloud point, `light` drops the images (rgb, depth, masks) and the clouds
+and voxels; everything else is the same in all three.
 
 Everything but the images (boxes, cue matrices, decisions, KF values and plots, ellipsoids, clouds,
 voxels, events, summary) is buffered and sent as columns (columns.py). Buffers are flushed every
@@ -30,6 +32,7 @@ from __future__ import annotations
 
 import os
 import time
+import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -48,6 +51,7 @@ from grasp_viewer.recording.columns import (
     boxes_cells,
     send_track,
 )
+from grasp_viewer.recording.compact import display_cloud, mask_stride, points_per_track
 from grasp_viewer.recording.file_sink import flush
 from grasp_viewer.recording.images import JPEG_QUALITY, DepthStorage, encode_depth, jpeg
 from grasp_viewer.recording.layout import (
@@ -100,7 +104,7 @@ from tracker.metrics import IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 from tracker.voxels import voxel_indices
 
-RecordMode = Literal["full", "light"]
+RecordMode = Literal["compact", "full", "light"]
 CloseStatus = Literal["complete", "interrupted", "failed"]
 
 _ANNOTATION_START_CAPACITY = 256
@@ -127,7 +131,7 @@ class RecordingWriter:
         sequence: SequenceInfo,
         config: Mapping[str, Any],
         camera: Camera | None = None,
-        mode: RecordMode = "full",
+        mode: RecordMode = "compact",
         source: str = "",
         depth_unit: DepthUnit = "m",
         recording_id: str | None = None,
@@ -141,8 +145,8 @@ class RecordingWriter:
         JSON-serialisable. recording_id defaults to the file stem (the segment id in multi-run queries).
         matrix_tables: each stage's cue matrices as text too (matrix_text; the benchmark turns it off to
         measure it)."""
-        if mode not in ("full", "light"):
-            raise ValueError(f"recording mode must be 'full' or 'light', got {mode!r}")
+        if mode not in typing.get_args(RecordMode):
+            raise ValueError(f"recording mode must be compact, full or light, got {mode!r}")
         if depth_unit not in DEPTH_STORAGE_SCALE:
             raise ValueError(f"depth unit must be one of {sorted(DEPTH_STORAGE_SCALE)}, got {depth_unit!r}")
         self.path = Path(path)
@@ -155,7 +159,10 @@ class RecordingWriter:
         self.matrix_tables = matrix_tables
         self.frames_logged = 0
         self._closed = False
-        self._with_images = mode == "full"
+        self._with_images = mode != "light"
+        compact = mode == "compact"
+        self._mask_stride = mask_stride(sequence.width) if compact else 1
+        self._display_points = compact
         self._annotation_capacity = 0
         self._live_tracks: set[int] = set()
         self._seen_tracks: set[int] = set()
@@ -170,7 +177,7 @@ class RecordingWriter:
             blueprint = default_blueprint(with_images=self._with_images, config=config)
             # save() before any log: data logged without a sink would be buffered in RAM.
             self._rec.save(self.partial_path, default_blueprint=blueprint)
-            stored = StoredAs(mode, depth_unit, depth_storage, jpeg_quality)
+            stored = StoredAs(mode, depth_unit, depth_storage, jpeg_quality, self._mask_stride, compact)
             log_recording_properties(
                 self._rec, sequence, camera, stored, config, source, dict(properties or {})
             )
@@ -216,6 +223,10 @@ class RecordingWriter:
             ),
             static=True,
         )
+        if self._with_images and self._mask_stride > 1:
+            # The stored masks' pixel r covers full-size pixels [s r, s r + s): scaled by s they fit.
+            scale = [float(self._mask_stride), float(self._mask_stride), 1.0]
+            rec.log(MASKS, rr.Transform3D(scale=scale), static=True)
         if self._with_images:
             stride = self.depth_storage.stride(width)
             rec.log(
@@ -301,8 +312,9 @@ class RecordingWriter:
         det_ids = decisions(trace).track_ids
         if self._with_images:
             self._log_images(trace, det_ids, image, depth, masks)
+            shown = points_per_track(len(trace.tracks)) if self._display_points else None
             for track in trace.tracks:
-                self._add_cloud(frame_index, track, trace.voxel_size)
+                self._add_cloud(frame_index, track, trace.voxel_size, shown)
         self._add_boxes(frame_index, trace, det_ids)
         self._add_tracks(frame_index, trace)
         for stage in trace.stages:
@@ -348,11 +360,16 @@ class RecordingWriter:
         if masks is not None:
             ids = np.where(det_ids >= 0, det_ids, UNMATCHED_DETECTION_ID)
             shape = (self.sequence.height, self.sequence.width)
-            rec.log(MASKS, rr.SegmentationImage(paint_masks(masks, ids, trace.detections.depth, shape)))
+            painted = paint_masks(masks, ids, trace.detections.depth, shape)
+            stride = self._mask_stride
+            rec.log(MASKS, rr.SegmentationImage(np.ascontiguousarray(painted[::stride, ::stride])))
 
-    def _add_cloud(self, frame: int, track: TrackTrace, voxel_size: float) -> None:
+    def _add_cloud(self, frame: int, track: TrackTrace, voxel_size: float, shown: int | None) -> None:
+        """The track's cloud (every point, or a display cloud of `shown` points: compact.py) and its
+        voxels, always those of the whole cloud."""
         base = track_path(track.track_id)
-        self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): track.cloud})
+        points = track.cloud if shown is None else display_cloud(track.cloud, shown)
+        self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): points})
         voxels = voxel_indices(track.cloud, voxel_size)
         centres = (voxels.astype(np.float64) + 0.5) * voxel_size
         self._buffer.add(f"{base}/voxels", frame, {(rr.Boxes3D, "centers"): centres})

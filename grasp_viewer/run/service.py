@@ -54,16 +54,17 @@ if TYPE_CHECKING:
 FrameSink = Callable[[PerceivedFrame, FrameTrace], None]
 """Called with every tracked frame and its trace (a run with sinks is traced)."""
 
-RecordMode = Literal["full", "light"]
-RECORD_MODES = ("full", "light", "off")
+RecordMode = Literal["compact", "full", "light"]
+RECORD_MODES = ("compact", "full", "light", "off")
 DEFAULT_OUT = Path("recordings")
 
 
 def record_mode(text: str) -> RecordMode | None:
-    """The --record flag: full or light, None for off; InputError for anything else."""
+    """The --record flag: compact, full or light, None for off; InputError for anything else."""
     if text not in RECORD_MODES:
         raise InputError(f"--record must be one of {', '.join(RECORD_MODES)}; got {text!r}")
-    return None if text == "off" else "full" if text == "full" else "light"
+    modes: dict[str, RecordMode] = {"compact": "compact", "full": "full", "light": "light"}
+    return modes.get(text)
 
 
 @dataclass(frozen=True)
@@ -290,7 +291,7 @@ class _ImageSeconds:
 
 
 def _recording_sink(writer: RecordingWriter, mode: RecordMode, images: _ImageSeconds) -> FrameSink:
-    full = mode == "full"
+    full = mode != "light"  # compact and full record the images
 
     def record(frame: PerceivedFrame, trace: FrameTrace) -> None:
         image = None

@@ -62,7 +62,7 @@ class ComparedRuns:
         """Why the report has no images, or None."""
         if self.frames is None:
             return "no images: --record off writes no recording to take them from"
-        light = [name for name, rec in self.frames.recordings.items() if rec.properties.mode != "full"]
+        light = [name for name, rec in self.frames.recordings.items() if rec.properties.mode == "light"]
         if light:
             return f"no images: the recording of {', '.join(light)} is light (no images, depth or masks)"
         return None
@@ -181,7 +181,7 @@ def diff_sequence(
             recording_path,
             paths,
             configs={name: run.config.to_dict() for name, run in runs.items()},
-            with_images=mode == "full",
+            with_images=mode != "light",
             notes=diff_notes(diff),
             title=f"{sequence.info.name}: {' | '.join(RUN_NAMES)}",
         )

@@ -139,7 +139,7 @@ import grasp_viewer.recording.writer as recording
 recording_columns.FLUSH_FRAMES, recording_columns.FLUSH_SECONDS = 5, float("inf")
 run = traced_run(frames={frames})
 writer = recording.RecordingWriter(
-    {path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera
+    {path!r}, sequence=run.sequence, config=run.config.to_dict(), camera=run.camera, mode="full"
 )
 for frame in run.frames:
     writer.log_frame(frame.index, frame.result.trace, image=frame.image, depth=frame.inputs.depth,
@@ -290,5 +290,5 @@ def test_a_recording_of_another_layout_version(
     with writer(run, path) as rec:
         log(rec, run, 2)
     monkeypatch.undo()
-    with pytest.raises(InputError, match="layout version 99 is not the one"):
+    with pytest.raises(InputError, match="layout version 99 is not one this grasp-viewer reads"):
         open_recording(path)
