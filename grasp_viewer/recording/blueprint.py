@@ -1,7 +1,7 @@
 """The viewer blueprint embedded in each recording: it arranges the entities of layout.py so that opening a
 recording shows everything without a click (rerun-notes §6): the camera image with masks and boxes, the
-depth map, the 3D camera-frame scene, the cost matrices, the KF plots and the event log, on the `frame`
-timeline.
+depth map, the 3D camera-frame scene, the cost matrices as labelled pictures, the KF plots and the
+event log, on the `frame` timeline.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from typing import Any
 
 import rerun.blueprint as rrb
 
+from grasp_viewer.recording.cue_pictures import cue_range
 from grasp_viewer.recording.layout import (
     DEPTH_CAMERA,
     DEPTH_QUALITY,
@@ -22,6 +23,7 @@ from grasp_viewer.recording.layout import (
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
     MATRIX_TABLE,
+    PICTURE,
     TIMELINE,
     WORLD,
     association_path,
@@ -29,28 +31,36 @@ from grasp_viewer.recording.layout import (
 )
 
 
+def _range_text(cue: str, config: Mapping[str, Any]) -> str:
+    lo, hi = cue_range(cue, config)
+    return f"{lo:.3g} to {hi:.3g}"
+
+
 def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.View]:
+    """Per stage and cue, a 2D view of its picture (picture_writer.py: track ids over the columns,
+    detection rows beside the rows, values in the cells, the colour scale fixed per cue and named in
+    the title, the decisions framed); after each stage's pictures, its numbers tab."""
     geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
     stages = [("high", cue) for cue in FIRST_STAGE_CUES]
     later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
     stages += [(stage, geometric) for stage in later]
-    mapping = rrb.TensorScalarMapping(mag_filter="Nearest", colormap="Viridis")
-    heat_maps: list[rrb.View] = [
-        rrb.TensorView(
-            name=f"{title}{stage} · {cue}",
-            origin=root + association_path(stage, cue),
-            scalar_mapping=mapping,
+    pictures: list[rrb.View] = [
+        rrb.Spatial2DView(
+            name=f"{title}{stage} · {cue} ({_range_text(cue, config)})",
+            origin=root + association_path(stage, PICTURE),
+            contents=[f"+ $origin/{cue}/**", "+ $origin/axes", "+ $origin/matched", "+ $origin/rejected"],
+            background=[18, 18, 18],
         )
         for stage, cue in stages
     ]
-    # The numbers beside the colours: each stage's matrices as text, after its heat maps.
+    # The numbers beside the pictures: each stage's matrices as text, after its pictures.
     numbers = [
         rrb.TextDocumentView(
             name=f"{title}{stage} · numbers", origin=root + association_path(stage, MATRIX_TABLE)
         )
         for stage in ["high", *later]
     ]
-    return heat_maps[: len(FIRST_STAGE_CUES)] + numbers[:1] + heat_maps[len(FIRST_STAGE_CUES) :] + numbers[1:]
+    return pictures[: len(FIRST_STAGE_CUES)] + numbers[:1] + pictures[len(FIRST_STAGE_CUES) :] + numbers[1:]
 
 
 def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Blueprint:

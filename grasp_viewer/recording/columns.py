@@ -44,6 +44,8 @@ def columns_of(cell: Cell, values: list[np.ndarray]) -> list[rr.ComponentColumn]
         return [tensor_column(values)]
     lengths = [len(v) for v in values]
     flat = np.concatenate(values)
+    if flat.size == 0 and flat.dtype == object:
+        return []  # no row has text (e.g. labels): nothing to type the column with, nothing to show
     if archetype is None:
         if flat.size == 0:
             return []  # AnyValues cannot type an empty column; the reader reads a missing one as empty

@@ -26,6 +26,8 @@ sequence's frame number, 1-based for MOT; "full mode" below means compact or ful
     /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, its sigma, centre sigma, DANC)
     /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
     /association/<stage>/matches            AnyValues: matches, solver pairs below the gate, gate, cues
+    /association/<stage>/picture/...        each cue as a labelled picture with the decisions marked
+                                            (picture_writer.py), the 2D views of the cost matrices
     /association/<stage>/table              TextDocument (Markdown): every cue matrix as numbers, with
                                             detection rows, track ids, matched and gated pairs marked
     /events                                 TextLog per event + AnyValues (kind, track_id, gt_id, ...)
@@ -108,9 +110,13 @@ KF_PLOT_QUANTITIES = {
 and the DANC factor on Q (1 + alpha * occlusion, so it also shows the occlusion score). Depth plots
 exist only with the 9-d depth state."""
 
+PICTURE = "picture"
+"""A stage's cue pictures (picture_writer.py), at association_path(stage, PICTURE)."""
+
 GEOMETRIC_CUES = ("iou2d", "voxel_iou")
 FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
-"""Stage-1 cue views, the decisive total first (the appearance weight is left to the selection panel)."""
+"""Stage-1 cue views, the decisive total first, and the cues drawn as pictures (the appearance weight
+only scales appearance: its numbers are in the table)."""
 
 
 TRACK_PARTS = ("points", "voxels", "covariance")

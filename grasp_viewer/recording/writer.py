@@ -84,6 +84,7 @@ from grasp_viewer.recording.layout import (
     track_path,
 )
 from grasp_viewer.recording.matrix_text import stage_markdown
+from grasp_viewer.recording.picture_writer import PictureWriter
 from grasp_viewer.recording.properties import StoredAs, log_property, log_recording_properties
 from grasp_viewer.recording.scene_geometry import (
     camera_ellipsoids,
@@ -173,6 +174,7 @@ class RecordingWriter:
         self.partial_path, handle = create_temporary(self.path, suffix=PARTIAL_SUFFIX, hidden=False)
         os.close(handle)  # Rerun opens the file itself; the name is ours alone from here on
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
+        self._pictures = PictureWriter(self._rec, self._buffer, config)
         try:
             blueprint = default_blueprint(with_images=self._with_images, config=config)
             # save() before any log: data logged without a sink would be buffered in RAM.
@@ -317,9 +319,10 @@ class RecordingWriter:
                 self._add_cloud(frame_index, track, trace.voxel_size, shown)
         self._add_boxes(frame_index, trace, det_ids)
         self._add_tracks(frame_index, trace)
+        written: set[str] = set()
         for stage in trace.stages:
-            self._add_stage(frame_index, stage)
-        self._clear_absent_stages(trace)
+            written |= self._add_stage(frame_index, stage)
+        self._clear_absent(written)
         self._add_events(frame_index, trace)
         if trace.clouds is not None:
             counts = {k: np.int64(v) for k, v in trace.clouds.summary().items() if isinstance(v, int)}
@@ -441,14 +444,16 @@ class RecordingWriter:
             send_track(self._rec, track_id, rows)
         self._track_rows = {}
 
-    def _add_stage(self, frame: int, stage: StageTrace) -> None:
+    def _add_stage(self, frame: int, stage: StageTrace) -> set[str]:
+        """Buffer (or log) the stage's matrices, pictures, table and decisions; the paths written."""
+        written = self._pictures.add(frame, stage)
         for cue, matrix in stage.cues.items():
             path = association_path(stage.name, cue)
             cells: dict[Cell, np.ndarray] = {(rr.Tensor, "data"): matrix}
             self._buffer.add(
                 path, frame, cells | any_values(det_rows=stage.det_rows, track_ids=stage.track_ids)
             )
-            self._association_paths.add(path)
+            written.add(path)
         if self.matrix_tables:
             path = association_path(stage.name, MATRIX_TABLE)
             # An object array holds the Python string (a byte per character), not numpy's 4 per character.
@@ -457,7 +462,7 @@ class RecordingWriter:
                 (rr.TextDocument, "media_type"): np.array(["text/markdown"], dtype=str),
             }
             self._buffer.add(path, frame, text)
-            self._association_paths.add(path)
+            written.add(path)
         path = association_path(stage.name, "matches")
         self._buffer.add(
             path,
@@ -475,15 +480,15 @@ class RecordingWriter:
                 cues=np.array(list(stage.cues), dtype=str),
             ),
         )
-        self._association_paths.add(path)
+        written.add(path)
+        return written
 
-    def _clear_absent_stages(self, trace: FrameTrace) -> None:
-        """Clear association entities this frame did not log, so no view shows a stale matrix."""
-        names = [MATRIX_TABLE] if self.matrix_tables else []
-        present = {association_path(s.name, n) for s in trace.stages for n in [*s.cues, "matches", *names]}
-        for path in sorted(self._association_paths - present):
+    def _clear_absent(self, written: set[str]) -> None:
+        """Clear the association entities (matrices, pictures, tables) written before but not at this
+        frame, so that no view shows a stale matrix."""
+        for path in sorted(self._association_paths - written):
             self._rec.log(path, rr.Clear(recursive=False))
-        self._association_paths = present
+        self._association_paths = written
 
     def _add_event(self, frame: int, text: str, level: str, **fields: Any) -> None:
         self._buffer.add(
