@@ -25,6 +25,7 @@ from grasp_viewer.recording.layout import (
     MATRIX_TABLE,
     PICTURE,
     TIMELINE,
+    TRACKS,
     WORLD,
     association_path,
     run_root,
@@ -63,6 +64,12 @@ def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> l
     return pictures[: len(FIRST_STAGE_CUES)] + numbers[:1] + pictures[len(FIRST_STAGE_CUES) :] + numbers[1:]
 
 
+def _lives_view(root: str = "", title: str = "") -> rrb.View:
+    """A lane per track: tracked in its colour, lost (predicted only) in grey, from birth to death."""
+    # Every entity below /tracks: the view draws the StateChange ones (life), not the KF values.
+    return rrb.StateTimelineView(name=f"{title}track lives", origin=root + TRACKS)
+
+
 def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Blueprint:
     """The layout: images and 3D on the left and middle, cost matrices below, plots and events right.
 
@@ -99,7 +106,7 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
             rrb.Vertical(scene, rrb.Tabs(*_cost_views(config)), row_shares=[3, 2]),
             rrb.Vertical(
                 rrb.Tabs(*plots),
-                rrb.TextLogView(name="events", origin=EVENTS),
+                rrb.Tabs(rrb.TextLogView(name="events", origin=EVENTS), _lives_view()),
                 row_shares=[1, 1],
             ),
             column_shares=[4, 4, 3],
@@ -133,7 +140,9 @@ def side_by_side_blueprint(configs: Mapping[str, Mapping[str, Any]], *, with_ima
             rrb.Vertical(
                 rrb.Tabs(*views),
                 rrb.Tabs(*_cost_views(config, root, title)),
-                rrb.TextLogView(name=f"{title}events", origin=root + EVENTS),
+                rrb.Tabs(
+                    rrb.TextLogView(name=f"{title}events", origin=root + EVENTS), _lives_view(root, title)
+                ),
                 row_shares=[4, 3, 2],
             )
         )

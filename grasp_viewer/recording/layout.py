@@ -23,6 +23,8 @@ sequence's frame number, 1-based for MOT; "full mode" below means compact or ful
     /world/camera/tracks/<id>/covariance    Ellipsoids3D, KF (x, y, d) 2-sigma in camera space
                                             (each cleared on the first frame without the track)
     /tracks/<id>/kf                         AnyValues: predicted and posterior state and covariance, ...
+    /tracks/<id>/life                       StateChange at each change: tracked, lost, ended (a lane of
+                                            the "track lives" view)
     /kf_plots/<quantity>/<id>               Scalars for the KF plots (depth, its sigma, centre sigma, DANC)
     /association/<stage>/<cue>              Tensor (detection x track) + AnyValues(det_rows, track_ids)
     /association/<stage>/matches            AnyValues: matches, solver pairs below the gate, gate, cues
@@ -132,6 +134,11 @@ def track_path(track_id: int) -> str:
 def kf_path(track_id: int) -> str:
     """A track's Kalman filter values (state, covariance, DANC scale, ...) over its life."""
     return f"{TRACKS}/{track_id}/kf"
+
+
+def life_path(track_id: int) -> str:
+    """A track's life states (tracked, lost) over time, for the viewer's lanes (track_lives.py)."""
+    return f"{TRACKS}/{track_id}/life"
 
 
 def association_path(stage: str, name: str) -> str:

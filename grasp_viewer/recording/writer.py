@@ -92,6 +92,7 @@ from grasp_viewer.recording.scene_geometry import (
     strided_camera,
     track_colors,
 )
+from grasp_viewer.recording.track_lives import TrackLives, life_style
 from grasp_viewer.support.interrupts import held_interrupts
 from tracker.cloud_stats import CloudStats
 from tracker.decisions import decisions
@@ -175,6 +176,7 @@ class RecordingWriter:
         os.close(handle)  # Rerun opens the file itself; the name is ours alone from here on
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
         self._pictures = PictureWriter(self._rec, self._buffer, config)
+        self._lives = TrackLives()
         try:
             blueprint = default_blueprint(with_images=self._with_images, config=config)
             # save() before any log: data logged without a sink would be buffered in RAM.
@@ -282,6 +284,7 @@ class RecordingWriter:
             rr.Ellipsoids3D.from_fields(class_ids=[track_id], fill_mode="MajorWireframe"),
             static=True,
         )
+        rec.log(TrackLives.path(track_id), life_style(track_id), static=True)
         color = track_colors(np.array([track_id]))
         for quantity in KF_PLOT_QUANTITIES:
             path = f"{KF_PLOTS}/{quantity}/{track_id}"
@@ -319,6 +322,9 @@ class RecordingWriter:
                 self._add_cloud(frame_index, track, trace.voxel_size, shown)
         self._add_boxes(frame_index, trace, det_ids)
         self._add_tracks(frame_index, trace)
+        for track_id, state in self._lives.changes(trace, det_ids):
+            cell = {(rr.StateChange, "state"): np.array([state], dtype=object)}
+            self._buffer.add(TrackLives.path(track_id), frame_index, cell)
         written: set[str] = set()
         for stage in trace.stages:
             written |= self._add_stage(frame_index, stage)
