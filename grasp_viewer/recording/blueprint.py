@@ -103,7 +103,7 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left, row_shares=[3, 2][: len(left)]),
-            rrb.Vertical(scene, rrb.Tabs(*_cost_views(config)), row_shares=[3, 2]),
+            rrb.Vertical(scene, rrb.Tabs(*_cost_views(config)), row_shares=[1, 1]),
             rrb.Vertical(
                 rrb.Tabs(*plots),
                 rrb.Tabs(rrb.TextLogView(name="events", origin=EVENTS), _lives_view()),
@@ -143,7 +143,7 @@ def side_by_side_blueprint(configs: Mapping[str, Mapping[str, Any]], *, with_ima
                 rrb.Tabs(
                     rrb.TextLogView(name=f"{title}events", origin=root + EVENTS), _lives_view(root, title)
                 ),
-                row_shares=[4, 3, 2],
+                row_shares=[3, 4, 2],
             )
         )
     differences = rrb.TextLogView(name="differences between the runs", origin=DIFF_LOG)

@@ -3,10 +3,11 @@ viewer: what the browser landed on and what the viewer said while it loaded the 
 
 Also a script, for the README's screenshot of the web viewer at a switch:
 
-    python -m tests.helpers.web_viewer REPORT.html OUT.png [K]
+    python -m tests.helpers.web_viewer REPORT.html OUT.png [K] [SECONDS]
 
 serves REPORT.html as `grasp-viewer report --serve` does, clicks its K-th event link (default 1) and saves
-what the viewer shows once the recording has streamed in.
+what the viewer shows SECONDS (default 30) after the recording has streamed in: the software rasteriser
+draws the first frames slowly, more so on a busy machine.
 """
 
 from __future__ import annotations
@@ -61,7 +62,12 @@ class Landing:
 
 
 def click_into_viewer(
-    report_url: str, *, link_index: int = 0, screenshot: Path | None = None, timeout_s: float = 180.0
+    report_url: str,
+    *,
+    link_index: int = 0,
+    screenshot: Path | None = None,
+    timeout_s: float = 180.0,
+    settle_s: float = 30.0,
 ) -> Landing:
     """Open the report, click its link_index-th event link, and wait until the web viewer has streamed
     the recording's blueprint and data (or timeout_s). With `screenshot`, wait a while longer for the
@@ -85,19 +91,22 @@ def click_into_viewer(
             while time.monotonic() < deadline and not landing.said(RECORDING_STREAMED):
                 page.wait_for_timeout(500)
             if screenshot is not None:
-                page.wait_for_timeout(30_000)  # the software rasteriser draws the first frames slowly
+                page.wait_for_timeout(settle_s * 1000)  # the software rasteriser draws slowly
                 page.screenshot(path=str(screenshot))
             return Landing(link=landing.link, url=landing.url, console=list(console))
         finally:
             browser.close()
 
 
-def main(report: str, output: str, number: str = "1") -> None:
+def main(report: str, output: str, number: str = "1", seconds: str = "30") -> None:
     from tests.helpers.served_report import served
 
     with served(Path(report)) as (port, _services):
         landing = click_into_viewer(
-            f"http://127.0.0.1:{port}/", link_index=int(number) - 1, screenshot=Path(output)
+            f"http://127.0.0.1:{port}/",
+            link_index=int(number) - 1,
+            screenshot=Path(output),
+            settle_s=float(seconds),
         )
     print(f"{landing.link} -> {landing.url}\n{output}")
 
