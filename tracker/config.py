@@ -13,9 +13,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Literal
 
-from tracker.depth_units import DEFAULT_VOXEL_SIZE, DepthUnit
-
-Association = Literal["iou2d", "voxel"]
+Association = Literal["iou2d", "mask_iou", "voxel"]
 Projection = Literal["mask", "box"]
 VoxelGrid = Literal["pair", "global"]
 PrincipalPoint = Literal["camera", "box_center"]
@@ -26,6 +24,8 @@ EmptyCloud = Literal["iou2d", "zero", "skip"]
 
 MIN_VOXEL_SIZE = 1e-4
 """Below a tenth of a millimetre (or 1/2550 of the relative range) voxels only split single points."""
+MAX_VOXEL_SIZE = 1e4
+"""Above 10 km (or 40 times the relative range) every cloud is one voxel; larger values overflow the grids."""
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,8 @@ class TrackerConfig:
 
     # --- GRASPTrack components ----------------------------------------------------------------------
     association: Association = "iou2d"
-    """Geometric cue of every stage: 2D box IoU, or voxel 3D IoU of the objects' point clouds."""
+    """Geometric cue of every stage: 2D box IoU, 2D IoU of the objects' masks (the pixels their clouds are
+    built from: the control for what depth adds), or voxel 3D IoU of the objects' point clouds."""
     depth_state: bool = False
     """9-d Kalman state [x, y, s, r, d, vx, vy, vs, vd] with the object's mean mask depth d. The filtered
     depth is the track's depth wherever one is needed: DOCM measures a track's own motion direction and
@@ -79,8 +80,12 @@ class TrackerConfig:
     projection: Projection = "mask"
     """Pixels back-projected into a detection's cloud: the instance mask, or the whole box (ablation)."""
     voxel_size: float | None = None
-    """Voxel edge length in the depth's unit; None: the unit's default, 0.4 for relative [0, 255] depth
-    (the paper) and 0.2 for metres (measured, tracker.depth_units.DEFAULT_VOXEL_SIZE)."""
+    """Voxel edge length in the depth's unit; None: chosen per frame (tracker.voxel_edge): 0.4 for relative
+    [0, 255] depth (the paper), and for metres the edge that spans voxel_footprint_px pixels at the
+    median depth of the frame's objects."""
+    voxel_footprint_px: float = 3.0
+    """With voxel_size none and metric depth: the pixels a voxel edge spans at the median depth of the
+    frame's objects (edge = footprint x depth / fx), so the voxel cue means the same at every resolution."""
     voxel_grid: VoxelGrid = "pair"
     """Voxel grid anchor: per pair at the min corner of both clouds (paper), or one global grid (each cloud
     voxelised once: faster only where most pairs overlap)."""
@@ -88,18 +93,22 @@ class TrackerConfig:
     """Pixels of a cloud (and of its mean depth): every cloud_stride-th image row and column, on one lattice
     from pixel (0, 0) shared by all objects of all frames; 1 = every valid mask pixel (the paper)."""
     empty_cloud: EmptyCloud = "iou2d"
-    """A pair whose detection or track cloud is empty (empty mask, or no valid depth under it): `iou2d`
-    takes the pair's 2D box IoU as its geometric cue (the box is the only geometry known); `zero` keeps
-    voxel IoU 0 (the formula read literally: the detection cannot match and starts a new track); `skip`
-    leaves such a detection out of association and birth for the frame. Voxel association only."""
+    """A pair whose detection or track cloud is empty (empty mask, or no valid depth under it; for mask
+    IoU: an empty mask): `iou2d` takes the pair's 2D box IoU as its geometric cue (the box is the only
+    geometry known); `zero` keeps the cue 0 (the formula read literally: the detection cannot match and
+    starts a new track); `skip` leaves such a detection out of association and birth for the frame.
+    Voxel and mask association only."""
 
     # --- choices the paper leaves open (DESIGN.md table) ---------------------------------------------
     principal_point: PrincipalPoint = "camera"
     """Principal point of back-projection: the camera's (cx, cy), or the box centre (the paper's formula)."""
     track_cloud: TrackCloudSource = "predicted_box_mask"
-    """Track cloud in stages 1-2: mask prompted by the track's predicted box on this frame, or last cloud."""
-    ocr_track_cloud: OcrCloudSource = "last_observed"
-    """Track cloud in OCR: the last observed cloud, or a mask prompted on the last observed box now."""
+    """Track cloud (and mask) in stages 1-2: the mask prompted by the track's predicted box on this frame,
+    or the last observed cloud (and mask)."""
+    ocr_track_cloud: OcrCloudSource = "last_box_mask"
+    """Track cloud (and mask) in OCR: a mask prompted on the track's last observed box on this frame, its
+    cloud from this frame's depth (the paper's "boxes from the detector and tracker on I_t"; measured
+    better, README), or the last observed cloud (and mask), from another frame's depth."""
     occlusion_test: OcclusionTest = "iou2d"
     """DANC occlusion overlap: 2D box IoU (default) or voxel IoU between detections."""
     docm_depth_scale: float = 1.0
@@ -160,8 +169,13 @@ class TrackerConfig:
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"{name} must be positive, got {value}")
-        if self.voxel_size is not None and self.voxel_size < MIN_VOXEL_SIZE:
-            raise ValueError(f"voxel_size must be at least {MIN_VOXEL_SIZE}, got {self.voxel_size}")
+        if self.voxel_size is not None and not MIN_VOXEL_SIZE <= self.voxel_size <= MAX_VOXEL_SIZE:
+            raise ValueError(
+                f"voxel_size must be between {MIN_VOXEL_SIZE} and {MAX_VOXEL_SIZE:g}, got {self.voxel_size:g}"
+            )
+        if not 0.1 <= self.voxel_footprint_px <= 1000:
+            footprint = self.voxel_footprint_px
+            raise ValueError(f"voxel_footprint_px must be between 0.1 and 1000, got {footprint:g}")
         for name, allowed in _CHOICES.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {sorted(allowed)}, got {getattr(self, name)!r}")
@@ -172,13 +186,14 @@ class TrackerConfig:
         return self.depth_state or self.docm or self.danc or self.needs_clouds
 
     @property
+    def needs_masks(self) -> bool:
+        """Whether the objects' pixel sets are compared (mask IoU association)."""
+        return self.association == "mask_iou"
+
+    @property
     def needs_clouds(self) -> bool:
         """Whether per-object point clouds are built (voxel association or voxel occlusion test)."""
         return self.association == "voxel" or (self.danc and self.occlusion_test == "voxel")
-
-    def voxel_size_for(self, unit: DepthUnit) -> float:
-        """The voxel edge used for depth in `unit`: voxel_size if set, else the unit's default."""
-        return DEFAULT_VOXEL_SIZE[unit] if self.voxel_size is None else self.voxel_size
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -199,7 +214,7 @@ class TrackerConfig:
 
 
 _CHOICES: dict[str, set[str]] = {
-    "association": {"iou2d", "voxel"},
+    "association": {"iou2d", "mask_iou", "voxel"},
     "projection": {"mask", "box"},
     "voxel_grid": {"pair", "global"},
     "principal_point": {"camera", "box_center"},

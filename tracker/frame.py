@@ -6,7 +6,7 @@ shapes and finiteness; errors say what is wrong in one line (callers prefix file
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -18,6 +18,7 @@ from tracker.masks import InstanceMask
 if TYPE_CHECKING:
     from tracker.cloud_stats import CloudStats
     from tracker.geometry import Camera
+    from tracker.stage_counts import StageCounts
     from tracker.trace import FrameTrace
 
 BoxSegmenter = Callable[[np.ndarray], Sequence[InstanceMask]]
@@ -35,6 +36,8 @@ class FrameInputs:
     embeddings: (N, D) appearance embeddings (L2-normalised here), or None to switch appearance off.
     camera: intrinsics for back-projection (needed whenever clouds are built).
     segment_boxes: box-prompted segmenter on this frame, used for the tracks' predicted boxes.
+    image_size: (H, W) of the frame, which bounds the objects' pixel sets (mask IoU); default: the depth
+        map's shape.
     """
 
     detections: np.ndarray
@@ -44,6 +47,7 @@ class FrameInputs:
     embeddings: np.ndarray | None = None
     camera: Camera | None = None
     segment_boxes: BoxSegmenter | None = field(default=None, compare=False)
+    image_size: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         dets = np.asarray(self.detections, dtype=np.float64)
@@ -68,6 +72,8 @@ class FrameInputs:
             if depth.dtype != np.float32:
                 depth = depth.astype(np.float32)
             object.__setattr__(self, "depth", depth)
+        if self.image_size is not None and self.depth is not None and self.image_shape != self.depth.shape:
+            raise ValueError(f"depth map of shape {self.depth.shape} for a frame of size {self.image_size}")
         if self.masks is not None:
             if len(self.masks) != count:
                 raise ValueError(f"got {len(self.masks)} masks for {count} detections")
@@ -84,6 +90,9 @@ class FrameInputs:
 
     @property
     def image_shape(self) -> tuple[int, int] | None:
+        """(H, W) of the frame, None when neither the depth map nor image_size gives it."""
+        if self.image_size is not None:
+            return (int(self.image_size[0]), int(self.image_size[1]))
         return None if self.depth is None else (int(self.depth.shape[0]), int(self.depth.shape[1]))
 
 
@@ -101,6 +110,10 @@ class FrameResult:
     """Every intermediate of this step, when the tracker was created with trace=True."""
     clouds: CloudStats | None = None
     """Empty-cloud counts when the decisions used clouds (voxel association), traced or not."""
+    stages: Mapping[str, StageCounts] = field(default_factory=dict)
+    """Each stage that ran: the pairs it compared, let through and matched, traced or not."""
+    voxel_size: float | None = None
+    """The voxel edge this frame used, in its depth unit (None when the decisions used no clouds)."""
 
     @property
     def track_ids(self) -> np.ndarray:

@@ -22,8 +22,23 @@ DETECTION_TIER_DROPPED = 0
 DETECTION_TIER_LOW = 1
 DETECTION_TIER_HIGH = 2
 
-CUE_NAMES = ("iou2d", "voxel_iou", "direction", "appearance", "appearance_weight", "total")
-"""Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total)."""
+GEOMETRIC_CUES = ("iou2d", "mask_iou", "voxel_iou")
+"""The cues that may gate and assign a stage: 2D box IoU, 2D mask IoU, voxel 3D IoU."""
+GEOMETRIC_CUE = {"iou2d": "iou2d", "mask_iou": "mask_iou", "voxel": "voxel_iou"}
+"""The geometric cue of each TrackerConfig.association."""
+CUE_NAMES = (*GEOMETRIC_CUES, "direction", "appearance", "appearance_weight", "appearance_raw", "total")
+"""Cue matrices a stage may carry. `total` is the similarity the solver maximises (its cost is -total);
+`appearance_raw` is the similarity before appearance_needs_overlap zeroed it (only under that switch)."""
+CUE_LABELS: dict[str, str] = {
+    "iou2d": "2D IoU",
+    "mask_iou": "mask IoU",
+    "voxel_iou": "voxel IoU",
+    "direction": "direction",
+    "appearance": "appearance",
+    "appearance_weight": "app. weight",
+    "total": "total",
+}
+"""Display names of the cues, in display order (the direction cue is OCM in 2D, DOCM with depth)."""
 
 
 @dataclass
@@ -107,7 +122,7 @@ class StageTrace:
     cues: dict[str, np.ndarray]
     """Cue name (see CUE_NAMES) -> (R, C) float64 matrix."""
     geometric_cue: str
-    """Which cue gates this stage ("iou2d" or "voxel_iou")."""
+    """Which cue gates this stage (one of GEOMETRIC_CUES)."""
     gate: np.ndarray
     """(R, C) bool: geometric cue >= iou_threshold (pairs the stage may keep)."""
     shortcut: bool

@@ -2,48 +2,55 @@
 
 Perception is computed once per sequence (and cached); then every (row, sequence) pair is an independent
 tracker run on the process pool or on Ray (grasp_viewer.studies.backends). Prints HOTA, AssA, IDF1 (percent,
-combined over the sequences) and tracker frames/s per row, and writes DIR/<study>.csv and DIR/<study>.png.
+combined over the sequences) and tracker frames/s per row, and writes DIR/<SEQS>__<study>.csv and .png,
+<SEQS> naming the sequences and the flags that are not the defaults (output_names.sweep_stem), so that
+a study of other sequences never overwrites them.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
+import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
 from grasp_viewer.flags.options import Sequences, SweepOptions, expand_options
 from grasp_viewer.run.choices import DEFAULT_PRESET, PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.output_names import sweep_stem
 from grasp_viewer.studies import depth_noise
 from grasp_viewer.studies.backends import check_backend, run_jobs
 from grasp_viewer.studies.jobs import (
     SCORES,
     Job,
     Summary,
+    check_sweep_outputs,
     percent,
     prepare_perception,
     sequences_with_gt,
     summarise,
 )
+from grasp_viewer.support.consoles import make_console
+from grasp_viewer.support.interrupts import said_when_stopped
 from grasp_viewer.support.output_files import write_text
 from tracker.ablation import STUDIES, Study, study
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
 from tracker.io.atomic import atomic_file
-from tracker.io.outputs import check_output
 from tracker.metrics import COMBINED
 
 DEFAULT_OUT = Path("recordings") / "ablations"
-console = Console()
+console = make_console()
 
 
 # --- the command ----------------------------------------------------------------------------------------
+@said_when_stopped("no table written")  # a table of some rows' runs would be wrong
 def ablate(
     seqs: Sequences,
     *,
@@ -51,19 +58,24 @@ def ablate(
         str,
         typer.Option(
             "--study",
-            help=f"Which table: {', '.join(STUDIES)}, depth-noise. depth-noise: iou2d vs voxel association "
-            "under --depth synthetic-mono at noise levels "
+            help=f"Which table: {', '.join(STUDIES)}, depth-noise (tracker/ablation.py documents every row). "
+            "components: the paper's rows from OC-SORT (its baseline) and OC-SORT with BYTE to GRASPTrack; "
+            "overview: the presets beside them; cues: box, mask and voxel IoU (with box projection, with "
+            "the box-centre principal point) on one perception, so voxel minus mask IoU is what depth adds; "
+            "ocr-cloud: which track shape OCR compares with; voxel-size 0.02..1.0 (in the depth's unit: "
+            "metres, or relative [0, 255] units); occlusion-alpha 1..5; projection mask vs box. "
+            "depth-noise: iou2d vs voxel association under --depth synthetic-mono at noise levels "
             f"{', '.join(f'{v:g}' for v in depth_noise.LEVELS)} on synthetic scenes (README: "
-            f"{', '.join(depth_noise.SCENES)}), with --seeds. components, the paper's rows: baseline "
-            "(GRASPTrack with association iou2d, no appearance, DANC, DOCM or depth state), +appearance, "
-            "+appearance+voxel IoU, +appearance+DANC (DANC with the depth state), "
-            "+appearance+voxel IoU+DANC, all (= GRASPTrack, adding DOCM); the others vary one field of "
-            "GRASPTrack: voxel size 0.02..1.0 (in the depth's unit: metres, or relative [0, 255] units), "
-            "DANC alpha 1..5, mask vs box projection.",
+            f"{', '.join(depth_noise.SCENES)}), with --seeds.",
         ),
     ] = "components",
     out: Annotated[
-        Path, typer.Option("--out", help="Folder for <study>.csv and <study>.png (written atomically).")
+        Path,
+        typer.Option(
+            "--out",
+            help="Folder for <SEQS>__<study>.csv and .png (written atomically; <SEQS>: the sequences, and "
+            "the tracker and perception flags that are not the defaults).",
+        ),
     ] = DEFAULT_OUT,
     seeds: Annotated[
         str | None,
@@ -79,20 +91,28 @@ def ablate(
     perception: PerceptionChoice,
 ) -> None:
     """Re-run the tracker on cached perception for each row of an ablation study and print its table."""
+    seed_list = _seeds(seeds, options.seed)
     if study_name == "depth-noise":
-        _depth_noise(seqs, out, _seeds(seeds, options.seed), options, sweep, tracker, perception)
+        _depth_noise(seqs, out, seed_list, options, sweep, tracker, perception)
         return
+    if seeds is not None:
+        raise InputError(
+            "--seeds: only --study depth-noise runs every scenario once per seed; for this study choose "
+            "one with --seed"
+        )
     if study_name not in STUDIES:
         known = ", ".join([*STUDIES, "depth-noise"])
         raise InputError(f"--study: unknown study {study_name!r}; known: {known}")
     chosen = study(study_name)
     configs = row_configs(chosen, tracker)
-    csv_path, png_path = out / f"{chosen.name}.csv", out / f"{chosen.name}.png"
-    for path in (csv_path, png_path, sweep.json_path):
-        if path is not None:
-            check_output(path)  # before the runs, not after them
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = sequences_with_gt(seqs, options.seed, options.frames)
+    names = [sequence.info.name for _, sequence in sequences]
+    stem = sweep_stem(names, tracker.run_name, perception, options.frames, seed_list)
+    csv_path, png_path = out / f"{stem}__{chosen.name}.csv", out / f"{stem}__{chosen.name}.png"
+    check_sweep_outputs(
+        {"the table": csv_path, "the plot": png_path, "--json": sweep.json_path}, sequences, perception
+    )
     choice = prepare_perception(sequences, perception, list(configs.values()), progress=options.progress)
     jobs = [
         Job(name, spec, config.to_dict(), choice, options.benchmark)
@@ -108,7 +128,6 @@ def ablate(
         description=chosen.name,
     )
     rows = [summarise(name, results) for name in configs]
-    names = [sequence.info.name for _, sequence in sequences]
     if tracker.run_name != DEFAULT_PRESET:
         names.append(f"from {tracker.run_name}")  # the titles say which base the rows changed
     console.print(ablation_table(chosen, rows, names))
@@ -145,6 +164,10 @@ def _depth_noise(
         raise InputError("--study depth-noise varies association itself; leave out --association")
     runs_on = check_backend(sweep.backend, sweep.address)
     sequences = depth_noise.sequences_over_seeds(seqs, seeds, options.frames)
+    names = sorted({sequence.info.name for _, sequence in sequences})
+    stem = sweep_stem(names, tracker.run_name, perception, options.frames, seeds)
+    csv_path, png_path = out / f"{stem}__depth-noise.csv", out / f"{stem}__depth-noise.png"
+    check_sweep_outputs({"the table": csv_path, "the plot": png_path}, sequences, perception)
     cells = depth_noise.run_study(
         sequences,
         tracker.config,
@@ -155,12 +178,10 @@ def _depth_noise(
         address=sweep.address,
         progress=options.progress,
     )
-    names = sorted({sequence.info.name for _, sequence in sequences})
     title = (
         f"iou2d vs voxel under monocular-like depth on {', '.join(names)}, seeds {', '.join(map(str, seeds))}"
     )
     console.print(depth_noise.noise_table(cells, title))
-    csv_path, png_path = out / "depth-noise.csv", out / "depth-noise.png"
     write_text(csv_path, depth_noise.noise_csv(cells))
     depth_noise.plot_noise(cells, title, png_path)
     console.print(f"  table {csv_path}\n  plot  {png_path}")
@@ -187,21 +208,42 @@ def _display_name(chosen: Study, name: str) -> str:
 
 
 def ablation_table(chosen: Study, rows: list[Summary], sequence_names: list[str]) -> Table:
-    """The study's table: one row per study row, HOTA/AssA/IDF1 in percent (3 decimals) and frames/s."""
+    """The study's table: one row per study row, HOTA/AssA/IDF1 in percent (3 decimals), ID switches,
+    OCR's matches, the share of stage-1 overlapping pairs at voxel IoU exactly 1 (rows with clouds) and
+    frames/s."""
     title = f"{chosen.title} on {', '.join(sequence_names)}"
     table = Table(title=Text(title))
-    table.add_column(chosen.varied or "Row", no_wrap=True)
-    for name in SCORES:
-        table.add_column(name, justify="right")
-    table.add_column("frames/s", justify="right")
-    for row in rows:
-        table.add_row(
-            _display_name(chosen, row.label),
+    cells = [
+        [
             *(percent(row.metrics[name]) for name in SCORES),
+            str(int(row.metrics["IDSW"])),
+            str(ocr_matches(row)),
+            _share(row.saturated_share),
             f"{row.tracker_fps:.1f}",
-            style="bold" if row.label == chosen.reference else None,
+        ]
+        for row in rows
+    ]
+    # Numbers are never cut to fit a narrow terminal (what is not a TTY gets 80 columns): the row names
+    # wrap instead.
+    table.add_column(chosen.varied or "Row", overflow="fold")
+    for k, name in enumerate((*SCORES, "IDSW", "OCR", "IoU=1", "frames/s")):
+        width = max(len(line[k]) for line in cells) if cells else 0
+        table.add_column(name, justify="right", no_wrap=True, min_width=width)
+    for row, line in zip(rows, cells, strict=True):
+        table.add_row(
+            _display_name(chosen, row.label), *line, style="bold" if row.label == chosen.reference else None
         )
     return table
+
+
+def ocr_matches(row: Summary) -> int:
+    """The matches OCR made over the row's runs (0 where it never ran)."""
+    ocr = row.stages.get("ocr")
+    return 0 if ocr is None else ocr.matches
+
+
+def _share(value: float) -> str:
+    return "–" if math.isnan(value) else f"{100 * value:.1f} %"
 
 
 def _changes(chosen: Study, name: str) -> str:
@@ -215,9 +257,24 @@ def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) 
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(
-        ["study", "row", "changes", "sequences", *SCORES, "frames", "tracker_seconds", "tracker_fps"]
+        [
+            "study",
+            "row",
+            "changes",
+            "sequences",
+            *SCORES,
+            "IDSW",
+            "ocr_candidates",
+            "ocr_past_gate",
+            "ocr_matches",
+            "pairs_at_voxel_iou_1_percent",
+            "frames",
+            "tracker_seconds",
+            "tracker_fps",
+        ]
     )
     for row in rows:
+        ocr = row.stages.get("ocr")
         writer.writerow(
             [
                 chosen.name,
@@ -225,6 +282,11 @@ def ablation_csv(chosen: Study, rows: list[Summary], sequence_names: list[str]) 
                 _changes(chosen, row.label),
                 " ".join(sequence_names),
                 *(percent(row.metrics[name]) for name in SCORES),
+                int(row.metrics["IDSW"]),
+                0 if ocr is None else ocr.box_candidates,
+                0 if ocr is None else ocr.past_gate,
+                ocr_matches(row),
+                "" if math.isnan(row.saturated_share) else f"{100 * row.saturated_share:.1f}",
                 row.frames,
                 f"{row.tracker_seconds:.4f}",
                 f"{row.tracker_fps:.1f}",
@@ -254,6 +316,8 @@ def ablation_json(
                     **{name: dict(m) for name, m in row.per_sequence.items()},
                     COMBINED: dict(row.metrics),
                 },
+                "stages": {name: dataclasses.asdict(counts) for name, counts in row.stages.items()},
+                "clouds": None if row.clouds is None else row.clouds.summary(),
             }
             for row in rows
         ],
@@ -285,11 +349,27 @@ def plot_study(chosen: Study, rows: list[Summary], sequence_names: list[str], pa
         axes.set_ylim(0, 105)
     else:
         values = [chosen.row(name).changes[chosen.varied] for name in labels]
+        numeric = [i for i, value in enumerate(values) if value is not None]
         for name in SCORES:
-            axes.plot(values, scores[name], marker="o", label=name)
-        axes.axvline(values[reference], color="0.5", linestyle="--", label=f"default ({chosen.reference})")
+            axes.plot(
+                [values[i] for i in numeric], [scores[name][i] for i in numeric], marker="o", label=name
+            )
+        if values[reference] is None:
+            # The default is a rule, not a value on the axis (the voxel edge chosen per frame): its scores
+            # are horizontal lines across the fixed values.
+            for k, name in enumerate(SCORES):
+                label = (
+                    f"{chosen.reference} ({chosen.notes.get(chosen.reference, 'the rule')})"
+                    if k == 0
+                    else None
+                )
+                axes.axhline(scores[name][reference], color=f"C{k}", linestyle="--", linewidth=1, label=label)
+        else:
+            axes.axvline(
+                values[reference], color="0.5", linestyle="--", label=f"default ({chosen.reference})"
+            )
         axes.set_xlabel(chosen.varied or "")
-        axes.set_xticks(values)
+        axes.set_xticks([values[i] for i in numeric])
     axes.set_ylabel("score (%)")
     axes.set_title(f"{chosen.title} on {', '.join(sequence_names)}")
     figure.legend(loc="outside lower center", ncols=len(SCORES) + 1, fontsize=8)

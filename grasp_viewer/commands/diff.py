@@ -6,23 +6,26 @@ split's sequences and studies.split_report writes their index)."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
 from grasp_viewer.flags.options import expand_options
 from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.report.console import print_diff
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
+from grasp_viewer.run.inputs import run_inputs
 from grasp_viewer.run.service import DEFAULT_OUT, record_mode
 from grasp_viewer.studies.backends import check_backend
 from grasp_viewer.studies.split_diff import diff_split, is_split, split_outputs, split_tasks
 from grasp_viewer.studies.split_report import print_index, write_index
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
+from grasp_viewer.triage.runs import parse_runs
 from grasp_viewer.triage.service import (
     ComparedRuns,
     diff_recordings,
@@ -33,7 +36,7 @@ from grasp_viewer.triage.service import (
 from grasp_viewer.viewer.ports import MAX_PORT, chosen_port
 from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
 from tracker.errors import InputError
-from tracker.io.outputs import reserve_outputs
+from tracker.io.outputs import check_apart, reserve_outputs
 
 
 # --- the command --------------------------------------------------------------------------------------
@@ -57,6 +60,16 @@ def diff_command(
             show_default=False,
         ),
     ] = None,
+    runs_text: Annotated[
+        str | None,
+        typer.Option(
+            "--runs",
+            help="The runs to compare, two or three, comma-separated: each a cue (iou2d, mask_iou, voxel) "
+            "with any TrackerConfig changes of its own, CUE[:FIELD=VALUE]..., on the tracker flags' config "
+            "(e.g. iou2d,mask_iou,voxel or voxel,voxel:voxel_size=0.05). (default: iou2d,voxel)",
+            show_default=False,
+        ),
+    ] = None,
     record: Annotated[
         str,
         typer.Option(
@@ -70,6 +83,15 @@ def diff_command(
         Path | None,
         typer.Option("--json", help="Also write the comparison as JSON to this file.", show_default=False),
     ] = None,
+    wide: Annotated[
+        bool,
+        typer.Option(
+            "--wide",
+            help="Print causes and counterfactual verdicts in full, in lines as long as they need (for a "
+            "wide terminal or a file); by default they are codes with a legend, so every table fits 80 "
+            "columns.",
+        ),
+    ] = False,
     report_path: Annotated[
         Path | None,
         typer.Option(
@@ -141,20 +163,29 @@ def diff_command(
     if recordings:
         if len(given) != 2 or len(recordings) != 2:
             raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
-        if tracker.variant or tracker.preset_name != "grasptrack":
-            raise InputError("tracker flags apply to `diff SEQ`; two recordings are compared as recorded")
+        if tracker.variant or tracker.preset_name != "grasptrack" or runs_text is not None:
+            raise InputError(
+                "tracker flags and --runs apply to `diff SEQ`; two recordings are compared as recorded"
+            )
         first, second = Path(given[0]), Path(given[1])
         folder = out if out is not None else first.parent
         report = (
             report_path or folder / f"{recording_file(first).stem}__vs__{recording_file(second).stem}.html"
         )
+        check_apart(
+            {"--report": report, "--json": json_path},
+            {first: "a compared recording", second: "a compared recording"},
+        )
         with reserve_outputs(report, json_path):
-            write_outputs(diff_recordings(first, second), report, json_path)
+            write_outputs(diff_recordings(first, second), report, json_path, wide=wide)
         if serve:
             serve_report(report, serve_port)
         return
     if len(given) != 1:
         raise InputError("diff takes one sequence or two recordings (A.rrd B.rrd)")
+    if "association" in tracker.changes:
+        raise InputError("diff sets each run's association itself (--runs); leave out --association")
+    runs = parse_runs(runs_text, tracker)
     mode = record_mode(record)
     folder = out if out is not None else DEFAULT_OUT
     runs_on = check_backend(backend, address)
@@ -164,49 +195,78 @@ def diff_command(
                 "--serve serves one sequence's report: diff the split, then `grasp-viewer report "
                 "<out>/<SEQ>__diff.html --serve`"
             )
-        tasks = split_tasks(given[0], tracker, perception, folder=folder, mode=mode, options=options)
         split = Path(given[0]).resolve().name
         index = report_path or folder / f"{split}__diff-index.html"
+        tasks = split_tasks(
+            given[0],
+            tracker,
+            runs,
+            perception,
+            folder=folder,
+            mode=mode,
+            options=options,
+            index={"--report": index, "--json": json_path},
+        )
         # Every sequence's outputs and the index, checked and claimed before the first run.
         with reserve_outputs(*split_outputs(tasks, (index, json_path))):
             result = diff_split(
                 tasks, split, backend=runs_on, workers=workers, address=address, progress=options.progress
             )
-            print_index(result, Console())
+            print_index(result, make_console())
             write_index(index, result)
             if json_path is not None:
                 write_text(json_path, json.dumps(result.to_json(), indent=1))
-        Console().print(f"  index     {index}", markup=False)
+        make_console().print(f"  index     {index}", markup=False)
         if json_path is not None:
-            Console().print(f"  json      {json_path}", markup=False)
+            make_console().print(f"  json      {json_path}", markup=False)
         if result.interrupted:
-            Console(stderr=True).print(
+            make_console(stderr=True).print(
                 f"[yellow]interrupted: {len(result.finished)} of {len(tasks)} sequences compared; "
                 "the index lists them[/yellow]"
             )
             raise typer.Exit(INTERRUPTED)
+        if result.failed:
+            for failure in result.failed:
+                print(
+                    f"grasp-viewer: error: {failure.name}: {' '.join(failure.reason.split())}",
+                    file=sys.stderr,
+                )
+            # Bad input is 2, as for one sequence; a failure that is not (a bug) is 1.
+            raise typer.Exit(2 if all(f.input_error for f in result.failed) else 1)
         return
     sequence = one_sequence(given[0], options)
-    stem = output_stem(sequence.info.name, tracker)
+    stem = output_stem(sequence, tracker, perception, options.frames, runs)
     recording = folder / f"{stem}.rrd"
     report = report_path or folder / f"{stem}.html"
+    check_apart(
+        {"the recording": None if mode is None else recording, "--report": report, "--json": json_path},
+        run_inputs(sequence, perception),
+    )
     # Checked and claimed before the two runs: a folder in the way fails now, not after them.
     with reserve_outputs(None if mode is None else recording, report, json_path):
         compared = diff_sequence(
-            sequence, tracker, perception, recording_path=recording, mode=mode, options=options
+            sequence, runs, perception, recording_path=recording, mode=mode, options=options
         )
         if compared is None:
-            Console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
+            make_console(stderr=True).print("[yellow]interrupted: nothing compared, nothing written[/yellow]")
             raise typer.Exit(INTERRUPTED)
-        write_outputs(compared, report, json_path)
+        write_outputs(compared, report, json_path, wide=wide)
     if serve:
         serve_report(report, serve_port)
 
 
-def write_outputs(compared: ComparedRuns, report: Path, json_path: Path | None) -> None:
+WIDE_COLUMNS = 250
+"""Line length of `diff --wide`: enough for every cause and verdict in full."""
+
+
+def write_outputs(
+    compared: ComparedRuns, report: Path, json_path: Path | None, *, wide: bool = False
+) -> None:
     """Print the comparison, write its report (and JSON), and say where everything went."""
-    console = Console()
-    print_diff(compared.report, console)
+    console = make_console()
+    if wide:
+        console = make_console(width=max(console.width, WIDE_COLUMNS))
+    print_diff(compared.report, console, wide=wide)
     write_report(report, compared.report, compared.frames, compared.no_images, compared.linked_recordings)
     if json_path is not None:
         write_text(json_path, json.dumps(compared.report.to_json(), indent=1))

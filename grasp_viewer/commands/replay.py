@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
@@ -17,6 +16,7 @@ from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
 from grasp_viewer.run.console import print_metrics, print_outcome
 from grasp_viewer.run.service import RunRequest, SequenceSpec, record_mode, track
+from grasp_viewer.support.consoles import make_console
 from grasp_viewer.support.interrupts import INTERRUPTED
 from grasp_viewer.support.output_files import write_text
 from grasp_viewer.triage.service import digest_recording
@@ -24,7 +24,7 @@ from grasp_viewer.triage.switch_causes import explain_run
 from tracker.decisions import decisions
 from tracker.errors import InputError
 from tracker.io.mot import format_results
-from tracker.io.outputs import check_output
+from tracker.io.outputs import check_apart, check_output
 from tracker.trace import (
     DETECTION_TIER_DROPPED,
     DETECTION_TIER_HIGH,
@@ -33,7 +33,7 @@ from tracker.trace import (
     StageTrace,
 )
 
-console = Console()
+console = make_console()
 PERCENT_FIELDS = ("HOTA", "DetA", "AssA", "MOTA", "IDF1")
 STAGE_TITLES = {"high": "stage 1 (high scores)", "low": "stage 2 (BYTE, low scores)", "ocr": "stage 3 (OCR)"}
 SUMMARY_FIELDS = (
@@ -84,22 +84,44 @@ def replay(
             "own mode.",
         ),
     ] = None,
+    run: Annotated[
+        str | None,
+        typer.Option(
+            "--run",
+            help="Of a side-by-side recording (`diff`), the run to replay (iou2d, voxel). Without it the "
+            "summary and --frame show every run; --export and --rerun-tracker need one.",
+            show_default=False,
+        ),
+    ] = None,
     progress: ShowProgress = True,
     tracker: TrackerChoice,
 ) -> None:
     """Summarise a recording; with options, one frame's decisions, the results, or a re-run."""
     if export is not None:
+        check_apart({"--export": export}, {recording: "the recording"})
         check_output(export)  # before anything is read or re-run
-    rec = open_recording(recording)
-    if frame is not None:
-        print_frame(rec, frame)
+    first = open_recording(recording, run=run)
+    runs = (
+        [first]
+        if run is not None or len(first.runs) < 2
+        else [open_recording(recording, run=n) for n in first.runs]
+    )
+    if len(runs) > 1 and (export is not None or rerun_tracker):
+        raise InputError(
+            f"{recording}: holds the runs {', '.join(first.runs)} side by side; choose one with --run"
+        )
+    for rec in runs:
+        if len(runs) > 1:
+            console.print(Text(f"run {rec.run}", style="bold underline"))
+        if frame is not None:
+            print_frame(rec, frame)
+        if frame is None and export is None and not rerun_tracker:
+            print_summary(rec)
     if export is not None:
-        write_text(export, format_results((r.frame, r.track_id, r.box) for r in rec.results()))
+        write_text(export, format_results((r.frame, r.track_id, r.box) for r in first.results()))
         console.print(f"results read back from the recording: {export}")
     if rerun_tracker:
-        rerun(rec, tracker, out=out, mode=record or rec.properties.mode, progress=progress)
-    if frame is None and export is None and not rerun_tracker:
-        print_summary(rec)
+        rerun(first, tracker, out=out, mode=record or first.properties.mode, progress=progress)
 
 
 def print_summary(rec: Recording) -> None:
@@ -274,7 +296,13 @@ def rerun(rec: Recording, tracker: TrackerChoice, *, out: Path | None, mode: str
         label=sequence.info.name,
         progress=progress,
     )
-    outcome = track(request.with_outputs(tracker, out, record))
+    request = request.with_outputs(tracker, out, record)
+    recorded = request.recording.path if request.recording is not None else None
+    check_apart(
+        {"the results file": request.results_path, "the recording": recorded},
+        {rec.path: "the replayed recording"},
+    )
+    outcome = track(request)
     print_outcome(outcome)
     print_metrics(
         [outcome], title=f"{tracker.run_name} on {sequence_spec.source} (re-run of {rec.path.name})"

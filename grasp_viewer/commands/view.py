@@ -36,6 +36,7 @@ from grasp_viewer.viewer.rerun_processes import RerunProcesses, die_with_parent,
 from grasp_viewer.viewer.serve import ViewerServices
 from grasp_viewer.viewer.stop_signals import stop_signals_raised
 from tracker.errors import InputError, first_line
+from tracker.io.outputs import check_apart
 
 CONTROL_SECONDS = 60.0
 """How long the native viewer may take to start and load the recording before its time is set."""
@@ -203,6 +204,7 @@ def view_command(
     ] = None,
 ) -> None:
     """Open a recording in the Rerun viewer (native window, or --web for a browser), at a frame or event."""
+    check_apart({"--screenshot": screenshot_to}, {recording: "the recording"})
     opened = open_recording(recording)
     if opened.notice is not None:
         print(f"grasp-viewer: note: {opened.notice}", file=sys.stderr)

@@ -30,6 +30,7 @@ from grasp_viewer.recording.layout import (
     association_path,
     run_root,
 )
+from tracker.trace import GEOMETRIC_CUE
 
 
 def _range_text(cue: str, config: Mapping[str, Any]) -> str:
@@ -41,7 +42,7 @@ def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> l
     """Per stage and cue, a 2D view of its picture (picture_writer.py: track ids over the columns,
     detection rows beside the rows, values in the cells, the colour scale fixed per cue and named in
     the title, the decisions framed); after each stage's pictures, its numbers tab."""
-    geometric = "voxel_iou" if config.get("association") == "voxel" else "iou2d"
+    geometric = GEOMETRIC_CUE[config.get("association", "iou2d")]
     stages = [("high", cue) for cue in FIRST_STAGE_CUES]
     later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
     stages += [(stage, geometric) for stage in later]

@@ -34,7 +34,7 @@ BELOW_GATE = "·"
 def cue_range(cue: str, config: Mapping[str, Any]) -> tuple[float, float]:
     """The values a cue can take under a TrackerConfig (as a dict): its picture's fixed colour scale.
 
-    2D and voxel IoU in [0, 1]; direction consistency in +-inertia / 2 (OC-SORT's (pi/2 - angle) / pi
+    2D, mask and voxel IoU in [0, 1]; direction consistency in +-inertia / 2 (OC-SORT's (pi/2 - angle) / pi
     times inertia and the detection score); appearance, a cosine, in [-1, 1]; its adaptive weight in
     [w, w + aw_param]; total, the geometric cue + direction + weight * cosine, from -inertia / 2 (no
     overlap, the worst direction, no likeness) to the highest sum. A negative cosine (rare between
@@ -46,6 +46,7 @@ def cue_range(cue: str, config: Mapping[str, Any]) -> tuple[float, float]:
     bonus = float(config.get("appearance_aw_param", 1.7))
     ranges = {
         "iou2d": (0.0, 1.0),
+        "mask_iou": (0.0, 1.0),
         "voxel_iou": (0.0, 1.0),
         "direction": (-half_turn, half_turn),
         "appearance": (-1.0, 1.0),

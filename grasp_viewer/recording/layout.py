@@ -44,6 +44,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tracker.io.atomic import stale_temporaries_of, temporary_target
+from tracker.trace import GEOMETRIC_CUES
 
 APPLICATION_ID = "grasptrack"
 TOOL = "grasp-viewer"
@@ -114,8 +115,6 @@ exist only with the 9-d depth state."""
 
 PICTURE = "picture"
 """A stage's cue pictures (picture_writer.py), at association_path(stage, PICTURE)."""
-
-GEOMETRIC_CUES = ("iou2d", "voxel_iou")
 FIRST_STAGE_CUES = ("total", *GEOMETRIC_CUES, "direction", "appearance")
 """Stage-1 cue views, the decisive total first, and the cues drawn as pictures (the appearance weight
 only scales appearance: its numbers are in the table)."""

@@ -1,8 +1,9 @@
 """Perception providers from command-line choices (`--detector`, `--depth`, `--masks`, `--reid`, `--camera`).
 
 `auto` means: the exact synthetic provider on a synthetic scenario; on real footage, the sequence's own
-files where they exist (det/det.txt) and nothing where a choice is needed but not given - then the
-error names the choices. Nothing falls back silently: a model that is asked for must load.
+files where they exist (det/det.txt; depth/, masks/ and camera.txt, as an exported scenario has them)
+and nothing where a choice is needed but not given - then the error names the choices. Nothing falls
+back silently: a model that is asked for must load.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from typing import TYPE_CHECKING
 from grasp_viewer.run.choices import CAMERAS, DEPTHS, DETECTORS, MASKS, REIDS, PerceptionChoice
 from tracker.config import TrackerConfig
 from tracker.errors import InputError
+from tracker.io.file_kinds import not_a_file
+from tracker.io.mot_sequence import MotSequence
 from tracker.io.outputs import check_folder
 from tracker.io.sequence import Sequence
 from tracker.io.synthetic.sequence import SyntheticSequence
@@ -22,6 +25,11 @@ from tracker.perception.pipeline import Perception, sequence_identity
 
 if TYPE_CHECKING:
     from tracker.perception.synthetic import SyntheticPerception
+
+
+def _own(sequence: Sequence, name: str) -> Path | None:
+    """A perception input a MOTChallenge folder holds itself (MotSequence.own_file), else None."""
+    return sequence.own_file(name) if isinstance(sequence, MotSequence) else None
 
 
 def _check(value: str, allowed: tuple[str, ...], flag: str) -> str:
@@ -58,8 +66,9 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
     detector = _detector(sequence, choice, synthetic)
     needs_depth = config.needs_depth
     depth = _depth(sequence, choice, synthetic, camera, needs_depth)
-    needs_masks = depth is not None and config.projection == "mask"
-    segmenter = _segmenter(choice, synthetic, needs_masks)
+    # Masks shape the clouds (with depth) and are mask IoU's pixels (with or without depth).
+    needs_masks = (depth is not None or config.needs_masks) and config.projection == "mask"
+    segmenter = _segmenter(sequence, choice, synthetic, needs_masks)
     embedder = _embedder(choice, synthetic, config.appearance)
     cache = None if choice.no_cache else PerceptionCache(choice.cache_dir, recompute=choice.recompute)
     if cache is not None:
@@ -69,6 +78,23 @@ def build_perception(sequence: Sequence, choice: PerceptionChoice, config: Track
         )
         cache_ground_truth(sequence, cache)
     return Perception(detector, depth, segmenter, embedder, camera, cache)
+
+
+def perception_config(configs: list[TrackerConfig]) -> TrackerConfig:
+    """A config whose perception holds every component any of `configs` needs.
+
+    build_perception chooses components from needs_depth, needs_masks, projection and appearance only; the
+    cached value of a component does not depend on the config, so each job's perception is a subset of
+    this one.
+    """
+    needs_depth = any(c.needs_depth for c in configs)
+    masked = any((c.needs_depth or c.needs_masks) and c.projection == "mask" for c in configs)
+    return TrackerConfig(
+        depth_state=needs_depth,
+        association="mask_iou" if masked and not needs_depth else "iou2d",
+        projection="mask" if masked else "box",
+        appearance=any(c.appearance for c in configs),
+    )
 
 
 def cache_ground_truth(sequence: Sequence, cache: PerceptionCache) -> None:
@@ -109,8 +135,9 @@ def _detector(
             path = sequence.public_detections_file
             if path is None:
                 raise InputError(f"--detector {kind} needs --detections FILE for {sequence.source}")
-        if not Path(path).is_file():
-            raise InputError(f"{path}: detections file does not exist")
+        problem = not_a_file(Path(path))
+        if problem is not None:
+            raise InputError(f"{path}: detections file {problem}")
         return DetectionFileDetector(Path(path), min_score=choice.detector_min_score)
     from tracker.perception.yolox import YoloxDetector
 
@@ -123,21 +150,24 @@ def _camera(
     from tracker.perception import intrinsics
 
     kind = _check(choice.camera, CAMERAS, "--camera")
+    own = _own(sequence, "camera.txt")
     if kind == "auto":
         kind = (
             _first_of(
                 (choice.camera_file is not None, "ucmc"),
                 (choice.intrinsics is not None, "explicit"),
                 (synthetic is not None or sequence.camera is not None, "sequence"),
+                (own is not None, "ucmc"),
             )
             or "fov"
         )
     if kind == "sequence":
         return synthetic.camera if synthetic is not None else intrinsics.SequenceCamera(sequence)
     if kind == "ucmc":
-        if choice.camera_file is None:
+        camera_file = choice.camera_file or (own if choice.camera == "auto" else None)
+        if camera_file is None:
             raise InputError("--camera ucmc needs --camera-file PATH (a UCMCTrack camera file)")
-        return intrinsics.UcmcCameraSource(choice.camera_file)
+        return intrinsics.UcmcCameraSource(camera_file)
     if kind == "explicit":
         if choice.intrinsics is None:
             raise InputError("--camera explicit needs --intrinsics FX,FY,CX,CY")
@@ -152,8 +182,12 @@ def _depth(
     camera: CameraSource,
     needed: bool,
 ) -> DepthEstimator | None:
+    kind = _check(choice.depth, DEPTHS, "--depth")
+    depth_dir = choice.depth_dir
+    if kind == "auto" and needed and _own(sequence, "depth") is not None:
+        kind, depth_dir = "precomputed", depth_dir or _own(sequence, "depth")
     kind = _resolve_auto(
-        _check(choice.depth, DEPTHS, "--depth"),
+        kind,
         synthetic,
         needed,
         f"{sequence.source}: this tracker configuration needs depth; choose --depth "
@@ -187,19 +221,23 @@ def _depth(
     if kind == "precomputed":
         from tracker.perception.precomputed import PrecomputedDepth
 
-        if choice.depth_dir is None:
+        if depth_dir is None:
             raise InputError("--depth precomputed needs --depth-dir FOLDER")
-        return PrecomputedDepth(choice.depth_dir, unit=choice.depth_unit)
+        return PrecomputedDepth(depth_dir, unit=choice.depth_unit)
     from tracker.perception.depth_anything import DepthAnythingV2
 
     return DepthAnythingV2(choice.depth_model) if choice.depth_model is not None else DepthAnythingV2()
 
 
 def _segmenter(
-    choice: PerceptionChoice, synthetic: SyntheticPerception | None, needed: bool
+    sequence: Sequence, choice: PerceptionChoice, synthetic: SyntheticPerception | None, needed: bool
 ) -> Segmenter | None:
+    kind = _check(choice.masks, MASKS, "--masks")
+    masks_dir = choice.masks_dir
+    if kind == "auto" and needed and _own(sequence, "masks") is not None:
+        kind, masks_dir = "precomputed", masks_dir or _own(sequence, "masks")
     kind = _resolve_auto(
-        _check(choice.masks, MASKS, "--masks"),
+        kind,
         synthetic,
         needed,
         "mask-guided projection needs masks: choose --masks efficienttam, grabcut, box or "
@@ -224,9 +262,9 @@ def _segmenter(
     if kind == "precomputed":
         from tracker.perception.precomputed import PrecomputedMasks
 
-        if choice.masks_dir is None:
+        if masks_dir is None:
             raise InputError("--masks precomputed needs --masks-dir FOLDER")
-        return PrecomputedMasks(choice.masks_dir)
+        return PrecomputedMasks(masks_dir)
     from tracker.perception.efficienttam import EfficientTAMSegmenter
 
     return (
@@ -236,12 +274,33 @@ def _segmenter(
     )
 
 
+def _auto_reid(synthetic: SyntheticPerception | None, wanted: bool) -> str:
+    """`--reid auto`: the scenario's own embeddings, or the default ReID model where its weights are in the
+    model folders; appearance asked for (the grasptrack preset) with neither is an error naming the
+    choices, as for depth and masks: appearance is never dropped silently."""
+    if not wanted:
+        return "none"
+    if synthetic is not None:
+        return "synthetic"
+    from tracker.perception.onnx_models import find_weights
+    from tracker.perception.reid import KNOWN_WEIGHTS
+
+    searched, found = find_weights(KNOWN_WEIGHTS[0].relative_path)
+    if found is not None:
+        return "onnx"
+    raise InputError(
+        "appearance (on in this tracker config) needs ReID embeddings, and no ReID model was found at "
+        f"{', '.join(map(str, searched))}: choose --reid onnx --reid-model PATH or --reid precomputed "
+        "--reid-file PATH, or run without appearance with --reid none or --no-appearance"
+    )
+
+
 def _embedder(
     choice: PerceptionChoice, synthetic: SyntheticPerception | None, wanted: bool
 ) -> Embedder | None:
     kind = _check(choice.reid, REIDS, "--reid")
     if kind == "auto":
-        kind = "synthetic" if (synthetic is not None and wanted) else "none"
+        kind = _auto_reid(synthetic, wanted)
     if kind == "none" or not wanted:
         return None
     if kind == "synthetic":

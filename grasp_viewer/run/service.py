@@ -20,13 +20,15 @@ import contextlib
 import dataclasses
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from grasp_viewer.run.choices import PerceptionChoice, TrackerChoice
+from grasp_viewer.run.inputs import run_inputs
+from grasp_viewer.run.output_names import run_label
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.support.interrupts import held_interrupts
 from grasp_viewer.support.progress import note_if_slow, progress_bar, stderr
@@ -38,12 +40,13 @@ from tracker.errors import InputError
 from tracker.grasptrack import GraspTracker
 from tracker.io.atomic import remove_stale_temporaries
 from tracker.io.mot import TrackResults, format_results, write_atomic
-from tracker.io.outputs import reserve_outputs
+from tracker.io.outputs import check_apart, reserve_outputs
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.io.synthetic.sequence import SyntheticSequence
 from tracker.perception.intrinsics import FovCamera
 from tracker.perception.pipeline import PerceivedFrame, Perception
+from tracker.stage_counts import StageCounts, add_counts
 from tracker.timing import RunTimings
 from tracker.trace import FrameTrace
 
@@ -115,8 +118,10 @@ class RunOutcome:
     recording_path: Path | None = None
     clouds: CloudStats | None = None
     """Empty-cloud counts summed over the frames (None when the decisions used no clouds)."""
-    voxel_size: float | None = None
-    """The voxel edge the tracker used, in depth_unit (None without clouds)."""
+    stages: dict[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pairs, box candidates, pairs past the gate and matches, summed over the frames."""
+    voxel_sizes: tuple[float, ...] = ()
+    """The voxel edge of each tracked frame, in depth_unit (empty when the decisions used no clouds)."""
     depth_unit: DepthUnit | None = None
     camera_note: str = ""
     """One line about an assumed camera (a field of view nobody gave), empty when it was given."""
@@ -153,13 +158,14 @@ class RecordingTarget:
         return cls(path, mode, tracker.preset_name, tracker.variant, run or tracker.run_name, recording_id)
 
 
-def output_paths(sequence: Sequence, run_name: str, out: Path | None) -> tuple[Path, Path]:
-    """(results file, recording): with --out, DIR/<seq>.txt (TrackEval's layout) and DIR/<seq>__<run>.rrd;
-    without, both in recordings/ named <seq>__<run> so that runs do not overwrite each other."""
+def output_paths(sequence: Sequence, label: str, out: Path | None) -> tuple[Path, Path]:
+    """(results file, recording): with --out, DIR/<seq>.txt (TrackEval's layout) and DIR/<seq>__<label>.rrd;
+    without, both in recordings/ named <seq>__<label>, the label saying what made the run
+    (output_names.run_label), so that runs do not overwrite each other."""
     name = sequence.info.name
     folder = DEFAULT_OUT if out is None else out
-    results = folder / (f"{name}.txt" if out is not None else f"{name}__{run_name}.txt")
-    return results, folder / f"{name}__{run_name}.rrd"
+    results = folder / (f"{name}.txt" if out is not None else f"{name}__{label}.txt")
+    return results, folder / f"{name}__{label}.rrd"
 
 
 @dataclass(frozen=True)
@@ -185,13 +191,21 @@ class RunRequest:
     label: str = ""
     """The progress bar's name (default: the sequence's)."""
     progress: bool = True
+    unpaired_recording: Path | None = None
+    """A run without a recording: the recording its results file's name pairs with, removed once the
+    results are written (an earlier run's, which they would no longer match)."""
 
     def with_outputs(self, tracker: TrackerChoice, out: Path | None, mode: RecordMode | None) -> RunRequest:
         """The request with `grasp-viewer run`'s outputs (output_paths): the results file, and the
-        recording unless mode is None."""
-        results_path, recording_path = output_paths(self.sequence, tracker.run_name, out)
+        recording unless mode is None (then that name's earlier recording is removed)."""
+        seed = SequenceSpec.of(self.sequence, self.last_frame).seed
+        label = run_label(tracker.run_name, self.perception, self.last_frame, seed)
+        results_path, recording_path = output_paths(self.sequence, label, out)
         recording = None if mode is None else RecordingTarget.of(tracker, recording_path, mode)
-        return dataclasses.replace(self, results_path=results_path, recording=recording)
+        unpaired = recording_path if mode is None else None
+        return dataclasses.replace(
+            self, results_path=results_path, recording=recording, unpaired_recording=unpaired
+        )
 
 
 def track(request: RunRequest, perception: Perception | None = None) -> RunOutcome:
@@ -202,6 +216,10 @@ def track(request: RunRequest, perception: Perception | None = None) -> RunOutco
     """
     sequence = request.sequence
     outputs = (request.results_path, None if request.recording is None else request.recording.path)
+    check_apart(
+        dict(zip(("the results file", "the recording"), outputs, strict=True)),
+        run_inputs(sequence, request.perception),
+    )
     with reserve_outputs(*outputs):
         for folder in {path.parent for path in outputs if path is not None}:
             remove_stale_temporaries(folder)  # what a killed run left behind
@@ -248,6 +266,7 @@ def _track(request: RunRequest, perception: Perception) -> RunOutcome:
             writer.log_property("metrics", dict(outcome.metrics))
         if outcome.clouds is not None:
             writer.log_property("clouds", outcome.clouds.summary())
+        writer.log_property("stages", {name: asdict(c) for name, c in outcome.stages.items()})
         if outcome.interrupted:
             # run_sequence caught the Ctrl-C and kept the frames done, so the block ends normally.
             writer.close(status="interrupted")
@@ -318,6 +337,8 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
     tracker = GraspTracker(config, trace=bool(sinks))
     rows: list[tuple[int, int, np.ndarray, float]] = []
     clouds: CloudStats | None = None
+    stages: dict[str, StageCounts] = {}
+    voxel_sizes: list[float] = []
     frames_done = 0
     tracker_seconds = 0.0
     sink_seconds = 0.0
@@ -326,7 +347,7 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
     length = sequence.info.length if last_frame is None else min(last_frame, sequence.info.length)
     unit: DepthUnit | None = perception.depth.unit if perception.depth is not None else None
     start_up: dict[str, float] = {}
-    if config.needs_depth or (sinks and unit is not None):
+    if config.needs_depth or config.needs_masks or (sinks and unit is not None):
         # Once per process, before the first frame: otherwise it would be counted as that frame's.
         with note_if_slow(
             "compiling the tracker's kernels (numba; once per installation, several seconds)",
@@ -361,6 +382,9 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
                     rows.extend((frame.index, int(r[4]), r[:4].copy(), float(r[5])) for r in result.tracks)
                     if result.clouds is not None:
                         clouds = result.clouds if clouds is None else clouds + result.clouds
+                    stages = add_counts(stages, result.stages)
+                    if result.voxel_size is not None:
+                        voxel_sizes.append(result.voxel_size)
                     if result.trace is not None:
                         tick = time.perf_counter()
                         for sink in sinks:
@@ -369,11 +393,13 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
                 advance()
     except KeyboardInterrupt:
         interrupted = True
-        stderr.print(f"[yellow]interrupted after {frames_done} frames; keeping what was done[/yellow]")
+        stderr.print(f"[yellow]{_interrupted_note(frames_done, results_path)}[/yellow]")
     results = _as_results(rows)
-    if results_path is not None:
+    # A run stopped before its first frame leaves the results file as it was: an empty one says nothing.
+    if results_path is not None and (frames_done or not interrupted):
         with held_interrupts():  # a second Ctrl-C waits for the results to be written
             write_atomic(results_path, format_results((f, i, box) for f, i, box, _ in rows))
+            _remove_unpaired(request.unpaired_recording)
     return RunOutcome(
         sequence=sequence,
         config=config,
@@ -386,9 +412,38 @@ def run_sequence(request: RunRequest, perception: Perception) -> RunOutcome:
         perception_seconds={k: v.seconds for k, v in perception.stats.items()},
         perception_cached={k: v.cached for k, v in perception.stats.items()},
         clouds=clouds,
-        voxel_size=config.voxel_size_for(unit) if config.needs_clouds else None,
+        stages=stages,
+        voxel_sizes=tuple(voxel_sizes),
         depth_unit=unit,
         timings=RunTimings.of(perception.seconds(), tracker.stage_times.seconds, sink_seconds, start_up),
+    )
+
+
+def _interrupted_note(frames_done: int, results_path: Path | None) -> str:
+    """What an interrupted run says it keeps: nothing before its first frame, the frames done in the
+    results file when it writes one (a diff or a sweep decides itself what it keeps)."""
+    if results_path is None:
+        return f"interrupted after {frames_done} frames"
+    if frames_done == 0:
+        return "interrupted before the first frame; no results written"
+    return f"interrupted after {frames_done} frames; keeping what was done in {results_path}"
+
+
+def _remove_unpaired(recording: Path | None) -> None:
+    """Remove an earlier run's recording beside results that no longer match it, and say so."""
+    if recording is None or not recording.is_file():
+        return
+    try:
+        recording.unlink()
+    except OSError as error:
+        raise InputError(
+            f"{recording}: cannot remove this earlier run's recording ({error.strerror})"
+        ) from None
+    stderr.print(
+        f"removed {recording}: an earlier run's recording, which the new results beside it would not match "
+        "(this run records nothing)",
+        markup=False,
+        highlight=False,
     )
 
 

@@ -16,19 +16,11 @@ from typing import Any, Literal
 import numpy as np
 
 from tracker.cloud_stats import CloudStats
+from tracker.counterfactual import VERDICTS, Verdict
 from tracker.decisions import Decisions, decisions
 from tracker.metrics import FragmentEvent, IdSwitchEvent
-from tracker.trace import FrameTrace, StageTrace, TrackTrace
-
-CUE_LABELS = {
-    "iou2d": "2D IoU",
-    "voxel_iou": "voxel IoU",
-    "direction": "direction",
-    "appearance": "appearance",
-    "appearance_weight": "app. weight",
-    "total": "total",
-}
-"""Display names of the cues, in display order (the direction cue is OCM in 2D, DOCM with depth)."""
+from tracker.stage_counts import StageCounts, add_counts, counts_of_trace
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES, FrameTrace, StageTrace, TrackTrace
 
 DivergenceBasis = Literal["ground truth", "tracks"]
 
@@ -106,12 +98,21 @@ class RunDigest:
     """CLEAR's fragmentations of the run (None without ground truth, or read from a recording)."""
     clouds: CloudStats | None = None
     """The depth-quality figures summed over the frames (None for a run without clouds)."""
+    stages: dict[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pair counts summed over the frames (tracker.stage_counts)."""
+    matches: np.ndarray | None = None
+    """CLEAR's (frame, gt id, track id) of every match: which track covered each object when (None without
+    ground truth, or read from a recording)."""
+    present: np.ndarray | None = None
+    """CLEAR's (frame, gt id) of every evaluated ground-truth box (None like matches)."""
 
     def add(self, frame: int, trace: FrameTrace) -> None:
         """Keep a frame's digest (a session sink calls this with each frame's trace)."""
         self.frames[frame] = FrameDigest.from_trace(frame, trace)
         if trace.clouds is not None:
             self.clouds = trace.clouds if self.clouds is None else self.clouds + trace.clouds
+        threshold = float(self.config.get("iou_threshold", 0.3))
+        self.stages = add_counts(self.stages, counts_of_trace(trace.stages, threshold))
 
 
 # --- the report ---------------------------------------------------------------------------------------
@@ -166,10 +167,14 @@ class SwitchEvent:
     new_track_id: int
     prev_match_frame: int
     """Where gt_id was last matched, to prev_track_id (-1 unknown)."""
+    decision_frame: int
+    """Where the new track took the object's detection, the first frame of its streak on the object up to
+    the switch: the decision that made the switch. CLEAR counts the switch when the new track is first
+    reported, which for a newborn track is min_hits frames later; the facts below are this frame's."""
     only_in_run: bool
     """No switch of the same (frame, gt_id) in the other run."""
     det_row: int
-    """The detection the new track took at the frame (-1 unknown)."""
+    """The detection the new track took at the decision frame (-1 unknown)."""
     stage: str
     """What gave the detection to the new track: high, low, ocr (stages) or birth."""
     detection: DetectionFacts | None
@@ -197,6 +202,9 @@ class SwitchEvent:
     """The detection's cost-matrix rows in each stage that saw it, this run's first, then the other's."""
     cause: SwitchCause | None = None
     """Why it happened (grasp_viewer.triage.switch_causes.explain_switches fills it in)."""
+    counterfactual: Mapping[str, Verdict] = field(default_factory=dict)
+    """Geometric cue -> where the detection would have gone had that cue decided the switching stage, on
+    this run's own state at the frame (tracker.counterfactual: kept, same, other, unmatched, unknown)."""
 
     @property
     def key(self) -> tuple[int, int]:
@@ -212,6 +220,54 @@ class Divergence:
     last_frame: int
     frames: int
     track_ids: dict[str, int]
+    """The two runs' tracks (with three runs each divergence pairs the first run with another)."""
+
+    def track_text(self, run: str) -> str:
+        """The run's track for tables: its id, "none" where it left the detection unassigned, "–" for a
+        run this divergence is not about."""
+        if run not in self.track_ids:
+            return "–"
+        return str(self.track_ids[run]) if self.track_ids[run] >= 0 else "none"
+
+
+@dataclass(frozen=True)
+class CounterfactualCounts:
+    """What the geometric cues would have done with a run's ID switches, each cue substituted in the
+    switching stage on the run's own state (SwitchEvent.counterfactual), and what voxel IoU's kept
+    switches owe to the mask alone (mask IoU keeps them too) and to depth (only voxel IoU keeps them)."""
+
+    switches: int
+    verdicts: Mapping[str, Mapping[str, int]]
+    """Cue -> verdict (tracker.counterfactual.VERDICTS) -> switches."""
+    voxel_by_mask: int
+    """Switches voxel IoU would have kept that mask IoU would have kept too."""
+    voxel_by_depth: int
+    """Switches voxel IoU would have kept and mask IoU would not: what depth adds."""
+
+    @classmethod
+    def of(cls, events: Sequence[SwitchEvent]) -> CounterfactualCounts:
+        verdicts = {
+            cue: {v: sum(1 for e in events if e.counterfactual.get(cue) == v) for v in VERDICTS}
+            for cue in GEOMETRIC_CUES
+        }
+        voxel_kept = [e for e in events if e.counterfactual.get("voxel_iou") == "kept"]
+        by_mask = sum(1 for e in voxel_kept if e.counterfactual.get("mask_iou") == "kept")
+        return cls(len(events), verdicts, by_mask, len(voxel_kept) - by_mask)
+
+    def kept(self, cue: str) -> int:
+        return self.verdicts[cue]["kept"]
+
+    def sentence(self) -> str:
+        """'of 12 switches, 2D IoU would have kept 1, mask IoU 3, voxel IoU 4 (3 by the mask alone, 1 by
+        depth)'."""
+        first, *rest = (f"{CUE_LABELS[cue]} {self.kept(cue)}" for cue in GEOMETRIC_CUES)
+        label, count = first.rsplit(" ", 1)
+        kept = ", ".join([f"{label} would have kept {count}", *rest])
+        noun = "switch" if self.switches == 1 else "switches"
+        return (
+            f"of {self.switches} {noun}, {kept} ({self.voxel_by_mask} by the mask alone, "
+            f"{self.voxel_by_depth} by depth)"
+        )
 
 
 @dataclass(frozen=True)
@@ -229,6 +285,14 @@ class RunSummary:
     """The run's depth-quality figures (None for a run without clouds)."""
     fragments: tuple[ExplainedFragment, ...] | None = None
     """The run's fragmentations with their causes (grasp_viewer.triage.fragment_causes; None when unknown)."""
+    stages: Mapping[str, StageCounts] = field(default_factory=dict)
+    """Each stage's pair counts over the run's frames: what the stage's cue let through and matched."""
+    matches: np.ndarray | None = None
+    """CLEAR's (frame, gt id, track id) of every match (None when unknown): the identity timelines."""
+
+    @property
+    def counterfactuals(self) -> CounterfactualCounts:
+        return CounterfactualCounts.of(self.events)
 
 
 @dataclass(frozen=True)
@@ -246,6 +310,9 @@ class DiffReport:
     """The frames with at least one detection the runs disagree about."""
     divergence_basis: DivergenceBasis
     frames_compared: int
+    present: np.ndarray | None = None
+    """CLEAR's (frame, gt id) of every evaluated ground-truth box, the frames of the identity timelines
+    (None when the runs' matches are unknown)."""
 
     @property
     def has_gt(self) -> bool:
@@ -257,13 +324,10 @@ class DiffReport:
 
     def config_differences(self) -> dict[str, dict[str, Any]]:
         """Config field -> run -> value, for the fields where the runs differ."""
-        first, second = self.runs.values()
-        keys = sorted(set(first.config) | set(second.config))
-        return {
-            k: {first.name: first.config.get(k), second.name: second.config.get(k)}
-            for k in keys
-            if first.config.get(k) != second.config.get(k)
-        }
+        runs = list(self.runs.values())
+        keys = sorted(set().union(*(run.config for run in runs)))
+        values = {k: {run.name: run.config.get(k) for run in runs} for k in keys}
+        return {k: by_run for k, by_run in values.items() if len({repr(v) for v in by_run.values()}) > 1}
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready: NaN becomes null, tuples lists."""
@@ -279,6 +343,8 @@ class DiffReport:
                         "config": dict(run.config),
                         "events": [asdict(e) for e in run.events],
                         "depth_quality": None if run.clouds is None else run.clouds.summary(),
+                        "stages": {name: asdict(counts) for name, counts in run.stages.items()},
+                        "counterfactuals": asdict(run.counterfactuals),
                         "fragmentations": None
                         if run.fragments is None
                         else [
@@ -320,7 +386,7 @@ ObjectDetections = Mapping[int, Mapping[int, int]]
 CAUSES = {
     "rebirth_after_gap": "re-birth after a gap longer than max_age",
     "missed_detections": "missed detections",
-    "degenerate_cloud": "empty or degenerate cloud",
+    "degenerate_cloud": "empty or degenerate cloud or mask",
     "wrong_ocr": "wrong OCR recovery",
     "low_score_stage": "decided in the low-score stage",
     "appearance_tipped": "appearance tipped the total against the geometric cue",
@@ -332,6 +398,22 @@ CAUSES = {
     "unexplained": "unexplained",
 }
 """Cause id -> its name for people, in the order they are tested."""
+
+CAUSE_CODES = {
+    "rebirth_after_gap": "rebirth",
+    "missed_detections": "missed",
+    "degenerate_cloud": "degen",
+    "wrong_ocr": "bad-ocr",
+    "low_score_stage": "low",
+    "appearance_tipped": "appear",
+    "direction_tipped": "dir",
+    "prediction_drift": "drift",
+    "crossing_similar_depth": "x-same-d",
+    "crossing_depth_separated": "x-sep-d",
+    "crossing_unknown_depth": "x-no-d",
+    "unexplained": "unexpl",
+}
+"""Cause id -> a code of at most 8 characters, for tables that must fit an 80-column terminal."""
 
 
 @dataclass(frozen=True)

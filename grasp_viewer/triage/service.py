@@ -13,6 +13,8 @@ its images from the recordings (light ones have none).
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,20 +23,20 @@ from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.recording.reader import Recording, open_recording
 from grasp_viewer.recording.side_by_side import DiffNote, write_side_by_side
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
-from grasp_viewer.run.providers import build_perception
-from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, track
+from grasp_viewer.run.output_names import inputs_label
+from grasp_viewer.run.providers import build_perception, perception_config
+from grasp_viewer.run.service import RecordingTarget, RecordMode, RunRequest, SequenceSpec, track
 from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.fragment_causes import explain_diff_fragments
 from grasp_viewer.triage.model import DiffReport, RunDigest
+from grasp_viewer.triage.runs import runs_stem
 from grasp_viewer.triage.switch_causes import explain_switches
-from tracker.errors import InputError
+from tracker.errors import InputError, InputWarning
 from tracker.io.atomic import remove_stale_temporaries, scratch_folder
 from tracker.io.sequence import Sequence
 from tracker.io.sources import open_sequences
 from tracker.perception.pipeline import Perception
-
-RUN_NAMES = ("iou2d", "voxel")
-"""The two runs of `diff SEQ`, named by their association."""
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,7 @@ def _run_once(
     if outcome.metrics is not None:
         digest.switches = list(outcome.metrics.id_switches)
         digest.fragmentations = list(outcome.metrics.fragmentations)
+        digest.matches, digest.present = outcome.metrics.matches, outcome.metrics.present
     return digest, outcome.interrupted
 
 
@@ -130,26 +133,23 @@ def one_sequence(spec: str, options: RunOptions) -> Sequence:
 
 def diff_sequence(
     sequence: Sequence,
-    tracker: TrackerChoice,
+    runs: Mapping[str, TrackerChoice],
     choice: PerceptionChoice,
     *,
     recording_path: Path,
     mode: RecordMode | None,
     options: RunOptions,
 ) -> ComparedRuns | None:
-    """Both runs, compared, recorded side by side at recording_path unless mode is None (the runs' own
-    recordings go to a scratch folder beside it meanwhile); None when Ctrl-C stopped a run (then nothing
-    is compared or written)."""
-    if "association" in tracker.changes:
-        raise InputError("diff runs both associations itself; leave out --association")
+    """The runs (triage.runs.parse_runs), compared, recorded side by side at recording_path unless mode is
+    None (the runs' own recordings go to a scratch folder beside it meanwhile); None when Ctrl-C stopped
+    a run (then nothing is compared or written)."""
     frames, benchmark = options.frames, options.benchmark
-    runs = {name: tracker.with_changes(association=name) for name in RUN_NAMES}
-    # Perception for the voxel run is a superset (depth and masks); both runs read the same cache.
-    perception = build_perception(sequence, choice, runs["voxel"].config)
+    # One perception holding what every run needs; all runs read the same cache.
+    perception = build_perception(sequence, choice, perception_config([r.config for r in runs.values()]))
     remove_stale_temporaries(recording_path.parent)  # a killed diff's scratch folder
     digests: list[RunDigest] = []
     with scratch_folder(recording_path) as scratch:
-        paths = {name: scratch / f"{name}.rrd" for name in RUN_NAMES}
+        paths = {name: scratch / f"{name}.rrd" for name in runs}
         for name, run in runs.items():
             digest, interrupted = _run_once(
                 sequence,
@@ -171,7 +171,7 @@ def diff_sequence(
             gt = sequence.ground_truth.until(max(digests[0].frames, default=0))
             objects = gt_detections(gt, digests[0].frames, benchmark, sequence.info.name)
         diff = explain_switches(
-            compare_runs(*digests, sequence=sequence.info.name, objects=objects), digests, objects
+            compare_runs(digests, sequence=sequence.info.name, objects=objects), digests, objects
         )
         if objects is not None and sequence.ground_truth is not None:
             diff = explain_diff_fragments(diff, digests, objects, sequence.ground_truth)
@@ -183,30 +183,46 @@ def diff_sequence(
             configs={name: run.config.to_dict() for name, run in runs.items()},
             with_images=mode != "light",
             notes=diff_notes(diff),
-            title=f"{sequence.info.name}: {' | '.join(RUN_NAMES)}",
+            title=f"{sequence.info.name}: {' | '.join(runs)}",
         )
-    recordings = {name: open_recording(recording_path, run=name) for name in RUN_NAMES}
+    recordings = {name: open_recording(recording_path, run=name) for name in runs}
     return ComparedRuns(diff, RecordedFrames(recordings), recording_path)
 
 
-def output_stem(sequence_name: str, tracker: TrackerChoice) -> str:
-    """<seq>__diff for the grasptrack preset as it is, else <seq>__<preset>[__<variant>]__diff."""
+def output_stem(
+    sequence: Sequence,
+    tracker: TrackerChoice,
+    choice: PerceptionChoice,
+    frames: int | None,
+    runs: Iterable[str],
+) -> str:
+    """<seq>__diff for the grasptrack preset as it is on the default perception over every frame and the
+    default runs, else <seq>[__<preset>[__<variant>]][__<inputs>]__diff[__<run>_vs_<run>...]
+    (output_names.inputs_label, triage.runs.runs_stem)."""
     run = "" if tracker.run_name == "grasptrack" else f"__{tracker.run_name}"
-    return f"{sequence_name}{run}__diff"
+    seed = SequenceSpec.of(sequence, frames).seed
+    inputs = inputs_label(choice, frames, () if seed is None else (seed,))
+    return f"{sequence.info.name}{run}{f'__{inputs}' if inputs else ''}__diff{runs_stem(list(runs))}"
 
 
 def diff_notes(diff: DiffReport) -> list[DiffNote]:
-    """The side-by-side recording's difference log: switches only one run makes, divergence streaks."""
+    """The side-by-side recording's difference log: every run's ID switches, each with its cause and what
+    the other geometric cues would have done (warnings where only that run makes it), and the divergence
+    streaks."""
     notes = []
-    for name, events in diff.only_in.items():
-        for e in events:
+    for name, run in diff.runs.items():
+        for e in run.events:
             other = "no track" if e.other_track_id < 0 else f"track {e.other_track_id}"
+            where = f"only in {name}" if e.only_in_run else f"in {name} and another run"
             cause = "" if e.cause is None else f"; cause: {e.cause.label}"
-            text = (
-                f"only in {name}: GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} "
-                f"({e.stage or '?'}); {e.other_run} gives the detection to {other}{cause}"
+            verdicts = ", ".join(
+                f"{CUE_LABELS[cue]} {e.counterfactual.get(cue, 'unknown')}" for cue in GEOMETRIC_CUES
             )
-            notes.append(DiffNote(e.frame, text, "WARN"))
+            text = (
+                f"{where}: GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} ({e.stage or '?'}); "
+                f"{e.other_run} gives the detection to {other}{cause}; with another cue: {verdicts}"
+            )
+            notes.append(DiffNote(e.frame, text, "WARN" if e.only_in_run else "INFO"))
     for d in diff.divergences:
         tracks = ", ".join(f"{n} track {t}" if t >= 0 else f"{n} none" for n, t in d.track_ids.items())
         notes.append(
@@ -233,12 +249,30 @@ def diff_recordings(first: Path, second: Path) -> ComparedRuns:
             f"{b.sequence.name} from {b.source or '?'})"
         )
     names = _recording_names(recordings)
+    _warn_other_frames(first, second, recordings)
     digests = [digest_recording(r, n) for r, n in zip(recordings, names, strict=True)]
     try:
-        diff = explain_switches(compare_runs(*digests, sequence=a.sequence.name), digests, None)
+        diff = explain_switches(compare_runs(digests, sequence=a.sequence.name), digests, None)
     except ValueError as error:
         raise InputError(f"{first} and {second}: {error}") from None
     return ComparedRuns(diff, RecordedFrames(dict(zip(names, recordings, strict=True))))
+
+
+def _warn_other_frames(first: Path, second: Path, recordings: list[Recording]) -> None:
+    """One InputWarning when the recordings hold different frames: only those both hold are compared, and
+    each run's recorded ID switches are its whole run's."""
+    a, b = (set(r.frames.tolist()) for r in recordings)
+    if a == b:
+        return
+
+    def span(frames: set[int]) -> str:
+        return f"{len(frames)} frames ({min(frames)}..{max(frames)})" if frames else "no frames"
+
+    warnings.warn(
+        f"{first} holds {span(a)}, {second} {span(b)}: only the {len(a & b)} frames both hold are compared",
+        InputWarning,
+        stacklevel=3,
+    )
 
 
 def _recording_names(recordings: list[Recording]) -> list[str]:

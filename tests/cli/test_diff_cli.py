@@ -9,12 +9,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from grasp_viewer.recording.reader import open_recording
+from grasp_viewer.triage.model import CAUSE_CODES, CAUSES
 from tests.helpers.cli import run_cli
+from tests.helpers.console_tables import cell_text, table_rows
+from tests.helpers.counterfactuals import check_counterfactuals
 from tests.helpers.report_html import parse
 from tests.helpers.turnback import RUNS, record_scene, scene_comparison, traced_scene
+from tracker.counterfactual import VERDICTS
 
 DEMO_FRAMES = 30
 RERUN = Path(sys.executable).with_name("rerun")
@@ -25,18 +30,6 @@ def wide_terminal(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """Tables unwrapped (rich reads the width from COLUMNS), and a private perception cache."""
     monkeypatch.setenv("COLUMNS", "250")
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
-
-
-def table_rows(out: str, title: str) -> list[list[str]]:
-    """The body rows of the rich table printed under `title` (cells stripped)."""
-    lines = out.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.strip().startswith(title))
-    rows = []
-    for line in lines[start + 4 :]:
-        if not line.startswith("│"):
-            break
-        rows.append([cell.strip() for cell in line.strip().strip("│").split("│")])
-    return rows
 
 
 def only_in_printed(out: str) -> list[list[str]]:
@@ -57,15 +50,16 @@ def check_outputs_agree(out: str, payload: dict, report: Path) -> None:
             len(only)
         )
         events = [
-            [str(e["frame"]), str(e["gt_id"]), str(e["prev_track_id"]), str(e["new_track_id"])]
+            [str(e[k]) for k in ("frame", "decision_frame", "gt_id", "prev_track_id", "new_track_id")]
             for e in run["events"]
         ]
         if events:
-            assert [row[:4] for row in table_rows(out, f"ID switches of {name}")] == events
+            assert [row[:5] for row in table_rows(out, f"ID switches of {name}")] == events
         else:
             assert f"{name}: no ID switches" in out
         rows = [r for r in parsed.events if r["data-run"] == name]
-        assert [[r["data-frame"], r["data-gt"], r["data-prev"], r["data-new"]] for r in rows] == events
+        keys = ("data-frame", "data-decided", "data-gt", "data-prev", "data-new")
+        assert [[r[k] for k in keys] for r in rows] == events
         assert {e["frame"] for e in only} <= {e["frame"] for e in run["events"]}
     only_rows = [
         [e["run"], str(e["frame"]), str(e["gt_id"]), f"{e['prev_track_id']} -> {e['new_track_id']}"]
@@ -109,9 +103,10 @@ def test_diff_demo_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path
     assert f"voxel depth quality: empty clouds {quality['empty_detections']} of {quality['detections']}" in (
         " ".join(out.split())
     )
-    report = out_dir / "demo__diff.html"
+    report = out_dir / f"demo__frames-{DEMO_FRAMES}__diff.html"  # named by the frames it compared
     check_outputs_agree(out, payload, report)
-    recording = out_dir / "demo__diff.rrd"
+    check_counterfactuals(payload, out)
+    recording = out_dir / f"demo__frames-{DEMO_FRAMES}__diff.rrd"
     assert f"recording {recording}" in out and f"report    {report}" in out
     verified = subprocess.run([str(RERUN), "rrd", "verify", str(recording)], capture_output=True, check=False)
     assert verified.returncode == 0, verified.stderr
@@ -131,7 +126,7 @@ def test_without_a_recording_the_report_says_why_it_has_no_images(
     )
     assert code == 0, err
     assert not list(tmp_path.glob("*.rrd"))
-    text = (tmp_path / "demo__diff.html").read_text()
+    text = (tmp_path / "demo__frames-6__diff.html").read_text()
     assert not parse(text).images and "no images: --record off writes no recording" in text
 
 
@@ -205,3 +200,56 @@ def test_corrupt_or_mismatched_recordings_are_one_line(
     ):
         code, _, err = run_cli(capsys, "diff", first, second)
         assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_mask_iou_run_is_recorded_and_diffable(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """`run --association mask_iou` records its own matrix in every stage, decided by it, and `diff` of its
+    recording with a voxel run's compares them pair by pair: mask IoU and voxel IoU in each, the cue
+    values of each switch read back."""
+    base = ("run", "demo", "--frames", DEMO_FRAMES, "--record", "light", "--no-progress")
+    for name, flags in (("mask", ("--association", "mask_iou")), ("voxel", ())):
+        code, _, err = run_cli(capsys, *base, "--out", tmp_path / name, *flags)
+        assert code == 0, err
+    mask_rrd = next((tmp_path / "mask").glob("*.rrd"))
+    voxel_rrd = next((tmp_path / "voxel").glob("*.rrd"))
+    recording = open_recording(mask_rrd)
+    stage = recording.stage(int(recording.frames[10]), "high")
+    assert stage is not None and stage.geometric_cue == "mask_iou"
+    assert {"iou2d", "mask_iou", "voxel_iou"} <= set(stage.cues)
+    np.testing.assert_array_equal(stage.gate, stage.cues["mask_iou"] >= 0.3)
+    json_path = tmp_path / "diff.json"
+    code, _, err = run_cli(capsys, "diff", mask_rrd, voxel_rrd, "--json", json_path, "--out", tmp_path)
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    configs = {name: run["config"]["association"] for name, run in payload["runs"].items()}
+    assert sorted(configs.values()) == ["mask_iou", "voxel"]
+    assert payload["config_differences"]["association"] is not None
+    assert all(run["stages"]["high"]["pairs"] > 0 for run in payload["runs"].values())
+
+
+@pytest.mark.parametrize("scenario", ["demo", "crossing"])
+def test_every_switch_has_a_verdict_per_cue_and_the_console_fits_80_columns(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path, scenario: str
+) -> None:
+    """Whole scenarios: each switch's verdicts, its own cue's `same`, and the counts printed and in the
+    JSON add up; at 80 columns no line is longer and no cell is cut; --wide spells causes out."""
+    monkeypatch.setenv("COLUMNS", "80")
+    json_path = tmp_path / "diff.json"
+    base = ("diff", scenario, "--record", "off", "--out", tmp_path, "--json", json_path, "--no-progress")
+    code, out, err = run_cli(capsys, *base)
+    assert code == 0, err
+    payload = json.loads(json_path.read_text())
+    assert check_counterfactuals(payload, out) > 0, f"no ID switch on {scenario}: nothing checked"
+    assert max(len(line) for line in out.splitlines()) <= 80
+    assert "…" not in out, next(line for line in out.splitlines() if "…" in line)
+    # The causes table is the legend of the codes: each row's first cell, wrapped or not, in full.
+    causes = {e["cause"]["cause"] for run in payload["runs"].values() for e in run["events"]}
+    legend = cell_text(out, "causes of the ID switches", 0)
+    for cause in causes:
+        assert f"{CAUSE_CODES[cause]}: {CAUSES[cause]}" in legend
+    code, wide, err = run_cli(capsys, *base, "--wide")
+    assert code == 0, err
+    switching = [run for run in RUNS if payload["runs"][run]["idsw"]]
+    rows = [row for run in switching for row in table_rows(wide, f"ID switches of {run}")]
+    assert {row[8] for row in rows} == {CAUSES[c] for c in causes}
+    assert {row[9] for row in rows} <= set(VERDICTS)

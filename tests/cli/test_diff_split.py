@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,12 +15,13 @@ from pathlib import Path
 
 import pytest
 
+from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.triage.model import CAUSES, REASONS
 from tests.helpers.chromium import CHROMIUM, NO_CHROMIUM, loaded_images
 from tests.helpers.cli import run_cli
 from tests.helpers.paused_run import start, wait_until_paused
 from tests.helpers.report_html import parse, parse_index
-from tests.helpers.split_scenes import PERCEPTION, SCENES
+from tests.helpers.split_scenes import DIFF_STEM, PERCEPTION, SCENES
 
 pytestmark = pytest.mark.slow
 
@@ -64,7 +66,7 @@ def test_every_sequence_has_its_report_and_recording_and_the_index_ranks_them(
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(
         ["index.json", "synthetic-train__diff-index.html"]
-        + [f"{s}__diff.{ext}" for s in SCENES for ext in ("html", "rrd")]
+        + [f"{DIFF_STEM.format(s)}.{ext}" for s in SCENES for ext in ("html", "rrd")]
     )
     index = parse_index((out / "synthetic-train__diff-index.html").read_text())
     assert sorted(r["data-sequence"] for r in index.rows) == sorted(SCENES)
@@ -73,7 +75,7 @@ def test_every_sequence_has_its_report_and_recording_and_the_index_ranks_them(
     causes: dict[tuple[str, str], int] = {}
     differences = []
     for row in index.rows:
-        report = parse((out / f"{row['data-sequence']}__diff.html").read_text())
+        report = parse((out / f"{DIFF_STEM.format(row['data-sequence'])}.html").read_text())
         idsw = {run: int(report.counts[("idsw", run)]) for run in RUNS}
         assert row["data-difference"] == f"{idsw['iou2d'] - idsw['voxel']:+d}"
         differences.append(abs(idsw["iou2d"] - idsw["voxel"]))
@@ -105,8 +107,8 @@ def test_every_link_of_the_index_resolves(diffed: tuple[Path, str]) -> None:
         target = out / urllib.parse.unquote(href)
         assert "/" not in href and target.is_file(), href
     for row in index.rows:
-        assert row["report"] == f"{row['data-sequence']}__diff.html"
-        assert row["recording"] == f"{row['data-sequence']}__diff.rrd"
+        assert row["report"] == f"{DIFF_STEM.format(row['data-sequence'])}.html"
+        assert row["recording"] == f"{DIFF_STEM.format(row['data-sequence'])}.rrd"
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
@@ -117,7 +119,7 @@ def test_headless_chromium_loads_the_index_and_every_image_of_the_reports(
     assert loaded_images(out / "synthetic-train__diff-index.html", tmp_path / "index") == (0, 0)
     shown = 0
     for scene in SCENES:
-        report = out / f"{scene}__diff.html"
+        report = out / f"{DIFF_STEM.format(scene)}.html"
         images, broken = loaded_images(report, tmp_path / scene)
         assert (images, broken) == (len(parse(report.read_text()).images), 0)
         shown += images
@@ -143,10 +145,11 @@ def test_outputs_in_the_way_are_refused_before_any_run(
     split: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    (out / "crossing__diff.html").mkdir(parents=True)
+    in_the_way = f"{DIFF_STEM.format('crossing')}.html"
+    (out / in_the_way).mkdir(parents=True)
     code, _, err = run_cli(capsys, "diff", split, "--out", out, "--no-progress", *PERCEPTION)
-    assert code == 2 and "crossing__diff.html: is a folder" in err and len(err.strip().splitlines()) == 1
-    assert sorted(p.name for p in out.iterdir()) == ["crossing__diff.html"]  # nothing ran, nothing left
+    assert code == 2 and f"{in_the_way}: is a folder" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == [in_the_way]  # nothing ran, nothing left
 
 
 @pytest.mark.parametrize(
@@ -190,9 +193,61 @@ def test_ctrl_c_keeps_the_finished_sequences(split: Path, tmp_path: Path) -> Non
     assert b"Traceback" not in err
     first, second = SCENES
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"{first}__diff.html", f"{first}__diff.rrd", "synthetic-train__diff-index.html"]
+        [
+            f"{DIFF_STEM.format(first)}.html",
+            f"{DIFF_STEM.format(first)}.rrd",
+            "synthetic-train__diff-index.html",
+        ]
     )  # no partial file, lock or scratch folder of the second
     index = parse_index((out / "synthetic-train__diff-index.html").read_text())
     assert [r["data-sequence"] for r in index.rows] == [first]
     assert second in index.unfinished
     assert f"not compared (interrupted): {second}" in stdout.decode()
+
+
+def test_a_failing_sequence_is_listed_and_the_others_finish(split: Path, tmp_path: Path) -> None:
+    """Issue 25, item 9: a zero-byte image in one sequence had aborted the split with a remote traceback
+    and no index; now the other sequences finish, the index lists the failed one with its one-line reason,
+    and the command exits 2, naming it."""
+    broken = tmp_path / "synthetic-train"
+    shutil.copytree(split, broken)
+    image = broken / "approach" / "img1" / "000004.jpg"
+    image.write_bytes(b"")
+    out = tmp_path / "out"
+    done = grasp_viewer(
+        "diff", broken, "--out", out, "--workers", 2, "--no-progress", "--json", out / "index.json",
+        *PERCEPTION, cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    reason = f"{image}: the image of frame 4 is empty (0 bytes)"
+    assert done.stderr.splitlines() == [f"grasp-viewer: error: approach: {reason}"]
+    payload = json.loads((out / "index.json").read_text())
+    assert [s["name"] for s in payload["sequences"]] == ["crossing"]
+    assert payload["failed"] == [{"name": "approach", "reason": reason}]
+    index = parse_index((out / "synthetic-train__diff-index.html").read_text())
+    assert [r["data-sequence"] for r in index.rows] == ["crossing"]
+    assert f"{DIFF_STEM.format('crossing')}.html" in {p.name for p in out.iterdir()}
+    assert not any(p.name.startswith(DIFF_STEM.format("approach")) for p in out.iterdir())
+
+
+def test_an_exported_split_runs_on_its_own_depth_masks_and_camera(
+    split: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 25, item 9: `auto` uses the sequence's own files; an exported scenario's depth/, masks/ and
+    camera.txt were not picked up, so `diff DIR` of exported scenes failed, asking for --depth."""
+    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
+    # --reid none: an exported scene has no embeddings and a fresh machine no ReID model.
+    code, _, err = run_cli(
+        capsys, "diff", split, "--out", tmp_path / "out", "--workers", "1", "--record", "off",
+        "--no-progress", "--reid", "none",
+    )  # fmt: skip
+    assert code == 0, err
+    code, _, err = run_cli(capsys, "run", split / "crossing", "--frames", "3", "--record", "light", "--out",
+                           tmp_path / "run", "--no-progress", "--reid", "none")  # fmt: skip
+    assert code == 0, err
+    (path,) = (tmp_path / "run").glob("*.rrd")
+    used = open_recording(path).properties.run["perception"]
+    assert used["depth"]["kind"] == "precomputed" and used["depth"]["folder"] == str(
+        split / "crossing" / "depth"
+    )
+    assert used["masks"]["kind"] == "precomputed" and used["camera"]["kind"] == "ucmc"

@@ -54,17 +54,28 @@ class FragmentEvent:
     """The last frame it was tracked before the gap."""
 
 
+NO_MATCHES = np.empty((0, 3), np.int64)
+NO_OBJECTS = np.empty((0, 2), np.int64)
+
+
 @dataclass(frozen=True)
 class ClearResult:
     fields: dict[str, float]
     id_switches: list[IdSwitchEvent]
     fragmentations: list[FragmentEvent] = field(default_factory=list)
+    matches: np.ndarray = field(default_factory=lambda: NO_MATCHES)
+    """(K, 3) int64 frame, gt id, tracker id of every match CLEAR made, in frame order: which track
+    covered each object at each frame (the report's identity timelines)."""
+    present: np.ndarray = field(default_factory=lambda: NO_OBJECTS)
+    """(G, 2) int64 frame, gt id of every ground-truth box evaluated, in frame order: where each object
+    was there to be covered (a timeline's frames that no match covers are misses)."""
 
 
 def clear(data: EvalData) -> ClearResult:
     """CLEAR fields (TrackEval's names) and ID-switch events of one preprocessed sequence."""
+    present = _present(data)
     if data.num_tracker_dets == 0 or data.num_gt_dets == 0:
-        return ClearResult(_without_matches(data), [])
+        return ClearResult(_without_matches(data), [], present=present)
 
     num_gt_ids = data.num_gt_ids
     last_tracker = np.full(num_gt_ids, -1)  # tracker index each gt id was last matched to (-1: never)
@@ -77,6 +88,7 @@ def clear(data: EvalData) -> ClearResult:
     motp_sum = 0.0
     switches: list[IdSwitchEvent] = []
     fragmentations: list[FragmentEvent] = []
+    matches: list[np.ndarray] = []
 
     for frame, gt_ids, tracker_ids, similarity in zip(
         data.frames, data.gt_ids, data.tracker_ids, data.similarity, strict=True
@@ -96,6 +108,16 @@ def clear(data: EvalData) -> ClearResult:
         matched = score[rows, cols] > EPS
         rows, cols = rows[matched], cols[matched]
         matched_gt, matched_tracker = gt_ids[rows], tracker_ids[cols]
+        matches.append(
+            np.stack(
+                [
+                    np.full(rows.size, int(frame), np.int64),
+                    data.gt_id_values[matched_gt].astype(np.int64),
+                    data.tracker_id_values[matched_tracker].astype(np.int64),
+                ],
+                axis=1,
+            )
+        )
 
         before = last_tracker[matched_gt]
         switched = (before >= 0) & (before != matched_tracker)
@@ -155,7 +177,19 @@ def clear(data: EvalData) -> ClearResult:
         "CLR_Frames": len(data.frames),
         "MOTP_sum": motp_sum,
     }
-    return ClearResult(clear_from_counts(counts), switches, fragmentations)
+    covered = np.concatenate(matches) if matches else NO_MATCHES
+    return ClearResult(clear_from_counts(counts), switches, fragmentations, covered, present)
+
+
+def _present(data: EvalData) -> np.ndarray:
+    """Frame and gt id of every evaluated ground-truth box."""
+    if data.num_gt_dets == 0:
+        return NO_OBJECTS
+    frames = np.concatenate(
+        [np.full(len(ids), int(f), np.int64) for f, ids in zip(data.frames, data.gt_ids, strict=True)]
+    )
+    ids = data.gt_id_values[np.concatenate(data.gt_ids).astype(np.int64)].astype(np.int64)
+    return np.stack([frames, ids], axis=1)
 
 
 def _without_matches(data: EvalData) -> dict[str, float]:

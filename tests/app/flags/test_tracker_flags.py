@@ -49,19 +49,20 @@ def test_every_config_field_is_a_documented_flag() -> None:
         assert "(default: " in field_help(target)
     assert config_field("use_byte").flag == "--byte/--no-byte"
     assert config_field("voxel-size").flag == "--voxel-size"
-    assert config_field("association").choices == ("iou2d", "voxel")
+    assert config_field("association").choices == ("iou2d", "mask_iou", "voxel")
     assert config_field("voxel_size").optional and config_field("voxel_size").kind is float
     assert not config_field("cloud_stride").optional and config_field("cloud_stride").kind is int
 
 
 def test_help_gives_each_presets_value_where_they_differ() -> None:
     assert field_help(config_field("association")).endswith(
-        "One of: `iou2d`, `voxel`. (default: voxel, ocsort: iou2d)"
+        "One of: `iou2d`, `mask_iou`, `voxel`. (default: voxel, ocsort: iou2d)"
     )
     # The unit and the per-unit defaults, from the docstring.
     voxel_help = field_help(config_field("voxel_size"))
     assert "in the depth's unit" in voxel_help and "0.4 for relative [0, 255] depth" in voxel_help
-    assert "0.2 for metres" in voxel_help and voxel_help.endswith("A number, or `none`. (default: none)")
+    assert "voxel_footprint_px pixels at the median depth" in voxel_help
+    assert voxel_help.endswith("A number, or `none`. (default: none)")
     assert field_help(config_field("cloud_stride")).endswith("(default: 1)")
 
 
@@ -111,7 +112,10 @@ def test_set_reaches_every_field_and_wins_over_its_flag() -> None:
         (["--set", "voxel_size=abc"], "--set 'voxel_size=abc': 'abc' is not a valid float"),
         (["--set", "danc=maybe"], "--set 'danc=maybe': 'maybe' is not a valid bool"),
         (["--voxel-size", "many"], "--voxel-size 'many': 'many' is not a valid float"),
-        (["--association", "chamfer"], "tracker settings: association must be one of ['iou2d', 'voxel']"),
+        (
+            ["--association", "chamfer"],
+            "tracker settings: association must be one of ['iou2d', 'mask_iou', 'voxel']",
+        ),
         (["--preset", "sort"], "unknown preset 'sort'; known: ocsort, grasptrack"),
     ],
 )
@@ -180,4 +184,4 @@ def test_a_new_config_field_is_a_flag_of_every_tracker_command(tmp_path: Path) -
         words = " ".join(text.replace("│", " ").split())
         assert "--halo-px" in words and "Pixels of halo grown around each mask" in words, command
         assert "Unit: px. (default: 2)" in words, command
-    assert (tmp_path / "recordings" / "demo__grasptrack__halo-px-5.txt").is_file()
+    assert (tmp_path / "recordings" / "demo__grasptrack__halo-px-5__frames-2.txt").is_file()

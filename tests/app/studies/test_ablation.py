@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from grasp_viewer.run.choices import PerceptionChoice
 from grasp_viewer.run.providers import build_perception
 from grasp_viewer.run.service import RunRequest, run_sequence
 from tests.helpers.cli import run_cli
+from tests.helpers.shared_data import REPO
 from tracker.ablation import STUDIES, study
 from tracker.config import GRASPTRACK, OCSORT, TrackerConfig
 from tracker.io.sources import open_sequences
@@ -39,9 +41,11 @@ def differences(a: TrackerConfig, b: TrackerConfig) -> dict[str, object]:
 
 def test_components_rows_switch_what_is_documented() -> None:
     components = study("components")
-    # The paper's component table, in its order, after the baseline it starts from: appearance is on in
-    # every row but the baseline.
+    # The paper's component table, in its order, after the two baselines it may start from (its baseline
+    # row is OC-SORT's published no-BYTE run; GRASPTrack keeps BYTE): appearance is on in every row but
+    # the baselines.
     assert [row.name for row in components.rows] == [
+        "OC-SORT",
         "baseline",
         "+appearance",
         "+appearance+voxel IoU",
@@ -63,13 +67,15 @@ def test_components_rows_switch_what_is_documented() -> None:
     for name, changes in expected.items():
         assert differences(baseline, components.row(name).config) == changes, name
     assert components.row("all").config == GRASPTRACK
-    assert components.reference == "baseline"
+    assert components.row("OC-SORT").config == OCSORT and not OCSORT.use_byte
+    assert components.reference == "OC-SORT"
 
 
 @pytest.mark.parametrize(
     ("name", "field", "values"),
     [
-        ("voxel-size", "voxel_size", [0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0]),
+        ("voxel-size", "voxel_size", [None, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0]),
+        ("voxel-footprint", "voxel_footprint_px", [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0]),
         ("occlusion-alpha", "occlusion_alpha", [1.0, 2.0, 3.0, 4.0, 5.0]),
         ("projection", "projection", ["mask", "box"]),
     ],
@@ -80,18 +86,27 @@ def test_one_field_studies_vary_only_their_field(name: str, field: str, values: 
     assert [getattr(row.config, field) for row in chosen.rows] == values
     for row in chosen.rows:
         assert set(differences(GRASPTRACK, row.config)) <= {field}
-    # The marked row is GRASPTrack's own value; for the voxel size, whose default depends on the depth
-    # unit, it is the paper's 0.4 (the default of relative depth).
-    if field == "voxel_size":
-        assert chosen.row(chosen.reference).config.voxel_size_for("relative255") == 0.4
-    else:
-        assert chosen.row(chosen.reference).config == GRASPTRACK
+    # The marked row is GRASPTrack's own value (for the voxel size: none, the default rule).
+    assert chosen.row(chosen.reference).config == GRASPTRACK
 
 
 def test_unknown_study_names_the_known_ones() -> None:
-    with pytest.raises(ValueError, match="components, overview, voxel-size, occlusion-alpha, projection"):
+    with pytest.raises(
+        ValueError,
+        match="components, overview, cues, ocr-cloud, voxel-size, voxel-footprint, occlusion-alpha, "
+        "projection",
+    ):
         study("everything")
-    assert list(STUDIES) == ["components", "overview", "voxel-size", "occlusion-alpha", "projection"]
+    assert list(STUDIES) == [
+        "components",
+        "overview",
+        "cues",
+        "ocr-cloud",
+        "voxel-size",
+        "voxel-footprint",
+        "occlusion-alpha",
+        "projection",
+    ]
 
 
 def test_the_overview_puts_the_presets_beside_the_component_rows() -> None:
@@ -100,7 +115,7 @@ def test_the_overview_puts_the_presets_beside_the_component_rows() -> None:
         "ocsort",
         "grasptrack iou2d",
         "grasptrack",
-        *(row.name for row in study("components").rows if row.name != "all"),
+        *(row.name for row in study("components").rows if row.name not in ("OC-SORT", "all")),
     ]
     assert overview.row("ocsort").config == OCSORT
     assert overview.row("grasptrack iou2d").config == GRASPTRACK.replace(association="iou2d")
@@ -136,20 +151,24 @@ def test_components_table_on_demo(capsys, tmp_path: Path) -> None:
         "--no-progress",
     )
     assert code == 0, err
-    with (out / "components.csv").open() as handle:
+    # Named by the sequences and frames: a study of other sequences does not overwrite it.
+    with (out / f"demo__frames-{FRAMES}__components.csv").open() as handle:
         lines = list(csv.DictReader(handle))
     names = [line["row"] for line in lines]
     assert names == [row.name for row in study("components").rows]
-    for line in lines:
-        # The printed table holds the CSV's numbers (percent, 3 decimals).
-        printed = next(text for text in stdout.splitlines() if f" {line['row']} " in text)
+    # The printed table holds the CSV's numbers (percent, 3 decimals), uncut on an 80-column terminal
+    # (a long row name wraps instead), in the CSV's order on the first line of each row.
+    printed_rows = [text for text in stdout.splitlines() if re.search(r"│ +\d+\.\d{3} │", text)]
+    assert len(printed_rows) == len(lines)
+    for line, printed in zip(lines, printed_rows, strict=True):
+        for column in ("HOTA", "AssA", "IDF1", "IDSW"):
+            assert f" {line[column]} " in printed, (line["row"], column)
         for column in ("HOTA", "AssA", "IDF1"):
             assert 50.0 < float(line[column]) <= 100.0, (line["row"], column)
-            assert line[column] in printed
         assert line["sequences"] == "demo" and int(line["frames"]) == FRAMES
         assert float(line["tracker_fps"]) > 0
-    assert lines[0]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
-    with Image.open(out / "components.png") as image:
+    assert lines[1]["changes"] == "; ".join(f"{k}={v}" for k, v in BASELINE_CHANGES.items())
+    with Image.open(out / f"demo__frames-{FRAMES}__components.png") as image:
         image.verify()
         assert image.format == "PNG" and image.size[0] > 400
     rows = json.loads((tmp_path / "components.json").read_text())["rows"]
@@ -208,6 +227,33 @@ def test_voxel_size_rows_name_each_units_default() -> None:
     from grasp_viewer.commands.ablate import _display_name
 
     chosen = study("voxel-size")
-    assert chosen.notes == {"0.4": "paper; relative default", "0.2": "metric default"}
-    assert _display_name(chosen, "0.2") == "0.2 (metric default)"
-    assert _display_name(chosen, "0.02") == "0.02"
+    assert chosen.notes == {
+        "0.4": "the paper's",
+        "default": "voxel_size none",
+    }
+    assert _display_name(chosen, "0.4") == "0.4 (the paper's)"
+    assert _display_name(chosen, "0.2") == "0.2" and _display_name(chosen, "0.02") == "0.02"
+
+
+def test_the_voxel_size_plot_draws_the_default_rule_beside_the_fixed_edges(capsys, tmp_path: Path) -> None:
+    """The default is no value on the axis (the edge is chosen per frame): it is drawn as the default's
+    scores across the fixed edges, and the table marks it, not 0.4, as the default."""
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(
+        capsys, "ablate", "demo", "--study", "voxel-size", "--frames", 8, "--out", out, "--no-progress"
+    )
+    assert code == 0, err
+    with Image.open(out / "demo__frames-8__voxel-size.png") as image:
+        image.verify()
+    lines = list(csv.DictReader((out / "demo__frames-8__voxel-size.csv").open()))
+    assert [line["row"] for line in lines][:2] == ["default", "0.02"]
+    first_row = next(line for line in stdout.splitlines() if line.startswith("│ "))
+    assert first_row.startswith("│ default")
+
+
+def test_the_readmes_overview_table_has_the_rows_the_study_prints() -> None:
+    """Issue 25, item 13: the README's table had a row (`all (+DOCM) = grasptrack`) the CLI never prints."""
+    readme = (REPO / "README.md").read_text()
+    table = readme[readme.index("The paper's rows (`--study overview`") :].split("\n\n")[1]
+    rows = [line.split("|")[1].strip() for line in table.splitlines()[2:]]
+    assert [row.split("`")[1] for row in rows] == [row.name for row in study("overview").rows]

@@ -11,10 +11,12 @@ import pytest
 
 from grasp_viewer.triage.compare import compare_runs, gt_detections
 from grasp_viewer.triage.model import DiffReport, FrameDigest, RunDigest
+from grasp_viewer.triage.service import diff_notes
 from tests.helpers.turnback import RUNS, SceneRun, scene_comparison, traced_scene
-from tracker.decisions import BIRTH, Decisions
+from tracker.decisions import BIRTH, Decisions, decisions
 from tracker.io.mot import GroundTruth
 from tracker.metrics import IdSwitchEvent
+from tracker.trace import CUE_LABELS, GEOMETRIC_CUES
 
 
 @pytest.fixture
@@ -62,12 +64,11 @@ def test_cue_values_are_the_traced_cost_matrices(
     for name in RUNS:
         other = RUNS[1 - RUNS.index(name)]
         for event in scene_diff.runs[name].events:
-            trace = scene_runs[name].frames[event.frame - 1].trace
-            # The event's detection is the one the tracker reported the new track with.
-            output = trace.outputs[trace.outputs[:, 4] == event.new_track_id]
-            assert event.det_row == int(output[0, 6])
+            trace = scene_runs[name].frames[event.decision_frame - 1].trace
+            # The event's detection is the one the new track took where it took the object.
+            assert event.det_row == decisions(trace).row_of_track(event.new_track_id) >= 0
             pairs = [(event.chosen, trace), (event.previous, trace)]
-            pairs.append((event.other_chosen, scene_runs[other].frames[event.frame - 1].trace))
+            pairs.append((event.other_chosen, scene_runs[other].frames[event.decision_frame - 1].trace))
             for pair, source in pairs:
                 if pair is None:
                     continue
@@ -82,7 +83,9 @@ def test_cue_values_are_the_traced_cost_matrices(
                 stage = trace.stage(event.stage)
                 assert stage is not None and [event.det_row, event.new_track_id] in stage.matches.tolist()
             for row in event.decision_rows:
-                source = trace if row.run == name else scene_runs[other].frames[event.frame - 1].trace
+                source = (
+                    trace if row.run == name else scene_runs[other].frames[event.decision_frame - 1].trace
+                )
                 stage = source.stage(row.stage)
                 assert stage is not None
                 i = int(np.flatnonzero(stage.det_rows == row.det_row)[0])
@@ -129,7 +132,7 @@ def test_divergence_is_the_streak_of_disagreement_before_the_switch() -> None:
     # Two objects on detections 0 and 1. Run A swaps their tracks from frame 3 on; run B never does.
     a = _digest("a", [[1, 2], [1, 2], [2, 1], [2, 1], [2, 1]], [IdSwitchEvent(3, 7, 1, 2, 2)])
     b = _digest("b", [[1, 2], [1, 2], [1, 2], [1, 2], [1, 2]], [])
-    diff = compare_runs(a, b, "hand", objects={t: {7: 0, 8: 1} for t in range(1, 6)})
+    diff = compare_runs([a, b], "hand", objects={t: {7: 0, 8: 1} for t in range(1, 6)})
     (event,) = diff.only_in["a"]
     assert event.divergence_frame == 3
     assert diff.divergence_frames == (3, 4, 5)
@@ -145,11 +148,11 @@ def test_frames_without_the_objects_detection_are_skipped_and_agreement_ends_the
     a = _digest("a", [[1, 2], [1, -1], [1, -1], [1], [1, 3]], [IdSwitchEvent(5, 8, 2, 3, 1)])
     b = _digest("b", [[1, 2], [1, 2], [1, 2], [1], [1, 2]], [])
     objects = {1: {8: 1}, 2: {8: 1}, 3: {8: 1}, 5: {8: 1}}
-    (event,) = compare_runs(a, b, "hand", objects=objects).only_in["a"]
+    (event,) = compare_runs([a, b], "hand", objects=objects).only_in["a"]
     assert event.divergence_frame == 2
     # Without GT the object's earlier detections are those its previous track took in run A: only
     # frame 1, where the runs agree, so the streak is the switch frame alone.
-    (event,) = compare_runs(a, b, "hand").only_in["a"]
+    (event,) = compare_runs([a, b], "hand").only_in["a"]
     assert event.divergence_frame == 5
 
 
@@ -157,7 +160,7 @@ def test_a_switch_where_the_runs_agree_goes_back_to_their_last_disagreement() ->
     # Run B makes A's change of track (1 -> 2 for the object on detection 0) two frames later.
     a = _digest("a", [[1, 2], [3, 1], [3, 1], [3, 1]], [IdSwitchEvent(2, 7, 1, 3, 1)])
     b = _digest("b", [[1, 2], [1, 3], [1, 3], [3, 1]], [IdSwitchEvent(4, 7, 1, 3, 3)])
-    diff = compare_runs(a, b, "hand", objects={t: {7: 0} for t in range(1, 5)})
+    diff = compare_runs([a, b], "hand", objects={t: {7: 0} for t in range(1, 5)})
     assert diff.only_in["b"][0].divergence_frame == diff.only_in["a"][0].divergence_frame == 2
 
 
@@ -165,20 +168,39 @@ def test_no_divergence_when_the_runs_agree_up_to_the_switch() -> None:
     switch = IdSwitchEvent(2, 7, 1, 2, 1)
     a = _digest("a", [[1, 2], [2, 1]], [switch])
     b = _digest("b", [[1, 2], [2, 1]], [switch])
-    diff = compare_runs(a, b, "hand", objects={1: {7: 0}, 2: {7: 0}})
+    diff = compare_runs([a, b], "hand", objects={1: {7: 0}, 2: {7: 0}})
     assert diff.only_in == {"a": (), "b": ()}
     assert diff.runs["a"].events[0].divergence_frame is None and diff.divergence_frames == ()
+
+
+def test_a_switch_is_read_where_the_new_track_took_the_object() -> None:
+    """CLEAR counts a newborn track's switch where it is first reported (min_hits frames on); the decision
+    was at its birth. The object (GT 7 on detection 0) leaves track 1 at frame 3 for a new track 3, goes
+    undetected at frame 4, and is counted at frame 6: the decision frame is 3, where the facts are read."""
+    a = _digest("a", [[1, 2], [1, 2], [3, 2], [2], [3, 2], [3, 2]], [IdSwitchEvent(6, 7, 1, 3, 2)])
+    b = _digest("b", [[1, 2], [1, 2], [1, 2], [2], [1, 2], [1, 2]], [])
+    objects = {t: {7: 0} for t in (1, 2, 3, 5, 6)}
+    (event,) = compare_runs([a, b], "hand", objects=objects).only_in["a"]
+    assert (event.frame, event.decision_frame, event.det_row, event.stage) == (6, 3, 0, BIRTH)
+    assert event.other_track_id == 1
+    # A streak broken by another track: the object went to track 2 at frame 3 first, to 3 from frame 5.
+    c = _digest("c", [[1, 2], [1, 2], [2, 1], [2], [3, 1], [3, 1]], [IdSwitchEvent(6, 7, 1, 3, 2)])
+    (event,) = compare_runs([c, b], "hand", objects=objects).only_in["c"]
+    assert event.decision_frame == 5
+    # Without ground truth: the frames the new track took a detection, back to the last match.
+    (event,) = compare_runs([a, b], "hand").only_in["a"]
+    assert event.decision_frame == 5
 
 
 def test_runs_on_different_detections_are_refused() -> None:
     a = _digest("a", [[1, 2]], None)
     b = _digest("b", [[1]], None)
     with pytest.raises(ValueError, match="different detections at frame 1"):
-        compare_runs(a, b, "hand")
+        compare_runs([a, b], "hand")
 
 
 def test_without_gt_there_are_no_events_only_divergences() -> None:
-    diff = compare_runs(_digest("a", [[1, 2], [2, 1]], None), _digest("b", [[1, 2], [1, 2]], None), "hand")
+    diff = compare_runs([_digest("a", [[1, 2], [2, 1]], None), _digest("b", [[1, 2], [1, 2]], None)], "hand")
     assert not diff.has_gt and diff.runs["a"].idsw is None and diff.runs["a"].events == ()
     assert diff.first_divergence == 2
 
@@ -199,3 +221,21 @@ def test_gt_detections_match_by_iou_and_skip_what_clear_ignores() -> None:
         columns=9,
     )
     assert gt_detections(gt, {1: digest}, "MOT17") == {1: {1: 0, 2: 1}}
+
+
+def test_the_recordings_difference_log_has_every_switch_with_its_verdicts(scene_diff: DiffReport) -> None:
+    """One line per switch of every run at its frame, with what each geometric cue would have done; a
+    warning where only that run makes it."""
+    notes = diff_notes(scene_diff)
+    events = [e for run in scene_diff.runs.values() for e in run.events]
+    assert events and any(e.only_in_run for e in events)
+    for e in events:
+        head = f"GT {e.gt_id} track {e.prev_track_id} -> {e.new_track_id} ({e.stage})"
+        found = [n for n in notes if n.frame == e.frame and head in n.text and e.run in n.text]
+        assert len(found) == 1, head
+        verdicts = ", ".join(f"{CUE_LABELS[c]} {e.counterfactual[c]}" for c in GEOMETRIC_CUES)
+        assert found[0].text.endswith(f"with another cue: {verdicts}")
+        assert found[0].level == ("WARN" if e.only_in_run else "INFO")
+        assert found[0].text.startswith("only in" if e.only_in_run else "in ")
+    assert len(notes) == len(events) + len(scene_diff.divergences)
+    assert [n.frame for n in notes] == sorted(n.frame for n in notes)

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from grasp_viewer.triage.model import CAUSES, CuePair, DetectionFacts, SwitchEvent, TrackFacts
+from grasp_viewer.triage.model import CAUSE_CODES, CAUSES, CuePair, DetectionFacts, SwitchEvent, TrackFacts
 from grasp_viewer.triage.switch_causes import cause_counts, classify, explain_run, missed_frames
 from tests.helpers.shared_data import REPO
 from tests.helpers.turnback import scene_comparison, traced_scene
@@ -31,6 +31,7 @@ def switch(**changes: object) -> SwitchEvent:
         prev_track_id=1,
         new_track_id=2,
         prev_match_frame=39,
+        decision_frame=40,
         only_in_run=True,
         det_row=0,
         stage="high",
@@ -108,12 +109,25 @@ def test_every_cause_has_a_case_and_a_readme_definition() -> None:
     section = readme[readme.index("### Causes of ID switches") :]
     assert set(CASES) == set(CAUSES)
     for cause in CAUSES:
-        assert f"`{cause}`" in section, cause
+        assert f"| `{cause}` | `{CAUSE_CODES[cause]}` |" in section, cause
+    assert set(CAUSE_CODES) == set(CAUSES) and len(set(CAUSE_CODES.values())) == len(CAUSES)
+    assert max(len(code) for code in CAUSE_CODES.values()) <= 8
 
 
 def test_a_2d_run_never_blames_the_cloud() -> None:
     event, missed = CASES["degenerate_cloud"]
     assert classify(event, {**CONFIG, "association": "iou2d"}, missed, VOXEL).cause != "degenerate_cloud"
+
+
+def test_a_mask_run_blames_a_mask_that_cannot_grade_the_pair() -> None:
+    """Mask IoU 1 (or 0) where the boxes overlap partly: the mask cannot tell the pair from a perfect one.
+    The same pair graded by its mask is not degenerate; a mask run never reads the voxel cue."""
+    flat = switch(previous=pair("high", 1, iou2d=0.45, mask_iou=1.0, voxel_iou=0.3, total=1.0))
+    graded = switch(previous=pair("high", 1, iou2d=0.45, mask_iou=0.62, voxel_iou=0.0, total=0.62))
+    masks = {**CONFIG, "association": "mask_iou"}
+    assert classify(flat, masks, 0, VOXEL).cause == "degenerate_cloud"
+    assert "mask IoU 1.000" in classify(flat, masks, 0, VOXEL).detail
+    assert classify(graded, masks, 0, VOXEL).cause != "degenerate_cloud"
 
 
 def test_the_gap_must_exceed_max_age_for_a_rebirth() -> None:
@@ -133,14 +147,26 @@ def test_the_turnback_scene_switches_are_explained() -> None:
     events = [e for run in diff.runs.values() for e in run.events]
     causes = {(e.run, e.frame, e.gt_id): e.cause.cause for e in events if e.cause is not None}
     # Turning back, the KF's velocity carries the predictions past each other: direction (OCM/DOCM)
-    # outweighs the geometric cue; the voxel run's later switch is the two walkers crossing 5 m apart.
+    # outweighs the geometric cue in the 2D run. The voxel run's switches are counted at frame 32, where
+    # its new track is first reported; they were decided at 29 and 30: GT 1's detection started a track
+    # although its previous track's box overlapped it at 2D IoU 0.67 (its prompted mask had left the
+    # person: voxel IoU 0, which box IoU would not have let happen), and GT 2's went to the near person's
+    # track, 5 m apart, where the mask alone would have kept it.
     assert causes == {
         ("iou2d", 30, 1): "direction_tipped",
         ("iou2d", 30, 2): "direction_tipped",
-        ("voxel", 30, 2): "direction_tipped",
-        ("voxel", 34, 1): "crossing_depth_separated",
+        ("voxel", 32, 1): "degenerate_cloud",
+        ("voxel", 32, 2): "crossing_depth_separated",
     }
-    assert cause_counts(diff.runs["voxel"].events) == {"direction_tipped": 1, "crossing_depth_separated": 1}
+    voxel = {e.gt_id: e for e in diff.runs["voxel"].events}
+    assert (voxel[1].decision_frame, voxel[1].stage, voxel[2].decision_frame, voxel[2].stage) == (
+        29,
+        "birth",
+        30,
+        "high",
+    )
+    assert voxel[1].counterfactual["iou2d"] == "kept" and voxel[2].counterfactual["mask_iou"] == "kept"
+    assert cause_counts(diff.runs["voxel"].events) == {"degenerate_cloud": 1, "crossing_depth_separated": 1}
 
 
 def test_one_run_explained_alone_gets_the_same_causes() -> None:

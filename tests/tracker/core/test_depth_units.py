@@ -1,15 +1,15 @@
 """Depth in the paper's units: relative depth in [0, 255] keeps its nearest pixel, the voxel size follows
-the depth's unit, and the cache stores both units without losing the nearest pixel."""
+the depth's unit, and the cache stores both units as they are, the nearest pixel included."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
+from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH
 from tracker.clouds import measure_objects
 from tracker.config import GRASPTRACK
-from tracker.depth_units import DEFAULT_VOXEL_SIZE, valid_depth
+from tracker.depth_units import valid_depth
 from tracker.frame import FrameInputs
 from tracker.grasptrack import GraspTracker
 from tracker.masks import InstanceMask
@@ -40,34 +40,13 @@ def test_the_nearest_object_of_a_relative_map_keeps_its_cloud() -> None:
     assert metric is not None and metric.sizes[0] == 0
 
 
-def test_cache_keeps_relative_zero_and_drops_metric_zero() -> None:
-    relative = np.array([[0.0, 0.001, 127.3, 255.0, np.nan]], np.float32)
-    decoded = decode_depth(encode_depth(relative, "relative255"), "relative255")
-    np.testing.assert_allclose(decoded[0, :4], np.rint(relative[0, :4] * 256) / 256, atol=1e-6)
-    assert decoded[0, 0] == 0.0 and np.isnan(decoded[0, 4])
-    metric = decode_depth(encode_depth(np.array([[0.0, 1.234, 70.0]], np.float32), "m"), "m")
-    assert np.isnan(metric[0, 0]) and metric[0, 1] == pytest.approx(1.234) and np.isnan(metric[0, 2])
-
-
-def test_voxel_size_follows_the_depth_unit() -> None:
-    assert DEFAULT_VOXEL_SIZE == {"relative255": 0.4, "m": 0.2}
-    assert GRASPTRACK.voxel_size is None
-    assert GRASPTRACK.voxel_size_for("relative255") == 0.4 and GRASPTRACK.voxel_size_for("m") == 0.2
-    assert GRASPTRACK.replace(voxel_size=0.05).voxel_size_for("relative255") == 0.05
-    walkers = [Walker(40, 60, 40, 100, 5.0, 2.0), Walker(200, 50, 50, 120, 8.0, -2.0)]
-    metric = frame_inputs(walkers, 0)
-    relative = FrameInputs(
-        metric.detections,
-        metric.depth * np.float32(10.0),
-        "relative255",
-        metric.masks,
-        metric.embeddings,
-        metric.camera,
-        metric.segment_boxes,
-    )
-    for inputs, size in ((metric, 0.2), (relative, 0.4)):
-        trace = GraspTracker(GRASPTRACK, trace=True).update(inputs).trace
-        assert trace.voxel_size == size and trace.depth_unit == inputs.depth_unit
+def test_cache_keeps_relative_zero_and_leaves_metric_zero_to_the_tracker() -> None:
+    """The cache stores depth as it is; which pixels are valid is the unit's rule (valid_depth)."""
+    depths = np.array([[0.0, 0.001, 127.3, 255.0, np.nan, 70.0]], np.float32)
+    decoded = decode_depth(encode_depth(depths))
+    assert decoded.view(np.uint32).tolist() == depths.view(np.uint32).tolist()
+    assert valid_depth(decoded, "relative255")[0].tolist() == [True] * 4 + [False, True]
+    assert valid_depth(decoded, "m")[0].tolist() == [False] + [True] * 3 + [False, True]
 
 
 def test_unknown_depth_unit_is_refused() -> None:
@@ -79,3 +58,19 @@ def test_unknown_depth_unit_is_refused() -> None:
 def test_voxel_size_must_be_a_real_length(bad: float) -> None:
     with pytest.raises(ValueError, match="voxel_size"):
         GRASPTRACK.replace(voxel_size=bad)
+
+
+def test_a_track_born_without_depth_starts_at_the_median_of_the_frames_valid_depth() -> None:
+    """No valid depth under the detection (an empty mask): its track's depth starts at the frame's median
+    depth, counted over what is valid in the frame's unit, so a relative map's nearest pixels (0) count."""
+    depth = np.zeros((HEIGHT, WIDTH), np.float32)
+    depth[:, WIDTH // 3 : 2 * WIDTH // 3] = 100.0
+    depth[:, 2 * WIDTH // 3 :] = 200.0
+    empty = InstanceMask(0, 0, np.zeros((0, 0), bool))
+    inputs = FrameInputs(
+        np.array([[10.0, 10.0, 50.0, 90.0, 0.9]]), depth, "relative255", [empty], camera=CAMERA
+    )
+    tracker = GraspTracker(GRASPTRACK.replace(appearance=False))
+    tracker.update(inputs)
+    (track,) = tracker.tracks
+    assert track.kf.x[4] == pytest.approx(100.0)  # the median with the zeros; 150 without them

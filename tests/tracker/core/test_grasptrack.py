@@ -93,7 +93,15 @@ def test_grasptrack_fills_every_trace_field() -> None:
         assert track.noise_scale >= 1.0 and track.age > 0
     stage = t.stage("high")
     assert stage is not None and stage.geometric_cue == "voxel_iou"
-    assert set(stage.cues) == {"iou2d", "voxel_iou", "direction", "appearance", "appearance_weight", "total"}
+    assert set(stage.cues) == {
+        "iou2d",
+        "mask_iou",
+        "voxel_iou",
+        "direction",
+        "appearance",
+        "appearance_weight",
+        "total",
+    }
     assert all(m.shape == (3, 3) for m in stage.cues.values())
     assert stage.gate.dtype == bool and stage.matches.shape == (3, 2)
     assert sorted(stage.matches[:, 1].tolist()) == [1, 2, 3]
@@ -306,6 +314,9 @@ PRESET_ROWS = {
     "grasptrack last-observed": GRASPTRACK.replace(track_cloud="last_observed"),
     "grasptrack voxel occlusion": GRASPTRACK.replace(occlusion_test="voxel", association="iou2d"),
     **{f"ablation {row.name}": row.config for row in study("components").rows},
+    **{f"cue {row.name}": row.config for row in study("cues").rows},
+    **{f"ocr {row.name}": row.config for row in study("ocr-cloud").rows},
+    "mask_iou last-observed": GRASPTRACK.replace(association="mask_iou", track_cloud="last_observed"),
 }
 MISSING = [
     frozenset(s)

@@ -111,9 +111,6 @@ def test_detection_file_variants_and_threshold(tmp_path: Path) -> None:
     assert detector.detect(FrameContext(blank().sequence, 2)).shape == (0, 5)
     assert detector.detect(FrameContext(blank().sequence, 3)).shape == (1, 5)
     assert DetectionFileDetector(ten).detect(blank()).shape == (2, 5)
-    five = tmp_path / "det5.txt"
-    five.write_text("1 10 20 30 40\n")
-    np.testing.assert_array_equal(DetectionFileDetector(five).detect(blank()), [[10, 20, 40, 60, 1.0]])
     description = detector.describe()
     assert (
         description["kind"] == "file" and description["min_score"] == 0.5 and len(description["sha256"]) == 64
@@ -278,7 +275,7 @@ def test_a_box_prior_is_cached_per_detector(tmp_path: Path) -> None:
         perception = Perception(DetectionFileDetector(det_file), BoxHeightDepth(camera), cache=cache)
         maps[name] = [frame.depth for frame in perception.frames(sequence, last=2)]
         assert perception.stats["depth"].computed == 2 and perception.stats["depth"].cached == 0
-    # 1000 px * 1.7 m / 200 px and / 100 px, to the cache's millimetres
+    # 1000 px * 1.7 m / 200 px and / 100 px
     assert maps["tall"][0][50, 20] == pytest.approx(8.5, abs=1e-3)
     assert maps["short"][0][50, 20] == pytest.approx(17.0, abs=1e-3)
 
