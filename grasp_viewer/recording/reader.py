@@ -10,9 +10,10 @@ component before any data is decoded, never collecting the whole store.
 
 Per frame it answers in the tracker's own types (tracker.trace): DetectionTrace, StageTrace, TrackTrace,
 TrackEvent, and `trace(frame)` puts them together as the FrameTrace the tracker produced, less the
-clouds and voxels (points() and voxels() read those, full mode only). So whatever digests a run's traces
-digests a recording the same way. A query for something the recording does not hold at that frame
-(light mode has no images or clouds; a stage that did not run) returns None.
+clouds and voxels (points() and voxels() read those: display clouds in compact mode, none in light).
+So whatever digests a run's traces digests a recording the same way. A query for something the
+recording does not hold at that frame (light mode has no images or clouds; a stage that did not run)
+returns None.
 
 A side-by-side recording (grasp-viewer diff) holds several runs, each under /runs/<name>; a Recording
 reads one of them (`open_recording(path, run=name)`, the first by default) exactly as it reads a
@@ -69,15 +70,7 @@ from tracker.errors import InputError, first_line
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
-from tracker.trace import (
-    DetectionTrace,
-    EventKind,
-    FrameTrace,
-    StageName,
-    StageTrace,
-    TrackEvent,
-    TrackTrace,
-)
+from tracker.trace import DetectionTrace, EventKind, FrameTrace, StageName, StageTrace, TrackEvent, TrackTrace
 
 STAGE_NAMES: dict[str, StageName] = {name: name for name in typing.get_args(StageName)}
 TRACKER_EVENT_KINDS: dict[str, EventKind] = {kind: kind for kind in typing.get_args(EventKind)}

@@ -85,5 +85,5 @@ def test_a_killed_runs_partial_recording_goes_when_the_recording_is_written_agai
     monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
     code, _, err = run_cli(capsys, *arguments)
     assert code == 0, err
-    assert sorted(p.name for p in out.iterdir()) == ["demo.txt", "demo__grasptrack.rrd"]
-    assert open_recording(out / "demo__grasptrack.rrd").frames.tolist() == list(range(1, 9))
+    assert sorted(p.name for p in out.iterdir()) == ["demo.txt", "demo__grasptrack__frames-8.rrd"]
+    assert open_recording(out / "demo__grasptrack__frames-8.rrd").frames.tolist() == list(range(1, 9))

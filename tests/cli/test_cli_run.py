@@ -108,7 +108,7 @@ def test_unknown_sequence_and_bad_flags_exit_2(capsys, tmp_path: Path) -> None:
     code, _, err = run_cli(capsys, "run", "demo", "--preset", "sort", "--no-record")
     assert code == 2 and "unknown preset 'sort'" in err
     code, _, err = run_cli(capsys, "run", "demo", "--record", "heavy")
-    assert code == 2 and "--record must be one of full, light, off" in err
+    assert code == 2 and "--record must be one of compact, full, light, off" in err
     code, _, err = run_cli(capsys, "run", "demo", "--set", "colour=red", "--no-record")
     assert code == 2 and "--set 'colour=red'" in err
 

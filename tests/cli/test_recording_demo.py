@@ -28,7 +28,8 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Recording, dict[int,
     from grasp_viewer.cli import main
 
     try:
-        main(["run", "demo", "--frames", str(FRAMES), "--out", str(out), "--no-progress"])
+        # full: every cloud point, to compare with the trace (compact's display clouds are decimated).
+        main(["run", "demo", "--frames", str(FRAMES), "--out", str(out), "--no-progress", "--record", "full"])
     except SystemExit as exit_:
         assert exit_.code in (0, None)
     # The same run again in memory, on the perception the CLI cached: the tracker is deterministic.
