@@ -33,7 +33,8 @@ from grasp_viewer.triage.service import (
     one_sequence,
     output_stem,
 )
-from grasp_viewer.viewer.serve import serve_report
+from grasp_viewer.viewer.ports import MAX_PORT, chosen_port
+from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
 from tracker.errors import InputError
 from tracker.io.outputs import check_apart, reserve_outputs
 
@@ -73,9 +74,11 @@ def diff_command(
         str,
         typer.Option(
             "--record",
-            help="Side-by-side recording: `full` (with images, which the report shows), `light` or `off`.",
+            help="Side-by-side recording: `compact` (with images, which the report shows, sized for the "
+            "viewer as `run --record compact`), `full` (every mask pixel and cloud point), `light` or "
+            "`off`.",
         ),
-    ] = "full",
+    ] = "compact",
     json_path: Annotated[
         Path | None,
         typer.Option("--json", help="Also write the comparison as JSON to this file.", show_default=False),
@@ -108,8 +111,16 @@ def diff_command(
         ),
     ] = False,
     serve_port: Annotated[
-        int, typer.Option("--serve-port", help="HTTP port of the served report (0 picks a free one).")
-    ] = 8765,
+        int | None,
+        typer.Option(
+            "--serve-port",
+            min=0,
+            max=MAX_PORT,
+            help=f"HTTP port of the served report: default {DEFAULT_REPORT_PORT}, or a free one when it is "
+            "taken; 0 picks a free one.",
+            show_default=False,
+        ),
+    ] = None,
     backend: Annotated[
         str,
         typer.Option(
@@ -145,6 +156,8 @@ def diff_command(
     """Run 2D-IoU and voxel-IoU association on the same perception (or compare two recordings) and list
     the ID switches each makes that the other does not, with the cue values behind each decision."""
     given = targets or ["demo"]
+    if serve:  # a port that is taken fails now, not after the runs
+        chosen_port("--serve-port", serve_port, DEFAULT_REPORT_PORT)
     # A partial recording (X.rrd.<pid>-<token>.partial, left by a killed run) is a recording too.
     recordings = [t for t in given if recording_file(t).suffix.lower() == ".rrd"]
     if recordings:

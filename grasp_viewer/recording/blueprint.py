@@ -1,7 +1,7 @@
 """The viewer blueprint embedded in each recording: it arranges the entities of layout.py so that opening a
 recording shows everything without a click (rerun-notes §6): the camera image with masks and boxes, the
-depth map, the 3D camera-frame scene, the cost matrices, the KF plots and the event log, on the `frame`
-timeline.
+depth map, the 3D camera-frame scene, the cost matrices as labelled pictures, the KF plots and the
+event log, on the `frame` timeline.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from typing import Any
 
 import rerun.blueprint as rrb
 
+from grasp_viewer.recording.cue_pictures import cue_range
 from grasp_viewer.recording.layout import (
     DEPTH_CAMERA,
     DEPTH_QUALITY,
@@ -22,7 +23,9 @@ from grasp_viewer.recording.layout import (
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
     MATRIX_TABLE,
+    PICTURE,
     TIMELINE,
+    TRACKS,
     WORLD,
     association_path,
     run_root,
@@ -30,28 +33,42 @@ from grasp_viewer.recording.layout import (
 from tracker.trace import GEOMETRIC_CUE
 
 
+def _range_text(cue: str, config: Mapping[str, Any]) -> str:
+    lo, hi = cue_range(cue, config)
+    return f"{lo:.3g} to {hi:.3g}"
+
+
 def _cost_views(config: Mapping[str, Any], root: str = "", title: str = "") -> list[rrb.View]:
+    """Per stage and cue, a 2D view of its picture (picture_writer.py: track ids over the columns,
+    detection rows beside the rows, values in the cells, the colour scale fixed per cue and named in
+    the title, the decisions framed); after each stage's pictures, its numbers tab."""
     geometric = GEOMETRIC_CUE[config.get("association", "iou2d")]
     stages = [("high", cue) for cue in FIRST_STAGE_CUES]
     later = ["low", "ocr"] if config.get("use_byte") else ["ocr"]
     stages += [(stage, geometric) for stage in later]
-    mapping = rrb.TensorScalarMapping(mag_filter="Nearest", colormap="Viridis")
-    heat_maps: list[rrb.View] = [
-        rrb.TensorView(
-            name=f"{title}{stage} · {cue}",
-            origin=root + association_path(stage, cue),
-            scalar_mapping=mapping,
+    pictures: list[rrb.View] = [
+        rrb.Spatial2DView(
+            name=f"{title}{stage} · {cue} ({_range_text(cue, config)})",
+            origin=root + association_path(stage, PICTURE),
+            contents=[f"+ $origin/{cue}/**", "+ $origin/axes", "+ $origin/matched", "+ $origin/rejected"],
+            background=[18, 18, 18],
         )
         for stage, cue in stages
     ]
-    # The numbers beside the colours: each stage's matrices as text, after its heat maps.
+    # The numbers beside the pictures: each stage's matrices as text, after its pictures.
     numbers = [
         rrb.TextDocumentView(
             name=f"{title}{stage} · numbers", origin=root + association_path(stage, MATRIX_TABLE)
         )
         for stage in ["high", *later]
     ]
-    return heat_maps[: len(FIRST_STAGE_CUES)] + numbers[:1] + heat_maps[len(FIRST_STAGE_CUES) :] + numbers[1:]
+    return pictures[: len(FIRST_STAGE_CUES)] + numbers[:1] + pictures[len(FIRST_STAGE_CUES) :] + numbers[1:]
+
+
+def _lives_view(root: str = "", title: str = "") -> rrb.View:
+    """A lane per track: tracked in its colour, lost (predicted only) in grey, from birth to death."""
+    # Every entity below /tracks: the view draws the StateChange ones (life), not the KF values.
+    return rrb.StateTimelineView(name=f"{title}track lives", origin=root + TRACKS)
 
 
 def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Blueprint:
@@ -87,17 +104,17 @@ def default_blueprint(*, with_images: bool, config: Mapping[str, Any]) -> rrb.Bl
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left, row_shares=[3, 2][: len(left)]),
-            rrb.Vertical(scene, rrb.Tabs(*_cost_views(config)), row_shares=[3, 2]),
+            rrb.Vertical(scene, rrb.Tabs(*_cost_views(config)), row_shares=[1, 1]),
             rrb.Vertical(
                 rrb.Tabs(*plots),
-                rrb.TextLogView(name="events", origin=EVENTS),
+                rrb.Tabs(rrb.TextLogView(name="events", origin=EVENTS), _lives_view()),
                 row_shares=[1, 1],
             ),
             column_shares=[4, 4, 3],
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="paused"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
     )
 
 
@@ -124,8 +141,10 @@ def side_by_side_blueprint(configs: Mapping[str, Mapping[str, Any]], *, with_ima
             rrb.Vertical(
                 rrb.Tabs(*views),
                 rrb.Tabs(*_cost_views(config, root, title)),
-                rrb.TextLogView(name=f"{title}events", origin=root + EVENTS),
-                row_shares=[4, 3, 2],
+                rrb.Tabs(
+                    rrb.TextLogView(name=f"{title}events", origin=root + EVENTS), _lives_view(root, title)
+                ),
+                row_shares=[3, 4, 2],
             )
         )
     differences = rrb.TextLogView(name="differences between the runs", origin=DIFF_LOG)
@@ -133,5 +152,5 @@ def side_by_side_blueprint(configs: Mapping[str, Mapping[str, Any]], *, with_ima
         rrb.Horizontal(*columns, differences, column_shares=[5] * len(columns) + [2]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="paused"),
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE),
     )

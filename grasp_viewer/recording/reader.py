@@ -10,9 +10,10 @@ component before any data is decoded, never collecting the whole store.
 
 Per frame it answers in the tracker's own types (tracker.trace): DetectionTrace, StageTrace, TrackTrace,
 TrackEvent, and `trace(frame)` puts them together as the FrameTrace the tracker produced, less the
-clouds and voxels (points() and voxels() read those, full mode only). So whatever digests a run's traces
-digests a recording the same way. A query for something the recording does not hold at that frame
-(light mode has no images or clouds; a stage that did not run) returns None.
+clouds and voxels (points() and voxels() read those: display clouds in compact mode, none in light).
+So whatever digests a run's traces digests a recording the same way. A query for something the
+recording does not hold at that frame (light mode has no images or clouds; a stage that did not run)
+returns None.
 
 A side-by-side recording (grasp-viewer diff) holds several runs, each under /runs/<name>; a Recording
 reads one of them (`open_recording(path, run=name)`, the first by default) exactly as it reads a
@@ -44,9 +45,9 @@ from grasp_viewer.recording.layout import (
     DEPTH,
     DETECTIONS,
     EVENTS,
-    LAYOUT_VERSION,
     MASKS,
     PROPERTIES,
+    READ_LAYOUTS,
     RGB,
     SUMMARY,
     TOOL,
@@ -69,15 +70,7 @@ from tracker.errors import InputError, first_line
 from tracker.geometry import Camera
 from tracker.io.mot import SequenceInfo
 from tracker.metrics import IdSwitchEvent
-from tracker.trace import (
-    DetectionTrace,
-    EventKind,
-    FrameTrace,
-    StageName,
-    StageTrace,
-    TrackEvent,
-    TrackTrace,
-)
+from tracker.trace import DetectionTrace, EventKind, FrameTrace, StageName, StageTrace, TrackEvent, TrackTrace
 
 STAGE_NAMES: dict[str, StageName] = {name: name for name in typing.get_args(StageName)}
 TRACKER_EVENT_KINDS: dict[str, EventKind] = {kind: kind for kind in typing.get_args(EventKind)}
@@ -120,9 +113,11 @@ class Recording:
     def notice(self) -> str | None:
         """A one-line warning for people when the recording is not a complete run, else None."""
         status = self.properties.status
-        if status == "killed":
+        if not self.complete:
+            # A kill, or a disk that filled up, ends the file without its footer, perhaps inside a
+            # message (which Rerun skips); the frames whose rows were all sent before it are read.
             return (
-                f"{self.path}: no footer (the writing process was killed); "
+                f"{self.path}: no footer (the writing process was killed or its disk filled up); "
                 f"read the {len(self.frames)} frames it completed by a linear scan"
             )
         if status != "complete":
@@ -455,7 +450,8 @@ class Recording:
         return None if series is None else series.at(frame)
 
     def points(self, frame: int, track_id: int) -> np.ndarray | None:
-        """The track's camera-frame cloud (n, 3) float32 at a frame (full mode)."""
+        """The track's camera-frame cloud (n, 3) float32 at a frame as recorded: every point (full mode) or
+        its display cloud, every k-th point (compact mode, recording.compact); None in light mode."""
         cells = self._cell_at(f"{track_path(track_id)}/points", ["Points3D:positions"], frame)
         if cells is None:
             return None
@@ -528,12 +524,19 @@ class Recording:
         return np.repeat(np.repeat(metric, stride, axis=0), stride, axis=1)[:height, :width]
 
     def masks(self, frame: int) -> np.ndarray | None:
-        """The segmentation image (H, W) uint16: track ids, 0 background, 65535 unmatched (full mode)."""
+        """The segmentation image (H, W) uint16: track ids, 0 background, 65535 unmatched (compact and full
+        mode). A compact recording stores every mask_stride-th pixel; here each is repeated back to full
+        size (nearest neighbour), as for the depth map."""
         names = ["SegmentationImage:buffer", "SegmentationImage:format"]
         cells = self._cell_at(MASKS, names, frame, raw=True)
         if cells is None:
             return None
-        return image_of(cells[names[0]], cells[names[1]])
+        stored = image_of(cells[names[0]], cells[names[1]])
+        stride = int(self._raw_properties["grasp_viewer"].get("mask_stride", 1))
+        if stride == 1:
+            return stored
+        height, width = self.properties.sequence.height, self.properties.sequence.width
+        return np.repeat(np.repeat(stored, stride, axis=0), stride, axis=1)[:height, :width]
 
 
 def open_recording(
@@ -585,8 +588,8 @@ def _check_layout(recording: Recording) -> None:
     own = recording._raw_properties.get("grasp_viewer", {})
     if own.get("tool") != TOOL:
         raise InputError(f"{where}: not written by {TOOL} (no {TOOL} recording properties)")
-    if own.get("layout_version") != LAYOUT_VERSION:
+    if own.get("layout_version") not in READ_LAYOUTS:
         raise InputError(
-            f"{where}: recording layout version {own.get('layout_version')} is not the one this "
-            f"{TOOL} reads ({LAYOUT_VERSION}); use the {TOOL} version that wrote it"
+            f"{where}: recording layout version {own.get('layout_version')} is not one this {TOOL} reads "
+            f"({', '.join(map(str, sorted(READ_LAYOUTS)))}); use the {TOOL} version that wrote it"
         )

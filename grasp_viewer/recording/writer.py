@@ -4,7 +4,9 @@ The entities it writes are listed in layout.py.
 
 Mask ids are track ids; the pixels of a detection matched to no track (and not starting one) are
 UNMATCHED_DETECTION_ID. Masks are painted far to near, so a nearer object wins where masks overlap.
-Light mode drops the images (rgb, depth, masks) and the clouds and voxels; everything else stays.
+Modes: `compact` (the default) stores masks at the display width and display clouds (compact.py),
+`full` every mask pixel and cloud point, `light` drops the images (rgb, depth, masks) and the clouds
+and voxels; everything else is the same in all three.
 
 Everything but the images (boxes, cue matrices, decisions, KF values and plots, ellipsoids, clouds,
 voxels, events, summary) is buffered and sent as columns (columns.py). Buffers are flushed every
@@ -15,9 +17,12 @@ are not listed).
 
 The file is written to `<path>.<pid>-<token>.partial`, a name of this process alone, created exclusively
 (tracker.io.atomic), and renamed on close; so a concurrent writer of the same path never renames a file
-this one is writing. Normal end and Ctrl-C (KeyboardInterrupt in the `with` block) publish it at `path`;
-another exception leaves the closed partial file; a killed process leaves the partial file, footer-less.
-recording_file() tells which recording a partial file was to become.
+this one is writing. A normal end and a stop (Ctrl-C's KeyboardInterrupt, or any other exception that is
+not an Exception, such as a SystemExit raised for a SIGTERM, in the `with` block) publish it at `path`;
+an error (an Exception: a missing image, a truncated video, a full disk) removes it, so nothing
+half-written stays. A killed process leaves the partial file, footer-less, whose completed frames the
+reader reads; it stays until a later writer publishes the same `path`, which removes the partial files
+that dead writers left for it. recording_file() tells which recording a partial file was to become.
 
 The side-by-side recording of `grasp-viewer diff` is put together from such files (side_by_side.py);
 the geometry and colours drawn here come from scene_geometry.py, the images' encodings from images.py.
@@ -27,6 +32,7 @@ from __future__ import annotations
 
 import os
 import time
+import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -45,6 +51,8 @@ from grasp_viewer.recording.columns import (
     boxes_cells,
     send_track,
 )
+from grasp_viewer.recording.compact import display_cloud, mask_stride, points_per_track
+from grasp_viewer.recording.file_sink import flush
 from grasp_viewer.recording.images import JPEG_QUALITY, DepthStorage, encode_depth, jpeg
 from grasp_viewer.recording.layout import (
     APPLICATION_ID,
@@ -59,6 +67,7 @@ from grasp_viewer.recording.layout import (
     IMAGE,
     KF_PLOT_QUANTITIES,
     KF_PLOTS,
+    LIGHT_TRACK_PARTS,
     MASKS,
     MATRIX_TABLE,
     PARTIAL_SUFFIX,
@@ -67,12 +76,15 @@ from grasp_viewer.recording.layout import (
     SUMMARY,
     TIMELINE,
     TRACK_BOXES,
+    TRACK_PARTS,
     UNMATCHED_DETECTION_ID,
     WORLD,
     association_path,
+    remove_stale_partials,
     track_path,
 )
 from grasp_viewer.recording.matrix_text import stage_markdown
+from grasp_viewer.recording.picture_writer import PictureWriter
 from grasp_viewer.recording.properties import StoredAs, log_property, log_recording_properties
 from grasp_viewer.recording.scene_geometry import (
     camera_ellipsoids,
@@ -80,10 +92,12 @@ from grasp_viewer.recording.scene_geometry import (
     strided_camera,
     track_colors,
 )
+from grasp_viewer.recording.track_lives import TrackLives, life_style
 from grasp_viewer.support.interrupts import held_interrupts
 from tracker.cloud_stats import CloudStats
 from tracker.decisions import decisions
 from tracker.depth_units import DepthUnit
+from tracker.errors import InputError
 from tracker.geometry import Camera
 from tracker.io.atomic import create_temporary
 from tracker.io.mot import SequenceInfo
@@ -92,7 +106,7 @@ from tracker.metrics import IdSwitchEvent
 from tracker.trace import FrameTrace, StageTrace, TrackTrace
 from tracker.voxels import voxel_indices
 
-RecordMode = Literal["full", "light"]
+RecordMode = Literal["compact", "full", "light"]
 CloseStatus = Literal["complete", "interrupted", "failed"]
 
 _ANNOTATION_START_CAPACITY = 256
@@ -119,7 +133,7 @@ class RecordingWriter:
         sequence: SequenceInfo,
         config: Mapping[str, Any],
         camera: Camera | None = None,
-        mode: RecordMode = "full",
+        mode: RecordMode = "compact",
         source: str = "",
         depth_unit: DepthUnit = "m",
         recording_id: str | None = None,
@@ -133,8 +147,8 @@ class RecordingWriter:
         JSON-serialisable. recording_id defaults to the file stem (the segment id in multi-run queries).
         matrix_tables: each stage's cue matrices as text too (matrix_text; the benchmark turns it off to
         measure it)."""
-        if mode not in ("full", "light"):
-            raise ValueError(f"recording mode must be 'full' or 'light', got {mode!r}")
+        if mode not in typing.get_args(RecordMode):
+            raise ValueError(f"recording mode must be compact, full or light, got {mode!r}")
         if depth_unit not in DEPTH_STORAGE_SCALE:
             raise ValueError(f"depth unit must be one of {sorted(DEPTH_STORAGE_SCALE)}, got {depth_unit!r}")
         self.path = Path(path)
@@ -147,7 +161,10 @@ class RecordingWriter:
         self.matrix_tables = matrix_tables
         self.frames_logged = 0
         self._closed = False
-        self._with_images = mode == "full"
+        self._with_images = mode != "light"
+        compact = mode == "compact"
+        self._mask_stride = mask_stride(sequence.width) if compact else 1
+        self._display_points = compact
         self._annotation_capacity = 0
         self._live_tracks: set[int] = set()
         self._seen_tracks: set[int] = set()
@@ -158,17 +175,19 @@ class RecordingWriter:
         self.partial_path, handle = create_temporary(self.path, suffix=PARTIAL_SUFFIX, hidden=False)
         os.close(handle)  # Rerun opens the file itself; the name is ours alone from here on
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or self.path.stem)
+        self._pictures = PictureWriter(self._rec, self._buffer, config)
+        self._lives = TrackLives()
         try:
             blueprint = default_blueprint(with_images=self._with_images, config=config)
             # save() before any log: data logged without a sink would be buffered in RAM.
             self._rec.save(self.partial_path, default_blueprint=blueprint)
-            stored = StoredAs(mode, depth_unit, depth_storage, jpeg_quality)
+            stored = StoredAs(mode, depth_unit, depth_storage, jpeg_quality, self._mask_stride, compact)
             log_recording_properties(
                 self._rec, sequence, camera, stored, config, source, dict(properties or {})
             )
             self._log_static_scene()
             # On disk before the first frame, so even a file whose writer is killed at once says what it is.
-            self._rec.flush()
+            flush(self._rec, self.partial_path)
         except BaseException:
             # Ctrl-C or an error before the first frame: a file with no frames helps nobody.
             self._rec.disconnect()
@@ -184,10 +203,10 @@ class RecordingWriter:
     ) -> None:
         if kind is None:
             self.close()
-        elif issubclass(kind, KeyboardInterrupt):
-            self.close(status="interrupted")
+        elif issubclass(kind, Exception):
+            self.close(status="failed")
         else:
-            self.close(status="failed", detail=f"{kind.__name__}: {error}")
+            self.close(status="interrupted")
 
     # --- static content -----------------------------------------------------------------------------
     def _log_static_scene(self) -> None:
@@ -208,6 +227,10 @@ class RecordingWriter:
             ),
             static=True,
         )
+        if self._with_images and self._mask_stride > 1:
+            # The stored masks' pixel r covers full-size pixels [s r, s r + s): scaled by s they fit.
+            scale = [float(self._mask_stride), float(self._mask_stride), 1.0]
+            rec.log(MASKS, rr.Transform3D(scale=scale), static=True)
         if self._with_images:
             stride = self.depth_storage.stride(width)
             rec.log(
@@ -259,6 +282,7 @@ class RecordingWriter:
             rr.Ellipsoids3D.from_fields(class_ids=[track_id], fill_mode="MajorWireframe"),
             static=True,
         )
+        rec.log(TrackLives.path(track_id), life_style(track_id), static=True)
         color = track_colors(np.array([track_id]))
         for quantity in KF_PLOT_QUANTITIES:
             path = f"{KF_PLOTS}/{quantity}/{track_id}"
@@ -291,13 +315,18 @@ class RecordingWriter:
         det_ids = decisions(trace).track_ids
         if self._with_images:
             self._log_images(trace, det_ids, image, depth, masks)
+            shown = points_per_track(len(trace.tracks)) if self._display_points else None
             for track in trace.tracks:
-                self._add_cloud(frame_index, track, trace.voxel_size)
+                self._add_cloud(frame_index, track, trace.voxel_size, shown)
         self._add_boxes(frame_index, trace, det_ids)
         self._add_tracks(frame_index, trace)
+        for track_id, state in self._lives.changes(trace, det_ids):
+            cell = {(rr.StateChange, "state"): np.array([state], dtype=object)}
+            self._buffer.add(TrackLives.path(track_id), frame_index, cell)
+        written: set[str] = set()
         for stage in trace.stages:
-            self._add_stage(frame_index, stage)
-        self._clear_absent_stages(trace)
+            written |= self._add_stage(frame_index, stage)
+        self._clear_absent(written)
         self._add_events(frame_index, trace)
         if trace.clouds is not None:
             counts = {k: np.int64(v) for k, v in trace.clouds.summary().items() if isinstance(v, int)}
@@ -339,11 +368,16 @@ class RecordingWriter:
         if masks is not None:
             ids = np.where(det_ids >= 0, det_ids, UNMATCHED_DETECTION_ID)
             shape = (self.sequence.height, self.sequence.width)
-            rec.log(MASKS, rr.SegmentationImage(paint_masks(masks, ids, trace.detections.depth, shape)))
+            painted = paint_masks(masks, ids, trace.detections.depth, shape)
+            stride = self._mask_stride
+            rec.log(MASKS, rr.SegmentationImage(np.ascontiguousarray(painted[::stride, ::stride])))
 
-    def _add_cloud(self, frame: int, track: TrackTrace, voxel_size: float) -> None:
+    def _add_cloud(self, frame: int, track: TrackTrace, voxel_size: float, shown: int | None) -> None:
+        """The track's cloud (every point, or a display cloud of `shown` points: compact.py) and its
+        voxels, always those of the whole cloud."""
         base = track_path(track.track_id)
-        self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): track.cloud})
+        points = track.cloud if shown is None else display_cloud(track.cloud, shown)
+        self._buffer.add(f"{base}/points", frame, {(rr.Points3D, "positions"): points})
         voxels = voxel_indices(track.cloud, voxel_size)
         centres = (voxels.astype(np.float64) + 0.5) * voxel_size
         # The frame's edge (it may change from frame to frame): one half size for all of the boxes.
@@ -392,7 +426,9 @@ class RecordingWriter:
         """Clear the tracks that are gone; keep each live track's filter and ellipsoid for sending."""
         live = {t.track_id for t in trace.tracks}
         for track_id in sorted(self._live_tracks - live):
-            self._rec.log(track_path(track_id), rr.Clear(recursive=True))
+            # Flat clears of each entity the track has (Rerun 0.47 deprecates recursive ones).
+            for part in TRACK_PARTS if self._with_images else LIGHT_TRACK_PARTS:
+                self._rec.log(f"{track_path(track_id)}/{part}", rr.Clear(recursive=False))
         self._live_tracks = live
         if not trace.tracks:
             return
@@ -417,14 +453,16 @@ class RecordingWriter:
             send_track(self._rec, track_id, rows)
         self._track_rows = {}
 
-    def _add_stage(self, frame: int, stage: StageTrace) -> None:
+    def _add_stage(self, frame: int, stage: StageTrace) -> set[str]:
+        """Buffer (or log) the stage's matrices, pictures, table and decisions; the paths written."""
+        written = self._pictures.add(frame, stage)
         for cue, matrix in stage.cues.items():
             path = association_path(stage.name, cue)
             cells: dict[Cell, np.ndarray] = {(rr.Tensor, "data"): matrix}
             self._buffer.add(
                 path, frame, cells | any_values(det_rows=stage.det_rows, track_ids=stage.track_ids)
             )
-            self._association_paths.add(path)
+            written.add(path)
         if self.matrix_tables:
             path = association_path(stage.name, MATRIX_TABLE)
             # An object array holds the Python string (a byte per character), not numpy's 4 per character.
@@ -433,7 +471,7 @@ class RecordingWriter:
                 (rr.TextDocument, "media_type"): np.array(["text/markdown"], dtype=str),
             }
             self._buffer.add(path, frame, text)
-            self._association_paths.add(path)
+            written.add(path)
         path = association_path(stage.name, "matches")
         self._buffer.add(
             path,
@@ -451,15 +489,15 @@ class RecordingWriter:
                 cues=np.array(list(stage.cues), dtype=str),
             ),
         )
-        self._association_paths.add(path)
+        written.add(path)
+        return written
 
-    def _clear_absent_stages(self, trace: FrameTrace) -> None:
-        """Clear association entities this frame did not log, so no view shows a stale matrix."""
-        names = [MATRIX_TABLE] if self.matrix_tables else []
-        present = {association_path(s.name, n) for s in trace.stages for n in [*s.cues, "matches", *names]}
-        for path in sorted(self._association_paths - present):
+    def _clear_absent(self, written: set[str]) -> None:
+        """Clear the association entities (matrices, pictures, tables) written before but not at this
+        frame, so that no view shows a stale matrix."""
+        for path in sorted(self._association_paths - written):
             self._rec.log(path, rr.Clear(recursive=False))
-        self._association_paths = present
+        self._association_paths = written
 
     def _add_event(self, frame: int, text: str, level: str, **fields: Any) -> None:
         self._buffer.add(
@@ -519,11 +557,15 @@ class RecordingWriter:
     def _send(self) -> None:
         """Send everything buffered; the per-frame buffer (and so the summary) goes last."""
         started = time.monotonic()
+        # What was sent before, and the images logged since (Rerun's batcher holds them), are in the file
+        # before the rows that list their frames: a file cut short has the images of every frame it
+        # lists, and a file sink stopped by a full disk is found here (file_sink), at most a send late.
+        flush(self._rec, self.partial_path)
         self._send_tracks()
         self._buffer.send(self._rec)
         self._buffer.last_send_seconds = time.monotonic() - started
 
-    def close(self, status: CloseStatus = "complete", detail: str = "") -> None:
+    def close(self, status: CloseStatus = "complete") -> None:
         """Send what is buffered, write the footer, and publish the file (see the module docstring)."""
         if self._closed:
             return
@@ -531,9 +573,18 @@ class RecordingWriter:
         rec = self._rec
         # A second Ctrl-C waits: a recording interrupted half-way through its close would not open.
         with held_interrupts():
-            self._send()
-            rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged, detail=detail))
-            rec.flush()
+            if status == "failed":
+                rec.disconnect()
+                self.partial_path.unlink(missing_ok=True)
+                return
+            try:
+                self._send()
+                rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged))
+                flush(rec, self.partial_path)
+            except InputError:  # a full disk: nothing half-written stays
+                rec.disconnect()
+                self.partial_path.unlink(missing_ok=True)
+                raise
             rec.disconnect()
-            if status != "failed":
-                self.partial_path.replace(self.path)
+            self.partial_path.replace(self.path)
+            remove_stale_partials(self.path)
