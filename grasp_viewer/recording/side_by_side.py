@@ -18,7 +18,7 @@ from typing import Any
 import rerun as rr
 
 from grasp_viewer.recording.blueprint import side_by_side_blueprint
-from grasp_viewer.recording.file_sink import flush
+from grasp_viewer.recording.file_sink import abandon, flush
 from grasp_viewer.recording.layout import (
     APPLICATION_ID,
     DIFF_LOG,
@@ -95,6 +95,6 @@ def write_side_by_side(
         partial.replace(path)
         remove_stale_partials(path)
     except BaseException:
-        rec.disconnect()
+        abandon(rec)
         partial.unlink(missing_ok=True)
         raise

@@ -52,7 +52,7 @@ from grasp_viewer.recording.columns import (
     send_track,
 )
 from grasp_viewer.recording.compact import display_cloud, mask_stride, points_per_track
-from grasp_viewer.recording.file_sink import flush
+from grasp_viewer.recording.file_sink import abandon, flush
 from grasp_viewer.recording.images import JPEG_QUALITY, DepthStorage, encode_depth, jpeg
 from grasp_viewer.recording.layout import (
     APPLICATION_ID,
@@ -190,7 +190,7 @@ class RecordingWriter:
             flush(self._rec, self.partial_path)
         except BaseException:
             # Ctrl-C or an error before the first frame: a file with no frames helps nobody.
-            self._rec.disconnect()
+            abandon(self._rec)
             self.partial_path.unlink(missing_ok=True)
             raise
 
@@ -574,7 +574,7 @@ class RecordingWriter:
         # A second Ctrl-C waits: a recording interrupted half-way through its close would not open.
         with held_interrupts():
             if status == "failed":
-                rec.disconnect()
+                abandon(rec)
                 self.partial_path.unlink(missing_ok=True)
                 return
             try:
@@ -582,7 +582,7 @@ class RecordingWriter:
                 rec.send_property("end", rr.AnyValues(status=status, frames=self.frames_logged))
                 flush(rec, self.partial_path)
             except InputError:  # a full disk: nothing half-written stays
-                rec.disconnect()
+                abandon(rec)
                 self.partial_path.unlink(missing_ok=True)
                 raise
             rec.disconnect()

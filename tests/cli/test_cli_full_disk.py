@@ -35,7 +35,7 @@ def test_a_full_disk_while_recording_is_one_line(small_disk: Path, tmp_path: Pat
     out = small_disk / "out"
     environment = {**os.environ, "GRASP_CACHE_DIR": str(tmp_path / "cache")}  # the cache has room
     arguments = [sys.executable, "-m", "grasp_viewer", command, "demo", "--out", str(out), "--no-progress"]
-    result = subprocess.run(arguments, capture_output=True, text=True, env=environment, timeout=600)
+    result = subprocess.run(arguments, capture_output=True, text=True, env=environment, timeout=180)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
