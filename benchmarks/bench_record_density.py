@@ -162,6 +162,9 @@ def bench_scene(people: int, frames: int, trees: tuple[Tree, Tree | None], out: 
             rows.append((f"{command} (now, {mode})", figures(now, path, frames, cache, viewer), base_figures))
     for label, got, against in rows:
         print(line(label, got, against))
+    for report in sorted(folder.glob("diff-*/*__diff.html")):
+        # Issue 23's aim for the HTML report beside it: under 15 MB at 525 frames and 1080p.
+        print(f"  report of {report.parent.name}: {report.stat().st_size / 1e6:.1f} MB")
     for label, got, _ in rows:
         if label.endswith("(now, compact)"):
             at_525 = got.total_gib * 525 / frames

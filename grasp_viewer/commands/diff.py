@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.flags.options import expand_options
+from grasp_viewer.flags.options import ServePort, expand_options
 from grasp_viewer.recording.layout import recording_file
 from grasp_viewer.report.console import print_diff
 from grasp_viewer.report.diff_report import write_report
@@ -33,7 +33,7 @@ from grasp_viewer.triage.service import (
     one_sequence,
     output_stem,
 )
-from grasp_viewer.viewer.ports import MAX_PORT, chosen_port
+from grasp_viewer.viewer.ports import chosen_port
 from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
 from tracker.errors import InputError
 from tracker.io.outputs import check_apart, reserve_outputs
@@ -110,17 +110,7 @@ def diff_command(
             "opens its recording at the event's frame.",
         ),
     ] = False,
-    serve_port: Annotated[
-        int | None,
-        typer.Option(
-            "--serve-port",
-            min=0,
-            max=MAX_PORT,
-            help=f"HTTP port of the served report: default {DEFAULT_REPORT_PORT}, or a free one when it is "
-            "taken; 0 picks a free one.",
-            show_default=False,
-        ),
-    ] = None,
+    serve_port: ServePort = None,
     backend: Annotated[
         str,
         typer.Option(

@@ -9,8 +9,8 @@ from typing import Annotated
 
 import typer
 
-from grasp_viewer.viewer.ports import MAX_PORT
-from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
+from grasp_viewer.flags.options import ServePort
+from grasp_viewer.viewer.serve import serve_report
 from tracker.errors import InputError
 
 
@@ -22,17 +22,7 @@ def report_command(
         bool,
         typer.Option("--serve", help="Serve it and the web viewer on 127.0.0.1 until Ctrl-C (required)."),
     ] = False,
-    serve_port: Annotated[
-        int | None,
-        typer.Option(
-            "--serve-port",
-            min=0,
-            max=MAX_PORT,
-            help=f"HTTP port of the served report: default {DEFAULT_REPORT_PORT}, or a free one when it is "
-            "taken; 0 picks a free one.",
-            show_default=False,
-        ),
-    ] = None,
+    serve_port: ServePort = None,
 ) -> None:
     """Serve a diff report with the web viewer, so that its links open the recordings at the switches."""
     if not serve:

@@ -20,6 +20,8 @@ from grasp_viewer.flags.perception_flags import PERCEPTION_FLAGS, perception_cho
 from grasp_viewer.flags.tracker_flags import resolve_tracker, tracker_flags
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.studies.backends import SweepOptions
+from grasp_viewer.viewer.ports import MAX_PORT
+from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT
 from tracker.errors import InputError
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark
@@ -147,6 +149,18 @@ JsonPath = Annotated[
         "--json",
         help="Also write the results (every TrackEval field, as fractions, per row or trial, per sequence "
         "and combined, with the configs) to this JSON file (written atomically). (default: no JSON)",
+        show_default=False,
+    ),
+]
+
+ServePort = Annotated[
+    int | None,
+    typer.Option(
+        "--serve-port",
+        min=0,
+        max=MAX_PORT,
+        help=f"HTTP port of the served report: default {DEFAULT_REPORT_PORT}, or a free one when it is "
+        "taken; 0 picks a free one.",
         show_default=False,
     ),
 ]
