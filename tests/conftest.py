@@ -17,6 +17,9 @@ from tests.helpers import rerun_home
 from tests.helpers.shared_data import SHARED_DATA
 
 os.environ["RERUN_ANALYTICS"] = "0"
+# pytest-xdist gives its workers COLUMNS=80; a test that means a width sets one (monkeypatch), and the
+# commands off a terminal without COLUMNS print unwrapped lines, which the tests read.
+os.environ.pop("COLUMNS", None)
 rerun_home.isolate()
 # Torch's OpenMP threads spin while waiting unless told not to; on 2 shared cores that slows everything.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")

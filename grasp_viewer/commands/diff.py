@@ -33,8 +33,8 @@ from grasp_viewer.triage.service import (
     one_sequence,
     output_stem,
 )
-from grasp_viewer.viewer.ports import chosen_port
-from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT, serve_report
+from grasp_viewer.viewer.ports import DEFAULT_REPORT_PORT, chosen_port
+from grasp_viewer.viewer.serve import serve_report
 from tracker.errors import InputError
 from tracker.io.outputs import check_apart, reserve_outputs
 

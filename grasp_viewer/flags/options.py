@@ -20,8 +20,7 @@ from grasp_viewer.flags.perception_flags import PERCEPTION_FLAGS, perception_cho
 from grasp_viewer.flags.tracker_flags import resolve_tracker, tracker_flags
 from grasp_viewer.run.choices import PerceptionChoice, RunOptions, TrackerChoice
 from grasp_viewer.studies.backends import SweepOptions
-from grasp_viewer.viewer.ports import MAX_PORT
-from grasp_viewer.viewer.serve import DEFAULT_REPORT_PORT
+from grasp_viewer.viewer.ports import DEFAULT_REPORT_PORT, MAX_PORT
 from tracker.errors import InputError
 from tracker.metrics import Benchmark
 from tracker.metrics.preprocess import parse_benchmark

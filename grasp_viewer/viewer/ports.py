@@ -9,6 +9,9 @@ import socket
 
 from tracker.errors import InputError
 
+DEFAULT_REPORT_PORT = 8765
+"""The served report's port when none is asked for (a free one when it is taken)."""
+
 LOCALHOST = "127.0.0.1"
 MAX_PORT = 65535
 

@@ -41,14 +41,12 @@ from rerun_bindings import CatalogClientInternal, DatasetEntryInternal
 from grasp_viewer.recording.reader import open_recording
 from grasp_viewer.viewer.links import OPEN_ROUTE, linked_recordings, segment_url, web_viewer_url
 from grasp_viewer.viewer.migration import for_this_viewer
-from grasp_viewer.viewer.ports import LOCALHOST, answers, chosen_port, free_port
+from grasp_viewer.viewer.ports import DEFAULT_REPORT_PORT, LOCALHOST, answers, chosen_port, free_port
 from grasp_viewer.viewer.rerun_processes import RerunProcesses, rerun_processes
 from grasp_viewer.viewer.stop_signals import stop_signals_raised
 from tracker.errors import InputError
 
 DATASET_PREFIX = "recording"
-DEFAULT_REPORT_PORT = 8765
-"""The served report's port when none is asked for (a free one when it is taken)."""
 STARTUP_SECONDS = 60.0
 """How long the catalog server may take to load the recordings."""
 

@@ -77,7 +77,8 @@ def test_rerun_tracker_uses_the_cached_perception(capsys, demo_run: Path, monkey
     assert (demo_run / "rerun" / f"demo__grasptrack__association-iou2d__frames-{FRAMES}.rrd").is_file()
     assert (demo_run / "rerun" / "demo.txt").is_file()
     # Detections, depth, masks and embeddings all come from the cache: nothing of them is computed.
-    first_line = " ".join(out.split())
+    # The run's first line only: under load a later line times the cache reads ("cache detections 0.0 s").
+    first_line = out.splitlines()[0]
     assert "cached: detections" in first_line and "detections 0." not in first_line
 
 

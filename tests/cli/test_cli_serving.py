@@ -24,6 +24,7 @@ import pytest
 from grasp_viewer.recording.writer import RecordingWriter
 from grasp_viewer.report.diff_report import write_report
 from grasp_viewer.triage.service import diff_recordings
+from tests.helpers.paused_run import ignoring
 from tests.helpers.processes import alive, descendants, listening_sockets
 from tests.helpers.turnback import RUNS, record_scene, traced_scene
 from tests.helpers.walkers import traced_run
@@ -70,7 +71,9 @@ def start(scratch: Path, *arguments: str | Path) -> subprocess.Popen[str]:
     command = [sys.executable, "-m", "grasp_viewer", *map(str, arguments)]
     environment = {**os.environ, "TMPDIR": str(scratch), "BROWSER": "true"}  # no browser window
     pipe = subprocess.PIPE
-    return subprocess.Popen(command, stdout=pipe, stderr=pipe, text=True, env=environment)
+    return subprocess.Popen(
+        command, stdout=pipe, stderr=pipe, text=True, env=environment, preexec_fn=ignoring(())
+    )
 
 
 def serving_url(process: subprocess.Popen[str], timeout_s: float = 120.0) -> str:

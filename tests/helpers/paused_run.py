@@ -117,12 +117,17 @@ def start(
     )
 
 
-def ignoring(signals: tuple[int, ...]) -> Callable[[], None] | None:
-    """What a child runs before the command: `signals` ignored (None for none)."""
-    if not signals:
-        return None
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def ignoring(signals: tuple[int, ...]) -> Callable[[], None]:
+    """What a child runs before the command: the stop signals at their defaults, whatever the tests
+    inherited (under `nohup` SIGHUP is ignored, and a command keeps an ignored signal ignored), then
+    `signals` ignored."""
 
     def ignore() -> None:
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_DFL)
         for signum in signals:
             signal.signal(signum, signal.SIG_IGN)
 
