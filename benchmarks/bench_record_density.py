@@ -166,7 +166,8 @@ def bench_scene(people: int, frames: int, trees: tuple[Tree, Tree | None], out: 
         # Issue 23's aim for the HTML report beside it: under 15 MB at 525 frames and 1080p.
         print(f"  report of {report.parent.name}: {report.stat().st_size / 1e6:.1f} MB")
     for label, got, _ in rows:
-        if label.endswith("(now, compact)"):
+        # Issue 24's aim is for 10-20 people (a MOT15 1080p sequence); denser scenes are shown, not judged.
+        if label.endswith("(now, compact)") and people <= 20:
             at_525 = got.total_gib * 525 / frames
             met = got.disk_mib < AIM_DISK_MIB and at_525 < AIM_UNCOMPRESSED_GIB
             aim = f"< {AIM_DISK_MIB} MiB/frame on disk, < {AIM_UNCOMPRESSED_GIB} GiB uncompressed"
