@@ -11,21 +11,9 @@ from pathlib import Path
 import pytest
 
 from tests.helpers import paused_run
-from tests.helpers.cli import run_cli
+from tests.helpers.cli import one_line_error, run_cli
 
 SEQINFO = "[Sequence]\nname=S\nimDir=img1\nframeRate=25\nseqLength=3\nimWidth=640\nimHeight=480\n"
-
-
-def one_line_error(code: int, err: str) -> str:
-    assert code == 2, err
-    (line,) = err.splitlines()
-    return line.removeprefix("grasp-viewer: error: ")
-
-
-@pytest.fixture
-def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
-    return tmp_path / "cache"
 
 
 @pytest.mark.parametrize(

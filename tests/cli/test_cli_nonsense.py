@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers.cli import run_cli
+from tests.helpers.cli import one_line_error, run_cli
 from tests.helpers.shared_data import MODELS
 from tracker.config import TrackerConfig
 from tracker.io.synthetic import load_scenario
@@ -17,13 +17,6 @@ SEQINFO = "[Sequence]\nname=S\nimDir=img1\nframeRate=25\nseqLength=3\nimWidth=64
 DETECTIONS = "1,-1,10,20,30,60,0.9\n2,-1,12,20,30,60,0.9\n3,-1,14,20,30,60,0.9\n"
 FOV_RULE = "a horizontal field of view must lie between 1 and 179 degrees, ends excluded"
 GT = "1,1,10,20,30,60,1,1,1\n2,1,12,20,30,60,1,1,1\n3,1,14,20,30,60,1,1,1\n"
-
-
-def one_line_error(code: int, err: str) -> str:
-    assert code == 2, err
-    (line,) = err.splitlines()
-    assert line.startswith("grasp-viewer: error: "), line
-    return line.removeprefix("grasp-viewer: error: ")
 
 
 @pytest.fixture

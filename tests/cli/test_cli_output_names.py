@@ -16,21 +16,9 @@ from pathlib import Path
 import pytest
 
 from grasp_viewer.recording.reader import open_recording
-from tests.helpers.cli import run_cli
+from tests.helpers.cli import one_line_error, run_cli
 
 GRASP_VIEWER = Path(sys.executable).with_name("grasp-viewer")
-
-
-def one_line_error(code: int, err: str) -> str:
-    assert code == 2, err
-    (line,) = err.splitlines()
-    return line.removeprefix("grasp-viewer: error: ")
-
-
-@pytest.fixture
-def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
-    return tmp_path / "cache"
 
 
 @pytest.fixture(scope="module")

@@ -28,12 +28,6 @@ def one_line_error(code: int, err: str) -> str:
     return line.removeprefix("grasp-viewer: error: ")
 
 
-@pytest.fixture
-def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
-    return tmp_path / "cache"
-
-
 def run_demo(capsys: pytest.CaptureFixture[str], out: Path, *more: str | Path) -> tuple[int, str, str]:
     return run_cli(capsys, "run", "demo", "--frames", "3", "--out", out, "--no-progress", *more)
 

@@ -14,12 +14,6 @@ from tests.helpers.cli import run_cli
 from tests.helpers.recording_queries import depth_quality_series
 
 
-@pytest.fixture
-def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.setenv("GRASP_CACHE_DIR", str(tmp_path / "cache"))
-    return tmp_path / "cache"
-
-
 def summary(out: str) -> str:
     """The run's summary lines with rich's wrapping undone."""
     return " ".join(out.split())
