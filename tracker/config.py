@@ -109,6 +109,11 @@ class TrackerConfig:
     """Track cloud (and mask) in OCR: a mask prompted on the track's last observed box on this frame, its
     cloud from this frame's depth (the paper's "boxes from the detector and tracker on I_t"; measured
     better, README), or the last observed cloud (and mask), from another frame's depth."""
+    ocr_prompt_excludes_matched: bool = True
+    """With ocr_track_cloud last_box_mask: a prompted mask that is a detection matched earlier this frame
+    (more than half of its pixels in that detection's mask) leaves the track without a shape (the
+    empty_cloud rule: box IoU by default). Where another person now stands in a lost track's last
+    observed box the segmenter returns that person, whom stage 1 has already matched."""
     occlusion_test: OcclusionTest = "iou2d"
     """DANC occlusion overlap: 2D box IoU (default) or voxel IoU between detections."""
     docm_depth_scale: float = 1.0

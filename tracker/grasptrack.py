@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -59,6 +59,8 @@ class _Frame:
     """The stages as traced, in order (empty when not tracing)."""
     counts: dict[str, StageCounts]
     """Each stage's pair counts, in order (traced or not)."""
+    matched_rows: list[int] = field(default_factory=list)
+    """Input rows matched so far this frame, in the order the stages took them."""
 
 
 class StageOutcome(NamedTuple):
@@ -224,7 +226,10 @@ class GraspTracker:
         if not (rows_left.size and tracks_left.size):
             return rows_left, tracks_left
         shapes = frame.measurer.ocr_track_shapes(
-            [self.tracks[i] for i in tracks_left], frame.last_boxes[tracks_left]
+            [self.tracks[i] for i in tracks_left],
+            frame.last_boxes[tracks_left],
+            frame.dets,
+            frame.matched_rows,
         )
         outcome = self._leftover_stage(
             frame,
@@ -293,6 +298,7 @@ class GraspTracker:
     ) -> None:
         cfg = self.config
         dets = frame.dets
+        frame.matched_rows.append(row)
         detection = dets.boxes[row]
         gap = track.time_since_update
         reupdate = track.kf.frozen

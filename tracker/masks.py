@@ -70,6 +70,19 @@ class InstanceMask:
     def area(self) -> int:
         return int(np.count_nonzero(self.bitmap))
 
+    def shared_pixels(self, other: InstanceMask) -> int:
+        """How many pixels this mask and `other` both cover."""
+        h, w = self.bitmap.shape
+        oh, ow = other.bitmap.shape
+        # The overlap of the two crops, in image pixels.
+        r0, c0 = max(self.y0, other.y0), max(self.x0, other.x0)
+        r1, c1 = min(self.y0 + h, other.y0 + oh), min(self.x0 + w, other.x0 + ow)
+        if r1 <= r0 or c1 <= c0:
+            return 0
+        mine = self.bitmap[r0 - self.y0 : r1 - self.y0, c0 - self.x0 : c1 - self.x0]
+        theirs = other.bitmap[r0 - other.y0 : r1 - other.y0, c0 - other.x0 : c1 - other.x0]
+        return int(np.count_nonzero(mine & theirs))
+
     def to_full(self, image_shape: tuple[int, int]) -> np.ndarray:
         """Paste the crop into a full-frame boolean mask (parts outside the image are dropped)."""
         height, width = image_shape

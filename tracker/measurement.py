@@ -74,6 +74,21 @@ class TrackShapes(NamedTuple):
         )
 
 
+ANOTHERS_SHARE = 0.5
+"""A prompted mask with more than this share of its pixels in one matched detection's mask is that
+detection's object, not the prompting track's."""
+
+
+def own_or_empty(mask: InstanceMask, matched: Sequence[InstanceMask]) -> InstanceMask:
+    """The mask a track's box prompted, or an empty mask where it is one of the `matched` detections'
+    objects: a segmenter prompted with a lost track's last box returns the person who stands there now,
+    whom an earlier stage has matched."""
+    area = mask.area
+    if area and any(mask.shared_pixels(other) > ANOTHERS_SHARE * area for other in matched):
+        return InstanceMask(0, 0, np.zeros((0, 0), bool))
+    return mask
+
+
 UNBOUNDED_IMAGE = (1 << 30, 1 << 30)
 """The image shape a frame without a depth map or a stated size clips pixel sets to (none in effect)."""
 
@@ -229,9 +244,17 @@ class FrameMeasurer:
             return TrackShapes(None, None)  # only the trace would use them, and there is no segmenter
         return self._shapes_for_boxes(predicted, clouds=clouds, masks=masks)
 
-    def ocr_track_shapes(self, tracks: Sequence[Track], last_boxes: np.ndarray) -> TrackShapes:
+    def ocr_track_shapes(
+        self,
+        tracks: Sequence[Track],
+        last_boxes: np.ndarray,
+        dets: MeasuredDetections,
+        matched_rows: Sequence[int],
+    ) -> TrackShapes:
         """Each track's cloud and pixel set for OCR, where the stage or the trace uses them. A track never
-        matched has no last observation (OC-SORT's placeholder), so no shape stands in for one."""
+        matched has no last observation (OC-SORT's placeholder), so no shape stands in for one.
+        matched_rows: the detections matched earlier this frame, whose objects a prompted mask may not be
+        (ocr_prompt_excludes_matched)."""
         cfg = self.config
         clouds = cfg.association == "voxel" or (self.tracing and self._can_build_clouds())
         masks = cfg.association == "mask_iou" or (self.tracing and self._has_masks())
@@ -250,7 +273,10 @@ class FrameMeasurer:
                 self._last_masks(tracks, observed) if masks else None,
             )
         rows = np.flatnonzero(observed)
-        prompted = self._shapes_for_boxes(last_boxes[rows], clouds=clouds, masks=masks)
+        taken: list[InstanceMask] = []
+        if cfg.ocr_prompt_excludes_matched and dets.instance_masks is not None:
+            taken = [dets.instance_masks[row] for row in matched_rows]
+        prompted = self._shapes_for_boxes(last_boxes[rows], clouds=clouds, masks=masks, matched=taken)
         return TrackShapes(
             None if prompted.clouds is None else prompted.clouds.placed(rows, len(tracks)),
             None if prompted.masks is None else prompted.masks.placed(rows, len(tracks)),
@@ -314,9 +340,12 @@ class FrameMeasurer:
         )
         return sets.placed(rows, len(tracks))
 
-    def _shapes_for_boxes(self, boxes: np.ndarray, *, clouds: bool, masks: bool) -> TrackShapes:
+    def _shapes_for_boxes(
+        self, boxes: np.ndarray, *, clouds: bool, masks: bool, matched: Sequence[InstanceMask] = ()
+    ) -> TrackShapes:
         """Clouds and pixel sets of arbitrary boxes on this frame: box pixels, or the segmenter's masks for
-        them (prompted once for both)."""
+        them (prompted once for both); a mask that is one of the `matched` detections' objects (most of
+        its pixels in that detection's mask) is left empty."""
         cfg, inputs = self.config, self.inputs
         if boxes.shape[0] == 0:
             return TrackShapes(
@@ -334,6 +363,8 @@ class FrameMeasurer:
             self._times.aside("prompts", started)
             if len(object_masks) != boxes.shape[0]:
                 raise ValueError(f"segmenter returned {len(object_masks)} masks for {boxes.shape[0]} boxes")
+            if matched:
+                object_masks = [None if m is None else own_or_empty(m, matched) for m in object_masks]
         pixel_sets = (
             PixelSets.of(boxes[:, :4], object_masks, self.image_shape, cfg.cloud_stride) if masks else None
         )

@@ -24,9 +24,11 @@ from tracker.metrics import IdSwitchEvent, id_switch_events
 from tracker.trace import FrameTrace
 
 SCENE_FRAMES = 50
-SCENE_CONFIG = GRASPTRACK.replace(appearance=False, voxel_size=0.4)
+SCENE_CONFIG = GRASPTRACK.replace(appearance=False, voxel_size=0.4, ocr_prompt_excludes_matched=False)
 """The paper preset without ReID, whose synthetic embeddings would make identities trivial here, with
-0.4 m voxels: coarse enough (2x the metric default) that the voxel run makes a switch of its own."""
+0.4 m voxels, and OCR taking a prompted mask as it is: the voxel run then makes switches of its own
+(frame 32, where OCR compares with the mask of the other walker, who stands in the last observed box).
+With the default OCR rule that mask is left out and both runs switch at frame 30 alike."""
 MIN_VISIBLE = 0.3
 """A person shows less than this fraction of their box: the detector misses them."""
 INFO = SequenceInfo(name="turnback", length=SCENE_FRAMES, width=WIDTH, height=HEIGHT, frame_rate=30.0)

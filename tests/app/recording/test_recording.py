@@ -41,10 +41,8 @@ def strict_rerun():
 
 @pytest.fixture(scope="module")
 def run() -> TracedRun:
-    # OCR on the last observed clouds, so that the recording gets every kind of event: here the walkers
-    # reappear from behind an occluder, whose mask a box prompt on their last box returns (the default
-    # last_box_mask then recovers none of them; README, OCR's track shape).
-    return traced_run(frames=30, config=SCENE_CONFIG.replace(ocr_track_cloud="last_observed"))
+    # The walkers reappear from behind occluders and OCR recovers them: every kind of event is recorded.
+    return traced_run(frames=30, config=SCENE_CONFIG)
 
 
 def write(run: TracedRun, path: Path, mode: str = "full", evaluated: bool = True, **options) -> Path:

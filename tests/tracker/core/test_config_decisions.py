@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tests.helpers.scenes import CAMERA, HEIGHT, WIDTH, Walker, frame_inputs
+from tests.helpers.walkers import SCENE_CONFIG, traced_run
 from tracker.clouds import measure_objects
 from tracker.config import GRASPTRACK, TrackerConfig
 from tracker.frame import FrameInputs
@@ -98,6 +99,29 @@ def test_ocr_can_prompt_the_last_observed_box() -> None:
     # last_observed takes the last observed cloud as it is: the segmenter only sees predicted boxes.
     prompts, last_box = prompts_at_recovery(GRASPTRACK.replace(ocr_track_cloud="last_observed"))
     assert prompts.size and not (prompts == last_box).all(axis=1).any()
+
+
+def test_ocr_prompt_leaves_out_the_detections_already_matched() -> None:
+    """The walkers scene: walkers 2 and 3 come back from behind nearer walkers who stand in their last
+    observed boxes, and whom stage 1 has matched. The prompt on a last box returns the occluder's mask,
+    which is that matched detection's: the track has no shape of its own, the pair takes its box IoU
+    (empty_cloud) and OCR recovers the walker. Without the rule the occluder's mask meets the detection
+    nowhere: no recovery."""
+    ruled = traced_run(frames=30, config=SCENE_CONFIG)
+    unruled = traced_run(frames=30, config=SCENE_CONFIG.replace(ocr_prompt_excludes_matched=False))
+
+    def recoveries(run) -> list[tuple[int, int]]:
+        events = [(f.index, e) for f in run.frames for e in f.result.trace.events]
+        return [(index, e.track_id) for index, e in events if e.kind == "recovered"]
+
+    assert {track for _, track in recoveries(ruled)} == {2, 3}
+    assert recoveries(unruled) == []
+    frame = ruled.frames[recoveries(ruled)[0][0] - 1].result.trace
+    ocr = frame.stage("ocr")
+    for row, track in ocr.matches:
+        i, j = list(ocr.det_rows).index(row), list(ocr.track_ids).index(track)
+        # The empty shape's fallback: both shape cues are the pair's box IoU.
+        assert ocr.cues["voxel_iou"][i, j] == ocr.cues["mask_iou"][i, j] == ocr.cues["iou2d"][i, j] > 0.3
 
 
 def test_occlusion_test_by_voxels_ignores_overlaps_separated_in_depth() -> None:

@@ -15,6 +15,7 @@ from tracker.clouds import measure_objects
 from tracker.depth_units import valid_depth
 from tracker.geometry import Camera
 from tracker.masks import InstanceMask
+from tracker.measurement import own_or_empty
 
 HEIGHT, WIDTH = 90, 120
 CAMERA = Camera(fx=110.0, fy=97.5, cx=61.3, cy=44.8)
@@ -122,3 +123,30 @@ def test_no_objects_and_clouds_without_a_camera() -> None:
     assert none.depths.size == 0 and none.clouds is not None and len(none.clouds) == 0
     with pytest.raises(ValueError, match="camera"):
         measure_objects(depth, "m", None, np.array([[0.0, 0, 5, 5]]), [None], build_clouds=True)
+
+
+def test_shared_pixels_count_what_two_crops_both_cover() -> None:
+    shape = (40, 60)
+    mine, left, apart = (np.zeros(shape, bool) for _ in range(3))
+    mine[5:30, 10:40] = True
+    mine[12, 15] = False
+    left[0:40, 0:20] = True
+    apart[0:3, 50:60] = True
+    masks = [InstanceMask.from_full(m) for m in (mine, left, apart)]
+    assert masks[0].shared_pixels(masks[1]) == masks[1].shared_pixels(masks[0]) == 25 * 10 - 1
+    assert masks[0].shared_pixels(masks[2]) == 0
+    assert masks[0].shared_pixels(masks[0]) == masks[0].area
+
+
+def test_a_prompted_mask_that_is_a_matched_detection_is_left_empty() -> None:
+    shape = (40, 60)
+    prompted, occluder, neighbour = (np.zeros(shape, bool) for _ in range(3))
+    prompted[10:30, 10:30] = True  # 400 pixels
+    occluder[10:30, 5:21] = True  # 220 of them: more than half
+    neighbour[10:30, 10:20] = True  # 200: exactly half, not more
+    mask = InstanceMask.from_full(prompted)
+    assert own_or_empty(mask, [InstanceMask.from_full(occluder)]).area == 0
+    assert own_or_empty(mask, [InstanceMask.from_full(neighbour)]) is mask
+    # Each matched detection is judged alone: two halves of it are two other people, not one.
+    halves = [InstanceMask.from_full(neighbour), InstanceMask.from_full(prompted & ~neighbour)]
+    assert own_or_empty(mask, halves) is mask
