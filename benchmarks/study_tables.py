@@ -179,6 +179,28 @@ def markdown(what: str, groups: list[Group], per_group: list[list[dict]]) -> str
     return "\n".join(lines) + "\n"
 
 
+def footprint_gaps(groups: list[Group], sizes: list[list[dict]], footprints: list[list[dict]]) -> str:
+    """Each footprint's HOTA minus the best fixed edge's, per group, with the mean and the worst case."""
+    names = [r["name"] for r in footprints[0][0]["rows"]]
+    lines = [
+        "Footprint minus the best fixed edge (HOTA):",
+        "",
+        "| | " + " | ".join(f"{name} px" for name in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    gaps: dict[str, list[float]] = {name: [] for name in names}
+    for group, size_runs, footprint_runs in zip(groups, sizes, footprints, strict=True):
+        fixed = [r["name"] for r in size_runs[0]["rows"] if r["name"] != "default"]
+        best = max(cell(size_runs, name, "HOTA") for name in fixed)
+        row = [cell(footprint_runs, name, "HOTA") - best for name in names]
+        for name, gap in zip(names, row, strict=True):
+            gaps[name].append(gap)
+        lines.append(f"| {group.name} | " + " | ".join(f"{gap:+.1f}" for gap in row) + " |")
+    lines.append("| mean | " + " | ".join(f"{mean(gaps[name]):+.2f}" for name in names) + " |")
+    lines.append("| worst | " + " | ".join(f"{min(gaps[name]):+.1f}" for name in names) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -203,8 +225,10 @@ def main() -> None:
         groups = scene_groups(seeds) + tud_groups(args.shared)
         studies = ("ocr-cloud",) if args.table == "ocr" else ("cues",)
         columns = ("HOTA", "IDSW", "OCR") if args.table == "ocr" else ("HOTA", "AssA", "IDF1", "IDSW")
+    results = {}
     for study in studies:
         per_group = [run_study(study, k, group, extra, out) for k, group in enumerate(groups)]
+        results[study] = per_group
         print(
             f"`ablate --study {study}`; scenes over seeds {args.seeds} "
             "(HOTA, AssA, IDF1 averaged; IDSW, OCR summed)\n",
@@ -212,6 +236,8 @@ def main() -> None:
         )
         for what in columns:
             print(markdown(what, groups, per_group), flush=True)
+    if args.table == "voxel-size":
+        print(footprint_gaps(groups, results["voxel-size"], results["voxel-footprint"]), flush=True)
 
 
 if __name__ == "__main__":
