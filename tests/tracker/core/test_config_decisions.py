@@ -101,14 +101,16 @@ def test_ocr_can_prompt_the_last_observed_box() -> None:
     assert prompts.size and not (prompts == last_box).all(axis=1).any()
 
 
-def test_ocr_prompt_leaves_out_the_detections_already_matched() -> None:
+@pytest.mark.parametrize("association", ["voxel", "mask_iou"])
+def test_ocr_prompt_leaves_out_the_detections_already_matched(association: str) -> None:
     """The walkers scene: walkers 2 and 3 come back from behind nearer walkers who stand in their last
     observed boxes, and whom stage 1 has matched. The prompt on a last box returns the occluder's mask,
     which is that matched detection's: the track has no shape of its own, the pair takes its box IoU
     (empty_cloud) and OCR recovers the walker. Without the rule the occluder's mask meets the detection
-    nowhere: no recovery."""
-    ruled = traced_run(frames=30, config=SCENE_CONFIG)
-    unruled = traced_run(frames=30, config=SCENE_CONFIG.replace(ocr_prompt_excludes_matched=False))
+    nowhere: no recovery. Both shape cues share the rule."""
+    config = SCENE_CONFIG.replace(association=association)
+    ruled = traced_run(frames=30, config=config)
+    unruled = traced_run(frames=30, config=config.replace(ocr_prompt_excludes_matched=False))
 
     def recoveries(run) -> list[tuple[int, int]]:
         events = [(f.index, e) for f in run.frames for e in f.result.trace.events]
