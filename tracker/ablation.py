@@ -28,15 +28,15 @@ cues (what the 3D lift adds beyond the mask; GRASPTrack with each geometric cue,
 ocr-cloud (which track shape OCR compares with, per geometric cue):
   box IoU                     association iou2d (OC-SORT's OCR on the last observed box).
   voxel, last observed        voxel IoU with the cloud of the track's last match (another frame's depth).
-  voxel, last box now         voxel IoU with the last observed box's mask prompted on this frame, less
-                              the pixels of the detections matched earlier this frame (the default).
+  voxel, last box now         voxel IoU with the last observed box's mask prompted on this frame, left
+                              empty where it is a detection matched earlier this frame (the default).
   voxel, last box now, matched kept
-                              the same prompt with those pixels kept (ocr_prompt_excludes_matched off).
+                              the same prompt taken as it is (ocr_prompt_excludes_matched off).
   mask, last observed         mask IoU with the mask of the track's last match.
-  mask, last box now          mask IoU with the last observed box's mask prompted on this frame, less
-                              the matched detections' pixels (the default).
+  mask, last box now          mask IoU with the last observed box's mask prompted on this frame, left
+                              empty where it is a matched detection's (the default).
   mask, last box now, matched kept
-                              the same prompt with those pixels kept.
+                              the same prompt taken as it is.
 voxel-size         the default edge (voxel_size none: the paper's 0.4 for relative depth, the footprint rule
                    for metres, tracker.voxel_edge) beside voxel_size 0.02 .. 1.0 in the depth's unit.
 voxel-footprint    voxel_footprint_px 1 .. 16: the rule's pixels at the objects' depth (metric depth).
@@ -164,8 +164,8 @@ def _cues() -> Study:
 
 
 def _ocr_cloud() -> Study:
-    """Per shape cue: the last observed shape, the last box prompted on this frame less the detections
-    matched earlier this frame (the default), and the same prompt with their pixels kept."""
+    """Per shape cue: the last observed shape, the last box prompted on this frame, left empty where
+    the mask is a detection matched earlier this frame (the default), and the same prompt as it is."""
     sources = (
         ("last observed", {"ocr_track_cloud": "last_observed"}),
         ("last box now", {"ocr_track_cloud": "last_box_mask"}),
