@@ -47,6 +47,11 @@ class InstanceMask:
             object.__setattr__(self, "bitmap", self.bitmap.astype(bool))
 
     @classmethod
+    def empty(cls) -> InstanceMask:
+        """A mask of no pixels (a 0x0 crop)."""
+        return cls(0, 0, np.zeros((0, 0), bool))
+
+    @classmethod
     def from_full(cls, mask: np.ndarray) -> InstanceMask:
         """Crop a full-frame boolean mask to the bounding box of its pixels (an empty mask stays 0x0)."""
         mask = np.asarray(mask, dtype=bool)
@@ -55,7 +60,7 @@ class InstanceMask:
         rows = np.flatnonzero(mask.any(axis=1))
         cols = np.flatnonzero(mask.any(axis=0))
         if rows.size == 0:
-            return cls(0, 0, np.zeros((0, 0), bool))
+            return cls.empty()
         return cls(int(cols[0]), int(rows[0]), mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1].copy())
 
     @classmethod
@@ -63,7 +68,7 @@ class InstanceMask:
         """The box itself as a mask (the pixels whose centres lie inside it), clipped to the image."""
         row0, row1, col0, col1 = box_pixel_bounds(box, image_shape)
         if row1 == row0 or col1 == col0:
-            return cls(0, 0, np.zeros((0, 0), bool))
+            return cls.empty()
         return cls(col0, row0, np.ones((row1 - row0, col1 - col0), bool))
 
     @property

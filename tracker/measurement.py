@@ -85,7 +85,7 @@ def own_or_empty(mask: InstanceMask, matched: Sequence[InstanceMask]) -> Instanc
     whom an earlier stage has matched."""
     area = mask.area
     if area and any(mask.shared_pixels(other) > ANOTHERS_SHARE * area for other in matched):
-        return InstanceMask(0, 0, np.zeros((0, 0), bool))
+        return InstanceMask.empty()
     return mask
 
 

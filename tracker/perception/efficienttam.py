@@ -304,7 +304,7 @@ def upsample_mask(logits: np.ndarray, image_shape: tuple[int, int], threshold: f
     """The pixels whose bilinearly upsampled logit exceeds `threshold`, computed only where that is
     possible: a bilinear value is a convex mix of its source pixels, so it can pass only near a source
     pixel that does."""
-    empty = InstanceMask(0, 0, np.zeros((0, 0), bool))
+    empty = InstanceMask.empty()
     positive = logits > threshold
     if not positive.any():
         return empty

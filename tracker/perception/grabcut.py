@@ -121,7 +121,7 @@ class GrabCutSegmenter:
         shape = (int(image.shape[0]), int(image.shape[1]))
         row0, row1, col0, col1 = box_pixel_bounds(box, shape)
         if row1 <= row0 or col1 <= col0:
-            return InstanceMask(0, 0, np.zeros((0, 0), bool))
+            return InstanceMask.empty()
         box_mask = InstanceMask(col0, row0, np.ones((row1 - row0, col1 - col0), bool))
         if min(row1 - row0, col1 - col0) < self.min_box_side_px:
             return box_mask

@@ -311,7 +311,7 @@ class PrecomputedMasks:
             if self.missing == "box":
                 result.append(InstanceMask.from_box(prompt, frame.image_shape))
             else:
-                result.append(InstanceMask(0, 0, np.zeros((0, 0), bool)))
+                result.append(InstanceMask.empty())
         return result
 
 

@@ -116,7 +116,7 @@ class SyntheticSegmenter(SyntheticProvider):
         for k, box in enumerate(boxes):
             best = int(np.argmax(iou[k])) if iou.shape[1] else -1
             if best < 0 or iou[k, best] < self.min_iou:
-                masks.append(InstanceMask(0, 0, np.zeros((0, 0), bool)))
+                masks.append(InstanceMask.empty())
                 continue
             rows, cols, r0, c0 = _image_window(box, rendered.instance_ids.shape)
             crop = InstanceMask.from_full(rendered.instance_ids[rows, cols] == annotations.ids[best])

@@ -84,7 +84,7 @@ class RenderedFrame:
         """The visible pixels of one person as a cropped InstanceMask (empty if none are visible)."""
         where = np.flatnonzero(self.annotations.ids == person_id)
         if where.size == 0:
-            return InstanceMask(0, 0, np.zeros((0, 0), bool))
+            return InstanceMask.empty()
         height, width = self.instance_ids.shape
         r0, r1, c0, c1 = box_pixel_bounds(self.annotations.boxes[where[0]])
         r0, c0 = max(r0, 0), max(c0, 0)
